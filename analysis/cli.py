@@ -1,0 +1,154 @@
+"""The ``bearcert`` command line.
+
+Exit codes (../shared/DESIGN.md): 0 CERTIFIED / all checks hold, 1 NOT_CERTIFIED / a
+hypothesis fails, 2 invalid input (spec or command line), 3 INCONCLUSIVE, 4 internal error
+(a bug: please report it).  Heavy libraries (sympy, cvxpy, scipy) are imported inside the
+commands, so ``bearcert --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from . import __version__
+
+EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INCONCLUSIVE, EXIT_INTERNAL = 0, 1, 2, 3, 4
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line, exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        raise SystemExit(_usage_error(f"{self.prog}: error: {message}"))
+
+
+def _usage_error(msg: str) -> int:
+    print(msg, file=sys.stderr)
+    return EXIT_INPUT
+
+
+def _add_spec_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "spec", nargs="?", help="formation spec (TOML); default: the bundled paper-pyramid"
+    )
+    p.add_argument(
+        "--example", metavar="NAME", help="use a bundled example (see 'bearcert examples')"
+    )
+    p.add_argument("--json", action="store_true", help="print JSON for scripts instead of a table")
+
+
+def _load(args: argparse.Namespace):
+    from . import examples
+    from .errors import SpecError
+    from .spec import load_spec
+
+    if args.spec and args.example:
+        raise SpecError("SPEC/--example", "give a spec file or --example, not both")
+    if args.spec:
+        return load_spec(args.spec)
+    return examples.load(args.example or examples.DEFAULT)
+
+
+def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
+    from .io import to_json
+
+    print(to_json(payload) if args.json else text)
+
+
+# ----------------------------------------------------------------------------- commands
+def cmd_examples(args: argparse.Namespace) -> int:
+    from . import examples
+
+    rows = [(n, examples.load(n)) for n in examples.names()]
+    if args.json:
+        _emit(
+            args,
+            {
+                "examples": [
+                    {"name": n, "description": s.description, "agents": len(s.agents)}
+                    for n, s in rows
+                ]
+            },
+            "",
+        )
+    else:
+        for n, s in rows:
+            print(f"{n:<20} {len(s.agents):>3} agents  {s.description}")
+    return EXIT_OK
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from .check import check_json, check_text, run_check
+
+    res = run_check(_load(args))
+    _emit(args, check_json(res), check_text(res))
+    return EXIT_OK if res.ok else EXIT_FAIL
+
+
+COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "check": (cmd_check, "structure, gain inequalities and bearing rigidity of a formation"),
+    "examples": (cmd_examples, "list the bundled example formations"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="bearcert",
+        description="Certify the stability conditions of bearing-based leader-follower formation control "
+        "(Tang, Cunha, Hamel, Silvestre).",
+        epilog="exit codes: 0 certified/ok, 1 not certified, 2 invalid input, 3 inconclusive, 4 internal error",
+    )
+    parser.add_argument("--version", action="version", version=f"bearcert {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, (_, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == "examples":
+            p.add_argument("--json", action="store_true", help="print JSON")
+        else:
+            _add_spec_args(p)
+        _EXTRA_ARGS.get(name, lambda _p: None)(p)
+    return parser
+
+
+_EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_INPUT
+    from .errors import BearcertError, BearingUndefinedError, SpecError
+
+    try:
+        return COMMANDS[args.command][0](args)
+    except SpecError as exc:
+        print(f"bearcert: invalid input: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except BearingUndefinedError as exc:
+        print(f"bearcert: invalid input: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except BearcertError as exc:
+        print(f"bearcert: {exc}", file=sys.stderr)
+        return EXIT_FAIL
+    except KeyboardInterrupt:
+        print("bearcert: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: one line, never a traceback
+        print(
+            f"bearcert: internal error ({type(exc).__name__}: {exc}); please report it",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,434 @@
+"""Formation spec: TOML -> validated, frozen dataclasses.
+
+All validation lives here (one module, one style of message: ``field: problem``).  Numbers
+are read with ``parse_float=Decimal`` so the gains keep their exact decimal text and become
+``Fraction`` values for the exact gain inequalities (Section 4, after eq. [eq:ui]).
+
+Field names in messages: ``agent[ID]`` for the agent whose id is ID, ``agent#K`` (1-based
+position in the file) while its id is not yet known.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from decimal import Decimal
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+from .errors import SpecError
+
+MAX_AGENTS = 20000
+MAX_NAME = 200
+MAX_DESCRIPTION = 4000
+
+
+# ----------------------------------------------------------------------------- dataclasses
+@dataclass(frozen=True)
+class Scale:
+    """s(t) = mean + amplitude * sin(frequency * t + phase); constant when amplitude = 0."""
+
+    kind: str
+    mean: float
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class Translation:
+    """c(t) = value + velocity * t + amplitude * sin(frequency * t + phase) (componentwise)."""
+
+    kind: str
+    value: tuple[float, float, float]
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frequency: float = 0.0
+    phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class Motion:
+    """The desired motion.  ``kind`` is ``similarity`` (p_i*(t) = c(t) + s(t) R(t)^T p_i*(0),
+    R(t) = exp(rate * t [axis]x)) or ``expression`` (per-agent component strings in t)."""
+
+    kind: str
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    rate: float = 0.0
+    scale: Scale = field(default_factory=lambda: Scale("constant", 1.0))
+    translation: Translation = field(
+        default_factory=lambda: Translation("constant", (0.0, 0.0, 0.0))
+    )
+    period: float | None = None
+    horizon: float | None = None
+
+
+@dataclass(frozen=True)
+class Agent:
+    """One agent.  ``neighbors`` is N_i (i measures j for j in N_i); empty for the leader."""
+
+    id: int
+    neighbors: tuple[int, ...]
+    kp: Fraction | None
+    kd: Fraction | None
+    desired: tuple[float, float, float] | None
+    trajectory: tuple[str, str, str] | None
+    position: tuple[float, float, float] | None
+    velocity: tuple[float, float, float] | None
+
+    @property
+    def m(self) -> int:
+        """m_i = |N_i|."""
+        return len(self.neighbors)
+
+    @property
+    def is_leader(self) -> bool:
+        return not self.neighbors
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    description: str
+    motion: Motion
+    agents: tuple[Agent, ...]
+    source_sha256: str
+
+    def agent(self, agent_id: int) -> Agent:
+        for a in self.agents:
+            if a.id == agent_id:
+                return a
+        raise KeyError(agent_id)
+
+    @property
+    def leader(self) -> Agent:
+        return next(a for a in self.agents if a.is_leader)
+
+    @property
+    def followers(self) -> tuple[Agent, ...]:
+        return tuple(a for a in self.agents if not a.is_leader)
+
+
+# ----------------------------------------------------------------------------- primitives
+def _type_name(v: Any) -> str:
+    if isinstance(v, bool):
+        return "boolean"
+    if isinstance(v, (int, Decimal, float)):
+        return "number"
+    if isinstance(v, str):
+        return "string"
+    if isinstance(v, list):
+        return "array"
+    if isinstance(v, dict):
+        return "table"
+    return type(v).__name__
+
+
+def _check_keys(
+    table: Any, where: str, allowed: set[str], required: set[str] = frozenset()
+) -> dict:
+    if not isinstance(table, dict):
+        raise SpecError(where, f"must be a table, got {_type_name(table)}")
+    for key in table:
+        if key not in allowed:
+            raise SpecError(
+                f"{where}.{key}" if where else key,
+                f"unknown key; allowed keys: {', '.join(sorted(allowed))}",
+            )
+    for key in sorted(required):
+        if key not in table:
+            raise SpecError(f"{where}.{key}" if where else key, "required key is missing")
+    return table
+
+
+def _exact(v: Any, where: str) -> Fraction:
+    """A finite number as an exact Fraction of its decimal text."""
+    if isinstance(v, bool) or not isinstance(v, (int, Decimal)):
+        raise SpecError(where, f"must be a number, got {_type_name(v)}")
+    if isinstance(v, Decimal) and not v.is_finite():
+        raise SpecError(where, f"must be finite, got {v}")
+    if isinstance(v, int) and abs(v) > 10**300:
+        raise SpecError(where, "number is too large")
+    frac = Fraction(v)
+    shown = f"{Decimal(v):.3E}" if isinstance(v, Decimal) else str(v)
+    if abs(frac) > Fraction(10) ** 12:
+        raise SpecError(where, f"magnitude must be <= 1e12, got {shown}")
+    if frac != 0 and abs(frac) < Fraction(1, 10**12):
+        raise SpecError(where, f"magnitude must be 0 or >= 1e-12, got {shown}")
+    return frac
+
+
+def _number(v: Any, where: str) -> float:
+    return float(_exact(v, where))
+
+
+def _positive(v: Any, where: str) -> Fraction:
+    frac = _exact(v, where)
+    if frac <= 0:
+        raise SpecError(where, f"must be > 0, got {_fmt(frac)}")
+    return frac
+
+
+def _fmt(f: Fraction) -> str:
+    return str(f.numerator) if f.denominator == 1 else f"{float(f):.12g}"
+
+
+def _vector(v: Any, where: str) -> tuple[float, float, float]:
+    if not isinstance(v, list):
+        raise SpecError(where, f"must be an array of 3 numbers, got {_type_name(v)}")
+    if len(v) != 3:
+        raise SpecError(where, f"must have 3 components, got {len(v)}")
+    return (
+        _number(v[0], f"{where}[0]"),
+        _number(v[1], f"{where}[1]"),
+        _number(v[2], f"{where}[2]"),
+    )
+
+
+def _string(v: Any, where: str, limit: int) -> str:
+    if not isinstance(v, str):
+        raise SpecError(where, f"must be a string, got {_type_name(v)}")
+    if len(v) > limit:
+        raise SpecError(where, f"longer than {limit} characters")
+    return v
+
+
+# ----------------------------------------------------------------------------- motion
+def _parse_scale(raw: Any, where: str) -> Scale:
+    table = _check_keys(
+        raw, where, {"kind", "value", "mean", "amplitude", "frequency", "phase"}, {"kind"}
+    )
+    kind = table["kind"]
+    if kind == "constant":
+        _check_keys(table, where, {"kind", "value"}, {"value"})
+        return Scale("constant", float(_positive(table["value"], f"{where}.value")))
+    if kind == "sinusoidal":
+        _check_keys(
+            table,
+            where,
+            {"kind", "mean", "amplitude", "frequency", "phase"},
+            {"mean", "amplitude", "frequency"},
+        )
+        mean = float(_positive(table["mean"], f"{where}.mean"))
+        amp = _number(table["amplitude"], f"{where}.amplitude")
+        freq = _number(table["frequency"], f"{where}.frequency")
+        if abs(amp) >= mean:
+            raise SpecError(
+                f"{where}.amplitude",
+                f"|amplitude| must be < mean = {mean:g} so that s(t) > 0, got {amp:g}",
+            )
+        if freq < 0:
+            raise SpecError(f"{where}.frequency", f"must be >= 0, got {freq:g}")
+        phase = _number(table.get("phase", 0), f"{where}.phase")
+        return Scale("sinusoidal", mean, amp, freq, phase)
+    raise SpecError(f"{where}.kind", f"must be 'constant' or 'sinusoidal', got {kind!r}")
+
+
+def _parse_translation(raw: Any, where: str) -> Translation:
+    allowed = {"kind", "value", "velocity", "amplitude", "frequency", "phase"}
+    table = _check_keys(raw, where, allowed, {"kind"})
+    kind = table["kind"]
+    if kind == "constant":
+        _check_keys(table, where, {"kind", "value"}, {"value"})
+        return Translation("constant", _vector(table["value"], f"{where}.value"))
+    if kind == "linear":
+        _check_keys(table, where, {"kind", "value", "velocity"}, {"value", "velocity"})
+        return Translation(
+            "linear",
+            _vector(table["value"], f"{where}.value"),
+            _vector(table["velocity"], f"{where}.velocity"),
+        )
+    if kind == "sinusoidal":
+        _check_keys(
+            table,
+            where,
+            {"kind", "value", "amplitude", "frequency", "phase"},
+            {"value", "amplitude", "frequency"},
+        )
+        freq = _number(table["frequency"], f"{where}.frequency")
+        if freq < 0:
+            raise SpecError(f"{where}.frequency", f"must be >= 0, got {freq:g}")
+        return Translation(
+            "sinusoidal",
+            _vector(table["value"], f"{where}.value"),
+            amplitude=_vector(table["amplitude"], f"{where}.amplitude"),
+            frequency=freq,
+            phase=_number(table.get("phase", 0), f"{where}.phase"),
+        )
+    raise SpecError(f"{where}.kind", f"must be 'constant', 'linear' or 'sinusoidal', got {kind!r}")
+
+
+def _parse_motion(raw: Any) -> Motion:
+    table = _check_keys(
+        raw, "motion", {"kind", "rotation", "scale", "translation", "period", "horizon"}
+    )
+    kind = table.get("kind", "similarity")
+    if kind == "similarity":
+        _check_keys(table, "motion", {"kind", "rotation", "scale", "translation"})
+        rot = _check_keys(
+            table.get("rotation", {"axis": [0, 0, 1], "rate": 0}),
+            "motion.rotation",
+            {"axis", "rate"},
+            {"axis", "rate"},
+        )
+        axis = _vector(rot["axis"], "motion.rotation.axis")
+        norm = math.sqrt(sum(x * x for x in axis))
+        if norm < 1e-9:
+            raise SpecError("motion.rotation.axis", f"must be a nonzero vector, got {list(axis)}")
+        axis = tuple(x / norm for x in axis)  # type: ignore[assignment]
+        rate = _number(rot["rate"], "motion.rotation.rate")
+        scale = (
+            _parse_scale(table["scale"], "motion.scale")
+            if "scale" in table
+            else Scale("constant", 1.0)
+        )
+        trans = (
+            _parse_translation(table["translation"], "motion.translation")
+            if "translation" in table
+            else Translation("constant", (0.0, 0.0, 0.0))
+        )
+        return Motion("similarity", axis, rate, scale, trans)  # type: ignore[arg-type]
+    if kind == "expression":
+        _check_keys(table, "motion", {"kind", "period", "horizon"})
+        if ("period" in table) == ("horizon" in table):
+            raise SpecError(
+                "motion", "an expression motion declares exactly one of 'period' or 'horizon'"
+            )
+        if "period" in table:
+            return Motion("expression", period=float(_positive(table["period"], "motion.period")))
+        return Motion("expression", horizon=float(_positive(table["horizon"], "motion.horizon")))
+    raise SpecError("motion.kind", f"must be 'similarity' or 'expression', got {kind!r}")
+
+
+# ----------------------------------------------------------------------------- agents
+_AGENT_KEYS = {"id", "neighbors", "kp", "kd", "desired", "trajectory", "position", "velocity"}
+
+
+def _parse_agent(raw: Any, k: int, motion: Motion) -> Agent:
+    where = f"agent#{k}"
+    if isinstance(raw, dict) and isinstance(raw.get("id"), int) and not isinstance(raw["id"], bool):
+        if 1 <= raw["id"] <= 10**9:
+            where = f"agent[{raw['id']}]"
+    table = _check_keys(raw, where, _AGENT_KEYS, {"id"})
+    aid = table["id"]
+    where = f"agent#{k}"
+    if isinstance(aid, bool) or not isinstance(aid, int):
+        raise SpecError(f"{where}.id", f"must be an integer, got {_type_name(aid)}")
+    if not 1 <= aid <= 10**9:
+        raise SpecError(f"{where}.id", f"must be in 1..1e9, got {aid}")
+    where = f"agent[{aid}]"
+    nbrs_raw = table.get("neighbors", [])
+    if not isinstance(nbrs_raw, list):
+        raise SpecError(
+            f"{where}.neighbors", f"must be an array of agent ids, got {_type_name(nbrs_raw)}"
+        )
+    nbrs: list[int] = []
+    for q, j in enumerate(nbrs_raw):
+        if isinstance(j, bool) or not isinstance(j, int):
+            raise SpecError(
+                f"{where}.neighbors[{q}]", f"must be an agent id (integer), got {_type_name(j)}"
+            )
+        if j in nbrs:
+            raise SpecError(f"{where}.neighbors", f"lists agent {j} twice")
+        nbrs.append(j)
+    leader = not nbrs
+    kp = kd = None
+    for gain in ("kp", "kd"):
+        if gain in table:
+            value = _positive(table[gain], f"{where}.{gain}")
+            if gain == "kp":
+                kp = value
+            else:
+                kd = value
+        elif not leader:
+            raise SpecError(f"{where}.{gain}", "required for a follower (an agent with neighbors)")
+    desired = trajectory = None
+    if motion.kind == "similarity":
+        if "trajectory" in table:
+            raise SpecError(
+                f"{where}.trajectory", "only allowed with motion.kind = 'expression'; use 'desired'"
+            )
+        if "desired" not in table:
+            raise SpecError(f"{where}.desired", "required key is missing (p_i*(0))")
+        desired = _vector(table["desired"], f"{where}.desired")
+    else:
+        if "desired" in table:
+            raise SpecError(
+                f"{where}.desired", "not allowed with an expression motion; use 'trajectory'"
+            )
+        if "trajectory" not in table:
+            raise SpecError(f"{where}.trajectory", "required key is missing (3 expressions in t)")
+        traj = table["trajectory"]
+        if not isinstance(traj, list) or len(traj) != 3:
+            raise SpecError(f"{where}.trajectory", "must be an array of 3 expression strings in t")
+        from .expr import parse_expression
+
+        for q in range(3):
+            parse_expression(traj[q], f"{where}.trajectory[{q}]")
+        trajectory = tuple(traj)
+    position = _vector(table["position"], f"{where}.position") if "position" in table else None
+    velocity = _vector(table["velocity"], f"{where}.velocity") if "velocity" in table else None
+    return Agent(aid, tuple(nbrs), kp, kd, desired, trajectory, position, velocity)  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------------- entry points
+def parse_spec(text: str, source: str = "<spec>") -> Spec:
+    """Validate TOML text and return a :class:`Spec`; raise :class:`SpecError` otherwise."""
+    try:
+        raw = tomllib.loads(text, parse_float=Decimal)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(source, f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise SpecError(source, "not valid TOML: nested too deeply") from None
+    _check_keys(raw, "", {"name", "description", "motion", "agent"}, {"name", "agent"})
+    name = _string(raw["name"], "name", MAX_NAME)
+    if not name.strip():
+        raise SpecError("name", "must not be empty")
+    description = _string(raw.get("description", ""), "description", MAX_DESCRIPTION)
+    motion = _parse_motion(raw["motion"]) if "motion" in raw else Motion("similarity")
+    agents_raw = raw["agent"]
+    if not isinstance(agents_raw, list):
+        raise SpecError("agent", "must be an array of tables ([[agent]])")
+    if len(agents_raw) < 2:
+        raise SpecError("agent", f"a formation needs at least 2 agents, got {len(agents_raw)}")
+    if len(agents_raw) > MAX_AGENTS:
+        raise SpecError(
+            "agent", f"at most {MAX_AGENTS} agents are supported, got {len(agents_raw)}"
+        )
+    agents: list[Agent] = []
+    seen: dict[int, int] = {}
+    for k, a in enumerate(agents_raw, start=1):
+        agent = _parse_agent(a, k, motion)
+        if agent.id in seen:
+            raise SpecError(
+                f"agent#{k}.id", f"duplicate id {agent.id} (also agent#{seen[agent.id]})"
+            )
+        seen[agent.id] = k
+        agents.append(agent)
+    for agent in agents:
+        for q, j in enumerate(agent.neighbors):
+            if j not in seen:
+                raise SpecError(f"agent[{agent.id}].neighbors[{q}]", f"unknown agent id {j}")
+    if not any(a.is_leader for a in agents):
+        raise SpecError("agent", "no leader: every agent has neighbors (the leader has none)")
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return Spec(name, description, motion, tuple(agents), digest)
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a spec file."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise SpecError(str(path), f"cannot read file: {exc.strerror}") from None
+    if len(data) > 50_000_000:
+        raise SpecError(str(path), "file larger than 50 MB")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError(str(path), "not UTF-8 text") from None
+    return parse_spec(text, str(path))

@@ -1,0 +1,197 @@
+"""Desired trajectories p_i*(t), v_i*(t), u_i*(t) and desired bearings g_ij*(t), vectorised in t.
+
+Two families (spec ``motion.kind``):
+
+* ``similarity`` -- p_i*(t) = c(t) + s(t) R(t)^T p_i*(0) with R(t) = exp(w t [a]x), exact
+  derivatives in closed form.  By the Remark after Theorem 1, g_ij*(t) = R(t)^T g_ij*(0):
+  the bearings are periodic with period 2 pi/|w| whatever s(t) and c(t) (constant if w = 0).
+* ``expression`` -- per-agent component strings in t, parsed by :mod:`analysis.expr` (never
+  eval'd), differentiated exactly by sympy and compiled to numpy.  The motion declares a
+  period (checked on samples) or a finite horizon.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import BearingUndefinedError, SpecError
+from .geometry import bearing, rotation, skew
+from .spec import Spec
+
+
+@dataclass(frozen=True)
+class Edge:
+    """Edge (i, j) of the sensing graph: agent i measures agent j."""
+
+    i: int
+    j: int
+
+
+class DesiredTrajectory:
+    """The desired motion of every agent of a spec (agents in spec order)."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self.ids = [a.id for a in spec.agents]
+        self.index = {aid: k for k, aid in enumerate(self.ids)}
+        self.edges = [Edge(a.id, j) for a in spec.agents for j in a.neighbors]
+        m = spec.motion
+        self.kind = m.kind
+        if m.kind == "similarity":
+            self.axis = np.asarray(m.axis, dtype=float)
+            self.rate = float(m.rate)
+            self.p0 = np.array([a.desired for a in spec.agents], dtype=float)
+            self.period = 2.0 * math.pi / abs(self.rate) if self.rate != 0.0 else None
+            self.horizon = None
+            self.constant_bearings = self.rate == 0.0
+        else:
+            self._compile_expressions()
+            self.period = m.period
+            self.horizon = m.horizon
+            self.constant_bearings = False
+        self.check_bearings_defined()
+
+    # ------------------------------------------------------------------ expression motions
+    def _compile_expressions(self) -> None:
+        import sympy
+
+        from .expr import parse_expression
+
+        t = sympy.Symbol("t", real=True)
+        funcs = []
+        for a in self.spec.agents:
+            comps = [
+                parse_expression(a.trajectory[q], f"agent[{a.id}].trajectory[{q}]")
+                for q in range(3)
+            ]
+            derivs = [
+                comps,
+                [sympy.diff(c, t) for c in comps],
+                [sympy.diff(c, t, 2) for c in comps],
+            ]
+            funcs.append(
+                [[sympy.lambdify(t, c, modules="numpy") for c in level] for level in derivs]
+            )
+        self._funcs = funcs
+        if self.spec.motion.period is not None:
+            period = self.spec.motion.period
+            ts = np.linspace(0.0, period, 97)
+            gap = np.max(np.abs(self._eval_expr(ts + period, 0) - self._eval_expr(ts, 0)))
+            if not np.isfinite(gap) or gap > 1e-8 * (1.0 + np.max(np.abs(self._eval_expr(ts, 0)))):
+                raise SpecError(
+                    "motion.period",
+                    f"the trajectories are not periodic with period {period:g} (mismatch {gap:.3g} on samples)",
+                )
+
+    def _eval_expr(self, t: np.ndarray, level: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((t.size, len(self.ids), 3))
+        with np.errstate(all="ignore"):
+            for k, f in enumerate(self._funcs):
+                for q in range(3):
+                    out[:, k, q] = np.broadcast_to(f[level][q](t), t.shape)
+        return out
+
+    # ------------------------------------------------------------------ similarity motions
+    def _scale(self, t: np.ndarray, level: int) -> np.ndarray:
+        s = self.spec.motion.scale
+        arg = s.frequency * t + s.phase
+        if level == 0:
+            return s.mean + s.amplitude * np.sin(arg)
+        if level == 1:
+            return s.amplitude * s.frequency * np.cos(arg)
+        return -s.amplitude * s.frequency**2 * np.sin(arg)
+
+    def _translation(self, t: np.ndarray, level: int) -> np.ndarray:
+        c = self.spec.motion.translation
+        arg = (c.frequency * t + c.phase)[:, None]
+        amp, vel, val = (np.asarray(v, dtype=float) for v in (c.amplitude, c.velocity, c.value))
+        if level == 0:
+            return val + vel * t[:, None] + amp * np.sin(arg)
+        if level == 1:
+            return vel + amp * c.frequency * np.cos(arg)
+        return -amp * c.frequency**2 * np.sin(arg)
+
+    def _similarity(self, t: np.ndarray, level: int) -> np.ndarray:
+        rt = np.swapaxes(rotation(self.axis, self.rate * t), -1, -2)  # R(t)^T
+        q = np.einsum("tab,nb->tna", rt, self.p0)  # R^T p_i*(0)
+        k = skew(self.axis)
+        dq = -self.rate * np.einsum("ab,tnb->tna", k, q)  # d/dt R^T p0 = -w [a]x R^T p0
+        ddq = -self.rate * np.einsum("ab,tnb->tna", k, dq)
+        s = [self._scale(t, lv)[:, None, None] for lv in range(level + 1)]
+        c = self._translation(t, level)[:, None, :]
+        if level == 0:
+            return c + s[0] * q
+        if level == 1:
+            return c + s[1] * q + s[0] * dq
+        return c + s[2] * q + 2.0 * s[1] * dq + s[0] * ddq
+
+    # ------------------------------------------------------------------ public API
+    def state(self, t: np.ndarray, level: int = 0) -> np.ndarray:
+        """Stack ``(len(t), n, 3)``: p* (level 0), v* (level 1) or u* (level 2)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.kind == "similarity":
+            return self._similarity(t, level)
+        return self._eval_expr(t, level)
+
+    def positions(self, t: np.ndarray) -> np.ndarray:
+        return self.state(t, 0)
+
+    def velocities(self, t: np.ndarray) -> np.ndarray:
+        return self.state(t, 1)
+
+    def accelerations(self, t: np.ndarray) -> np.ndarray:
+        return self.state(t, 2)
+
+    def relative(self, t: np.ndarray, edges: list[Edge] | None = None) -> np.ndarray:
+        """p_ij*(t) = p_j*(t) - p_i*(t), stack ``(len(t), len(edges), 3)``."""
+        edges = self.edges if edges is None else edges
+        p = self.positions(t)
+        ii = [self.index[e.i] for e in edges]
+        jj = [self.index[e.j] for e in edges]
+        return p[:, jj, :] - p[:, ii, :]
+
+    def bearings(self, t: np.ndarray, edges: list[Edge] | None = None) -> np.ndarray:
+        """g_ij*(t), stack ``(len(t), len(edges), 3)``."""
+        g, _ = bearing(self.relative(t, edges))
+        return g
+
+    def sample_span(self) -> float:
+        """The span of t that covers "for all t": one period of the bearings, else the horizon."""
+        if self.period is not None:
+            return self.period
+        if self.horizon is not None:
+            return self.horizon
+        return 1.0  # constant bearings: any span is representative
+
+    def check_bearings_defined(self) -> None:
+        """Every desired bearing is defined: exact for similarity motions
+        (||p_ij*(t)|| = s(t) ||p_ij*(0)|| with s(t) > 0), on 4097 samples of the period/horizon
+        for expression motions."""
+        if not self.edges:
+            return
+        if self.kind == "similarity":
+            ts = np.zeros(1)
+        else:
+            ts = np.linspace(0.0, self.sample_span(), 4097)
+        dist = np.linalg.norm(self.relative(ts), axis=-1)
+        scale = 1.0 + np.max(np.abs(self.positions(ts)))
+        bad = ~np.isfinite(dist) | (dist <= 1e-9 * scale)
+        if bad.any():
+            k_t, k_e = np.argwhere(bad)[0]
+            e = self.edges[k_e]
+            raise BearingUndefinedError(e.i, e.j, float(ts[k_t]))
+
+    def distance_range(self, edge: Edge) -> tuple[float, float]:
+        """(min_t ||p_ij*(t)||, max_t ||p_ij*(t)||): exact for similarity motions, sampled
+        (4097 points of the period/horizon) for expression motions."""
+        if self.kind == "similarity":
+            s = self.spec.motion.scale
+            d0 = float(np.linalg.norm(self.relative(np.zeros(1), [edge])[0, 0]))
+            return (s.mean - abs(s.amplitude)) * d0, (s.mean + abs(s.amplitude)) * d0
+        ts = np.linspace(0.0, self.sample_span(), 4097)
+        d = np.linalg.norm(self.relative(ts, [edge])[:, 0, :], axis=-1)
+        return float(d.min()), float(d.max())
