@@ -88,7 +88,38 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if res.ok else EXIT_FAIL
 
 
+def _progress(args: argparse.Namespace):
+    if getattr(args, "quiet", False):
+        return None
+    return lambda msg: print(f"bearcert: {msg}", file=sys.stderr, flush=True)
+
+
+def cmd_proofs(args: argparse.Namespace) -> int:
+    from proofs_check.registry import run_checks
+    from proofs_check.report import proofs_json, proofs_markdown, proofs_text
+
+    from .io import to_json, write_atomic
+
+    say = _progress(args)
+    results = run_checks(args.only, progress=(lambda cid: say(f"checking {cid}")) if say else None)
+    if args.report:
+        write_atomic(args.report, proofs_markdown(results, __version__))
+    print(to_json(proofs_json(results)) if args.json else proofs_text(results))
+    return EXIT_INTERNAL if any(r.outcome is None for r in results) else EXIT_OK
+
+
+def _proofs_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--report", metavar="PATH.md", help="write the Markdown report (atomically)")
+    p.add_argument("--only", nargs="+", metavar="ID", help="run only these check ids")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "proofs": (
+        cmd_proofs,
+        "machine-check every claim of the paper (proven / refuted / undecided / numeric)",
+    ),
     "check": (cmd_check, "structure, gain inequalities and bearing rigidity of a formation"),
     "examples": (cmd_examples, "list the bundled example formations"),
 }
@@ -107,6 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
         if name == "examples":
             p.add_argument("--json", action="store_true", help="print JSON")
+        elif name == "proofs":
+            _proofs_args(p)
         else:
             _add_spec_args(p)
         _EXTRA_ARGS.get(name, lambda _p: None)(p)

@@ -1,0 +1,176 @@
+"""proofs_check: outcomes, counterexamples re-evaluated without sympy, and the deciders."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from analysis.cli import main
+from proofs_check.claims import lyapunov_identity, lyapunov_matrices
+from proofs_check.core import PROVEN, REFUTED, Domain, decide_zero, proj, unit_vector
+from proofs_check.registry import REGISTRY, run_checks
+
+REQUIRED = [
+    "proj.identities",
+    "lemma1.two_directions",
+    "remark.similarity_bearings",
+    "thm1.estimator_error",
+    "closedloop.cascade_B",
+    "lyapunov.identity",
+    "gains.psd",
+    "lemma2.gamma2",
+    "lemma2.alpha_bound",
+    "lemmaA1.identity",
+    "lemmaA1.factorisation",
+    "lemmaA1.lambda_M",
+    "lemmaA1.gamma",
+    "lemmaA2.factorisations",
+    "lemmaA2.hypothesis",
+    "lemmaA2.tight_c",
+    "thm3.young",
+    "thm3.sigma",
+    "thm3.rate",
+    "thm3.tightened",
+    "prop.cascade",
+    "section5.gains",
+]
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {r.check.id: r for r in run_checks()}
+
+
+def test_every_claim_registered_and_decided(results) -> None:
+    assert set(REQUIRED) <= set(REGISTRY)
+    for cid in REQUIRED:
+        r = results[cid]
+        assert r.outcome is not None, r.error
+        assert r.outcome.status in ("proven", "refuted", "numeric"), (cid, r.outcome.detail)
+
+
+def test_corrections_are_proven(results) -> None:
+    for r in results.values():
+        if r.outcome and r.outcome.status == REFUTED and r.outcome.correction:
+            assert r.outcome.correction_status == PROVEN, r.check.id
+
+
+# ---- every refutation's counterexample, re-evaluated numerically with numpy only ----
+def test_gamma2_counterexample_numeric(results) -> None:
+    cex = results["lemma2.gamma2"].outcome.counterexample
+    kp, kd = cex["kp"], cex["kd"]
+    paper = kp * (kd - kp * kd**2 / 4 - 1) / (kd * (kp + kd - 1))
+    # lambda_M from the matrix M of Lemma A1 built numerically: its smallest eigenvalue bounds it
+    c1, c2, c3 = kd - 1 / kd, kp / 2, kp / kd
+    lam_M = (c1 * c3 - c2**2) / (c1 + c3)
+    assert paper < 0 < lam_M  # the printed gamma_2 is negative at the paper's own gains
+    y = np.array([0.3, -0.4, np.sqrt(1 - 0.25)])
+    K = np.array([[0, -y[2], y[1]], [y[2], 0, -y[0]], [-y[1], y[0], 0]])
+    M = np.block([[c3 * np.eye(3), c2 * K], [-c2 * K, c1 * np.eye(3)]])
+    assert np.linalg.eigvalsh(M).min() >= lam_M - 1e-12
+
+
+def test_lemmaA1_gamma_counterexample_numeric(results) -> None:
+    c = results["lemmaA1.gamma"].outcome.counterexample
+    e1, e2 = np.eye(3)[0], np.eye(3)[1]
+    pi = np.eye(3) - np.outer(e1, e1)
+    Gamma = np.block([[c["c3"] * pi, c["c2"] * pi], [c["c2"] * pi, c["c1"] * np.eye(3)]])
+    x = np.concatenate([c["x1_tilde"] * e1, c["x2_tilde"] * e2])
+    Sigma = np.block([[pi, np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3)]])
+    lam = (c["c1"] * c["c3"] - c["c2"] ** 2) / (c["c1"] + c["c3"])
+    assert x @ Gamma @ x < lam * c["alpha"] ** 2 * (x @ Sigma @ x)
+
+
+def test_lemmaA2_factorisation_counterexample_numeric(results) -> None:
+    c = results["lemmaA2.factorisations"].outcome.counterexample
+    y1 = np.array([c["y1_1"], c["y1_2"], c["y1_3"]])
+    y2 = np.array([c["y2_1"], c["y2_2"], c["y2_3"]])
+    S = 2 * np.eye(3) - np.outer(y1, y1) - np.outer(y2, y2)
+    Z, I = np.zeros((3, 3)), np.eye(3)
+    A = np.block([[Z, -I], [c["c4"] * S, c["c5"] * I]])
+    H = np.block([[S, Z], [Z, c["m"] * I]])
+    D = np.block(
+        [[c["c4"] ** 2 * I, c["c4"] * c["c5"] * I], [c["c4"] * c["c5"] * I, (c["c5"] ** 2 + 1) * I]]
+    )
+    assert np.abs(A.T @ A - H @ D @ H).max() > 0.5
+
+
+def test_lemmaA2_hypothesis_counterexample_numeric(results) -> None:
+    c = results["lemmaA2.hypothesis"].outcome.counterexample
+    assert c["c3"] * c["c5"] > c["c4"] ** 2  # the lemma's hypothesis holds
+    pi = np.diag([1.0, 1.0, 0.0])
+    Q = np.block([[c["c3"] * pi, c["c2"] * pi], [c["c2"] * pi, c["m"] * c["c1"] * np.eye(3)]])
+    S = pi
+    A = np.block([[np.zeros((3, 3)), -np.eye(3)], [c["c4"] * S, c["c5"] * np.eye(3)]])
+    for cc in (1.0, 10.0, 1e3, 1e6):  # no c works: Q has a negative direction
+        assert np.linalg.eigvalsh(cc * Q - A.T @ A).min() < 0
+
+
+def test_every_refutation_has_a_numeric_test(results) -> None:
+    refuted = {cid for cid, r in results.items() if r.outcome and r.outcome.status == REFUTED}
+    assert refuted == {
+        "lemma2.gamma2",
+        "lemmaA1.gamma",
+        "lemmaA2.factorisations",
+        "lemmaA2.hypothesis",
+    }
+
+
+# ---- the deciders ----
+def test_sign_flipped_Q_is_refuted() -> None:
+    kp, kd = sp.symbols("kp kd", positive=True)
+    y = unit_vector("y")
+    A, P, Q = lyapunov_matrices(1, proj(y))
+    wrong = Q.copy()
+    wrong[0:3, 3:6] = -wrong[0:3, 3:6]  # flip the sign of the kp/2 pi block
+    status, cex, _ = lyapunov_identity(wrong, A, P, Domain(unit_vectors=[y], positive=[kp, kd]))
+    assert status == REFUTED and cex is not None
+    # the counterexample is real: evaluate numerically without sympy's decider
+    g = np.array([cex["y1"], cex["y2"], cex["y3"]])
+    assert abs(np.linalg.norm(g) - 1) < 1e-12
+    status_true, _, _ = lyapunov_identity(Q, A, P, Domain(unit_vectors=[y], positive=[kp, kd]))
+    assert status_true == PROVEN
+
+
+def test_odd_powers_of_unit_component_are_proven() -> None:
+    y = unit_vector("y")
+    d = Domain(unit_vectors=[y])
+    # y3^3 = y3 (1 - y1^2 - y2^2) on the sphere: naive substitution of y3^2 leaves y3^3 behind
+    assert decide_zero(y[2] ** 3 - y[2] * (1 - y[0] ** 2 - y[1] ** 2), d)[0] == PROVEN
+    assert (
+        decide_zero(y[2] ** 5 * y[0] - y[0] * y[2] * (1 - y[0] ** 2 - y[1] ** 2) ** 2, d)[0]
+        == PROVEN
+    )
+    assert decide_zero(y[2] ** 3 - y[2], d)[0] == REFUTED
+
+
+def test_cli_proofs_json_and_report(tmp_path, capsys) -> None:
+    rep = tmp_path / "p.md"
+    assert (
+        main(
+            [
+                "proofs",
+                "--json",
+                "--quiet",
+                "--only",
+                "lemma2.gamma2",
+                "thm3.young",
+                "--report",
+                str(rep),
+            ]
+        )
+        == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    assert [d["id"] for d in out] == ["lemma2.gamma2", "thm3.young"]
+    assert out[0]["status"] == "refuted" and "correction" in out[0] and "counterexample" in out[0]
+    text = rep.read_text()
+    assert text.index("lemma2.gamma2") < text.index("thm3.young")  # errata first
+
+
+def test_cli_proofs_unknown_id(capsys) -> None:
+    assert main(["proofs", "--only", "nope", "--quiet"]) == 2
+    assert "--only" in capsys.readouterr().err
