@@ -115,7 +115,30 @@ def _proofs_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
+def _window(args: argparse.Namespace) -> float | None:
+    from .errors import SpecError
+
+    w = getattr(args, "window", None)
+    if w is not None and not (w > 0 and w < 1e9):
+        raise SpecError("--window", f"must be a positive number of seconds, got {w}")
+    return w
+
+
+def cmd_pe(args: argparse.Namespace) -> int:
+    from .pecert import analyse_pe, pe_json, pe_text
+
+    spec = _load(args)
+    T, rows = analyse_pe(spec, _window(args))
+    _emit(args, pe_json(spec, T, rows), pe_text(spec, T, rows))
+    return EXIT_OK if all(r.level.pe for r in rows) else EXIT_FAIL
+
+
+def _window_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--window", type=float, metavar="T", help="PE window length T in seconds (default: see README)")
+
+
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "pe": (cmd_pe, "PE levels mu of the desired bearings, Lemma 1 conditions, gamma and c per follower"),
     "proofs": (
         cmd_proofs,
         "machine-check every claim of the paper (proven / refuted / undecided / numeric)",
@@ -146,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {}
+_EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {"pe": _window_arg}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,221 @@
+"""PE levels of the desired bearings (Definition 1 [def:pe of matrix], Definition [def:pe_formation]).
+
+mu_i(T) = inf_t lambda_min( (1/T) int_t^{t+T} sum_{j in N_i} pi_{g_ij*(tau)} dtau ).
+
+* Constant-rate rotation (any scale / translation): sum pi_{g*}(t) = R(t)^T M0 R(t) (Remark after
+  Theorem 1), a trigonometric polynomial of degree 2 in w t, so the window average has a closed
+  form; and since R(t + s) = R(t) R(s), the average over [t, t+T] is R(t)^T A(0) R(t): the same
+  spectrum for every t, so mu = lambda_min(A(0)) holds for all t (minus a stated guard band).
+* Any other motion: cumulative trapezoid quadrature (O(samples), no per-window loop), with the
+  trapezoid error bound h^2 sup||F''||/12 and the window-start Lipschitz constant m/T; sup||F''||
+  is bounded from sampled derivatives of the relative positions, so that result is labelled
+  ``quadrature`` (numeric evidence, not a proof).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import proj, rotation
+from .trajectory import DesiredTrajectory, Edge
+
+GUARD = 1e-10  # floating-point guard band on eigenvalues of 3x3 matrices with entries <= m
+
+
+@dataclass(frozen=True)
+class PELevel:
+    """PE level of sum_j pi_{g_ij*} for one follower over windows of length ``window``.
+
+    ``lower`` is the reported level (a proven lower bound for ``closed-form``; numeric evidence for
+    ``quadrature``), ``upper`` a value attained by some window (so inf <= upper), ``argmin_t`` the
+    start of that window, ``span`` the range of window starts covered and ``coverage`` how "for
+    all t" is covered."""
+
+    agent: int
+    window: float
+    lower: float
+    upper: float
+    argmin_t: float
+    method: str
+    coverage: str
+    guard: float
+
+    @property
+    def pe(self) -> bool:
+        return self.lower > 0.0
+
+    @property
+    def sigma_level(self) -> float:
+        """PE level of Sigma_i = blkdiag(sum pi, I): min(mu, 1) (block-diagonal average)."""
+        return min(self.lower, 1.0)
+
+
+def _lmin(stack: np.ndarray) -> np.ndarray:
+    return np.linalg.eigvalsh(stack)[..., 0]
+
+
+# ----------------------------------------------------------------------------- closed form
+def rotation_coefficients(m0: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(C0, C1, S1, C2, S2) with R(th)^T M0 R(th) = C0 + C1 cos th + S1 sin th + C2 cos 2th + S2 sin 2th,
+    R(th) = exp(th [a]x) = P + cos th Pp + sin th K (P = a a^T, Pp = I - P, K = [a]x)."""
+    a = np.asarray(axis, dtype=float)
+    P = np.outer(a, a)
+    Pp = np.eye(3) - P
+    from .geometry import skew
+
+    K = skew(a)
+    C0 = P @ m0 @ P + 0.5 * (Pp @ m0 @ Pp - K @ m0 @ K)
+    C1 = P @ m0 @ Pp + Pp @ m0 @ P
+    S1 = P @ m0 @ K - K @ m0 @ P
+    C2 = 0.5 * (Pp @ m0 @ Pp + K @ m0 @ K)
+    S2 = 0.5 * (Pp @ m0 @ K - K @ m0 @ Pp)
+    return C0, C1, S1, C2, S2
+
+
+def window_average_at_zero(m0: np.ndarray, axis: np.ndarray, rate: float, window: float) -> np.ndarray:
+    """A(0) = (1/T) int_0^T R(tau)^T M0 R(tau) dtau in closed form (R(tau) = exp(w tau [a]x))."""
+    C0, C1, S1, C2, S2 = rotation_coefficients(m0, axis)
+    wT = rate * window
+    return (
+        C0
+        + (C1 * math.sin(wT) + S1 * (1.0 - math.cos(wT))) / wT
+        + (C2 * math.sin(2 * wT) + S2 * (1.0 - math.cos(2 * wT))) / (2 * wT)
+    )
+
+
+def pe_closed_form(traj: DesiredTrajectory, agent: int, window: float) -> PELevel:
+    """PE level for a constant-rate rotation about a fixed axis (any scale and translation).
+
+    Because R(t + s) = R(t) R(s) (check ``pe.rotation_window`` in proofs_check), the window average
+    starting at t is A(t) = R(t)^T A(0) R(t): every window has the same spectrum, so
+    mu = lambda_min(A(0)) exactly, for all t.  The eigenvalue of the 3x3 closed form is computed
+    in floating point and reported minus a guard band."""
+    edges = [e for e in traj.edges if e.i == agent]
+    g0 = traj.bearings(np.zeros(1), edges)[0]
+    m0 = proj(g0).sum(axis=0)
+    guard = GUARD * max(1.0, len(edges))
+    if traj.rate == 0.0:
+        lam = float(_lmin(m0[None])[0])
+        return PELevel(agent, window, lam - guard, lam, 0.0, "closed-form", "constant bearings: every window is the same", guard)
+    a0 = window_average_at_zero(m0, traj.axis, traj.rate, window)
+    lam = float(_lmin(a0[None])[0])
+    period = 2 * math.pi / abs(traj.rate)
+    return PELevel(
+        agent, window, lam - guard, lam, 0.0, "closed-form",
+        f"all t: the window average at t is R(t)^T A(0) R(t) (same spectrum for every t; bearings periodic, period {period:.6g} s)",
+        guard,
+    )
+
+
+# ----------------------------------------------------------------------------- quadrature
+def pe_quadrature(traj: DesiredTrajectory, agent: int, window: float, *, per_window: int = 2000) -> PELevel:
+    """Quadrature lower bound (cumulative trapezoid), for any motion.  Numeric evidence: the
+    bound on sup ||F''|| comes from sampled derivatives."""
+    edges = [e for e in traj.edges if e.i == agent]
+    m = len(edges)
+    if traj.period is not None:
+        span, coverage = traj.period, f"one period ({traj.period:.6g} s) of window starts"
+    elif traj.horizon is not None:
+        span = traj.horizon - window
+        if span < 0:
+            raise ValueError("window longer than the horizon")
+        coverage = f"finite horizon only: window starts in [0, {span:.6g}] (horizon {traj.horizon:.6g} s)"
+    else:
+        span, coverage = window, "constant bearings"
+    h = window / per_window
+    n_starts = max(1, int(math.ceil(span / h)))
+    ts = np.arange(n_starts + per_window + 1) * h
+    F = proj(traj.bearings(ts, edges)).sum(axis=1)  # (N, 3, 3)
+    cum = np.concatenate([np.zeros((1, 3, 3)), np.cumsum(0.5 * h * (F[1:] + F[:-1]), axis=0)])
+    avg = (cum[per_window : per_window + n_starts + 1] - cum[: n_starts + 1]) / window
+    vals = _lmin(avg)
+    k = int(np.argmin(vals))
+    # bound on ||F''|| <= sum_j (2||g''|| + 2||g'||^2), ||g'|| <= ||p'||/r, ||g''|| <= ||p''||/r + 3||p'||^2/r^2
+    pr = traj.relative(ts, edges)
+    ii = [traj.index[e.i] for e in edges]
+    jj = [traj.index[e.j] for e in edges]
+    v = traj.velocities(ts)
+    a = traj.accelerations(ts)
+    dp = np.linalg.norm(v[:, jj] - v[:, ii], axis=-1)
+    ddp = np.linalg.norm(a[:, jj] - a[:, ii], axis=-1)
+    r = np.linalg.norm(pr, axis=-1)
+    g1 = dp / r
+    g2 = ddp / r + 3 * g1**2
+    f2 = 1.1 * float(np.max(np.sum(2 * g2 + 2 * g1**2, axis=1)))
+    quad_err = h * h * f2 / 12.0
+    lip_err = (m / window) * (h / 2)  # ||A(t) - A(s)|| <= m |t - s| / T since 0 <= F <= m I
+    guard = GUARD * max(1, m)
+    lower = float(vals[k]) - quad_err - lip_err - guard
+    return PELevel(agent, window, lower, float(vals[k]) + quad_err, float(ts[k]), "quadrature",
+                   coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} (derivative bound sampled)", guard)
+
+
+def pe_level(traj: DesiredTrajectory, agent: int, window: float) -> PELevel:
+    """The best available method: closed form for similarity motions, else quadrature."""
+    if traj.kind == "similarity":
+        return pe_closed_form(traj, agent, window)
+    return pe_quadrature(traj, agent, window)
+
+
+def default_window(traj: DesiredTrajectory) -> float:
+    """pi/|w| (half the rotation period) for rotations; half the declared period; a tenth of a
+    horizon; 1 s for constant bearings."""
+    if traj.kind == "similarity":
+        return math.pi / abs(traj.rate) if traj.rate != 0.0 else 1.0
+    if traj.period is not None:
+        return traj.period / 2
+    return traj.horizon / 10  # type: ignore[operator]
+
+
+# ----------------------------------------------------------------------------- Lemma 1
+@dataclass(frozen=True)
+class Lemma1:
+    """Lemma 1 [lem:Q_norm]: which sufficient condition holds for follower ``agent``."""
+
+    agent: int
+    pe_directions: tuple[int, ...]  # neighbors j whose single direction g_ij* is PE
+    best_pair: tuple[int, int] | None
+    epsilon: float  # 1 - sup_t |g_ij* . g_il*| for the best pair (0 if none)
+    exact: bool
+
+    def describe(self) -> str:
+        parts = []
+        if self.pe_directions:
+            parts.append("PE direction g_i" + ",".join(map(str, self.pe_directions)) + "* (condition 1)")
+        if self.best_pair and self.epsilon > 0:
+            j, l = self.best_pair
+            parts.append(f"g_i{j}*, g_i{l}* uniformly non-collinear, eps = {self.epsilon:.4g} (condition 2)")
+        return "; ".join(parts) if parts else "neither condition of Lemma 1 holds"
+
+
+def lemma1(traj: DesiredTrajectory, agent: int, window: float) -> Lemma1:
+    edges = [e for e in traj.edges if e.i == agent]
+    pe_dirs = []
+    for e in edges:
+        lvl = pe_level(traj, agent, window) if len(edges) == 1 else _single_level(traj, e, window)
+        if lvl.lower > 0:
+            pe_dirs.append(e.j)
+    exact = traj.kind == "similarity"
+    ts = np.zeros(1) if exact else np.linspace(0, traj.sample_span(), 2049)
+    g = traj.bearings(ts, edges)
+    best, eps = None, 0.0
+    for a in range(len(edges)):
+        for b in range(a + 1, len(edges)):
+            e_ab = 1.0 - float(np.max(np.abs(np.sum(g[:, a] * g[:, b], axis=-1))))
+            if e_ab > eps:
+                best, eps = (edges[a].j, edges[b].j), e_ab
+    return Lemma1(agent, tuple(pe_dirs), best, eps, exact)
+
+
+def _single_level(traj: DesiredTrajectory, e: Edge, window: float) -> PELevel:
+    sub = DesiredTrajectory.__new__(DesiredTrajectory)
+    sub.__dict__.update(traj.__dict__)
+    sub.edges = [e]
+    return pe_level(sub, e.i, window)
+
+
+def rotation_matrix(traj: DesiredTrajectory, t: float) -> np.ndarray:
+    return rotation(traj.axis, traj.rate * t)
