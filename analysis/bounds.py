@@ -51,8 +51,9 @@ def lambda_pair(kp: float, kd: float, m: int) -> tuple[float, float]:
     return lam_M, lam_min
 
 
-def gamma_bound(agent: int, kp: float, kd: float, m: int, x0_norm: float,
-                dist_ranges: list[tuple[float, float]]) -> Gamma:
+def gamma_bound(
+    agent: int, kp: float, kd: float, m: int, x0_norm: float, dist_ranges: list[tuple[float, float]]
+) -> Gamma:
     """gamma_i from the initial error norm and the range of ||p_il*(t)|| over each neighbor l."""
     lam1, lam2 = p_eigenvalues(kd, m)
     r = math.sqrt(lam2 / lam1) * x0_norm

@@ -134,11 +134,19 @@ def cmd_pe(args: argparse.Namespace) -> int:
 
 
 def _window_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--window", type=float, metavar="T", help="PE window length T in seconds (default: see README)")
+    p.add_argument(
+        "--window",
+        type=float,
+        metavar="T",
+        help="PE window length T in seconds (default: see README)",
+    )
 
 
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
-    "pe": (cmd_pe, "PE levels mu of the desired bearings, Lemma 1 conditions, gamma and c per follower"),
+    "pe": (
+        cmd_pe,
+        "PE levels mu of the desired bearings, Lemma 1 conditions, gamma and c per follower",
+    ),
     "proofs": (
         cmd_proofs,
         "machine-check every claim of the paper (proven / refuted / undecided / numeric)",

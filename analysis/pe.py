@@ -75,7 +75,9 @@ def rotation_coefficients(m0: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray,
     return C0, C1, S1, C2, S2
 
 
-def window_average_at_zero(m0: np.ndarray, axis: np.ndarray, rate: float, window: float) -> np.ndarray:
+def window_average_at_zero(
+    m0: np.ndarray, axis: np.ndarray, rate: float, window: float
+) -> np.ndarray:
     """A(0) = (1/T) int_0^T R(tau)^T M0 R(tau) dtau in closed form (R(tau) = exp(w tau [a]x))."""
     C0, C1, S1, C2, S2 = rotation_coefficients(m0, axis)
     wT = rate * window
@@ -99,19 +101,35 @@ def pe_closed_form(traj: DesiredTrajectory, agent: int, window: float) -> PELeve
     guard = GUARD * max(1.0, len(edges))
     if traj.rate == 0.0:
         lam = float(_lmin(m0[None])[0])
-        return PELevel(agent, window, lam - guard, lam, 0.0, "closed-form", "constant bearings: every window is the same", guard)
+        return PELevel(
+            agent,
+            window,
+            lam - guard,
+            lam,
+            0.0,
+            "closed-form",
+            "constant bearings: every window is the same",
+            guard,
+        )
     a0 = window_average_at_zero(m0, traj.axis, traj.rate, window)
     lam = float(_lmin(a0[None])[0])
     period = 2 * math.pi / abs(traj.rate)
     return PELevel(
-        agent, window, lam - guard, lam, 0.0, "closed-form",
+        agent,
+        window,
+        lam - guard,
+        lam,
+        0.0,
+        "closed-form",
         f"all t: the window average at t is R(t)^T A(0) R(t) (same spectrum for every t; bearings periodic, period {period:.6g} s)",
         guard,
     )
 
 
 # ----------------------------------------------------------------------------- quadrature
-def pe_quadrature(traj: DesiredTrajectory, agent: int, window: float, *, per_window: int = 2000) -> PELevel:
+def pe_quadrature(
+    traj: DesiredTrajectory, agent: int, window: float, *, per_window: int = 2000
+) -> PELevel:
     """Quadrature lower bound (cumulative trapezoid), for any motion.  Numeric evidence: the
     bound on sup ||F''|| comes from sampled derivatives."""
     edges = [e for e in traj.edges if e.i == agent]
@@ -122,7 +140,9 @@ def pe_quadrature(traj: DesiredTrajectory, agent: int, window: float, *, per_win
         span = traj.horizon - window
         if span < 0:
             raise ValueError("window longer than the horizon")
-        coverage = f"finite horizon only: window starts in [0, {span:.6g}] (horizon {traj.horizon:.6g} s)"
+        coverage = (
+            f"finite horizon only: window starts in [0, {span:.6g}] (horizon {traj.horizon:.6g} s)"
+        )
     else:
         span, coverage = window, "constant bearings"
     h = window / per_window
@@ -149,8 +169,17 @@ def pe_quadrature(traj: DesiredTrajectory, agent: int, window: float, *, per_win
     lip_err = (m / window) * (h / 2)  # ||A(t) - A(s)|| <= m |t - s| / T since 0 <= F <= m I
     guard = GUARD * max(1, m)
     lower = float(vals[k]) - quad_err - lip_err - guard
-    return PELevel(agent, window, lower, float(vals[k]) + quad_err, float(ts[k]), "quadrature",
-                   coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} (derivative bound sampled)", guard)
+    return PELevel(
+        agent,
+        window,
+        lower,
+        float(vals[k]) + quad_err,
+        float(ts[k]),
+        "quadrature",
+        coverage
+        + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} (derivative bound sampled)",
+        guard,
+    )
 
 
 def pe_level(traj: DesiredTrajectory, agent: int, window: float) -> PELevel:
@@ -184,10 +213,14 @@ class Lemma1:
     def describe(self) -> str:
         parts = []
         if self.pe_directions:
-            parts.append("PE direction g_i" + ",".join(map(str, self.pe_directions)) + "* (condition 1)")
+            parts.append(
+                "PE direction g_i" + ",".join(map(str, self.pe_directions)) + "* (condition 1)"
+            )
         if self.best_pair and self.epsilon > 0:
             j, l = self.best_pair
-            parts.append(f"g_i{j}*, g_i{l}* uniformly non-collinear, eps = {self.epsilon:.4g} (condition 2)")
+            parts.append(
+                f"g_i{j}*, g_i{l}* uniformly non-collinear, eps = {self.epsilon:.4g} (condition 2)"
+            )
         return "; ".join(parts) if parts else "neither condition of Lemma 1 holds"
 
 

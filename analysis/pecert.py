@@ -32,17 +32,26 @@ def initial_errors(spec: Spec, traj: DesiredTrajectory) -> dict[tuple[int, int],
     """x~_ij(0) = (p~_ij(0), v~_ij(0)) for every edge; missing initial states default to the desired ones."""
     p_star = traj.positions(np.zeros(1))[0]
     v_star = traj.velocities(np.zeros(1))[0]
-    p = np.array([a.position if a.position is not None else p_star[k] for k, a in enumerate(spec.agents)], dtype=float)
-    v = np.array([a.velocity if a.velocity is not None else v_star[k] for k, a in enumerate(spec.agents)], dtype=float)
+    p = np.array(
+        [a.position if a.position is not None else p_star[k] for k, a in enumerate(spec.agents)],
+        dtype=float,
+    )
+    v = np.array(
+        [a.velocity if a.velocity is not None else v_star[k] for k, a in enumerate(spec.agents)],
+        dtype=float,
+    )
     out = {}
     for e in traj.edges:
         i, j = traj.index[e.i], traj.index[e.j]
-        out[(e.i, e.j)] = np.concatenate([(p[j] - p[i]) - (p_star[j] - p_star[i]), (v[j] - v[i]) - (v_star[j] - v_star[i])])
+        out[(e.i, e.j)] = np.concatenate(
+            [(p[j] - p[i]) - (p_star[j] - p_star[i]), (v[j] - v[i]) - (v_star[j] - v_star[i])]
+        )
     return out
 
 
-def window_averages_by_quadrature(traj: DesiredTrajectory, agent: int, window: float, starts: np.ndarray,
-                                  n: int = 2001) -> np.ndarray:
+def window_averages_by_quadrature(
+    traj: DesiredTrajectory, agent: int, window: float, starts: np.ndarray, n: int = 2001
+) -> np.ndarray:
     """Independent window averages by composite Simpson quadrature (for the SDP / cross-checks)."""
     edges = [e for e in traj.edges if e.i == agent]
     taus = starts[:, None] + np.linspace(0.0, window, n)[None, :]
@@ -52,8 +61,13 @@ def window_averages_by_quadrature(traj: DesiredTrajectory, agent: int, window: f
     return np.einsum("k,sknm->snm", w * (window / (n - 1) / 3.0), F) / window
 
 
-def analyse_pe(spec: Spec, window: float | None = None, *, with_sdp: bool = True,
-               traj: DesiredTrajectory | None = None) -> tuple[float, list[FollowerPE]]:
+def analyse_pe(
+    spec: Spec,
+    window: float | None = None,
+    *,
+    with_sdp: bool = True,
+    traj: DesiredTrajectory | None = None,
+) -> tuple[float, list[FollowerPE]]:
     traj = traj or DesiredTrajectory(spec)
     T = window if window is not None else default_window(traj)
     x0 = initial_errors(spec, traj)
@@ -63,11 +77,15 @@ def analyse_pe(spec: Spec, window: float | None = None, *, with_sdp: bool = True
         level = pe_level(traj, a.id, T)
         if traj.kind == "similarity":
             s0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
-            lam_sigma = max(1.0, float(np.linalg.eigvalsh(s0)[-1]))  # spectrum constant under rotation
+            lam_sigma = max(
+                1.0, float(np.linalg.eigvalsh(s0)[-1])
+            )  # spectrum constant under rotation
         else:
             lam_sigma = float(max(1, a.m))  # ||sum pi|| <= m: a rigorous bound
         x0n = max(float(np.linalg.norm(x0[(a.id, j)])) for j in a.neighbors)
-        gam = gamma_bound(a.id, float(a.kp), float(a.kd), a.m, x0n, [traj.distance_range(e) for e in edges])
+        gam = gamma_bound(
+            a.id, float(a.kp), float(a.kd), a.m, x0n, [traj.distance_range(e) for e in edges]
+        )
         cb = c_bound(a.id, a.kp, a.kd, a.m)  # type: ignore[arg-type]
         sdp = None
         if with_sdp:
@@ -76,9 +94,23 @@ def analyse_pe(spec: Spec, window: float | None = None, *, with_sdp: bool = True
             sdp = pe_sdp(window_averages_by_quadrature(traj, a.id, T, starts))
             Q0, W0 = _pencil(a.kp, a.kd, a.m, 0 * a.kp)
             Qm, Wm = _pencil(a.kp, a.kd, a.m, a.kp * 0 + a.m)
-            cs = c_sdp([np.array(Q0, float), np.array(Qm, float)], [np.array(W0, float), np.array(Wm, float)])
-            cb = CBound(cb.agent, cb.lemma, cb.tight, cb.exact_check, cs.value if cs.certified else None, cs.status)
-        out.append(FollowerPE(a.id, a.neighbors, a.m, level, lemma1(traj, a.id, T), lam_sigma, x0n, gam, cb, sdp))
+            cs = c_sdp(
+                [np.array(Q0, float), np.array(Qm, float)],
+                [np.array(W0, float), np.array(Wm, float)],
+            )
+            cb = CBound(
+                cb.agent,
+                cb.lemma,
+                cb.tight,
+                cb.exact_check,
+                cs.value if cs.certified else None,
+                cs.status,
+            )
+        out.append(
+            FollowerPE(
+                a.id, a.neighbors, a.m, level, lemma1(traj, a.id, T), lam_sigma, x0n, gam, cb, sdp
+            )
+        )
     return T, out
 
 
@@ -88,23 +120,48 @@ def pe_json(spec: Spec, T: float, rows: list[FollowerPE]) -> dict:
         "window": T,
         "followers": [
             {
-                "id": r.agent, "neighbors": list(r.neighbors), "m": r.m,
-                "mu": r.level.lower, "mu_attained": r.level.upper, "pe": r.level.pe,
-                "sigma_level": r.level.sigma_level, "method": r.level.method, "coverage": r.level.coverage,
+                "id": r.agent,
+                "neighbors": list(r.neighbors),
+                "m": r.m,
+                "mu": r.level.lower,
+                "mu_attained": r.level.upper,
+                "pe": r.level.pe,
+                "sigma_level": r.level.sigma_level,
+                "method": r.level.method,
+                "coverage": r.level.coverage,
                 "guard_band": r.level.guard,
-                "lemma1": {"pe_directions": list(r.lemma1.pe_directions),
-                           "pair": list(r.lemma1.best_pair) if r.lemma1.best_pair else None,
-                           "epsilon": r.lemma1.epsilon, "text": r.lemma1.describe()},
+                "lemma1": {
+                    "pe_directions": list(r.lemma1.pe_directions),
+                    "pair": list(r.lemma1.best_pair) if r.lemma1.best_pair else None,
+                    "epsilon": r.lemma1.epsilon,
+                    "text": r.lemma1.describe(),
+                },
                 "lambda_sigma": r.lambda_sigma,
                 "x0_norm": r.x0_norm,
-                "gamma": {"paper": r.gamma.paper, "tight": r.gamma.tight, "lambda_M": r.gamma.lambda_M,
-                          "lambda_min_M": r.gamma.lambda_min_M, "alpha2_paper": r.gamma.alpha2_paper,
-                          "alpha2_tight": r.gamma.alpha2_tight},
-                "c": {"lemma": r.c.lemma, "tight": r.c.tight, "tight_exact_check": r.c.exact_check,
-                      "sdp": r.c.sdp, "sdp_status": r.c.sdp_status},
-                "sdp": None if r.sdp is None else {"mu": r.sdp.value, "status": r.sdp.status,
-                                                    "recheck": r.sdp.recheck, "certified": r.sdp.certified,
-                                                    "detail": r.sdp.detail},
+                "gamma": {
+                    "paper": r.gamma.paper,
+                    "tight": r.gamma.tight,
+                    "lambda_M": r.gamma.lambda_M,
+                    "lambda_min_M": r.gamma.lambda_min_M,
+                    "alpha2_paper": r.gamma.alpha2_paper,
+                    "alpha2_tight": r.gamma.alpha2_tight,
+                },
+                "c": {
+                    "lemma": r.c.lemma,
+                    "tight": r.c.tight,
+                    "tight_exact_check": r.c.exact_check,
+                    "sdp": r.c.sdp,
+                    "sdp_status": r.c.sdp_status,
+                },
+                "sdp": None
+                if r.sdp is None
+                else {
+                    "mu": r.sdp.value,
+                    "status": r.sdp.status,
+                    "recheck": r.sdp.recheck,
+                    "certified": r.sdp.certified,
+                    "detail": r.sdp.detail,
+                },
             }
             for r in rows
         ],
@@ -113,7 +170,9 @@ def pe_json(spec: Spec, T: float, rows: list[FollowerPE]) -> dict:
 
 def pe_text(spec: Spec, T: float, rows: list[FollowerPE]) -> str:
     lines = [f"bearcert pe: {spec.name}   window T = {T:.6g} s", ""]
-    lines.append(f"{'agent':>5} {'m':>2} {'mu':>12} {'method':<12} {'SDP mu':>12} {'gamma paper':>12} {'gamma tight':>12} {'c lemma':>10} {'c tight':>10}")
+    lines.append(
+        f"{'agent':>5} {'m':>2} {'mu':>12} {'method':<12} {'SDP mu':>12} {'gamma paper':>12} {'gamma tight':>12} {'c lemma':>10} {'c tight':>10}"
+    )
     for r in rows:
         sdp = f"{r.sdp.value:.6g}" if r.sdp and r.sdp.value is not None else "-"
         lines.append(
@@ -123,5 +182,7 @@ def pe_text(spec: Spec, T: float, rows: list[FollowerPE]) -> str:
     lines.append("")
     for r in rows:
         verdict = "PE" if r.level.pe else "NOT PE"
-        lines.append(f"agent {r.agent}: {verdict}; Lemma 1: {r.lemma1.describe()}; {r.level.coverage}")
+        lines.append(
+            f"agent {r.agent}: {verdict}; Lemma 1: {r.lemma1.describe()}; {r.level.coverage}"
+        )
     return "\n".join(lines)

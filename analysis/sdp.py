@@ -49,8 +49,13 @@ def pe_sdp(averages: np.ndarray) -> SDPResult:
     feasible = float(np.linalg.eigvalsh(averages - val * np.eye(3)).min()) >= -RECHECK_TOL
     agree = abs(val - recheck) <= RECHECK_TOL * max(1.0, abs(recheck))
     ok = feasible and agree
-    return SDPResult(val, status, recheck, ok,
-                     f"status {status}; re-check min eigenvalue {recheck:.10g}; |diff| {abs(val - recheck):.2g} (tol {RECHECK_TOL})")
+    return SDPResult(
+        val,
+        status,
+        recheck,
+        ok,
+        f"status {status}; re-check min eigenvalue {recheck:.10g}; |diff| {abs(val - recheck):.2g} (tol {RECHECK_TOL})",
+    )
 
 
 def c_sdp(Qs: list[np.ndarray], Ws: list[np.ndarray]) -> SDPResult:
@@ -66,4 +71,10 @@ def c_sdp(Qs: list[np.ndarray], Ws: list[np.ndarray]) -> SDPResult:
     val = float(c.value)
     worst = min(float(np.linalg.eigvalsh(val * q - w)[0]) for q, w in zip(Qs, Ws))
     ok = worst >= -RECHECK_TOL * max(1.0, val)
-    return SDPResult(val, status, worst, ok, f"status {status}; min eigenvalue of c Q - A^T A at the optimum {worst:.3g}")
+    return SDPResult(
+        val,
+        status,
+        worst,
+        ok,
+        f"status {status}; min eigenvalue of c Q - A^T A at the optimum {worst:.3g}",
+    )

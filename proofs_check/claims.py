@@ -818,3 +818,33 @@ def _numeric() -> Outcome:
     return Outcome(
         NUMERIC, f"max over samples of L(t+T)/L(t) = {worst:.6f} < 1 on 5 random initial states"
     )
+
+
+# ---------------------------------------------------------------------------- PE closed form
+@claim(
+    "pe.rotation_window",
+    "Definition 1 [def:pe of matrix] with the Remark after Theorem 1 (used by analysis/pe.py)",
+    "For R(t) = exp(w t [a]x), the window average of R^T M R over [t, t+T] equals R(t)^T A(0) R(t): every window has the spectrum of A(0)",
+    "R(t + s) = R(t) R(s) (Rodrigues, angle addition) => int_t^{t+T} R(tau)^T M R(tau) dtau = R(t)^T [int_0^T R(s)^T M R(s) ds] R(t)",
+    "symbolic identity",
+    "a in S^2; angles th, ph real",
+)
+def _pe_rot() -> Outcome:
+    a = unit_vector("a")
+    th, ph = sp.symbols("th ph", real=True)
+    K = skew(a)
+
+    def R(x):
+        return I3 + sp.sin(x) * K + (1 - sp.cos(x)) * K * K
+
+    diff = sp.expand(sp.expand_trig(R(th + ph) - R(ph) * R(th)))
+    ct, st_, cp, sp_ = sp.symbols("ct st cp sp", real=True)
+    poly = diff.subs({sp.cos(th): ct, sp.sin(th): st_, sp.cos(ph): cp, sp.sin(ph): sp_})
+    d = Domain(unit_vectors=[a, (ct, st_), (cp, sp_)])
+    st, cex, det = decide_zero(list(poly), d)
+    return _outcome(
+        st,
+        cex,
+        det
+        + " (with cos^2 + sin^2 = 1 for both angles); R(tau) = R(tau - t) R(t) then factors R(t) out of the integral",
+    )
