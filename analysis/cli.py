@@ -142,7 +142,20 @@ def _window_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
+def cmd_rates(args: argparse.Namespace) -> int:
+    from .ratecert import analyse_rates, rates_json, rates_text
+
+    spec = _load(args)
+    T, rows = analyse_rates(spec, _window(args))
+    _emit(args, rates_json(spec, T, rows), rates_text(spec, T, rows))
+    return EXIT_OK if all(r.printed is not None for r in rows) else EXIT_FAIL
+
+
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "rates": (
+        cmd_rates,
+        "certified rates (Theorem 3 as printed and tightened), cascade, exact local rate",
+    ),
     "pe": (
         cmd_pe,
         "PE levels mu of the desired bearings, Lemma 1 conditions, gamma and c per follower",
@@ -177,7 +190,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {"pe": _window_arg}
+_EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
+    "pe": _window_arg,
+    "rates": _window_arg,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

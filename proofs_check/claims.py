@@ -848,3 +848,19 @@ def _pe_rot() -> Outcome:
         det
         + " (with cos^2 + sin^2 = 1 for both angles); R(tau) = R(tau - t) R(t) then factors R(t) out of the integral",
     )
+
+
+@claim(
+    "prop.cascade_tight",
+    "Proposition [prop:rate] (tightening used by analysis/rates.py)",
+    "If the unforced system decays at rate b and its input at rate c (b != c), the cascade decays at min(b, c), not only 1/2 min(b, c)",
+    "int_0^t exp(-b (t-s)) exp(-c s) ds = (exp(-c t) - exp(-b t))/(b - c) <= exp(-min(b, c) t)/|b - c|",
+    "symbolic identity",
+    "b, c > 0, b != c; variation of constants for x' = -A x + B y with ||Phi(t, s)|| <= k exp(-b (t-s)), ||y|| <= k' exp(-c t)",
+)
+def _cascade_tight() -> Outcome:
+    b, c, t, s = sp.symbols("b c t s", positive=True)
+    integral = sp.integrate(sp.exp(-b * (t - s)) * sp.exp(-c * s), (s, 0, t), conds="none")
+    st, cex, det = decide_zero(sp.simplify(integral - (sp.exp(-c * t) - sp.exp(-b * t)) / (b - c)))
+    # the bound: for b > c, (e^{-ct} - e^{-bt})/(b-c) <= e^{-ct}/(b-c); symmetric for c > b
+    return _outcome(st, cex, det + "; dropping the negative term gives exp(-min(b,c) t)/|b - c|")

@@ -1,0 +1,144 @@
+"""``bearcert rates``: per follower, Theorem 3 (as printed and tightened), cascade, exact local rate."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gains import p_eigenvalues
+from .graph import check_structure
+from .pe import default_window, pe_level
+from .pecert import FollowerPE, analyse_pe
+from .rates import LocalRate, Theorem3, cascade, local_rate, theorem3_printed, theorem3_tightened
+from .spec import Spec
+from .trajectory import DesiredTrajectory
+
+
+@dataclass(frozen=True)
+class FollowerRates:
+    agent: int
+    pe: FollowerPE
+    printed: Theorem3 | None
+    tightened: Theorem3 | None
+    cascade_printed: float | None
+    cascade_tightened: float | None
+    local: LocalRate
+
+
+def window_candidates(traj: DesiredTrajectory, base: float) -> list[float]:
+    scale = traj.period if traj.period is not None else base * 2
+    grid = list(scale * np.geomspace(0.002, 2.0, 60 if traj.kind == "similarity" else 8))
+    if traj.horizon is not None:
+        grid = [t for t in grid if t < traj.horizon]
+    return sorted(set(grid + [base]))
+
+
+def analyse_rates(
+    spec: Spec, window: float | None = None, *, with_sdp: bool = False
+) -> tuple[float, list[FollowerRates]]:
+    traj = DesiredTrajectory(spec)
+    T, pes = analyse_pe(spec, window, with_sdp=with_sdp, traj=traj)
+    base = T if window is not None else default_window(traj)
+    rows = []
+    own_p: dict[int, float] = {}
+    own_t: dict[int, float] = {}
+    for r in pes:
+        a = spec.agent(r.agent)
+        lam1, lam2 = p_eigenvalues(float(a.kd), a.m)
+        mu = r.level.sigma_level
+        printed = tightened = None
+        if mu > 0 and r.gamma.paper > 0:
+            printed = theorem3_printed(lam1, lam2, r.lambda_sigma, mu, T, r.gamma.paper, r.c.lemma)
+            best = None
+            for Tc in window_candidates(traj, base):
+                mu_c = pe_level(traj, r.agent, Tc).sigma_level
+                if mu_c <= 0:
+                    continue
+                cand = theorem3_tightened(
+                    lam1, lam2, r.lambda_sigma, mu_c, Tc, r.gamma.tight, r.c.tight
+                )
+                if best is None or cand.rate > best.rate:
+                    best = cand
+            tightened = best
+        own_p[r.agent] = printed.rate if printed else 0.0
+        own_t[r.agent] = tightened.rate if tightened else 0.0
+        rows.append((r, printed, tightened, local_rate(traj, r.agent, float(a.kp), float(a.kd))))
+    st = check_structure(spec)
+    nbrs = {a.id: a.neighbors for a in spec.agents}
+    cas_p = (
+        cascade(list(st.order), nbrs, st.leader, own_p, tightened=False)
+        if st.leader_follower
+        else {}
+    )
+    cas_t = (
+        cascade(list(st.order), nbrs, st.leader, own_t, tightened=True)
+        if st.leader_follower
+        else {}
+    )
+    out = [
+        FollowerRates(r.agent, r, p, t, cas_p.get(r.agent), cas_t.get(r.agent), loc)
+        for r, p, t, loc in rows
+    ]
+    return T, out
+
+
+def _t3(x: Theorem3 | None) -> dict | None:
+    if x is None:
+        return None
+    return {
+        "window": x.window,
+        "rho": x.rho,
+        "sigma": x.sigma,
+        "rate": x.rate,
+        "b": x.b,
+        "overshoot": x.overshoot,
+    }
+
+
+def rates_json(spec: Spec, T: float, rows: list[FollowerRates]) -> dict:
+    return {
+        "spec": spec.name,
+        "window": T,
+        "followers": [
+            {
+                "id": r.agent,
+                "m": r.pe.m,
+                "mu_sigma": r.pe.level.sigma_level,
+                "as_printed": _t3(r.printed),
+                "tightened": _t3(r.tightened),
+                "cascade": {"as_printed": r.cascade_printed, "tightened": r.cascade_tightened},
+                "exact_local": {"rate": r.local.rate, "method": r.local.method},
+                "ratio_certified_over_exact": None
+                if not r.tightened or r.local.rate <= 0
+                else r.tightened.rate / r.local.rate,
+            }
+            for r in rows
+        ],
+    }
+
+
+def rates_text(spec: Spec, T: float, rows: list[FollowerRates]) -> str:
+    lines = [
+        f"bearcert rates: {spec.name}   (as printed at T = {T:.6g} s; rates of ||x~|| in 1/s)",
+        "",
+    ]
+    lines.append(
+        f"{'agent':>5} {'printed':>10} {'overshoot':>10} {'tightened':>10} {'T*':>7} {'overshoot':>10} "
+        f"{'cascade p':>10} {'cascade t':>10} {'exact loc':>10} {'tight/exact':>11}"
+    )
+
+    def f(x):
+        return f"{x:.4g}" if x is not None else "-"
+
+    for r in rows:
+        p, t = r.printed, r.tightened
+        ratio = t.rate / r.local.rate if t and r.local.rate > 0 else None
+        lines.append(
+            f"{r.agent:>5} {f(p.rate if p else None):>10} {f(p.overshoot if p else None):>10} {f(t.rate if t else None):>10} "
+            f"{f(t.window if t else None):>7} {f(t.overshoot if t else None):>10} {f(r.cascade_printed):>10} "
+            f"{f(r.cascade_tightened):>10} {f(r.local.rate):>10} {f(ratio):>11}"
+        )
+    lines.append("")
+    lines.append("exact local rate: " + ", ".join(sorted({r.local.method for r in rows})))
+    return "\n".join(lines)
