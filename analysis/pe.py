@@ -100,30 +100,16 @@ def pe_closed_form(traj: DesiredTrajectory, agent: int, window: float) -> PELeve
     m0 = proj(g0).sum(axis=0)
     guard = GUARD * max(1.0, len(edges))
     if traj.rate == 0.0:
-        lam = float(_lmin(m0[None])[0])
-        return PELevel(
-            agent,
-            window,
-            lam - guard,
-            lam,
-            0.0,
-            "closed-form",
-            "constant bearings: every window is the same",
-            guard,
+        a0, coverage = m0, "constant bearings: every window is the same"
+    else:
+        a0 = window_average_at_zero(m0, traj.axis, traj.rate, window)
+        period = 2 * math.pi / abs(traj.rate)
+        coverage = (
+            "all t: the window average at t is R(t)^T A(0) R(t) (same spectrum for every t; "
+            f"bearings periodic, period {period:.6g} s)"
         )
-    a0 = window_average_at_zero(m0, traj.axis, traj.rate, window)
     lam = float(_lmin(a0[None])[0])
-    period = 2 * math.pi / abs(traj.rate)
-    return PELevel(
-        agent,
-        window,
-        lam - guard,
-        lam,
-        0.0,
-        "closed-form",
-        f"all t: the window average at t is R(t)^T A(0) R(t) (same spectrum for every t; bearings periodic, period {period:.6g} s)",
-        guard,
-    )
+    return PELevel(agent, window, lam - guard, lam, 0.0, "closed-form", coverage, guard)
 
 
 # ----------------------------------------------------------------------------- quadrature
