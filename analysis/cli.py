@@ -151,7 +151,39 @@ def cmd_rates(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r.printed is not None for r in rows) else EXIT_FAIL
 
 
+def _tf(args: argparse.Namespace) -> float | None:
+    from .errors import SpecError
+
+    tf = getattr(args, "tf", None)
+    if tf is not None and not (0 < tf <= 1e5):
+        raise SpecError("--tf", f"must be a positive number of seconds <= 1e5, got {tf}")
+    return tf
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .simcert import run_simulation, simulation_json, simulation_text, write_figures
+
+    spec = _load(args)
+    rep = run_simulation(spec, _tf(args), _window(args))
+    if args.plot:
+        write_figures(rep, args.plot, spec.name)
+    _emit(args, simulation_json(rep), simulation_text(rep))
+    return EXIT_OK
+
+
+def _sim_args(p: argparse.ArgumentParser) -> None:
+    _window_arg(p)
+    p.add_argument(
+        "--tf",
+        type=float,
+        metavar="SECONDS",
+        help="simulated time (default: 10 / slowest exact local rate, in [30, 300])",
+    )
+    p.add_argument("--plot", metavar="DIR", help="write the figures (PNG) into DIR")
+
+
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "simulate": (cmd_simulate, "simulate the closed loop and cross-check the certified envelopes"),
     "rates": (
         cmd_rates,
         "certified rates (Theorem 3 as printed and tightened), cascade, exact local rate",
@@ -193,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
 _EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "pe": _window_arg,
     "rates": _window_arg,
+    "simulate": _sim_args,
 }
 
 
@@ -216,7 +249,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BearingUndefinedError as exc:
         print(f"bearcert: invalid input: {exc}", file=sys.stderr)
         return EXIT_INPUT
-    except BearcertError as exc:
+    except BearcertError as exc:  # collisions (Assumption 3), cross-check violations
         print(f"bearcert: {exc}", file=sys.stderr)
         return EXIT_FAIL
     except KeyboardInterrupt:

@@ -115,19 +115,61 @@ class DesiredTrajectory:
             return vel + amp * c.frequency * np.cos(arg)
         return -amp * c.frequency**2 * np.sin(arg)
 
-    def _similarity(self, t: np.ndarray, level: int) -> np.ndarray:
+    def _similarity_all(self, t: np.ndarray, levels: int) -> list[np.ndarray]:
         rt = np.swapaxes(rotation(self.axis, self.rate * t), -1, -2)  # R(t)^T
-        q = np.einsum("tab,nb->tna", rt, self.p0)  # R^T p_i*(0)
+        q = rt @ self.p0.T  # (T, 3, n): R^T p_i*(0)
+        q = np.swapaxes(q, -1, -2)
         k = skew(self.axis)
-        dq = -self.rate * np.einsum("ab,tnb->tna", k, q)  # d/dt R^T p0 = -w [a]x R^T p0
-        ddq = -self.rate * np.einsum("ab,tnb->tna", k, dq)
-        s = [self._scale(t, lv)[:, None, None] for lv in range(level + 1)]
-        c = self._translation(t, level)[:, None, :]
-        if level == 0:
-            return c + s[0] * q
-        if level == 1:
-            return c + s[1] * q + s[0] * dq
-        return c + s[2] * q + 2.0 * s[1] * dq + s[0] * ddq
+        dq = -self.rate * (q @ k.T)  # d/dt R^T p0 = -w [a]x R^T p0
+        ddq = -self.rate * (dq @ k.T)
+        s = [self._scale(t, lv)[:, None, None] for lv in range(3)]
+        out = [self._translation(t, 0)[:, None, :] + s[0] * q]
+        if levels > 1:
+            out.append(self._translation(t, 1)[:, None, :] + s[1] * q + s[0] * dq)
+        if levels > 2:
+            out.append(
+                self._translation(t, 2)[:, None, :] + s[2] * q + 2.0 * s[1] * dq + s[0] * ddq
+            )
+        return out
+
+    def _similarity(self, t: np.ndarray, level: int) -> np.ndarray:
+        return self._similarity_all(t, level + 1)[level]
+
+    def states_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p*, v*, u*) at one time, each (n, 3): the simulator's hot path."""
+        if self.kind != "similarity":
+            p, v, u = self.states(np.array([t]))
+            return p[0], v[0], u[0]
+        if not hasattr(self, "_p0k"):
+            k = skew(self.axis)
+            self._p0k = self.p0 @ k.T  # rows: [a]x p_i*(0)
+            self._p0k2 = self.p0 @ (k @ k).T
+        th = self.rate * t
+        c, s_ = math.cos(th), math.sin(th)
+        w = self.rate
+        # R(t)^T = I - sin [a]x + (1 - cos) [a]x^2 and [a]x^3 = -[a]x:
+        q = self.p0 - s_ * self._p0k + (1.0 - c) * self._p0k2
+        dq = -w * (c * self._p0k - s_ * self._p0k2)
+        ddq = w * w * (c * self._p0k2 + s_ * self._p0k)
+        sc, tr = self.spec.motion.scale, self.spec.motion.translation
+        a = sc.frequency * t + sc.phase
+        s0 = sc.mean + sc.amplitude * math.sin(a)
+        s1 = sc.amplitude * sc.frequency * math.cos(a)
+        s2 = -sc.amplitude * sc.frequency**2 * math.sin(a)
+        b = tr.frequency * t + tr.phase
+        amp = np.asarray(tr.amplitude)
+        c0 = np.asarray(tr.value) + np.asarray(tr.velocity) * t + amp * math.sin(b)
+        c1 = np.asarray(tr.velocity) + amp * tr.frequency * math.cos(b)
+        c2 = -amp * tr.frequency**2 * math.sin(b)
+        return c0 + s0 * q, c1 + s1 * q + s0 * dq, c2 + s2 * q + 2.0 * s1 * dq + s0 * ddq
+
+    def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p*, v*, u*) at once (one rotation evaluation for similarity motions)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.kind == "similarity":
+            p, v, u = self._similarity_all(t, 3)
+            return p, v, u
+        return self._eval_expr(t, 0), self._eval_expr(t, 1), self._eval_expr(t, 2)
 
     # ------------------------------------------------------------------ public API
     def state(self, t: np.ndarray, level: int = 0) -> np.ndarray:

@@ -1,0 +1,125 @@
+"""Simulator, estimator, decay measurement and the cross-check (issue #6)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from analysis import examples
+from analysis.cli import main
+from analysis.crosscheck import CrossCheckError, cross_check
+from analysis.ratecert import analyse_rates
+from analysis.simcert import run_simulation
+from analysis.simulate import ClosedLoop, CollisionError, measure_decay, simulate
+from analysis.spec import parse_spec
+
+COLLIDE = """name = "collide"
+[motion]
+rotation = { axis = [0, 0, 1], rate = 0.0 }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+desired = [0, 1, 0]
+position = [0, 0.5, 0]
+velocity = [0, -30, 0]
+"""
+
+
+@pytest.fixture(scope="module")
+def pyramid():
+    spec = examples.load("paper-pyramid")
+    return run_simulation(spec)  # default horizon: 10 / slowest exact local rate
+
+
+def test_agent2_fastest_agent4_slowest(pyramid) -> None:
+    settle = {
+        c.agent: measure_decay(
+            pyramid.closed.t, pyramid.closed.edge_error(c.agent, c.agent - 1)
+        ).settling
+        for c in pyramid.checks
+    }
+    assert settle[2] < settle[3] < settle[4]
+    rates = {c.agent: c.measured_closed for c in pyramid.checks}
+    assert rates[4] < min(rates[2], rates[3])
+
+
+def test_measured_rates_agree_with_exact_local_rates(pyramid) -> None:
+    for c in pyramid.checks:
+        assert c.local_agreement is not None and c.local_agreement < 0.10, (
+            c.agent,
+            c.measured_unforced,
+            c.exact_local,
+        )
+
+
+def test_envelopes_hold_and_are_checked(pyramid) -> None:
+    assert all(c.envelope_ok and 0 < c.worst_ratio <= 1 for c in pyramid.checks)
+
+
+def test_estimator_converges(pyramid) -> None:
+    # Theorem 1: the estimate converges; agents 2 and 3 are already exact to 1e-9 at the end
+    assert pyramid.estimator_final[2] < 1e-9 and pyramid.estimator_final[3] < 1e-9
+    assert pyramid.estimator_rate[4] is not None and pyramid.estimator_rate[4] > 0
+
+
+def test_broken_control_law_is_caught() -> None:
+    spec = examples.load("paper-pyramid")
+    _, rows = analyse_rates(spec)
+    bad = simulate(spec, 20.0, mode="unforced", control_sign=-1.0)
+    with pytest.raises(CrossCheckError, match="envelope violated"):
+        cross_check(rows, bad, None)
+
+
+def test_collision_message_and_exit_1(tmp_path, capsys) -> None:
+    with pytest.raises(CollisionError) as info:
+        simulate(parse_spec(COLLIDE), 5.0)
+    assert (info.value.i, info.value.j) == (2, 1) and 0 < info.value.t < 0.1
+    p = tmp_path / "c.toml"
+    p.write_text(COLLIDE)
+    assert main(["simulate", str(p), "--tf", "5"]) == 1
+    err = capsys.readouterr().err
+    assert "Assumption 3 violated: agents 2 and 1 meet" in err and "Traceback" not in err
+
+
+def test_vectorised_rhs_matches_a_per_agent_loop() -> None:
+    spec = examples.load("lff-5")
+    cl = ClosedLoop(spec)
+    y = cl.initial_state() + np.random.default_rng(0).normal(
+        scale=0.1, size=cl.initial_state().shape
+    )
+    t = 1.7
+    p, v, _ = cl.split(y)
+    ps, vs, us = cl.traj.states_at(t)
+    idx = cl.traj.index
+    u = np.array(us)
+    for a in spec.followers:  # eq. [eq:ui], written agent by agent
+        i = idx[a.id]
+        for j_id in a.neighbors:
+            j = idx[j_id]
+            g = (p[j] - p[i]) / np.linalg.norm(p[j] - p[i])
+            pstar = ps[j] - ps[i]
+            u[i] += -float(a.kp) * (np.eye(3) - np.outer(g, g)) @ pstar + float(a.kd) * (
+                (v[j] - v[i]) - (vs[j] - vs[i])
+            )
+    got = cl.rhs(t, y)
+    np.testing.assert_allclose(got[3 * cl.n :], u.ravel(), rtol=1e-12, atol=1e-12)
+
+
+def test_simulate_cli_json_and_plots(tmp_path, capsys) -> None:
+    assert (
+        main(["simulate", "--example", "lff-5", "--tf", "30", "--json", "--plot", str(tmp_path)])
+        == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    assert [f["id"] for f in out["followers"]] == [2, 3, 4, 5]
+    assert all(f["envelope_holds"] for f in out["followers"])
+    pngs = sorted(x.name for x in tmp_path.iterdir())
+    assert pngs == ["lff-5-errors.png", "lff-5-trajectories.png", "lff-5-unforced.png"]
+    assert all((tmp_path / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
