@@ -182,7 +182,81 @@ def _sim_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", metavar="DIR", help="write the figures (PNG) into DIR")
 
 
+def _command_line(args: argparse.Namespace) -> str:
+    from pathlib import Path
+
+    src = (
+        f"--example {args.example}" if args.example else (Path(args.spec).name if args.spec else "")
+    )
+    return " ".join(x for x in ("bearcert certify", src) if x)
+
+
+def cmd_certify(args: argparse.Namespace) -> int:
+    from .certify import certificate_json, certificate_text, certify
+    from .report import write_certificate_report
+
+    spec = _load(args)
+    tf = _tf(args) or 30.0
+    cert = certify(spec, _window(args), tf, progress=_progress(args))
+    command = _command_line(args)
+    if args.report:
+        write_certificate_report(cert, args.report, command)
+    _emit(args, certificate_json(cert, command), certificate_text(cert))
+    return cert.exit_code
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from proofs_check.registry import run_checks
+    from proofs_check.report import proofs_markdown
+
+    from . import examples
+    from .certify import certify
+    from .io import write_atomic
+    from .report import write_certificate_report
+
+    say = _progress(args)
+    out = Path(args.all)
+    for name in examples.names():
+        if say:
+            say(f"certifying {name}")
+        cert = certify(examples.load(name), None, 30.0)
+        write_certificate_report(cert, out / f"{name}.md", f"bearcert certify --example {name}")
+    if say:
+        say("running the proofs suite")
+    write_atomic(out / "proofs.md", proofs_markdown(run_checks(), __version__))
+    print(f"wrote {len(examples.names())} certificate reports and proofs.md to {out}")
+    return EXIT_OK
+
+
+def _certify_args(p: argparse.ArgumentParser) -> None:
+    _window_arg(p)
+    p.add_argument(
+        "--tf", type=float, metavar="SECONDS", help="simulated time of the cross-check (default 30)"
+    )
+    p.add_argument(
+        "--report", metavar="PATH.md", help="write the Markdown report (figures beside it)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def _report_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--all",
+        metavar="DIR",
+        required=True,
+        help="regenerate every bundled example's report and proofs.md into DIR",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "certify": (
+        cmd_certify,
+        "one verdict for a formation/gain choice (CERTIFIED / NOT_CERTIFIED / INCONCLUSIVE)",
+    ),
+    "report": (cmd_report, "regenerate the reports of every bundled example and of the proofs"),
     "simulate": (cmd_simulate, "simulate the closed loop and cross-check the certified envelopes"),
     "rates": (
         cmd_rates,
@@ -216,6 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--json", action="store_true", help="print JSON")
         elif name == "proofs":
             _proofs_args(p)
+        elif name == "report":
+            _report_args(p)
         else:
             _add_spec_args(p)
         _EXTRA_ARGS.get(name, lambda _p: None)(p)
@@ -226,6 +302,7 @@ _EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "pe": _window_arg,
     "rates": _window_arg,
     "simulate": _sim_args,
+    "certify": _certify_args,
 }
 
 

@@ -109,6 +109,9 @@ def pe_closed_form(traj: DesiredTrajectory, agent: int, window: float) -> PELeve
             f"bearings periodic, period {period:.6g} s)"
         )
     lam = float(_lmin(a0[None])[0])
+    if traj.rate == 0.0 and len(edges) == 1:
+        lam = 0.0  # exact: a single constant bearing g is in the kernel of pi_g
+        coverage += "; one constant bearing: mu = 0 exactly"
     return PELevel(agent, window, lam - guard, lam, 0.0, "closed-form", coverage, guard)
 
 

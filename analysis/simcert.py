@@ -39,20 +39,22 @@ def run_simulation(
     rows: list[FollowerRates] | None = None,
     samples: int = 3001,
     control_sign: float = 1.0,
+    estimator: bool = True,
 ) -> SimulationReport:
     if rows is None:
         _, rows = analyse_rates(spec, window)
     tf = tf if tf is not None else default_tf(rows)
-    closed = simulate(spec, tf, samples=samples, estimator=True, control_sign=control_sign)
+    closed = simulate(spec, tf, samples=samples, estimator=estimator, control_sign=control_sign)
     unforced = simulate(spec, tf, samples=samples, mode="unforced", control_sign=control_sign)
     checks = cross_check(rows, unforced, closed)
-    est_err = np.linalg.norm(closed.p_hat - closed.p, axis=-1)  # (K, n)
     final, rate = {}, {}
-    for k, aid in enumerate(closed.ids):
-        if spec.agent(aid).is_leader:
-            continue
-        final[aid] = float(est_err[-1, k])
-        rate[aid] = measure_decay(closed.t, est_err[:, k]).rate
+    if estimator:
+        est_err = np.linalg.norm(closed.p_hat - closed.p, axis=-1)  # (K, n)
+        for k, aid in enumerate(closed.ids):
+            if spec.agent(aid).is_leader:
+                continue
+            final[aid] = float(est_err[-1, k])
+            rate[aid] = measure_decay(closed.t, est_err[:, k]).rate
     return SimulationReport(spec, tf, rows, closed, unforced, checks, final, rate)
 
 
