@@ -261,7 +261,7 @@ def certify(
     say(f"simulating {tf:g} s (closed loop and unforced) for the cross-check")
     from .crosscheck import CrossCheckError
     from .simcert import run_simulation
-    from .simulate import CollisionError
+    from .simulate import CollisionError, SimulationBudgetError
 
     sim = None
     try:
@@ -291,6 +291,8 @@ def certify(
                 "Assumption 3 (no collision or occlusion)", None, "fails", "simulation", str(exc)
             )
         )
+    except SimulationBudgetError as exc:
+        hyps.append(Hypothesis("simulation cross-check", None, "undecided", "simulation", str(exc)))
     except CrossCheckError as exc:
         hyps.append(
             Hypothesis(

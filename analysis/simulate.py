@@ -26,6 +26,14 @@ from .spec import Spec
 from .trajectory import DesiredTrajectory
 
 
+class SimulationBudgetError(BearcertError):
+    """The integration needed more right-hand-side evaluations than the budget (a stiff or
+    pathological formation): the cross-check could not be run."""
+
+
+MAX_RHS_EVALUATIONS = 200_000
+
+
 class CollisionError(BearcertError):
     """Assumption 3 violated during a simulation."""
 
@@ -150,6 +158,11 @@ class ClosedLoop:
         return p, v, ph
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.calls = getattr(self, "calls", 0) + 1
+        if self.calls > MAX_RHS_EVALUATIONS:
+            raise SimulationBudgetError(
+                f"the simulation needed more than {MAX_RHS_EVALUATIONS} right-hand-side evaluations (stopped at t = {t:.4g} s)"
+            )
         p, v, ph = self.split(y)
         ps, vs, us = self.traj.states_at(t)
         pstar = self.diff @ ps

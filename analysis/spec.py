@@ -22,6 +22,11 @@ from typing import Any
 from .errors import SpecError
 
 MAX_AGENTS = 20000
+MAX_RATE = (
+    100.0  # rad/s: rotation rate and sinusoid frequencies (beyond this nothing can be simulated)
+)
+MAX_GAIN = 1e4  # kp, kd
+MAX_COORD = 1e6  # positions, velocities, translations
 MAX_NAME = 200
 MAX_DESCRIPTION = 4000
 
@@ -215,6 +220,8 @@ def _parse_scale(raw: Any, where: str) -> Scale:
         mean = float(_positive(table["mean"], f"{where}.mean"))
         amp = _number(table["amplitude"], f"{where}.amplitude")
         freq = _number(table["frequency"], f"{where}.frequency")
+        if freq > MAX_RATE:
+            raise SpecError(f"{where}.frequency", f"must be <= {MAX_RATE:g} rad/s, got {freq:g}")
         if abs(amp) >= mean:
             raise SpecError(
                 f"{where}.amplitude",
@@ -249,8 +256,10 @@ def _parse_translation(raw: Any, where: str) -> Translation:
             {"value", "amplitude", "frequency"},
         )
         freq = _number(table["frequency"], f"{where}.frequency")
-        if freq < 0:
-            raise SpecError(f"{where}.frequency", f"must be >= 0, got {freq:g}")
+        if not 0 <= freq <= MAX_RATE:
+            raise SpecError(
+                f"{where}.frequency", f"must be in [0, {MAX_RATE:g}] rad/s, got {freq:g}"
+            )
         return Translation(
             "sinusoidal",
             _vector(table["value"], f"{where}.value"),
@@ -280,6 +289,10 @@ def _parse_motion(raw: Any) -> Motion:
             raise SpecError("motion.rotation.axis", f"must be a nonzero vector, got {list(axis)}")
         axis = tuple(x / norm for x in axis)  # type: ignore[assignment]
         rate = _number(rot["rate"], "motion.rotation.rate")
+        if abs(rate) > MAX_RATE:
+            raise SpecError(
+                "motion.rotation.rate", f"|rate| must be <= {MAX_RATE:g} rad/s, got {rate:g}"
+            )
         scale = (
             _parse_scale(table["scale"], "motion.scale")
             if "scale" in table
@@ -339,6 +352,10 @@ def _parse_agent(raw: Any, k: int, motion: Motion) -> Agent:
     for gain in ("kp", "kd"):
         if gain in table:
             value = _positive(table[gain], f"{where}.{gain}")
+            if value > MAX_GAIN:
+                raise SpecError(
+                    f"{where}.{gain}", f"must be <= {MAX_GAIN:g}, got {float(value):.4g}"
+                )
             if gain == "kp":
                 kp = value
             else:
