@@ -342,6 +342,14 @@ def _agent_table(rows, sim) -> list[dict]:
                     "tightened": r.tightened.overshoot if r.tightened else None,
                 },
                 "tightened_window": r.tightened.window if r.tightened else None,
+                "cascade_envelope": {
+                    "rate": min(e.rate for e in r.envelopes),
+                    "constant": max(e.constant for e in r.envelopes),
+                    "status": "conditional on hypothesis H (the paper's cascade step)",
+                    "max_simulated_ratio": c.cascade_envelope_ratio if c else None,
+                }
+                if r.envelopes
+                else None,
             }
         )
     return out

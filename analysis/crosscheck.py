@@ -41,6 +41,9 @@ class FollowerCheck:
     measured_overshoot: float
     exact_local: float
     cascade_tightened: float | None
+    cascade_envelope_ratio: float | None = (
+        None  # max_t ||x~(t)|| / conditional cascade envelope (closed loop)
+    )
 
     @property
     def local_agreement(self) -> float | None:
@@ -83,11 +86,16 @@ def cross_check(
                 )
         du = measure_decay(unforced.t, errs)
         dc = None
+        cas_ratio = None
         if closed is not None:
             ce = np.stack([closed.edge_error(r.agent, j) for j in r.pe.neighbors], axis=1).max(
                 axis=1
             )
             dc = measure_decay(closed.t, ce)
+            if r.envelopes:
+                cas_ratio = max(
+                    float(np.max(closed.edge_error(*e.edge) / e(closed.t))) for e in r.envelopes
+                )
         out.append(
             FollowerCheck(
                 r.agent,
@@ -100,6 +108,7 @@ def cross_check(
                 du.overshoot,
                 r.local.rate,
                 r.cascade_tightened,
+                cas_ratio,
             )
         )
     if violations and raise_on_violation:

@@ -10,7 +10,16 @@ from .gains import p_eigenvalues
 from .graph import check_structure
 from .pe import default_window, pe_level
 from .pecert import FollowerPE, analyse_pe
-from .rates import LocalRate, Theorem3, cascade, local_rate, theorem3_printed, theorem3_tightened
+from .rates import (
+    CascadeEnvelope,
+    LocalRate,
+    Theorem3,
+    cascade,
+    cascade_envelopes,
+    local_rate,
+    theorem3_printed,
+    theorem3_tightened,
+)
 from .spec import Spec
 from .trajectory import DesiredTrajectory
 
@@ -24,6 +33,7 @@ class FollowerRates:
     cascade_printed: float | None
     cascade_tightened: float | None
     local: LocalRate
+    envelopes: tuple[CascadeEnvelope, ...] = ()
 
 
 def window_candidates(traj: DesiredTrajectory, base: float) -> list[float]:
@@ -76,8 +86,25 @@ def analyse_rates(
         if st.leader_follower
         else {}
     )
+    envs: dict = {}
+    if st.leader_follower and all(t is not None for _, _, t, _ in rows):
+        from .pecert import initial_errors
+
+        x0 = {e: float(np.linalg.norm(v)) for e, v in initial_errors(spec, traj).items()}
+        own = {r.agent: (t.overshoot, t.rate) for r, _, t, _ in rows}
+        gains = {a.id: (float(a.kp), float(a.kd)) for a in spec.followers}
+        envs = cascade_envelopes(list(st.order), nbrs, st.leader, gains, own, x0)
     out = [
-        FollowerRates(r.agent, r, p, t, cas_p.get(r.agent), cas_t.get(r.agent), loc)
+        FollowerRates(
+            r.agent,
+            r,
+            p,
+            t,
+            cas_p.get(r.agent),
+            cas_t.get(r.agent),
+            loc,
+            tuple(envs[(r.agent, j)] for j in r.neighbors) if envs else (),
+        )
         for r, p, t, loc in rows
     ]
     return T, out
@@ -108,6 +135,16 @@ def rates_json(spec: Spec, T: float, rows: list[FollowerRates]) -> dict:
                 "as_printed": _t3(r.printed),
                 "tightened": _t3(r.tightened),
                 "cascade": {"as_printed": r.cascade_printed, "tightened": r.cascade_tightened},
+                "cascade_envelope": [
+                    {
+                        "edge": list(e.edge),
+                        "rate": e.rate,
+                        "constant": e.constant,
+                        "terms": [{"rate": a, "coefficient": b} for a, b in e.terms],
+                        "status": "conditional on hypothesis H (uniform Theorem 3 envelope of the unforced transition matrix)",
+                    }
+                    for e in r.envelopes
+                ],
                 "exact_local": {"rate": r.local.rate, "method": r.local.method},
                 "ratio_certified_over_exact": None
                 if not r.tightened or r.local.rate <= 0

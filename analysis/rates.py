@@ -141,3 +141,89 @@ def cascade(
 
 def lyapunov_eigs(kd: float, m: int) -> tuple[float, float]:
     return p_eigenvalues(kd, m)
+
+
+# ----------------------------------------------------------------------------- cascade envelopes
+@dataclass(frozen=True)
+class CascadeEnvelope:
+    """||x~_ij(t)|| <= sum_k coef_k exp(-rate_k t) <= constant * exp(-rate * t) for the real,
+    coupled loop, *conditional* on hypothesis H: the unforced transition matrix of every follower
+    obeys its Theorem 3 envelope from any initial time (the step the paper's cascade argument,
+    Khalil Thm 4.9, takes without proof)."""
+
+    edge: tuple[int, int]
+    terms: tuple[tuple[float, float], ...]  # (rate, coefficient)
+
+    @property
+    def rate(self) -> float:
+        return min(r for r, _ in self.terms)
+
+    @property
+    def constant(self) -> float:
+        return float(sum(c for _, c in self.terms))
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        return sum(c * np.exp(-r * t) for r, c in self.terms)
+
+
+def _merge(terms: dict[float, float], rate: float, coef: float) -> None:
+    key = round(rate, 12)
+    terms[key] = terms.get(key, 0.0) + coef
+
+
+def _convolve(r: float, K: float, beta: dict[float, float]) -> dict[float, float]:
+    """Bound of K int_0^t exp(-r (t-s)) sum_rho C exp(-rho s) ds by a sum of exponentials
+    (proofs_check prop.cascade_tight): K C/|r - rho| exp(-min(r, rho) t), and for rho = r
+    K C t exp(-r t) <= K C/(e eps r) exp(-(1 - eps) r t) with eps = 0.01."""
+    out: dict[float, float] = {}
+    for rho, C in beta.items():
+        if abs(r - rho) > 1e-9 * max(r, rho):
+            _merge(out, min(r, rho), K * C / abs(r - rho))
+        else:
+            eps = 0.01
+            _merge(out, (1 - eps) * r, K * C / (math.e * eps * r))
+    return out
+
+
+def cascade_envelopes(
+    order: list[int],
+    neighbors: dict[int, tuple[int, ...]],
+    leader: int,
+    gains: dict[int, tuple[float, float]],
+    own: dict[int, tuple[float, float]],
+    x0: dict[tuple[int, int], float],
+) -> dict[tuple[int, int], CascadeEnvelope]:
+    """Per-edge envelopes of the coupled loop (eq. [eq:states_i_re] with the B of check
+    closedloop.cascade_B): ||B x_up|| <= sqrt(kp_i^2 + kd_i^2) sum_{l in N_i, l != j} ||x~_jl||
+    + sqrt(kp_j^2 + kd_j^2) sum_{q in N_j} ||x~_jq||, with ||x~_jl|| <= ||delta_j|| + ||delta_l|| and
+    ||delta_k|| <= the sum of the edge errors on the path k -> first neighbor -> ... -> leader.
+    ``own[i] = (K_i, r_i)`` is follower i's Theorem 3 envelope (overshoot, rate)."""
+    env: dict[tuple[int, int], dict[float, float]] = {}
+    delta: dict[int, dict[float, float]] = {leader: {}}
+    for i in order:
+        if i == leader:
+            continue
+        K, r = own[i]
+        ci = math.hypot(*gains[i])
+        for j in neighbors[i]:
+            beta: dict[float, float] = {}
+            for l in neighbors[i]:
+                if l == j:
+                    continue
+                for src in (delta[j], delta[l]):
+                    for rho, C in src.items():
+                        _merge(beta, rho, ci * C)
+            if j != leader:
+                cj = math.hypot(*gains[j])
+                for q in neighbors[j]:
+                    for rho, C in env[(j, q)].items():
+                        _merge(beta, rho, cj * C)
+            terms = _convolve(r, K, beta)
+            _merge(terms, r, K * x0[(i, j)])
+            env[(i, j)] = terms
+        first = neighbors[i][0]
+        d = dict(env[(i, first)])
+        for rho, C in delta[first].items():
+            _merge(d, rho, C)
+        delta[i] = d
+    return {e: CascadeEnvelope(e, tuple(sorted(t.items()))) for e, t in env.items()}

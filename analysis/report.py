@@ -176,6 +176,26 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
             ],
             rows,
         )
+        env_rows = [
+            [
+                a["id"],
+                a["cascade_envelope"]["constant"],
+                a["cascade_envelope"]["rate"],
+                a["cascade_envelope"]["max_simulated_ratio"],
+            ]
+            for a in cert.agents
+            if a.get("cascade_envelope")
+        ]
+        if env_rows:
+            out += [
+                "",
+                "Cascade envelopes of the coupled loop, ||x~_ij(t)|| <= constant * exp(-rate * t), are "
+                "*conditional*: they assume (hypothesis H) that each follower's unforced transition matrix obeys its "
+                "Theorem 3 envelope from any initial time, the step the paper's cascade argument takes without proof. "
+                "The last column is the largest simulated error over the envelope (evidence, not proof).",
+                "",
+            ]
+            out += _table(["agent", "constant", "rate", "max simulated / envelope"], env_rows)
         fastest = max(cert.agents, key=lambda a: a["rate"]["exact_local"] or 0)
         out += [
             "",

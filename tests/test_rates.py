@@ -106,3 +106,19 @@ def test_rates_cli_json(capsys) -> None:
 
 def test_static_pyramid_has_no_certified_rate(capsys) -> None:
     assert main(["rates", "--example", "static-pyramid"]) == 1
+
+
+@pytest.mark.parametrize("name", ["paper-pyramid", "lff-5"])
+def test_cascade_envelopes_match_cascade_rates_and_hold_in_simulation(name: str) -> None:
+    from analysis.simulate import simulate
+
+    spec = examples.load(name)
+    _, rows = analyse_rates(spec)
+    sim = simulate(spec, 40.0, samples=801)
+    for r in rows:
+        assert r.envelopes and all(e.edge[0] == r.agent for e in r.envelopes)
+        assert min(e.rate for e in r.envelopes) == pytest.approx(r.cascade_tightened, rel=0.011)
+        for e in r.envelopes:
+            err = sim.edge_error(*e.edge)
+            assert e(np.zeros(1))[0] >= err[0]  # the envelope starts above the initial error
+            assert np.all(err <= e(sim.t))  # evidence for hypothesis H on this formation
