@@ -11,7 +11,7 @@ from .geometry import proj
 from .pe import Lemma1, PELevel, default_window, lemma1, pe_level
 from .sdp import SDPResult, c_sdp, pe_sdp
 from .spec import Spec
-from .trajectory import DesiredTrajectory
+from .trajectory import DesiredTrajectory, initial_states
 
 
 @dataclass(frozen=True)
@@ -32,14 +32,7 @@ def initial_errors(spec: Spec, traj: DesiredTrajectory) -> dict[tuple[int, int],
     """x~_ij(0) = (p~_ij(0), v~_ij(0)) for every edge; missing initial states default to the desired ones."""
     p_star = traj.positions(np.zeros(1))[0]
     v_star = traj.velocities(np.zeros(1))[0]
-    p = np.array(
-        [a.position if a.position is not None else p_star[k] for k, a in enumerate(spec.agents)],
-        dtype=float,
-    )
-    v = np.array(
-        [a.velocity if a.velocity is not None else v_star[k] for k, a in enumerate(spec.agents)],
-        dtype=float,
-    )
+    p, v = initial_states(spec, traj)
     out = {}
     for e in traj.edges:
         i, j = traj.index[e.i], traj.index[e.j]

@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import BearcertError
 from .spec import Spec
-from .trajectory import DesiredTrajectory
+from .trajectory import DesiredTrajectory, initial_states
 
 
 class SimulationBudgetError(BearcertError):
@@ -101,37 +101,11 @@ class ClosedLoop:
     def initial_state(self) -> np.ndarray:
         t0 = np.zeros(1)
         ps, vs = self.traj.positions(t0)[0], self.traj.velocities(t0)[0]
-        p = np.array(
-            [
-                a.position if a.position is not None else ps[k]
-                for k, a in enumerate(self.spec.agents)
-            ],
-            float,
-        )
-        v = np.array(
-            [
-                a.velocity if a.velocity is not None else vs[k]
-                for k, a in enumerate(self.spec.agents)
-            ],
-            float,
-        )
+        p, v = initial_states(self.spec, self.traj)
         if self.mode == "unforced":
             # follower i starts with the error of its worst edge, its neighbors on their desired states
+            p_act, v_act = p, v
             p, v = ps.copy(), vs.copy()
-            p_act = np.array(
-                [
-                    a.position if a.position is not None else ps[k]
-                    for k, a in enumerate(self.spec.agents)
-                ],
-                float,
-            )
-            v_act = np.array(
-                [
-                    a.velocity if a.velocity is not None else vs[k]
-                    for k, a in enumerate(self.spec.agents)
-                ],
-                float,
-            )
             for a in self.spec.followers:
                 i = self.traj.index[a.id]
                 best, best_n = None, -1.0

@@ -237,3 +237,16 @@ class DesiredTrajectory:
         ts = np.linspace(0.0, self.sample_span(), 4097)
         d = np.linalg.norm(self.relative(ts, [edge])[:, 0, :], axis=-1)
         return float(d.min()), float(d.max())
+
+
+def initial_states(spec: Spec, traj: DesiredTrajectory) -> tuple[np.ndarray, np.ndarray]:
+    """(p(0), v(0)) of every agent (spec order); a missing initial state is the desired one."""
+    t0 = np.zeros(1)
+    ps, vs = traj.positions(t0)[0], traj.velocities(t0)[0]
+    p = np.array(
+        [a.position if a.position is not None else ps[k] for k, a in enumerate(spec.agents)], float
+    )
+    v = np.array(
+        [a.velocity if a.velocity is not None else vs[k] for k, a in enumerate(spec.agents)], float
+    )
+    return p, v
