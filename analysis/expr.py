@@ -21,6 +21,7 @@ depth to ``MAX_DEPTH``.
 from __future__ import annotations
 
 import re
+from decimal import Decimal
 from fractions import Fraction
 from typing import TYPE_CHECKING
 
@@ -91,7 +92,10 @@ class _Parser:
             raise SpecError(
                 self.field, f"numeric literal longer than 40 characters: {text[:20]}..."
             )
-        value = Fraction(text)
+        dec = Decimal(text)
+        if dec != 0 and not -13 <= dec.adjusted() <= 12:  # never build 10**huge (denial of service)
+            raise SpecError(self.field, f"numeric literal {text} is outside [1e-12, 1e12]")
+        value = Fraction(dec)
         if abs(value) > Fraction(10) ** 12:
             raise SpecError(self.field, f"numeric literal {text} is larger than 1e12")
         return self.sp.Rational(value.numerator, value.denominator)

@@ -157,6 +157,15 @@ def _exact(v: Any, where: str) -> Fraction:
         raise SpecError(where, f"must be finite, got {v}")
     if isinstance(v, int) and abs(v) > 10**300:
         raise SpecError(where, "number is too large")
+    if isinstance(v, Decimal) and v != 0:
+        # decide the magnitude from the exponent first: Fraction(Decimal('1e9999999999')) would
+        # build a huge integer (a denial of service), so never convert such a value
+        if v.adjusted() > 12:
+            raise SpecError(where, f"magnitude must be <= 1e12, got {v:.3E}")
+        if v.adjusted() < -13:
+            raise SpecError(where, f"magnitude must be 0 or >= 1e-12, got {v:.3E}")
+        if len(v.as_tuple().digits) > 60:
+            raise SpecError(where, "more than 60 significant digits")
     frac = Fraction(v)
     shown = f"{Decimal(v):.3E}" if isinstance(v, Decimal) else str(v)
     if abs(frac) > Fraction(10) ** 12:

@@ -56,6 +56,10 @@ HOSTILE_VALUES = [
     "2020-01-01",
 ]
 
+# numbers whose exact value would need a huge integer (a denial of service if converted naively)
+HOSTILE_VALUES += ["1e9999999999999", "1e-9999999999999", "0." + "0" * 3000 + "1", "1" * 200]
+PAYLOADS += ["1e999999999999999999", "t*1e-99999999999", "t**1e9"]
+
 
 def _agent_blocks(text: str) -> tuple[str, list[str]]:
     parts = text.split("[[agent]]")

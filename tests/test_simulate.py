@@ -123,3 +123,14 @@ def test_simulate_cli_json_and_plots(tmp_path, capsys) -> None:
     pngs = sorted(x.name for x in tmp_path.iterdir())
     assert pngs == ["lff-5-errors.png", "lff-5-trajectories.png", "lff-5-unforced.png"]
     assert all((tmp_path / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
+
+
+def test_default_tolerances_resolve_every_agent() -> None:
+    """solve_ivp's RMS error norm could hide one agent's error: compare every edge, in max norm,
+    against a run with 100x tighter tolerances."""
+    spec = examples.load("lff-5")
+    a = simulate(spec, 20.0, samples=401)
+    b = simulate(spec, 20.0, samples=401, rtol=1e-10, atol=1e-12)
+    scale = np.maximum(b.edge_errors, 1e-6)
+    assert np.max(np.abs(a.edge_errors - b.edge_errors) / scale) < 1e-4
+    assert np.max(np.abs(a.p - b.p)) < 1e-6
