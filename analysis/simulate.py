@@ -138,14 +138,15 @@ class ClosedLoop:
                 f"the simulation needed more than {MAX_RHS_EVALUATIONS} right-hand-side evaluations (stopped at t = {t:.4g} s)"
             )
         p, v, ph = self.split(y)
-        ps, vs, us = self.traj.states_at(t)
-        pstar = self.diff @ ps
         if self.mode == "unforced":
+            ps, vs, us = self.traj.states_at(t)
+            pstar = self.diff @ ps
             prel = self.sel_j @ ps - self.sel_i @ p
             vtil = self.sel_i @ (vs - v)
         else:
+            pstar, dvs, us = self.traj.edge_states_at(t, self.diff)
             prel = self.diff @ p
-            vtil = self.diff @ (v - vs)
+            vtil = self.diff @ v - dvs
         dist = np.sqrt(np.einsum("ij,ij->i", prel, prel))
         g = prel / dist[:, None]
         term = (

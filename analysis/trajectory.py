@@ -163,6 +163,31 @@ class DesiredTrajectory:
         c2 = -amp * tr.frequency**2 * math.sin(b)
         return c0 + s0 * q, c1 + s1 * q + s0 * dq, c2 + s2 * q + 2.0 * s1 * dq + s0 * ddq
 
+    def edge_states_at(self, t: float, diff) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D p*, D v*, u*) at one time for an edge-difference matrix D (rows p_j - p_i): the
+        translation cancels in the differences, so they are formed in edge space directly."""
+        if self.kind != "similarity":
+            p, v, u = self.states_at(t)
+            return diff @ p, diff @ v, u
+        if getattr(self, "_diff_id", None) is not id(diff):
+            self.states_at(0.0)  # builds _p0k, _p0k2
+            self._dp0, self._dp0k, self._dp0k2 = diff @ self.p0, diff @ self._p0k, diff @ self._p0k2
+            self._diff_id = id(diff)
+        th = self.rate * t
+        c, s_ = math.cos(th), math.sin(th)
+        w = self.rate
+        sc, tr = self.spec.motion.scale, self.spec.motion.translation
+        if sc.amplitude != 0.0 or tr.kind == "sinusoidal":
+            _, _, u = self.states_at(t)
+        else:  # constant scale, constant or linear translation: u* = s [a]x-terms only
+            u = (sc.mean * w * w) * (c * self._p0k2 + s_ * self._p0k)
+        a = sc.frequency * t + sc.phase
+        s0 = sc.mean + sc.amplitude * math.sin(a)
+        s1 = sc.amplitude * sc.frequency * math.cos(a)
+        q = self._dp0 - s_ * self._dp0k + (1.0 - c) * self._dp0k2
+        dq = -w * (c * self._dp0k - s_ * self._dp0k2)
+        return s0 * q, s1 * q + s0 * dq, u
+
     def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p*, v*, u*) at once (one rotation evaluation for similarity motions)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))

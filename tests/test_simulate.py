@@ -134,3 +134,14 @@ def test_default_tolerances_resolve_every_agent() -> None:
     scale = np.maximum(b.edge_errors, 1e-6)
     assert np.max(np.abs(a.edge_errors - b.edge_errors) / scale) < 1e-4
     assert np.max(np.abs(a.p - b.p)) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["paper-pyramid", "breathing-pyramid", "orbit-expr"])
+def test_edge_space_desired_states_match_agent_space(name: str) -> None:
+    cl = ClosedLoop(examples.load(name))
+    for t in (0.0, 1.3, 7.7):
+        ps, vs, us = cl.traj.states_at(t)
+        a, b, c = cl.traj.edge_states_at(t, cl.diff)
+        np.testing.assert_allclose(a, cl.diff @ ps, atol=1e-12)
+        np.testing.assert_allclose(b, cl.diff @ vs, atol=1e-12)
+        np.testing.assert_allclose(c, us, atol=1e-12)
