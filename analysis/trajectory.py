@@ -169,10 +169,10 @@ class DesiredTrajectory:
         if self.kind != "similarity":
             p, v, u = self.states_at(t)
             return diff @ p, diff @ v, u
-        if getattr(self, "_diff_id", None) is not id(diff):
+        if getattr(self, "_diff_ref", None) is not diff:
             self.states_at(0.0)  # builds _p0k, _p0k2
             self._dp0, self._dp0k, self._dp0k2 = diff @ self.p0, diff @ self._p0k, diff @ self._p0k2
-            self._diff_id = id(diff)
+            self._diff_ref = diff
         th = self.rate * t
         c, s_ = math.cos(th), math.sin(th)
         w = self.rate
