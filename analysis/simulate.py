@@ -166,8 +166,10 @@ class ClosedLoop:
 
     def min_edge_distance(self, t: float, y: np.ndarray) -> tuple[float, int]:
         p, _, _ = self.split(y)
-        pj = self.sel_j @ (self.traj.states_at(t)[0] if self.mode == "unforced" else p)
-        dd = pj - self.sel_i @ p
+        if self.mode == "unforced":
+            dd = self.sel_j @ self.traj.states_at(t)[0] - self.sel_i @ p
+        else:
+            dd = self.diff @ p
         d = np.sqrt(np.einsum("ij,ij->i", dd, dd))
         k = int(np.argmin(d))
         return float(d[k]), k
@@ -193,6 +195,21 @@ def _hermite_min_distance(t, p, v, ei, ej, pieces: int = 4) -> tuple[float, floa
         k = np.unravel_index(int(np.argmin(d)), d.shape)
         if d[k] < best[0]:
             best = (float(d[k]), float(t[k[0]] + s * (t[k[0] + 1] - t[k[0]])), int(k[1]))
+    # a relative position that turns by more than 90 degrees within one sample interval means the
+    # agents passed (near) each other unresolved: take the distance of the chord to the origin
+    dots = np.sum(D0 * D1, axis=-1)
+    flip = np.argwhere(dots < 0)
+    if flip.size:
+        d0, d1 = D0[flip[:, 0], flip[:, 1]], D1[flip[:, 0], flip[:, 1]]
+        w = d1 - d0
+        s_ = np.clip(
+            -np.sum(d0 * w, axis=-1) / np.maximum(np.sum(w * w, axis=-1), 1e-300), 0.0, 1.0
+        )
+        chord = np.linalg.norm(d0 + s_[:, None] * w, axis=-1)
+        q = int(np.argmin(chord))
+        k0, e = int(flip[q, 0]), int(flip[q, 1])
+        if chord[q] < best[0]:
+            best = (float(chord[q]), float(t[k0] + s_[q] * (t[k0 + 1] - t[k0])), e)
     return best
 
 
@@ -200,7 +217,7 @@ def simulate(
     spec: Spec,
     tf: float = 30.0,
     *,
-    samples: int = 1501,
+    samples: int | None = None,
     mode: str = "closed-loop",
     estimator: bool = False,
     control_sign: float = 1.0,
@@ -215,7 +232,8 @@ def simulate(
     y0 = sys_.initial_state()
     if collision_distance is None:  # 1% of the shortest desired edge length
         collision_distance = 0.01 * min(sys_.traj.distance_range(e)[0] for e in sys_.traj.edges)
-    samples = max(samples, int(10 * tf) + 1)  # <= 0.1 s between samples for the Hermite check
+    if samples is not None:
+        samples = max(samples, int(10 * tf) + 1)  # <= 0.1 s between samples for the Hermite check
 
     def event(t, y):
         return sys_.min_edge_distance(t, y)[0] - collision_distance
@@ -227,7 +245,9 @@ def simulate(
         return limit - float(np.max(np.abs(y)))
 
     blowup.terminal = True  # type: ignore[attr-defined]
-    t_eval = np.linspace(0.0, tf, samples)
+    # samples=None: the integrator's own steps are the samples (no dense-output stages, and the
+    # envelope is then checked at every step); otherwise a uniform grid
+    t_eval = np.linspace(0.0, tf, samples) if samples is not None else None
     sol = solve_ivp(
         sys_.rhs,
         (0.0, tf),
