@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import proj, rotation
+from .geometry import proj
 from .trajectory import DesiredTrajectory, Edge
 
 GUARD = 1e-10  # floating-point guard band on eigenvalues of 3x3 matrices with entries <= m
@@ -88,14 +88,16 @@ def window_average_at_zero(
     )
 
 
-def pe_closed_form(traj: DesiredTrajectory, agent: int, window: float) -> PELevel:
+def pe_closed_form(
+    traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
+) -> PELevel:
     """PE level for a constant-rate rotation about a fixed axis (any scale and translation).
 
     Because R(t + s) = R(t) R(s) (check ``pe.rotation_window`` in proofs_check), the window average
     starting at t is A(t) = R(t)^T A(0) R(t): every window has the same spectrum, so
     mu = lambda_min(A(0)) exactly, for all t.  The eigenvalue of the 3x3 closed form is computed
     in floating point and reported minus a guard band."""
-    edges = [e for e in traj.edges if e.i == agent]
+    edges = edges if edges is not None else [e for e in traj.edges if e.i == agent]
     g0 = traj.bearings(np.zeros(1), edges)[0]
     m0 = proj(g0).sum(axis=0)
     guard = GUARD * max(1.0, len(edges))
@@ -117,11 +119,16 @@ def pe_closed_form(traj: DesiredTrajectory, agent: int, window: float) -> PELeve
 
 # ----------------------------------------------------------------------------- quadrature
 def pe_quadrature(
-    traj: DesiredTrajectory, agent: int, window: float, *, per_window: int = 2000
+    traj: DesiredTrajectory,
+    agent: int,
+    window: float,
+    *,
+    per_window: int = 2000,
+    edges: list[Edge] | None = None,
 ) -> PELevel:
     """Quadrature lower bound (cumulative trapezoid), for any motion.  Numeric evidence: the
     bound on sup ||F''|| comes from sampled derivatives."""
-    edges = [e for e in traj.edges if e.i == agent]
+    edges = edges if edges is not None else [e for e in traj.edges if e.i == agent]
     m = len(edges)
     if traj.period is not None:
         span, coverage = traj.period, f"one period ({traj.period:.6g} s) of window starts"
@@ -171,11 +178,14 @@ def pe_quadrature(
     )
 
 
-def pe_level(traj: DesiredTrajectory, agent: int, window: float) -> PELevel:
-    """The best available method: closed form for similarity motions, else quadrature."""
+def pe_level(
+    traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
+) -> PELevel:
+    """The best available method: closed form for similarity motions, else quadrature.
+    ``edges`` restricts the sum to some of the agent's edges (default: all of N_i)."""
     if traj.kind == "similarity":
-        return pe_closed_form(traj, agent, window)
-    return pe_quadrature(traj, agent, window)
+        return pe_closed_form(traj, agent, window, edges)
+    return pe_quadrature(traj, agent, window, edges=edges)
 
 
 def default_window(traj: DesiredTrajectory) -> float:
@@ -217,7 +227,7 @@ def lemma1(traj: DesiredTrajectory, agent: int, window: float) -> Lemma1:
     edges = [e for e in traj.edges if e.i == agent]
     pe_dirs = []
     for e in edges:
-        lvl = pe_level(traj, agent, window) if len(edges) == 1 else _single_level(traj, e, window)
+        lvl = pe_level(traj, agent, window, [e])
         if lvl.lower > 0:
             pe_dirs.append(e.j)
     exact = traj.kind == "similarity"
@@ -230,14 +240,3 @@ def lemma1(traj: DesiredTrajectory, agent: int, window: float) -> Lemma1:
             if e_ab > eps:
                 best, eps = (edges[a].j, edges[b].j), e_ab
     return Lemma1(agent, tuple(pe_dirs), best, eps, exact)
-
-
-def _single_level(traj: DesiredTrajectory, e: Edge, window: float) -> PELevel:
-    sub = DesiredTrajectory.__new__(DesiredTrajectory)
-    sub.__dict__.update(traj.__dict__)
-    sub.edges = [e]
-    return pe_level(sub, e.i, window)
-
-
-def rotation_matrix(traj: DesiredTrajectory, t: float) -> np.ndarray:
-    return rotation(traj.axis, traj.rate * t)

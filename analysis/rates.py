@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gains import a_matrix, p_eigenvalues
+from .gains import a_matrix
 from .geometry import proj, skew
 from .trajectory import DesiredTrajectory
 
@@ -137,10 +137,6 @@ def cascade(
         else:
             rates[i] = 0.5 * min(own[i], up)
     return rates
-
-
-def lyapunov_eigs(kd: float, m: int) -> tuple[float, float]:
-    return p_eigenvalues(kd, m)
 
 
 # ----------------------------------------------------------------------------- cascade envelopes
