@@ -258,11 +258,13 @@ def _lyap() -> Outcome:
 def _gains() -> Outcome:
     s = sp.Symbol("s", nonnegative=True)
     a = kd * m
-    P_eigs = {sp.Rational(1, 2) * (1 - 1 / a), sp.Rational(1, 2) * (1 + 1 / a)}
+    # spec(P) per coordinate pair: the characteristic polynomial of the 2x2 symbol of P factors as
+    # (l - (1 - 1/a)/2)(l - (1 + 1/a)/2)
+    lam = sp.Symbol("lam")
     P2 = sp.Rational(1, 2) * sp.Matrix([[1, 1 / a], [1 / a, 1]])
-    eig_ok = set(P2.eigenvals()) == P_eigs or all(
-        sp.simplify(e - f) == 0
-        for e, f in zip(sorted(P2.eigenvals(), key=str), sorted(P_eigs, key=str))
+    claimed = (lam - (1 - 1 / a) / 2) * (lam - (1 + 1 / a) / 2)
+    st0 = decide_zero(
+        sp.Poly(sp.together((lam * sp.eye(2) - P2).det() - claimed), lam).all_coeffs()
     )
     Qs = sp.Matrix([[kp * s / a, kp * s / 2], [kp * s / 2, a - 1 / a]])
     det_claim = kp * s * (1 - 1 / a**2 - kp * s / 4)
@@ -280,9 +282,7 @@ def _gains() -> Outcome:
     bound = Fraction(4, mv) - Fraction(4) / (kdv**2 * mv**3)
     kpv = bound + Fraction(1, 100)
     det_num = float(kpv * mv * (1 - 1 / (kdv * mv) ** 2 - kpv * mv / 4))
-    st, cex, det = _and(st1, st2, st3)
-    if st == PROVEN and not eig_ok:
-        st, det = UNDECIDED, "eigenvalues of P not matched"
+    st, cex, det = _and(st0, st1, st2, st3)
     return _outcome(
         st,
         cex,

@@ -28,13 +28,22 @@ neighbors = [1]
 kp = {kp}
 kd = {kd}
 desired = [0, 1, 0]
-position = [-1, 2, 1]
-velocity = [0, 1, 0]
+position = {position}
+velocity = {velocity}
 """
 
 
-def two_agent_spec(kp="3.0", kd="10.0", rate="0.4", extra_motion="") -> str:
+def two_agent_spec(
+    kp="3.0",
+    kd="10.0",
+    rate="0.4",
+    extra_motion="",
+    position="[-1, 2, 1]",
+    velocity="[0, 1, 0]",
+    name="two",
+) -> str:
+    """Leader at the origin and one follower (desired [0, 1, 0]) as TOML text."""
     return (
-        f'name = "two"\n[motion]\nrotation = {{ axis = [0, 0, 1], rate = {rate} }}\n{extra_motion}\n'
-        + PAPER_PYRAMID_AGENT2.format(kp=kp, kd=kd)
+        f'name = "{name}"\n[motion]\nrotation = {{ axis = [0, 0, 1], rate = {rate} }}\n{extra_motion}\n'
+        + PAPER_PYRAMID_AGENT2.format(kp=kp, kd=kd, position=position, velocity=velocity)
     )

@@ -15,21 +15,9 @@ from analysis.simcert import run_simulation
 from analysis.simulate import ClosedLoop, CollisionError, measure_decay, simulate
 from analysis.spec import parse_spec
 
-COLLIDE = """name = "collide"
-[motion]
-rotation = { axis = [0, 0, 1], rate = 0.0 }
-[[agent]]
-id = 1
-desired = [0, 0, 0]
-[[agent]]
-id = 2
-neighbors = [1]
-kp = 3.0
-kd = 10.0
-desired = [0, 1, 0]
-position = [0, 0.5, 0]
-velocity = [0, -30, 0]
-"""
+from .helpers import two_agent_spec
+
+COLLIDE = two_agent_spec(rate="0.0", position="[0, 0.5, 0]", velocity="[0, -30, 0]", name="collide")
 
 
 @pytest.fixture(scope="module")
