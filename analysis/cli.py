@@ -53,7 +53,7 @@ def _load(args: argparse.Namespace):
 
 
 def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
-    from .io import to_json
+    from .output.io import to_json
 
     print(to_json(payload) if args.json else text)
 
@@ -81,7 +81,7 @@ def cmd_examples(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .check import check_json, check_text, run_check
+    from .certificate.check import check_json, check_text, run_check
 
     res = run_check(_load(args))
     _emit(args, check_json(res), check_text(res))
@@ -95,10 +95,9 @@ def _progress(args: argparse.Namespace):
 
 
 def cmd_proofs(args: argparse.Namespace) -> int:
-    from proofs_check.registry import run_checks
-    from proofs_check.report import proofs_json, proofs_markdown, proofs_text
-
-    from .io import to_json, write_atomic
+    from .output.io import to_json, write_atomic
+    from .proofs_check.registry import run_checks
+    from .proofs_check.report import proofs_json, proofs_markdown, proofs_text
 
     say = _progress(args)
     results = run_checks(args.only, progress=(lambda cid: say(f"checking {cid}")) if say else None)
@@ -125,7 +124,7 @@ def _window(args: argparse.Namespace) -> float | None:
 
 
 def cmd_pe(args: argparse.Namespace) -> int:
-    from .pecert import analyse_pe, pe_json, pe_text
+    from .certificate.pecert import analyse_pe, pe_json, pe_text
 
     spec = _load(args)
     T, rows = analyse_pe(spec, _window(args))
@@ -143,7 +142,7 @@ def _window_arg(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_rates(args: argparse.Namespace) -> int:
-    from .ratecert import analyse_rates, rates_json, rates_text
+    from .certificate.ratecert import analyse_rates, rates_json, rates_text
 
     spec = _load(args)
     T, rows = analyse_rates(spec, _window(args))
@@ -161,7 +160,8 @@ def _tf(args: argparse.Namespace) -> float | None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .simcert import run_simulation, simulation_json, simulation_text, write_figures
+    from .certificate.simcert import run_simulation, simulation_json, simulation_text
+    from .output.figures import write_figures
 
     spec = _load(args)
     rep = run_simulation(spec, _tf(args), _window(args))
@@ -192,8 +192,8 @@ def _command_line(args: argparse.Namespace) -> str:
 
 
 def cmd_certify(args: argparse.Namespace) -> int:
-    from .certify import certificate_json, certificate_text, certify
-    from .report import write_certificate_report
+    from .certificate.certify import certificate_json, certificate_text, certify
+    from .output.report import write_certificate_report
 
     spec = _load(args)
     tf = _tf(args) or 30.0
@@ -208,13 +208,12 @@ def cmd_certify(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from proofs_check.registry import run_checks
-    from proofs_check.report import proofs_markdown
-
     from . import examples
-    from .certify import certify
-    from .io import write_atomic
-    from .report import write_certificate_report
+    from .certificate.certify import certify
+    from .output.io import write_atomic
+    from .output.report import write_certificate_report
+    from .proofs_check.registry import run_checks
+    from .proofs_check.report import proofs_markdown
 
     say = _progress(args)
     out = Path(args.all)

@@ -32,3 +32,23 @@ class BearingUndefinedError(BearcertError):
         super().__init__(
             f"{what} bearing g_{i}{j} is undefined at t = {t:.6g}: agents {i} and {j} coincide"
         )
+
+
+class SimulationBudgetError(BearcertError):
+    """The integration needed more right-hand-side evaluations than the budget (a stiff or
+    pathological formation): the cross-check could not be run."""
+
+
+class CollisionError(BearcertError):
+    """Assumption 3 violated during a simulation."""
+
+    def __init__(self, i: int, j: int, t: float, d: float) -> None:
+        self.i, self.j, self.t, self.d = i, j, t, d
+        super().__init__(
+            f"Assumption 3 violated: agents {i} and {j} meet at t = {t:.4g} s (distance {d:.2g}); "
+            "the bearing g_" + f"{i}{j} is undefined and the run was stopped"
+        )
+
+
+class CrossCheckError(BearcertError):
+    """A simulated error exceeded a certified envelope."""

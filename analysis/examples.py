@@ -16,7 +16,7 @@ DEFAULT = "paper-pyramid"
 
 def names() -> list[str]:
     """Names of the bundled examples, sorted."""
-    folder = resources.files("analysis") / "examples"
+    folder = resources.files(__package__) / "examples"
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
@@ -24,7 +24,7 @@ def text(name: str) -> str:
     """The TOML source of a bundled example."""
     if name not in names():
         raise SpecError("--example", f"unknown example {name!r}; known: {', '.join(names())}")
-    return (resources.files("analysis") / "examples" / f"{name}.toml").read_text("utf-8")
+    return (resources.files(__package__) / "examples" / f"{name}.toml").read_text("utf-8")
 
 
 def load(name: str) -> Spec:

@@ -22,7 +22,7 @@ def wall(cmd: list[str], reps: int = 3) -> float:
 
 def main() -> None:
     base = wall([sys.executable, "-c", "import numpy, scipy, scipy.integrate, sympy, cvxpy"])
-    cert = wall([sys.executable, "-m", "analysis.cli", "certify", "--quiet"])
+    cert = wall([sys.executable, "-m", "bearcert.cli", "certify", "--quiet"])
     print(
         f"import numpy+scipy+sympy+cvxpy: {base:.2f} s; bearcert certify (paper-pyramid): {cert:.2f} s; "
         f"ratio certify/imports = {cert / base:.2f} (budget 3)"

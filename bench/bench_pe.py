@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 
-from analysis import examples
-from analysis.geometry import proj
-from analysis.pe import default_window, pe_closed_form, pe_quadrature
-from analysis.spec import parse_spec
-from analysis.trajectory import DesiredTrajectory
+from bearcert import examples
+from bearcert.model.geometry import proj
+from bearcert.model.pe import default_window, pe_closed_form, pe_quadrature
+from bearcert.spec import parse_spec
+from bearcert.model.trajectory import DesiredTrajectory
 
 
 def big_spec(n: int, seed: int = 0) -> str:

@@ -19,7 +19,7 @@ def main() -> None:
     base = time.perf_counter() - t0
     t0 = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "analysis.cli", "proofs", "--quiet", "--json"],
+        [sys.executable, "-m", "bearcert.cli", "proofs", "--quiet", "--json"],
         check=True,
         capture_output=True,
     )

@@ -11,8 +11,8 @@ import time
 import numpy as np
 from bench_pe import big_spec
 
-from analysis.simulate import ClosedLoop, simulate
-from analysis.spec import parse_spec
+from bearcert.model.simulate import ClosedLoop, simulate
+from bearcert.spec import parse_spec
 
 
 def loop_rhs(cl: ClosedLoop, t: float, y: np.ndarray) -> np.ndarray:

@@ -13,9 +13,8 @@ import os
 import random
 
 import pytest
-
-from analysis import examples
-from analysis.cli import main
+from bearcert import examples
+from bearcert.cli import main
 
 SENTINEL = "/tmp/bearcert-pwned-sentinel"
 PAYLOADS = [

@@ -9,9 +9,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from analysis import examples
-from analysis.cli import main
+from bearcert import examples
+from bearcert.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -19,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def default_json():
     r = subprocess.run(
-        [sys.executable, "-m", "analysis.cli", "certify", "--json", "--quiet"],
+        [sys.executable, "-m", "bearcert.cli", "certify", "--json", "--quiet"],
         capture_output=True,
         text=True,
     )
@@ -100,7 +99,7 @@ def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
     text = first.decode()
     assert text.splitlines()[2] == "## Verdict: **CERTIFIED**"  # the verdict first
     assert "```mermaid" in text and "a2 -->|senses| a1" in text
-    assert "Fastest exact local rate: agent 2" in text
+    assert "Slowest follower (smallest exact local rate): agent 4" in text
     assert "lemma2.gamma2" in text and "Reproduce: `bearcert certify`" in text
     html = markdown.markdown(text, extensions=["tables", "fenced_code"])
     imgs = re.findall(r'<img alt="[^"]*" src="([^"]+)"', html)
@@ -146,8 +145,8 @@ def test_committed_reports_are_fresh_full(tmp_path) -> None:
 
 @pytest.mark.parametrize("name", ["paper-pyramid", "static-pyramid"])
 def test_committed_reports_are_fresh(tmp_path, name: str) -> None:
-    from analysis.certify import certify
-    from analysis.report import write_certificate_report
+    from bearcert.certificate.certify import certify
+    from bearcert.output.report import write_certificate_report
 
     write_certificate_report(
         certify(examples.load(name)), tmp_path / f"{name}.md", f"bearcert certify --example {name}"
@@ -162,9 +161,9 @@ def test_committed_reports_are_fresh(tmp_path, name: str) -> None:
 
 
 def test_committed_proofs_report_is_fresh() -> None:
-    from analysis import __version__
-    from proofs_check.registry import run_checks
-    from proofs_check.report import proofs_markdown
+    from bearcert import __version__
+    from bearcert.proofs_check.registry import run_checks
+    from bearcert.proofs_check.report import proofs_markdown
 
     fresh = proofs_markdown(run_checks(), __version__)
     assert not _same_up_to_numbers((ROOT / "reports" / "proofs.md").read_text(), fresh)

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from bearcert import examples
+from bearcert.cli import main
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from analysis import examples
-from analysis.cli import main
 
 BASE = examples.text("paper-pyramid")
 HOSTILE = [

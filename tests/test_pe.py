@@ -7,18 +7,17 @@ import math
 
 import numpy as np
 import pytest
+from bearcert import examples
+from bearcert.certificate.pecert import analyse_pe, window_averages_by_quadrature
+from bearcert.cli import main
+from bearcert.model.bounds import c_bound, gamma_bound, lambda_pair
+from bearcert.model.gains import a_matrix, q_matrix
+from bearcert.model.pe import pe_closed_form, pe_quadrature
+from bearcert.model.sdp import pe_sdp
+from bearcert.model.trajectory import DesiredTrajectory
+from bearcert.spec import parse_spec
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from analysis import examples
-from analysis.bounds import c_bound, gamma_bound, lambda_pair
-from analysis.cli import main
-from analysis.gains import a_matrix, q_matrix
-from analysis.pe import pe_closed_form, pe_quadrature
-from analysis.pecert import analyse_pe, window_averages_by_quadrature
-from analysis.sdp import pe_sdp
-from analysis.spec import parse_spec
-from analysis.trajectory import DesiredTrajectory
 
 from .helpers import assert_close
 
@@ -116,8 +115,8 @@ def test_gamma_tight_dominates_paper_route_and_is_valid() -> None:
         g = gamma_bound(2, kp, kd, m, 2.0, [(1.0, 1.5), (0.8, 0.9)])
         assert 0 < g.paper <= g.tight
         # lambda_min(M) is the smallest eigenvalue of the 6x6 M of Lemma A1 (numpy)
-        from analysis.gains import lyapunov_constants
-        from analysis.geometry import skew
+        from bearcert.model.gains import lyapunov_constants
+        from bearcert.model.geometry import skew
 
         c1, c2, c3 = lyapunov_constants(kp, kd, m)
         K = skew(np.array([0.6, 0.0, 0.8]))

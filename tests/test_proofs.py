@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from analysis.cli import main
-from proofs_check.claims import lyapunov_identity, lyapunov_matrices
-from proofs_check.core import PROVEN, REFUTED, Domain, decide_zero, proj, unit_vector
-from proofs_check.registry import REGISTRY, run_checks
+from bearcert.cli import main
+from bearcert.proofs_check.claims import lyapunov_identity, lyapunov_matrices
+from bearcert.proofs_check.core import PROVEN, REFUTED, Domain, decide_zero, proj, unit_vector
+from bearcert.proofs_check.registry import REGISTRY, run_checks
 
 REQUIRED = [
     "proj.identities",

@@ -11,18 +11,17 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from bearcert.certificate.certify import CERTIFIED, certify
+from bearcert.certificate.pecert import window_averages_by_quadrature
+from bearcert.certificate.ratecert import analyse_rates
+from bearcert.model.gains import a_matrix, check_gains, p_matrix, q_matrix
+from bearcert.model.pe import pe_closed_form, pe_quadrature
+from bearcert.model.sdp import pe_sdp
+from bearcert.model.simulate import simulate
+from bearcert.model.trajectory import DesiredTrajectory
+from bearcert.spec import parse_spec
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
-
-from analysis.certify import CERTIFIED, certify
-from analysis.gains import a_matrix, check_gains, p_matrix, q_matrix
-from analysis.pe import pe_closed_form, pe_quadrature
-from analysis.pecert import window_averages_by_quadrature
-from analysis.ratecert import analyse_rates
-from analysis.sdp import pe_sdp
-from analysis.simulate import simulate
-from analysis.spec import parse_spec
-from analysis.trajectory import DesiredTrajectory
 
 from .strategies import formations, gains, relabel
 

@@ -7,13 +7,12 @@ import math
 
 import numpy as np
 import pytest
+from bearcert import examples
+from bearcert.certificate.ratecert import analyse_rates
+from bearcert.cli import main
+from bearcert.model.rates import cascade, local_rate
+from bearcert.model.trajectory import DesiredTrajectory
 from scipy.integrate import solve_ivp
-
-from analysis import examples
-from analysis.cli import main
-from analysis.ratecert import analyse_rates
-from analysis.rates import cascade, local_rate
-from analysis.trajectory import DesiredTrajectory
 
 from .helpers import assert_close
 
@@ -110,7 +109,7 @@ def test_static_pyramid_has_no_certified_rate(capsys) -> None:
 
 @pytest.mark.parametrize("name", ["paper-pyramid", "lff-5"])
 def test_cascade_envelopes_match_cascade_rates_and_hold_in_simulation(name: str) -> None:
-    from analysis.simulate import simulate
+    from bearcert.model.simulate import simulate
 
     spec = examples.load(name)
     _, rows = analyse_rates(spec)

@@ -6,14 +6,14 @@ import json
 
 import numpy as np
 import pytest
-
-from analysis import examples
-from analysis.cli import main
-from analysis.crosscheck import CrossCheckError, cross_check
-from analysis.ratecert import analyse_rates
-from analysis.simcert import run_simulation
-from analysis.simulate import ClosedLoop, CollisionError, measure_decay, simulate
-from analysis.spec import parse_spec
+from bearcert import examples
+from bearcert.certificate.crosscheck import cross_check
+from bearcert.certificate.ratecert import analyse_rates
+from bearcert.certificate.simcert import run_simulation
+from bearcert.cli import main
+from bearcert.errors import CollisionError, CrossCheckError
+from bearcert.model.simulate import ClosedLoop, measure_decay, simulate
+from bearcert.spec import parse_spec
 
 from .helpers import two_agent_spec
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import pytest
-
-from analysis import examples
-from analysis.cli import main
-from analysis.errors import SpecError
-from analysis.spec import parse_spec
+from bearcert import examples
+from bearcert.cli import main
+from bearcert.errors import SpecError
+from bearcert.spec import parse_spec
 
 from .helpers import two_agent_spec
 

@@ -8,12 +8,11 @@ import sys
 from fractions import Fraction
 
 import pytest
-
-from analysis import examples
-from analysis.cli import main
-from analysis.gains import check_gains, kp_bound
-from analysis.graph import check_structure
-from analysis.spec import parse_spec
+from bearcert import examples
+from bearcert.cli import main
+from bearcert.model.gains import check_gains, kp_bound
+from bearcert.model.graph import check_structure
+from bearcert.spec import parse_spec
 
 
 def _chain(neighbors: dict[int, list[int]]) -> str:
@@ -106,8 +105,8 @@ def test_gain_failure_names_agent_and_inequality(tmp_path, capsys) -> None:
 
 def test_help_does_not_import_heavy_libraries() -> None:
     code = (
-        "import sys; from analysis.cli import main; rc = main(['--help']) if False else None;"
-        "import analysis.cli as c; c.build_parser().format_help();"
+        "import sys; from bearcert.cli import main; rc = main(['--help']) if False else None;"
+        "import bearcert.cli as c; c.build_parser().format_help();"
         "print(','.join(m for m in ('cvxpy','sympy','scipy','matplotlib') if m in sys.modules))"
     )
     out = subprocess.run(
@@ -126,8 +125,7 @@ def test_console_script_runs() -> None:
 
 def test_triangle_is_bearing_rigid_path_is_not() -> None:
     import numpy as np
-
-    from analysis.rigidity import bearing_rigidity
+    from bearcert.model.rigidity import bearing_rigidity
 
     pos = {1: np.array([0.0, 0, 0]), 2: np.array([1.0, 0, 0]), 3: np.array([0.0, 1, 0])}
     tri = bearing_rigidity(pos, [(2, 1), (3, 1), (3, 2)])

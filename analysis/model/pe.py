@@ -19,10 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..tolerances import PE_EIGEN_GUARD as GUARD
 from .geometry import proj
 from .trajectory import DesiredTrajectory, Edge
-
-GUARD = 1e-10  # floating-point guard band on eigenvalues of 3x3 matrices with entries <= m
 
 
 @dataclass(frozen=True)

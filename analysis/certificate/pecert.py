@@ -6,12 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bounds import CBound, Gamma, _pencil, c_bound, gamma_bound
-from .geometry import proj
-from .pe import Lemma1, PELevel, default_window, lemma1, pe_level
-from .sdp import SDPResult, c_sdp, pe_sdp
-from .spec import Spec
-from .trajectory import DesiredTrajectory, initial_states
+from ..model.bounds import CBound, Gamma, _pencil, c_bound, gamma_bound
+from ..model.geometry import proj
+from ..model.pe import Lemma1, PELevel, default_window, lemma1, pe_level
+from ..model.sdp import SDPResult, c_sdp, pe_sdp
+from ..model.trajectory import DesiredTrajectory, initial_states
+from ..spec import Spec
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .certify import CERTIFIED, REPLACED, Certificate
+from ..certificate.certify import CERTIFIED, REPLACED, Certificate
 from .io import write_atomic
 
 
@@ -196,10 +196,10 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
                 "",
             ]
             out += _table(["agent", "constant", "rate", "max simulated / envelope"], env_rows)
-        fastest = max(cert.agents, key=lambda a: a["rate"]["exact_local"] or 0)
+        slowest = min(cert.agents, key=lambda a: a["rate"]["exact_local"] or 0)
         out += [
             "",
-            f"Fastest exact local rate: agent {fastest['id']}. The certified envelope of follower i is "
+            f"Slowest follower (smallest exact local rate): agent {slowest['id']}. The certified envelope of follower i is "
             "||x~_ij(t)|| <= overshoot * ||x~_i(0)|| * exp(-rate * t) for the unforced error system; the cascade "
             "column is the rate of the real, coupled loop (Proposition).",
         ]
@@ -231,7 +231,7 @@ def write_certificate_report(cert: Certificate, path: str | Path, command: str) 
     figures: list[str] = []
     written: list[Path] = []
     if cert.sim is not None:
-        from .simcert import write_figures
+        from .figures import write_figures
 
         written = write_figures(cert.sim, path.parent, path.stem)
         figures = [p.name for p in written]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-RECHECK_TOL = 1e-6
+from ..tolerances import SDP_RECHECK_TOL as RECHECK_TOL
 
 
 @dataclass(frozen=True)

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from ..model.formation import Formation
+from ..model.simulate import SimResult, measure_decay, simulate
+from ..spec import Spec
 from .crosscheck import FollowerCheck, cross_check
 from .ratecert import FollowerRates, analyse_rates
-from .simulate import SimResult, measure_decay, simulate
-from .spec import Spec
 
 
 @dataclass(frozen=True)
@@ -23,6 +23,7 @@ class SimulationReport:
     checks: list[FollowerCheck]
     estimator_final: dict[int, float]
     estimator_rate: dict[int, float | None]
+    traj: object = None  # the model's DesiredTrajectory (figures reuse it)
 
 
 def default_tf(rows: list[FollowerRates]) -> float:
@@ -40,12 +41,20 @@ def run_simulation(
     samples: int = 3001,
     control_sign: float = 1.0,
     estimator: bool = True,
+    model: Formation | None = None,
 ) -> SimulationReport:
+    """Closed-loop and unforced runs (eqs. [eq:double integrator], [eq:ui]) and the cross-check."""
+    model = model or Formation(spec)
     if rows is None:
-        _, rows = analyse_rates(spec, window)
+        _, rows = analyse_rates(spec, window, model=model)
     tf = tf if tf is not None else default_tf(rows)
-    closed = simulate(spec, tf, samples=samples, estimator=estimator, control_sign=control_sign)
-    unforced = simulate(spec, tf, samples=samples, mode="unforced", control_sign=control_sign)
+    traj = model.traj
+    closed = simulate(
+        spec, tf, samples=samples, estimator=estimator, control_sign=control_sign, traj=traj
+    )
+    unforced = simulate(
+        spec, tf, samples=samples, mode="unforced", control_sign=control_sign, traj=traj
+    )
     checks = cross_check(rows, unforced, closed)
     final, rate = {}, {}
     if estimator:
@@ -55,38 +64,8 @@ def run_simulation(
                 continue
             final[aid] = float(est_err[-1, k])
             rate[aid] = measure_decay(closed.t, est_err[:, k]).rate
-    return SimulationReport(spec, tf, rows, closed, unforced, checks, final, rate)
+    return SimulationReport(spec, tf, rows, closed, unforced, checks, final, rate, traj)
 
-
-def envelopes_for(rep: SimulationReport) -> dict[int, list[tuple[str, float, float, float]]]:
-    out = {}
-    for r, c in zip(rep.rates, rep.checks):
-        out[r.agent] = [
-            (cert.variant.replace("_", " "), cert.overshoot, cert.rate, c.x0)
-            for cert in (r.printed, r.tightened)
-            if cert is not None
-        ]
-    return out
-
-
-def write_figures(rep: SimulationReport, folder: str | Path, stem: str) -> list[Path]:
-    from .figures import error_figure, trajectory_figure
-    from .trajectory import DesiredTrajectory
-
-    folder = Path(folder)
-    e_path = folder / f"{stem}-errors.png"
-    u_path = folder / f"{stem}-unforced.png"
-    t_path = folder / f"{stem}-trajectories.png"
-    error_figure(rep.closed, {}, e_path, f"{rep.spec.name}: closed-loop error norms")
-    error_figure(
-        rep.unforced,
-        envelopes_for(rep),
-        u_path,
-        f"{rep.spec.name}: unforced errors vs certified envelopes",
-    )
-    desired = DesiredTrajectory(rep.spec).positions(rep.closed.t)
-    trajectory_figure(rep.closed, desired, t_path, f"{rep.spec.name}: trajectories")
-    return [e_path, u_path, t_path]
 
 
 def simulation_json(rep: SimulationReport) -> dict:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 
-from .spec import Spec
+from ..spec import Spec
 
 
 @dataclass(frozen=True)

@@ -21,28 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BearcertError
-from .spec import Spec
+from ..errors import BearcertError, CollisionError, SimulationBudgetError
+from ..spec import Spec
+from ..status import SimMode
+from ..tolerances import MAX_RHS_EVALUATIONS, SIM_ATOL, SIM_RTOL
 from .trajectory import DesiredTrajectory, initial_states
-
-
-class SimulationBudgetError(BearcertError):
-    """The integration needed more right-hand-side evaluations than the budget (a stiff or
-    pathological formation): the cross-check could not be run."""
-
-
-MAX_RHS_EVALUATIONS = 200_000
-
-
-class CollisionError(BearcertError):
-    """Assumption 3 violated during a simulation."""
-
-    def __init__(self, i: int, j: int, t: float, d: float) -> None:
-        self.i, self.j, self.t, self.d = i, j, t, d
-        super().__init__(
-            f"Assumption 3 violated: agents {i} and {j} meet at t = {t:.4g} s (distance {d:.2g}); "
-            "the bearing g_" + f"{i}{j} is undefined and the run was stopped"
-        )
 
 
 @dataclass(frozen=True)
@@ -77,6 +60,7 @@ class ClosedLoop:
     ) -> None:
         self.spec = spec
         self.traj = traj or DesiredTrajectory(spec)
+        mode = SimMode(mode).value  # a typo ("unforcd") is an error, not a closed-loop run
         self.n = len(spec.agents)
         self.mode = mode
         self.estimator = estimator
@@ -223,8 +207,8 @@ def simulate(
     control_sign: float = 1.0,
     collision_distance: float | None = None,
     traj: DesiredTrajectory | None = None,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    rtol: float = SIM_RTOL,
+    atol: float = SIM_ATOL,
 ) -> SimResult:
     from scipy.integrate import solve_ivp
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..spec import Spec
 from .geometry import bearing, proj
-from .spec import Spec
 
 
 @dataclass(frozen=True)

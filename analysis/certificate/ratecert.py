@@ -6,11 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gains import p_eigenvalues
-from .graph import check_structure
-from .pe import default_window, pe_level
-from .pecert import FollowerPE, analyse_pe
-from .rates import (
+from ..model.formation import Formation
+from ..model.gains import p_eigenvalues
+from ..model.pe import default_window, pe_level
+from ..model.rates import (
     CascadeEnvelope,
     LocalRate,
     Theorem3,
@@ -20,8 +19,9 @@ from .rates import (
     theorem3_printed,
     theorem3_tightened,
 )
-from .spec import Spec
-from .trajectory import DesiredTrajectory
+from ..model.trajectory import DesiredTrajectory
+from ..spec import Spec
+from .pecert import FollowerPE, analyse_pe
 
 
 @dataclass(frozen=True)
@@ -45,9 +45,15 @@ def window_candidates(traj: DesiredTrajectory, base: float) -> list[float]:
 
 
 def analyse_rates(
-    spec: Spec, window: float | None = None, *, with_sdp: bool = False
+    spec: Spec,
+    window: float | None = None,
+    *,
+    with_sdp: bool = False,
+    model: Formation | None = None,
 ) -> tuple[float, list[FollowerRates]]:
-    traj = DesiredTrajectory(spec)
+    """Theorem 3 (as printed, tightened), cascade (Proposition) and exact local rate per follower."""
+    model = model or Formation(spec)
+    traj = model.traj
     T, pes = analyse_pe(spec, window, with_sdp=with_sdp, traj=traj)
     base = T if window is not None else default_window(traj)
     rows = []
@@ -74,7 +80,7 @@ def analyse_rates(
         own_p[r.agent] = printed.rate if printed else 0.0
         own_t[r.agent] = tightened.rate if tightened else 0.0
         rows.append((r, printed, tightened, local_rate(traj, r.agent, float(a.kp), float(a.kd))))
-    st = check_structure(spec)
+    st = model.structure
     nbrs = {a.id: a.neighbors for a in spec.agents}
     cas_p = (
         cascade(list(st.order), nbrs, st.leader, own_p, tightened=False)

@@ -5,7 +5,7 @@ Two families (spec ``motion.kind``):
 * ``similarity`` -- p_i*(t) = c(t) + s(t) R(t)^T p_i*(0) with R(t) = exp(w t [a]x), exact
   derivatives in closed form.  By the Remark after Theorem 1, g_ij*(t) = R(t)^T g_ij*(0):
   the bearings are periodic with period 2 pi/|w| whatever s(t) and c(t) (constant if w = 0).
-* ``expression`` -- per-agent component strings in t, parsed by :mod:`analysis.expr` (never
+* ``expression`` -- per-agent component strings in t, parsed by :mod:`bearcert.expr` (never
   eval'd), differentiated exactly by sympy and compiled to numpy.  The motion declares a
   period (checked on samples) or a finite horizon.
 """
@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BearingUndefinedError, SpecError
+from ..errors import BearingUndefinedError, SpecError
+from ..spec import Spec
+from ..tolerances import COINCIDENCE_RTOL
 from .geometry import bearing, rotation, skew
-from .spec import Spec
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ class DesiredTrajectory:
     def _compile_expressions(self) -> None:
         import sympy
 
-        from .expr import parse_expression
+        from ..expr import parse_expression
 
         t = sympy.Symbol("t", real=True)
         funcs = []
@@ -245,8 +246,11 @@ class DesiredTrajectory:
         else:
             ts = np.linspace(0.0, self.sample_span(), 4097)
         dist = np.linalg.norm(self.relative(ts), axis=-1)
-        scale = 1.0 + np.max(np.abs(self.positions(ts)))
-        bad = ~np.isfinite(dist) | (dist <= 1e-9 * scale)
+        # relative to the formation's own length scale, not to absolute positions (a large common
+        # translation must not make a unit edge look degenerate)
+        finite = dist[np.isfinite(dist)]
+        scale = float(np.max(finite)) if finite.size else 0.0
+        bad = ~np.isfinite(dist) | (dist <= COINCIDENCE_RTOL * scale)
         if bad.any():
             k_t, k_e = np.argwhere(bad)[0]
             e = self.edges[k_e]

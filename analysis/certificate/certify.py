@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
+from ..spec import Spec
+from ..tolerances import SDP_AGREEMENT_RTOL
 from .check import CheckResult, run_check
-from .spec import Spec
 
 CERTIFIED, NOT_CERTIFIED, INCONCLUSIVE = "CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE"
 EXIT = {CERTIFIED: 0, NOT_CERTIFIED: 1, INCONCLUSIVE: 3}
@@ -137,8 +138,8 @@ def certify(
         verdict, reasons = _verdict(hyps)
         return Certificate(spec, verdict, reasons, hyps, [], _assumptions(hyps), chk)
 
+    from ..model.trajectory import DesiredTrajectory
     from .ratecert import analyse_rates
-    from .trajectory import DesiredTrajectory
 
     traj = DesiredTrajectory(spec)
     say("PE levels, gamma, c and Theorem 3 rates")
@@ -197,7 +198,7 @@ def certify(
         if st == "holds" and (
             sdp is None
             or not sdp.certified
-            or abs(sdp.value - lvl.upper) > 1e-5 * max(1, lvl.upper)
+            or abs(sdp.value - lvl.upper) > SDP_AGREEMENT_RTOL * max(1, lvl.upper)
         ):
             st, how = (
                 "undecided",
@@ -239,7 +240,7 @@ def certify(
         )
         agents.append(r)
     # Assumption 3: sufficient no-collision condition for followers whose neighbors are all the leader
-    from .gains import p_eigenvalues
+    from ..model.gains import p_eigenvalues
 
     leader = spec.leader.id
     for r in rows:
@@ -259,9 +260,8 @@ def certify(
                 )
             )
     say(f"simulating {tf:g} s (closed loop and unforced) for the cross-check")
-    from .crosscheck import CrossCheckError
+    from ..errors import CollisionError, CrossCheckError, SimulationBudgetError
     from .simcert import run_simulation
-    from .simulate import CollisionError, SimulationBudgetError
 
     sim = None
     try:

@@ -6,10 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gains import GainCheck, check_gains
-from .graph import Structure, check_structure
-from .rigidity import Rigidity, desired_rigidity
-from .spec import Spec
+from ..model.formation import Formation
+from ..model.gains import GainCheck, check_gains
+from ..model.graph import Structure
+from ..model.rigidity import Rigidity, desired_rigidity
+from ..spec import Spec
 
 
 @dataclass(frozen=True)
@@ -35,14 +36,14 @@ class CheckResult:
         return out
 
 
-def run_check(spec: Spec) -> CheckResult:
-    from .trajectory import DesiredTrajectory
-
-    structure = check_structure(spec)
+def run_check(spec: Spec, model: Formation | None = None) -> CheckResult:
+    """Structure (Definition 2), exact gain inequalities (Section 4) and bearing rigidity at t = 0."""
+    model = model or Formation(spec)
+    structure = model.structure
     gains = tuple(check_gains(a.id, a.m, a.kp, a.kd) for a in spec.followers)  # type: ignore[arg-type]
     rigidity = None
     if structure.leader_follower:
-        traj = DesiredTrajectory(spec)
+        traj = model.traj
         p0 = traj.positions(np.zeros(1))[0]
         rigidity = desired_rigidity(spec, {aid: p0[k] for k, aid in enumerate(traj.ids)})
     return CheckResult(spec, structure, gains, rigidity)

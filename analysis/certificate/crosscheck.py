@@ -16,17 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BearcertError
+from ..errors import CrossCheckError
+from ..model.simulate import SimResult, measure_decay
+from ..tolerances import ENVELOPE_RTOL
 from .ratecert import FollowerRates
-from .simulate import SimResult, measure_decay
-
-ENVELOPE_RTOL = (
-    1e-6  # relative slack for the integrator (rtol 1e-8) on a bound that is far from tight
-)
-
-
-class CrossCheckError(BearcertError):
-    """A simulated error exceeded a certified envelope."""
 
 
 @dataclass(frozen=True)

@@ -78,3 +78,31 @@ def trajectory_figure(sim, desired: np.ndarray, path: Path, title: str) -> None:
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
+
+
+def envelopes_for(rep) -> dict[int, list[tuple[str, float, float, float]]]:
+    out = {}
+    for r, c in zip(rep.rates, rep.checks):
+        out[r.agent] = [
+            (cert.variant.replace("_", " "), cert.overshoot, cert.rate, c.x0)
+            for cert in (r.printed, r.tightened)
+            if cert is not None
+        ]
+    return out
+
+
+def write_figures(rep, folder: str | Path, stem: str) -> list[Path]:
+    folder = Path(folder)
+    e_path = folder / f"{stem}-errors.png"
+    u_path = folder / f"{stem}-unforced.png"
+    t_path = folder / f"{stem}-trajectories.png"
+    error_figure(rep.closed, {}, e_path, f"{rep.spec.name}: closed-loop error norms")
+    error_figure(
+        rep.unforced,
+        envelopes_for(rep),
+        u_path,
+        f"{rep.spec.name}: unforced errors vs certified envelopes",
+    )
+    desired = rep.traj.positions(rep.closed.t)
+    trajectory_figure(rep.closed, desired, t_path, f"{rep.spec.name}: trajectories")
+    return [e_path, u_path, t_path]

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..tolerances import RATE_TIE_FACTOR, RATE_TIE_RTOL
 from .gains import a_matrix
 from .geometry import proj, skew
 from .trajectory import DesiredTrajectory
@@ -133,7 +134,7 @@ def cascade(
         up = min(rates[k] for k in anc)
         if tightened:
             r = min(own[i], up)
-            rates[i] = r if abs(own[i] - up) > 1e-9 * r else 0.99 * r
+            rates[i] = r if abs(own[i] - up) > RATE_TIE_RTOL * r else RATE_TIE_FACTOR * r
         else:
             rates[i] = 0.5 * min(own[i], up)
     return rates

@@ -1,0 +1,47 @@
+"""Every numerical tolerance bearcert uses, in one place, each with why it has its value.
+
+A tolerance here never turns a float into a proof: it is the width of the guard band between
+"holds" and "undecided", or the slack allowed for an integrator's own error.
+"""
+
+from __future__ import annotations
+
+# Eigenvalues of the 3x3 window averages A(t) (entries bounded by m): float eigvalsh is backward
+# stable, so its error is a few ulp times ||A|| <= m; 1e-10 m leaves six orders of headroom.
+PE_EIGEN_GUARD = 1e-10
+
+# An SDP optimum is accepted only if the min eigenvalue of A_k - mu I, recomputed by eigvalsh,
+# agrees with the solver's mu to this absolute tolerance (Clarabel's default gap is ~1e-8).
+SDP_RECHECK_TOL = 1e-6
+
+# The SDP (over its window starts) and the eigenvalue re-check over the SAME windows must agree to
+# this relative tolerance before the PE level counts as cross-checked.
+SDP_AGREEMENT_RTOL = 1e-5
+
+# Simulator tolerances (solve_ivp): rtol 1e-8 with a per-component absolute tolerance of 1e-10,
+# so that no agent's error hides under the RMS norm of the others.
+SIM_RTOL = 1e-8
+SIM_ATOL = 1e-10
+
+# Cross-check of a certified envelope against a simulation: the simulated error may exceed the
+# envelope only by the integrator's own error, bounded by this relative slack plus an absolute
+# floor of SIM_ERROR_FLOOR times the initial error (the global error of an rtol 1e-8 run over a
+# few hundred seconds stays well below 1e-6 relative).
+ENVELOPE_RTOL = 1e-6
+SIM_ERROR_FLOOR = 1e-7
+
+# Desired positions of two neighbours closer than this fraction of the formation's own length
+# scale (the largest desired edge length) count as coinciding (the bearing is undefined).
+COINCIDENCE_RTOL = 1e-9
+
+# A declared period of an expression motion is checked on samples to this relative tolerance.
+PERIOD_SAMPLE_RTOL = 1e-8
+
+# Ties between cascade rates (Proposition): rates within this relative distance are a tie, and
+# the tie is broken by a factor 0.99 (prop.cascade_tight; registered in proofs_check).
+RATE_TIE_RTOL = 1e-9
+RATE_TIE_FACTOR = 0.99
+
+# The simulator stops after this many right-hand-side evaluations (a stiff or pathological
+# formation); the cross-check is then reported as not run.
+MAX_RHS_EVALUATIONS = 200_000
