@@ -1,8 +1,62 @@
 """bearcert: machine-checked stability certificates for bearing-based leader-follower formations.
 
-The numerical side (``analysis``) goes from a formation spec to a certificate; the symbolic
-side lives in ``proofs_check``.  See README.md for the notation table that maps the paper's
-symbols to the names used here.
+After Tang, Cunha, Hamel and Silvestre, "Formation control of a leader-follower structure in
+three dimensional space using bearing measurements".  Typical use::
+
+    import bearcert
+
+    spec = bearcert.load_spec("formation.toml")          # or TOML text, or Spec.from_dict(...)
+    cert = bearcert.certify(spec)
+    print(cert.verdict, [a.rate.validated for a in cert.agents])
+    faster = bearcert.certify(spec.with_gains(kp=2, kd=6))
+
+The package is laid out as the pipeline runs: ``bearcert.model`` (the paper's objects, no text or
+JSON), ``bearcert.certificate`` (stages from one model to typed results and a verdict),
+``bearcert.output`` (text, JSON, Markdown, figures) and ``bearcert.cli``; the symbolic side is
+``bearcert.proofs_check``.  Public names are imported lazily, so ``bearcert --help`` stays fast.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    "load_spec": ("spec", "load_spec"),
+    "parse_spec": ("spec", "parse_spec"),
+    "Spec": ("spec", "Spec"),
+    "Agent": ("spec", "Agent"),
+    "Motion": ("spec", "Motion"),
+    "certify": ("certificate.certify", "certify"),
+    "Certificate": ("certificate.certify", "Certificate"),
+    "Hypothesis": ("certificate.certify", "Hypothesis"),
+    "FollowerRow": ("certificate.certify", "FollowerRow"),
+    "RateRow": ("certificate.certify", "RateRow"),
+    "RestsOn": ("certificate.certify", "RestsOn"),
+    "Formation": ("model.formation", "Formation"),
+    "Verdict": ("status", "Verdict"),
+    "Status": ("status", "Status"),
+    "Evidence": ("status", "Evidence"),
+    "BearcertError": ("errors", "BearcertError"),
+    "SpecError": ("errors", "SpecError"),
+    "examples": ("examples", None),
+}
+
+__all__ = sorted(_PUBLIC) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _PUBLIC:
+        raise AttributeError(f"module 'bearcert' has no attribute {name!r}")
+    from importlib import import_module
+
+    module, attr = _PUBLIC[name]
+    mod = import_module(f"{__name__}.{module}")
+    value = mod if attr is None else getattr(mod, attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -2,7 +2,8 @@
 
 Exit codes (../shared/DESIGN.md): 0 CERTIFIED / all checks hold, 1 NOT_CERTIFIED / a
 hypothesis fails, 2 invalid input (spec or command line), 3 INCONCLUSIVE, 4 internal error
-(a bug: please report it).  Heavy libraries (sympy, cvxpy, scipy) are imported inside the
+(a bug: please report it), 5 SUPPORTED (no hypothesis fails; some hold only on sampled,
+finite-horizon or simulated evidence).  Heavy libraries (sympy, cvxpy, scipy) are imported inside the
 commands, so ``bearcert --help`` stays fast.
 """
 
@@ -81,7 +82,9 @@ def cmd_examples(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .certificate.check import check_json, check_text, run_check
+    from .certificate.check import run_check
+    from .output.jsonout import check_json
+    from .output.text import check_text
 
     res = run_check(_load(args))
     _emit(args, check_json(res), check_text(res))
@@ -124,7 +127,9 @@ def _window(args: argparse.Namespace) -> float | None:
 
 
 def cmd_pe(args: argparse.Namespace) -> int:
-    from .certificate.pecert import analyse_pe, pe_json, pe_text
+    from .certificate.pecert import analyse_pe
+    from .output.jsonout import pe_json
+    from .output.text import pe_text
 
     spec = _load(args)
     T, rows = analyse_pe(spec, _window(args))
@@ -142,7 +147,9 @@ def _window_arg(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_rates(args: argparse.Namespace) -> int:
-    from .certificate.ratecert import analyse_rates, rates_json, rates_text
+    from .certificate.ratecert import analyse_rates
+    from .output.jsonout import rates_json
+    from .output.text import rates_text
 
     spec = _load(args)
     T, rows = analyse_rates(spec, _window(args))
@@ -160,8 +167,10 @@ def _tf(args: argparse.Namespace) -> float | None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .certificate.simcert import run_simulation, simulation_json, simulation_text
+    from .certificate.simcert import run_simulation
     from .output.figures import write_figures
+    from .output.jsonout import simulation_json
+    from .output.text import simulation_text
 
     spec = _load(args)
     rep = run_simulation(spec, _tf(args), _window(args))
@@ -188,19 +197,31 @@ def _command_line(args: argparse.Namespace) -> str:
     src = (
         f"--example {args.example}" if args.example else (Path(args.spec).name if args.spec else "")
     )
-    return " ".join(x for x in ("bearcert certify", src) if x)
+    parts = ["bearcert certify", src]
+    if getattr(args, "window", None) is not None:
+        parts.append(f"--window {args.window:g}")
+    if getattr(args, "tf", None) is not None:
+        parts.append(f"--tf {args.tf:g}")
+    if getattr(args, "routes", None) and _routes(args) != ROUTES:
+        parts.append(f"--routes {','.join(_routes(args))}")
+    return " ".join(x for x in parts if x)
 
 
 def cmd_certify(args: argparse.Namespace) -> int:
-    from .certificate.certify import certificate_json, certificate_text, certify
+    from .certificate.certify import certify
+    from .output.jsonout import certificate_json
     from .output.report import write_certificate_report
+    from .output.text import certificate_text
 
     spec = _load(args)
     tf = _tf(args) or 30.0
-    cert = certify(spec, _window(args), tf, progress=_progress(args))
     command = _command_line(args)
+    cert = certify(
+        spec, _window(args), tf, progress=_progress(args), routes=_routes(args), command=command
+    )
     if args.report:
-        write_certificate_report(cert, args.report, command)
+        for path in write_certificate_report(cert, args.report, command):
+            print(f"bearcert: wrote {path}", file=sys.stderr)
     _emit(args, certificate_json(cert, command), certificate_text(cert))
     return cert.exit_code
 
@@ -238,6 +259,28 @@ def _certify_args(p: argparse.ArgumentParser) -> None:
         "--report", metavar="PATH.md", help="write the Markdown report (figures beside it)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--routes",
+        metavar="LIST",
+        default=",".join(ROUTES),
+        help="comma-separated certificate routes to run (default: all of "
+        + ", ".join(ROUTES)
+        + "); the Theorem 3 routes always run, leave out 'validated' to skip the validated "
+        "convergence certificate",
+    )
+
+
+ROUTES = ("as_printed", "tightened", "cascade", "validated")
+
+
+def _routes(args: argparse.Namespace) -> tuple[str, ...]:
+    from .errors import SpecError
+
+    names = tuple(x.strip() for x in args.routes.split(",") if x.strip())
+    bad = [x for x in names if x not in ROUTES]
+    if bad:
+        raise SpecError("--routes", f"unknown route {bad[0]!r} (choose from {', '.join(ROUTES)})")
+    return names
 
 
 def _report_args(p: argparse.ArgumentParser) -> None:
@@ -253,7 +296,7 @@ def _report_args(p: argparse.ArgumentParser) -> None:
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
     "certify": (
         cmd_certify,
-        "one verdict for a formation/gain choice (CERTIFIED / NOT_CERTIFIED / INCONCLUSIVE)",
+        "one verdict for a formation/gain choice (CERTIFIED / SUPPORTED / NOT_CERTIFIED / INCONCLUSIVE)",
     ),
     "report": (cmd_report, "regenerate the reports of every bundled example and of the proofs"),
     "simulate": (cmd_simulate, "simulate the closed loop and cross-check the certified envelopes"),
@@ -279,7 +322,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="bearcert",
         description="Certify the stability conditions of bearing-based leader-follower formation control "
         "(Tang, Cunha, Hamel, Silvestre).",
-        epilog="exit codes: 0 certified/ok, 1 not certified, 2 invalid input, 3 inconclusive, 4 internal error",
+        epilog="exit codes: 0 certified/ok, 1 not certified, 2 invalid input, 3 inconclusive, "
+        "4 internal error, 5 supported (no hypothesis fails, some rest on non-rigorous evidence)",
     )
     parser.add_argument("--version", action="version", version=f"bearcert {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -328,6 +372,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BearcertError as exc:  # collisions (Assumption 3), cross-check violations
         print(f"bearcert: {exc}", file=sys.stderr)
         return EXIT_FAIL
+    except BrokenPipeError:  # the reader closed the pipe (e.g. `| head`): not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except KeyboardInterrupt:
         print("bearcert: interrupted", file=sys.stderr)
         return 130

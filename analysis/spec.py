@@ -96,17 +96,105 @@ class Agent:
 
 @dataclass(frozen=True)
 class Spec:
+    """A validated formation spec (see the README's spec format).
+
+    Build one with :func:`load_spec` (a path or TOML text), :func:`parse_spec` (TOML text) or
+    :meth:`Spec.from_dict` (a Python dict with the same keys as the TOML); derive variants with
+    :meth:`with_gains` without re-parsing.
+
+    Attributes
+    ----------
+    name, description : str
+        As in the spec file.
+    motion : Motion
+        The desired motion (similarity or expression trajectories).
+    agents : tuple of Agent
+        In spec order; the leader is the one agent with no neighbors.
+    source_sha256 : str
+        SHA-256 of the source text (of a canonical JSON text for :meth:`from_dict`).
+    """
+
     name: str
     description: str
     motion: Motion
     agents: tuple[Agent, ...]
     source_sha256: str
+    _by_id: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self._by_id.update({a.id: a for a in self.agents})
 
     def agent(self, agent_id: int) -> Agent:
-        for a in self.agents:
-            if a.id == agent_id:
-                return a
-        raise KeyError(agent_id)
+        """The agent with this id (KeyError if there is none)."""
+        return self._by_id[agent_id]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> Spec:
+        """Validate a dict with the keys of the TOML format (``name``, ``motion``, ``agent``).
+
+        Parameters
+        ----------
+        data : dict
+            E.g. ``{"name": "two", "agent": [{"id": 1, "desired": [0, 0, 0]}, ...]}``; numbers
+            may be int, float (taken by their shortest decimal text), Decimal or str-free.
+        source : str
+            Name used in error messages.
+
+        Returns
+        -------
+        Spec
+            Raises :class:`~bearcert.errors.SpecError` naming the field when the data are invalid.
+        """
+        import json
+
+        raw = _decimalise(data, "")
+        digest = hashlib.sha256(
+            json.dumps(data, sort_keys=True, default=str).encode("utf-8")
+        ).hexdigest()
+        return _spec_from_raw(raw, source, digest)
+
+    def with_gains(
+        self,
+        kp: Any = None,
+        kd: Any = None,
+    ) -> Spec:
+        """A copy with new gains, validated like the spec file's (no TOML text is built).
+
+        Parameters
+        ----------
+        kp, kd : number or dict, optional
+            k_p_i / k_d_i for every follower (a number), or per follower id (a dict
+            ``{id: value}``); None keeps the current gains.
+
+        Returns
+        -------
+        Spec
+        """
+        import dataclasses
+
+        def pick(value: Any, a: Agent, name: str) -> Fraction | None:
+            old = getattr(a, name)
+            if value is None:
+                return old
+            if isinstance(value, dict):
+                if a.id not in value:
+                    return old
+                value = value[a.id]
+            return _positive(_decimalise(value, f"agent[{a.id}].{name}"), f"agent[{a.id}].{name}")
+
+        for where, value in (("kp", kp), ("kd", kd)):
+            if isinstance(value, dict):
+                for aid in value:
+                    if aid not in self._by_id or self._by_id[aid].is_leader:
+                        raise SpecError(f"{where}[{aid}]", "not a follower id of this spec")
+        agents = tuple(
+            a if a.is_leader else dataclasses.replace(a, kp=pick(kp, a, "kp"), kd=pick(kd, a, "kd"))
+            for a in self.agents
+        )
+        tag = hashlib.sha256(
+            (self.source_sha256 + repr([(a.id, a.kp, a.kd) for a in agents])).encode()
+        ).hexdigest()
+        return Spec(self.name, self.description, self.motion, agents, tag)
 
     @property
     def leader(self) -> Agent:
@@ -401,6 +489,23 @@ def _parse_agent(raw: Any, k: int, motion: Motion) -> Agent:
 
 
 # ----------------------------------------------------------------------------- entry points
+def _decimalise(v: Any, where: str) -> Any:
+    """Python values of a dict spec as the TOML parser would give them (floats as Decimal)."""
+    if isinstance(v, bool):
+        return v
+    if isinstance(v, float):
+        if v != v or v in (float("inf"), float("-inf")):
+            raise SpecError(where or "spec", f"must be finite, got {v}")
+        return Decimal(repr(v))
+    if isinstance(v, Fraction):
+        return Decimal(v.numerator) / Decimal(v.denominator)
+    if isinstance(v, dict):
+        return {k: _decimalise(x, f"{where}.{k}" if where else str(k)) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_decimalise(x, f"{where}[{k}]") for k, x in enumerate(v)]
+    return v
+
+
 def parse_spec(text: str, source: str = "<spec>") -> Spec:
     """Validate TOML text and return a :class:`Spec`; raise :class:`SpecError` otherwise."""
     try:
@@ -409,6 +514,13 @@ def parse_spec(text: str, source: str = "<spec>") -> Spec:
         raise SpecError(source, f"not valid TOML: {exc}") from None
     except RecursionError:
         raise SpecError(source, "not valid TOML: nested too deeply") from None
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return _spec_from_raw(raw, source, digest)
+
+
+def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
+    if not isinstance(raw, dict):
+        raise SpecError(source, f"must be a table of keys, got {_type_name(raw)}")
     _check_keys(raw, "", {"name", "description", "motion", "agent"}, {"name", "agent"})
     name = _string(raw["name"], "name", MAX_NAME)
     if not name.strip():
@@ -440,12 +552,24 @@ def parse_spec(text: str, source: str = "<spec>") -> Spec:
                 raise SpecError(f"agent[{agent.id}].neighbors[{q}]", f"unknown agent id {j}")
     if not any(a.is_leader for a in agents):
         raise SpecError("agent", "no leader: every agent has neighbors (the leader has none)")
-    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
     return Spec(name, description, motion, tuple(agents), digest)
 
 
 def load_spec(path: str | Path) -> Spec:
-    """Read and validate a spec file."""
+    """Read and validate a spec: a path to a TOML file, or TOML text itself.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file path; a string that contains a newline or ``[[agent]]`` is taken as TOML text.
+
+    Returns
+    -------
+    Spec
+        Raises :class:`~bearcert.errors.SpecError` (field and problem named) when invalid.
+    """
+    if isinstance(path, str) and ("\n" in path or "[[agent]]" in path):
+        return parse_spec(path, "<text>")
     p = Path(path)
     try:
         data = p.read_bytes()

@@ -11,7 +11,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from bearcert.certificate.certify import CERTIFIED, certify
+from bearcert.certificate.certify import CERTIFIED, SUPPORTED, certify
 from bearcert.certificate.pecert import window_averages_by_quadrature
 from bearcert.certificate.ratecert import analyse_rates
 from bearcert.model.gains import a_matrix, check_gains, p_matrix, q_matrix
@@ -126,22 +126,24 @@ def _soundness(f) -> None:
     cert = certify(spec, None, 10.0)
     event(f"verdict {cert.verdict}")
     if not f.admissible:
-        assert cert.verdict != CERTIFIED  # a gain hypothesis fails
+        assert cert.verdict not in (CERTIFIED, SUPPORTED)  # a gain hypothesis fails
         return
     if f.rate == 0.0 and any(len(n) == 1 for n in f.neighbors.values() if n):
-        assert cert.verdict != CERTIFIED  # a single constant bearing is never PE
-    if cert.verdict != CERTIFIED:
+        assert cert.verdict not in (CERTIFIED, SUPPORTED)  # a single constant bearing is never PE
+    if cert.verdict not in (CERTIFIED, SUPPORTED):
         return
     x0 = _initial_errors(spec)
     sim = simulate(spec, 15.0, mode="unforced", samples=1501, rtol=1e-10, atol=1e-12)
     for a in cert.agents:
-        errs = np.max(
-            np.stack([sim.edge_error(a["id"], j) for j in a["neighbors"]], axis=1), axis=1
-        )
-        assert abs(errs[0] - x0[a["id"]]) <= 1e-6 * (1 + x0[a["id"]])
+        errs = np.max(np.stack([sim.edge_error(a.id, j) for j in a.neighbors], axis=1), axis=1)
+        assert abs(errs[0] - x0[a.id]) <= 1e-6 * (1 + x0[a.id])
         for variant in ("as_printed", "tightened"):
-            env = a["overshoot"][variant] * x0[a["id"]] * np.exp(-a["rate"][variant] * sim.t)
-            assert np.all(errs <= env * (1 + 1e-7) + 1e-12), (a["id"], variant)
+            env = (
+                getattr(a, f"overshoot_{variant}")
+                * x0[a.id]
+                * np.exp(-getattr(a.rate, variant) * sim.t)
+            )
+            assert np.all(errs <= env * (1 + 1e-7) + 1e-12), (a.id, variant)
 
 
 @settings(max_examples=200)
@@ -170,5 +172,5 @@ def test_verdict_independent_of_order_and_labels(f, rnd: random.Random) -> None:
     other = certify(parse_spec(relabelled), None, 5.0)
     assert other.verdict == base.verdict
     assert len(other.reasons) == len(base.reasons)
-    rates = sorted(round(a["rate"]["tightened"] or 0, 12) for a in base.agents)
-    assert rates == sorted(round(a["rate"]["tightened"] or 0, 12) for a in other.agents)
+    rates = sorted(round(a.rate.tightened or 0, 12) for a in base.agents)
+    assert rates == sorted(round(a.rate.tightened or 0, 12) for a in other.agents)

@@ -1,27 +1,42 @@
 """``bearcert certify``: one verdict for a formation/gain choice (Theorem 2 [thm:fullstate] with
 Theorem 3 [thm:ES] as used in Lemmas 2 and 3).
 
-A certificate is only as strong as its weakest step: every hypothesis carries how it was
-checked (``exact``, ``closed form``, ``numeric``, ``finite horizon``, ``simulation``).
-Verdicts: CERTIFIED (every hypothesis verified, every numeric step re-checked), NOT_CERTIFIED
-(a hypothesis fails: agent, hypothesis and margin named), INCONCLUSIVE (a step could not be
-decided: margin inside the guard band, an SDP re-check that disagrees, a cross-check alarm).
+A certificate is only as strong as its weakest step: every hypothesis carries its
+:class:`~bearcert.status.Evidence`.  Verdicts (:class:`~bearcert.status.Verdict`):
+
+* CERTIFIED -- every hypothesis holds by a rigorous method (exact, closed form with a proven
+  bound, validated numerics);
+* SUPPORTED -- no hypothesis fails, but some hold only on sampled, finite-horizon or simulated
+  evidence (they are listed in ``rests_on``);
+* NOT_CERTIFIED -- a hypothesis fails (agent, hypothesis and margin named);
+* INCONCLUSIVE -- a step could not be decided.
+
+The simulation cross-check of the certified envelopes is a check of the tool, not a hypothesis:
+it never raises a verdict, and a violation makes it INCONCLUSIVE.
+
+One builder per hypothesis group; :func:`certify` only strings them together.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import __version__
+from ..model.formation import Formation, as_formation
 from ..spec import Spec
+from ..status import Evidence, Status, Verdict
 from ..tolerances import SDP_AGREEMENT_RTOL
 from .check import CheckResult, run_check
 
-CERTIFIED, NOT_CERTIFIED, INCONCLUSIVE = "CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE"
-EXIT = {CERTIFIED: 0, NOT_CERTIFIED: 1, INCONCLUSIVE: 3}
+CERTIFIED, SUPPORTED, NOT_CERTIFIED, INCONCLUSIVE = (
+    Verdict.CERTIFIED,
+    Verdict.SUPPORTED,
+    Verdict.NOT_CERTIFIED,
+    Verdict.INCONCLUSIVE,
+)
 
 REPLACED = [
     (
@@ -51,179 +66,270 @@ REPLACED = [
 ]
 
 
+# ----------------------------------------------------------------------------- result types
 @dataclass(frozen=True)
 class Hypothesis:
+    """One hypothesis of the theorems, checked for one spec.
+
+    Parameters
+    ----------
+    name : str
+        The hypothesis in the paper's words, with its label (e.g. "Assumption 3").
+    agent : int or None
+        The follower it concerns (None: the whole formation).
+    status : Status
+        holds / fails / undecided (a string is converted; an unknown one raises ValueError).
+    evidence : Evidence
+        How it was established; only exact, closed form and validated numerics are rigorous.
+    how : str
+        The method in words (e.g. "exact (rational arithmetic)").
+    detail : str
+        Numbers behind the status (short; long details go to the JSON and the report).
+    margin : float or None
+        Distance to the threshold where there is one.
+    tool_check : bool
+        True for a check of the tool (the simulation cross-check), which is not a hypothesis of the
+        theorems and never lowers the verdict to SUPPORTED.
+    """
+
     name: str
     agent: int | None
-    status: str  # "holds" | "fails" | "undecided"
-    how: str  # how it was checked
+    status: Status
+    evidence: Evidence
+    how: str
     detail: str
     margin: float | None = None
+    tool_check: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status(self.status))
+        object.__setattr__(self, "evidence", Evidence(self.evidence))
+
+    @property
+    def rigorous(self) -> bool:
+        return self.evidence.rigorous
 
 
-@dataclass
+@dataclass(frozen=True)
+class RestsOn:
+    """A claim or check the verdict depends on that is not proven (``rests_on`` in the JSON)."""
+
+    id: str
+    status: str
+    evidence: str
+    detail: str
+
+
+@dataclass(frozen=True)
+class RateRow:
+    """Rates of ||x~_ij|| (1/s) of one follower by every route."""
+
+    as_printed: float | None
+    tightened: float | None
+    cascade: float | None
+    cascade_as_printed: float | None
+    exact_local: float | None
+    measured: float | None
+    measured_fit_window: tuple[float, float] | None
+    validated: float | None = None
+
+
+@dataclass(frozen=True)
+class CascadeEnvelopeRow:
+    rate: float
+    constant: float
+    status: str
+    max_simulated_ratio: float | None
+
+
+@dataclass(frozen=True)
+class FollowerRow:
+    """One follower's numbers in a certificate (PE level, bounds, rates, envelopes)."""
+
+    id: int
+    neighbors: tuple[int, ...]
+    m: int
+    mu: float
+    window: float
+    gamma_paper: float
+    gamma_tight: float
+    c_lemma: float
+    c_tight: float
+    rate: RateRow
+    overshoot_as_printed: float | None
+    overshoot_tightened: float | None
+    tightened_window: float | None
+    cascade_envelope: CascadeEnvelopeRow | None
+    validated: object | None = None  # ValidatedFollower when the validated route succeeded
+
+
+@dataclass(frozen=True)
 class Certificate:
+    """The result of :func:`certify`: verdict, reasons, every hypothesis and the numbers.
+
+    Attributes
+    ----------
+    verdict : Verdict
+        CERTIFIED / SUPPORTED / NOT_CERTIFIED / INCONCLUSIVE; ``exit_code`` is the CLI's status.
+    reasons : tuple of str
+        Why the verdict is not CERTIFIED (one short line each).
+    hypotheses : tuple of Hypothesis
+        Every hypothesis checked, with status and evidence.
+    rests_on : tuple of RestsOn
+        Every claim or check the verdict depends on that is not proven (empty only when all are).
+    agents : tuple of FollowerRow
+        Per-follower numbers, in topological order.
+    """
+
     spec: Spec
-    verdict: str
-    reasons: list[str]
-    hypotheses: list[Hypothesis]
-    agents: list[dict]
-    assumptions: list[dict]
+    verdict: Verdict
+    reasons: tuple[str, ...]
+    hypotheses: tuple[Hypothesis, ...]
+    agents: tuple[FollowerRow, ...]
     check: CheckResult
+    rests_on: tuple[RestsOn, ...] = ()
     window: float | None = None
     sim: object | None = None
-    rates: list | None = None
-    notes: list[str] = field(default_factory=list)
+    rates: tuple = ()
+    validated: object | None = None  # ValidatedCertificate or None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+    command: str = "bearcert certify"
 
     @property
     def exit_code(self) -> int:
-        return EXIT[self.verdict]
+        return self.verdict.exit_code
 
-    def reproduction(self, command: str) -> str:
+    @property
+    def assumptions(self) -> list[dict]:
+        return [
+            {
+                "name": h.name,
+                "agent": h.agent,
+                "status": h.status.value,
+                "evidence": h.evidence.value,
+                "checked_by": h.how,
+                "detail": h.detail,
+            }
+            for h in self.hypotheses
+        ]
+
+    def reproduction(self, command: str | None = None) -> str:
+        """The command line and version that reproduce this certificate (for reports)."""
         return (
-            f"`{command}` with bearcert {__version__}, spec sha256 {self.spec.source_sha256[:16]}"
+            f"`{command or self.command}` with bearcert {__version__}, "
+            f"spec sha256 {self.spec.source_sha256[:16]}"
         )
 
 
-def _verdict(hyps: list[Hypothesis]) -> tuple[str, list[str]]:
-    fails = [h for h in hyps if h.status == "fails"]
-    undecided = [h for h in hyps if h.status == "undecided"]
+# ----------------------------------------------------------------------------- verdict
+def weak_hypotheses(hyps: Sequence[Hypothesis]) -> list[Hypothesis]:
+    """Hypotheses that hold only on non-rigorous evidence (they cap the verdict at SUPPORTED)."""
+    return [h for h in hyps if h.status is Status.HOLDS and not h.rigorous and not h.tool_check]
+
+
+def decide(hyps: Sequence[Hypothesis]) -> tuple[Verdict, list[str]]:
+    fails = [h for h in hyps if h.status is Status.FAILS]
+    undecided = [h for h in hyps if h.status is Status.UNDECIDED]
     if fails:
         return NOT_CERTIFIED, [_reason(h) for h in fails]
     if undecided:
         return INCONCLUSIVE, [_reason(h) for h in undecided]
+    weak = weak_hypotheses(hyps)
+    if weak:
+        return SUPPORTED, [
+            f"{'agent ' + str(h.agent) + ': ' if h.agent is not None else ''}{h.name} holds on "
+            f"{h.evidence.value} evidence only ({h.how})"
+            for h in weak
+        ]
     return CERTIFIED, []
 
 
 def _reason(h: Hypothesis) -> str:
     who = f"agent {h.agent}: " if h.agent is not None else ""
     margin = f" (margin {h.margin:.6g})" if h.margin is not None else ""
-    return f"{who}{h.name} {'fails' if h.status == 'fails' else 'undecided'}: {h.detail}{margin}"
+    detail = h.detail if len(h.detail) <= 240 else h.detail[:237] + "..."
+    return f"{who}{h.name} {h.status.value}: {detail}{margin}"
 
 
-def certify(
-    spec: Spec,
-    window: float | None = None,
-    tf: float = 30.0,
-    progress: Callable[[str], None] | None = None,
-) -> Certificate:
-    say = progress or (lambda _m: None)
-    hyps: list[Hypothesis] = []
-    chk = run_check(spec)
+# ----------------------------------------------------------------------------- builders
+def structure_and_gains(chk: CheckResult) -> list[Hypothesis]:
+    """Definition 2 / Assumption 2 (graph) and the gain inequalities of Section 4 (exact)."""
     s = chk.structure
-    hyps.append(
+    hyps = [
         Hypothesis(
-            "leader-follower structure (Definition [def:relaxedLFF], Assumption 2)",
+            "leader-follower structure (Definition 2, Assumption 2)",
             None,
-            "holds" if s.leader_follower else "fails",
+            Status.HOLDS if s.leader_follower else Status.FAILS,
+            Evidence.EXACT,
             "exact (graph)",
             "acyclic, spanning tree rooted at the leader"
             if s.leader_follower
             else "; ".join(s.problems),
         )
-    )
+    ]
     for g in chk.gains:
         for cond in (g.kd_condition, g.kp_condition):
             hyps.append(
                 Hypothesis(
                     f"gain condition {cond.name} (Section 4)",
                     g.agent,
-                    "holds" if cond.holds else "fails",
+                    Status.HOLDS if cond.holds else Status.FAILS,
+                    Evidence.EXACT,
                     "exact (rational arithmetic)",
                     cond.text,
                     float(cond.margin),
                 )
             )
-    if not chk.ok:
-        verdict, reasons = _verdict(hyps)
-        return Certificate(spec, verdict, reasons, hyps, [], _assumptions(hyps), chk)
+    return hyps
 
-    from ..model.trajectory import DesiredTrajectory
-    from .ratecert import analyse_rates
 
-    traj = DesiredTrajectory(spec)
-    say("PE levels, gamma, c and Theorem 3 rates")
-    T, rows = analyse_rates(spec, window, with_sdp=True)
+def assumption1_motion(model: Formation) -> list[Hypothesis]:
+    """Assumption 1: bounded desired velocity/acceleration and well-defined desired bearings."""
+    traj = model.traj
     horizon = traj.horizon is not None
-    # Assumption 1: bounded desired velocity / acceleration, well-defined bearings, bearing PE
     span = traj.sample_span()
     ts = np.linspace(0.0, span, 2049)
     vmax = float(np.max(np.linalg.norm(traj.velocities(ts), axis=-1)))
     umax = float(np.max(np.linalg.norm(traj.accelerations(ts), axis=-1)))
-    exact_motion = traj.kind == "similarity"
-    bounded_how = (
-        "exact (similarity family: bounded by construction)"
-        if exact_motion
-        else ("numeric (2049 samples of one period)" if not horizon else "finite horizon (samples)")
-    )
+    similarity = traj.kind == "similarity"
+    if similarity:
+        ev, how = Evidence.CLOSED_FORM, "closed form (similarity family: bounded by construction)"
+    elif horizon:
+        ev, how = Evidence.FINITE_HORIZON, "finite horizon (samples)"
+    else:
+        ev, how = Evidence.NUMERIC, "numeric (2049 samples of one period)"
     finite = np.isfinite(vmax) and np.isfinite(umax)
-    hyps.append(
+    return [
         Hypothesis(
             "bounded desired velocity and acceleration (Assumption 1)",
             None,
-            "holds" if finite else "fails",
-            bounded_how,
+            Status.HOLDS if finite else Status.FAILS,
+            ev,
+            how,
             f"sup ||v*|| = {vmax:.4g}, sup ||u*|| = {umax:.4g} on the sampled span",
-        )
-    )
-    hyps.append(
+        ),
         Hypothesis(
             "desired bearings well-defined (Assumption 1)",
             None,
-            "holds",
-            "exact (||p_ij*(t)|| = s(t) ||p_ij*(0)||)"
-            if exact_motion
-            else "numeric (4097 samples)",
+            Status.HOLDS,
+            Evidence.EXACT if similarity else Evidence.NUMERIC,
+            "exact (||p_ij*(t)|| = s(t) ||p_ij*(0)||)" if similarity else "numeric (4097 samples)",
             "no two neighboring agents share a desired position",
-        )
-    )
-    agents = []
+        ),
+    ]
+
+
+def pe_and_theorem3(rows, horizon: bool) -> list[Hypothesis]:
+    """Per follower: bearing PE (Definition 1), gamma > 0 (Lemma A1) and condition 2 of Theorem 3."""
+    hyps = []
     for r in rows:
-        lvl = r.pe.level
-        how = (
-            "closed form (all t), float eigenvalue minus guard band"
-            if lvl.method == "closed-form"
-            else (
-                "numeric (quadrature; derivative bound sampled)"
-                + (", finite horizon" if horizon else "")
-            )
-        )
-        if lvl.lower > 0:
-            st = "holds"
-        elif lvl.upper <= 0:
-            st = "fails"
-        else:
-            st = "undecided"
-        sdp = r.pe.sdp
-        if st == "holds" and (
-            sdp is None
-            or not sdp.certified
-            or abs(sdp.value - lvl.upper) > SDP_AGREEMENT_RTOL * max(1, lvl.upper)
-        ):
-            st, how = (
-                "undecided",
-                how + "; SDP re-check failed: " + (sdp.detail if sdp else "not run"),
-            )
-        detail = (
-            f"mu = {lvl.lower:.6g} over windows of T = {lvl.window:.4g} s; Lemma 1: {r.pe.lemma1.describe()}"
-            if st != "fails"
-            else f"mu = {lvl.upper:.3g}: {r.pe.lemma1.describe()} (bearings not PE)"
-        )
-        hyps.append(
-            Hypothesis(
-                "bearing PE of the desired formation (Assumption 1, Definition 1)",
-                r.agent,
-                st,
-                how + "; SDP cross-check",
-                detail,
-                lvl.lower,
-            )
-        )
+        hyps.append(_pe_hypothesis(r, horizon))
         hyps.append(
             Hypothesis(
                 "gamma > 0 (Lemma A1, corrected)",
                 r.agent,
-                "holds" if r.pe.gamma.paper > 0 else "fails",
+                Status.HOLDS if r.pe.gamma.paper > 0 else Status.FAILS,
+                Evidence.CLOSED_FORM,
                 "closed form from the initial condition",
                 f"gamma = {r.pe.gamma.paper:.4g} (tight {r.pe.gamma.tight:.4g})",
                 r.pe.gamma.paper,
@@ -233,18 +339,70 @@ def certify(
             Hypothesis(
                 "condition 2 of Theorem 3: c Q - A^T A >= 0 (Lemma A2, corrected)",
                 r.agent,
-                "holds" if r.pe.c.exact_check else "undecided",
+                Status.HOLDS if r.pe.c.exact_check else Status.UNDECIDED,
+                Evidence.EXACT,
                 "exact (rational arithmetic at s = 0 and s = m)",
                 f"c = {r.pe.c.lemma:.4g} (tight {r.pe.c.tight:.4g})",
             )
         )
-        agents.append(r)
-    # Assumption 3: sufficient no-collision condition for followers whose neighbors are all the leader
+    return hyps
+
+
+def _pe_hypothesis(r, horizon: bool) -> Hypothesis:
+    lvl = r.pe.level
+    if lvl.method == "closed-form":
+        ev = Evidence.VALIDATED if lvl.validated else Evidence.NUMERIC
+        how = (
+            "closed form (all t), validated lower bound (arb ball arithmetic)"
+            if lvl.validated
+            else "closed form (all t), float eigenvalue minus guard band"
+        )
+    else:
+        ev = Evidence.FINITE_HORIZON if horizon else Evidence.NUMERIC
+        how = "numeric (quadrature; derivative bound sampled)" + (
+            ", finite horizon" if horizon else ""
+        )
+    if lvl.lower > 0:
+        st = Status.HOLDS
+    elif lvl.upper <= 0:
+        st = Status.FAILS
+    else:
+        st = Status.UNDECIDED
+    sdp = r.pe.sdp
+    if st is Status.HOLDS and (
+        sdp is None
+        or not sdp.certified
+        or abs(sdp.value - lvl.upper) > SDP_AGREEMENT_RTOL * max(1, lvl.upper)
+    ):
+        st, how = (
+            Status.UNDECIDED,
+            how + "; SDP re-check failed: " + (sdp.detail if sdp else "not run"),
+        )
+    detail = (
+        f"mu = {lvl.lower:.6g} over windows of T = {lvl.window:.4g} s; Lemma 1: {r.pe.lemma1.describe()}"
+        if st is not Status.FAILS
+        else f"mu = {lvl.upper:.3g}: {r.pe.lemma1.describe()} (bearings not PE)"
+    )
+    return Hypothesis(
+        "bearing PE of the desired formation (Assumption 1, Definition 1)",
+        r.agent,
+        st,
+        ev,
+        how + "; SDP cross-check",
+        detail,
+        lvl.lower,
+    )
+
+
+def collision_lyapunov(model: Formation, rows) -> list[Hypothesis]:
+    """Assumption 3 from the Lyapunov bound, for followers that sense only the leader."""
     from ..model.gains import p_eigenvalues
 
+    spec, traj = model.spec, model.traj
     leader = spec.leader.id
+    hyps = []
     for r in rows:
-        a = spec.agent(r.agent)
+        a = model.by_id[r.agent]
         lam1, lam2 = p_eigenvalues(float(a.kd), a.m)
         reach = np.sqrt(lam2 / lam1) * r.pe.x0_norm
         dmin = min(traj.distance_range(e)[0] for e in traj.edges if e.i == r.agent)
@@ -253,26 +411,36 @@ def certify(
                 Hypothesis(
                     "Assumption 3 on its edges (no collision)",
                     r.agent,
-                    "holds",
-                    "exact (Lyapunov bound: ||p~|| <= sqrt(lambda_2/lambda_1) ||x~(0)|| < min ||p*||)",
+                    Status.HOLDS,
+                    Evidence.CLOSED_FORM,
+                    "closed form (Lyapunov bound: ||p~|| <= sqrt(lambda_2/lambda_1) ||x~(0)|| < min ||p*||)",
                     f"{reach:.4g} < {dmin:.4g}",
                     dmin - reach,
                 )
             )
-    say(f"simulating {tf:g} s (closed loop and unforced) for the cross-check")
+    return hyps
+
+
+def simulation_group(model: Formation, rows, tf: float, window, collision_proven: set[int]):
+    """The cross-check simulation: Assumption 3 along the run (evidence) and the envelope check."""
     from ..errors import CollisionError, CrossCheckError, SimulationBudgetError
     from .simcert import run_simulation
 
+    hyps: list[Hypothesis] = []
     sim = None
     try:
-        sim = run_simulation(spec, tf, window, rows=rows, samples=1501, estimator=False)
+        sim = run_simulation(
+            model.spec, tf, window, rows=rows, samples=1501, estimator=False, model=model
+        )
         hyps.append(
             Hypothesis(
                 "Assumption 3 (no collision or occlusion) along the simulated run",
                 None,
-                "holds",
+                Status.HOLDS,
+                Evidence.SIMULATION,
                 f"simulation only ({tf:g} s, edges checked between samples)",
                 "no edge shorter than 1% of its desired length",
+                tool_check=bool(collision_proven),
             )
         )
         for c in sim.checks:
@@ -280,145 +448,213 @@ def certify(
                 Hypothesis(
                     "simulated unforced error under the certified envelope",
                     c.agent,
-                    "holds" if c.envelope_ok else "undecided",
+                    Status.HOLDS if c.envelope_ok else Status.UNDECIDED,
+                    Evidence.SIMULATION,
                     "simulation cross-check",
                     f"max ||x~||/envelope = {c.worst_ratio:.4g}",
+                    tool_check=True,
                 )
             )
     except CollisionError as exc:
         hyps.append(
             Hypothesis(
-                "Assumption 3 (no collision or occlusion)", None, "fails", "simulation", str(exc)
+                "Assumption 3 (no collision or occlusion)",
+                None,
+                Status.FAILS,
+                Evidence.SIMULATION,
+                "simulation",
+                str(exc),
             )
         )
     except SimulationBudgetError as exc:
-        hyps.append(Hypothesis("simulation cross-check", None, "undecided", "simulation", str(exc)))
+        hyps.append(
+            Hypothesis(
+                "simulation cross-check",
+                None,
+                Status.UNDECIDED,
+                Evidence.SIMULATION,
+                "simulation",
+                str(exc),
+                tool_check=True,
+            )
+        )
     except CrossCheckError as exc:
         hyps.append(
             Hypothesis(
                 "simulated error under the certified envelope",
                 None,
-                "undecided",
+                Status.UNDECIDED,
+                Evidence.SIMULATION,
                 "simulation cross-check",
                 f"CROSS-CHECK FAILED, a bug or an erratum: {exc}",
+                tool_check=True,
             )
         )
-    verdict, reasons = _verdict(hyps)
-    cert = Certificate(
-        spec, verdict, reasons, hyps, _agent_table(rows, sim), _assumptions(hyps), chk, T, sim, rows
-    )
-    if traj.horizon is not None:
-        cert.notes.append(
-            f"the desired motion is given on a finite horizon of {traj.horizon:g} s: 'for all t' means on that horizon"
-        )
-    return cert
+    return hyps, sim
 
 
-def _agent_table(rows, sim) -> list[dict]:
+def _follower_rows(rows, sim, validated) -> tuple[FollowerRow, ...]:
     checks = {c.agent: c for c in sim.checks} if sim is not None else {}
+    vals = validated.followers if validated is not None and validated.ok else {}
     out = []
     for r in rows:
         c = checks.get(r.agent)
+        v = vals.get(r.agent)
         out.append(
-            {
-                "id": r.agent,
-                "neighbors": list(r.pe.neighbors),
-                "m": r.pe.m,
-                "mu": r.pe.level.lower,
-                "window": r.pe.level.window,
-                "gamma": {"paper": r.pe.gamma.paper, "tight": r.pe.gamma.tight},
-                "c": {"lemma": r.pe.c.lemma, "tight": r.pe.c.tight},
-                "rate": {
-                    "as_printed": r.printed.rate if r.printed else None,
-                    "tightened": r.tightened.rate if r.tightened else None,
-                    "cascade": r.cascade_tightened,
-                    "cascade_as_printed": r.cascade_printed,
-                    "exact_local": r.local.rate,
-                    "measured": c.measured_closed if c else None,
-                    "measured_fit_window": list(c.fit_window) if c and c.fit_window else None,
-                },
-                "overshoot": {
-                    "as_printed": r.printed.overshoot if r.printed else None,
-                    "tightened": r.tightened.overshoot if r.tightened else None,
-                },
-                "tightened_window": r.tightened.window if r.tightened else None,
-                "cascade_envelope": {
-                    "rate": min(e.rate for e in r.envelopes),
-                    "constant": max(e.constant for e in r.envelopes),
-                    "status": "conditional on hypothesis H (the paper's cascade step)",
-                    "max_simulated_ratio": c.cascade_envelope_ratio if c else None,
-                }
+            FollowerRow(
+                id=r.agent,
+                neighbors=tuple(r.pe.neighbors),
+                m=r.pe.m,
+                mu=r.pe.level.lower,
+                window=r.pe.level.window,
+                gamma_paper=r.pe.gamma.paper,
+                gamma_tight=r.pe.gamma.tight,
+                c_lemma=r.pe.c.lemma,
+                c_tight=r.pe.c.tight,
+                rate=RateRow(
+                    as_printed=r.printed.rate if r.printed else None,
+                    tightened=r.tightened.rate if r.tightened else None,
+                    cascade=r.cascade_tightened,
+                    cascade_as_printed=r.cascade_printed,
+                    exact_local=r.local.rate,
+                    measured=c.measured_closed if c else None,
+                    measured_fit_window=tuple(c.fit_window) if c and c.fit_window else None,
+                    validated=v.rate if v is not None else None,
+                ),
+                overshoot_as_printed=r.printed.overshoot if r.printed else None,
+                overshoot_tightened=r.tightened.overshoot if r.tightened else None,
+                tightened_window=r.tightened.window if r.tightened else None,
+                cascade_envelope=CascadeEnvelopeRow(
+                    rate=min(e.rate for e in r.envelopes),
+                    constant=max(e.constant for e in r.envelopes),
+                    status="conditional on hypothesis H (the paper's cascade step)",
+                    max_simulated_ratio=c.cascade_envelope_ratio if c else None,
+                )
                 if r.envelopes
                 else None,
-            }
+                validated=v,
+            )
         )
-    return out
+    return tuple(out)
 
 
-def _assumptions(hyps: list[Hypothesis]) -> list[dict]:
-    return [
-        {
-            "name": h.name,
-            "agent": h.agent,
-            "status": h.status,
-            "checked_by": h.how,
-            "detail": h.detail,
-        }
+def rests_on(hyps: Sequence[Hypothesis], validated) -> tuple[RestsOn, ...]:
+    """Every claim or check the verdict depends on that is not proven."""
+    out = [
+        RestsOn(
+            f"hypothesis: {h.name}" + (f" (agent {h.agent})" if h.agent is not None else ""),
+            h.status.value,
+            h.evidence.value,
+            h.how,
+        )
         for h in hyps
+        if not h.tool_check and (h.status is not Status.HOLDS or not h.rigorous)
+    ]
+    out += _undecided_claims(validated)
+    return tuple(out)
+
+
+def _undecided_claims(validated) -> list[RestsOn]:
+    """Claims of proofs_check the verdict uses that are not proven (e.g. hypothesis H)."""
+    try:
+        from ..proofs_check.dependencies import certify_dependencies
+    except ImportError:  # pragma: no cover - the registry always ships it
+        return []
+    coupled_by_validated = validated is not None and validated.ok
+    return [
+        RestsOn(cid, status, evidence, detail)
+        for cid, status, evidence, detail in certify_dependencies(coupled_by_validated)
     ]
 
 
-def certificate_json(cert: Certificate, command: str) -> dict:
-    return {
-        "verdict": cert.verdict,
-        "reasons": cert.reasons,
-        "spec": cert.spec.name,
-        "spec_sha256": cert.spec.source_sha256,
-        "bearcert_version": __version__,
-        "window": cert.window,
-        "agents": cert.agents,
-        "assumptions": cert.assumptions,
-        "replaced_formulas": [
-            {"check": c, "paper": p, "used": u, "why": w} for c, p, u, w in REPLACED
-        ],
-        "notes": cert.notes,
-        "reproduction": command,
+# ----------------------------------------------------------------------------- certify
+def certify(
+    spec: Spec | Formation,
+    window: float | None = None,
+    tf: float = 30.0,
+    progress: Callable[[str], None] | None = None,
+    *,
+    routes: Sequence[str] | None = None,
+    command: str = "bearcert certify",
+) -> Certificate:
+    """Check every hypothesis of Theorems 2 and 3 for a spec and return a :class:`Certificate`.
+
+    Parameters
+    ----------
+    spec : Spec or Formation
+        The formation (a :class:`~bearcert.model.formation.Formation` built from it is reused).
+    window : float, optional
+        The PE window T of Definition 1 (default: half a rotation period, see the README).
+    tf : float
+        Length of the cross-check simulation in seconds.
+    progress : callable, optional
+        Receives one line per stage (the CLI prints them on stderr).
+    routes : sequence of str, optional
+        Certificate routes to run; ``"validated"`` (the validated convergence certificate) is on
+        by default, pass a sequence without it to skip it.
+    command : str
+        The command line recorded for reproduction.
+
+    Returns
+    -------
+    Certificate
+        The verdict, the reasons, every hypothesis with its evidence, and per-follower numbers.
+    """
+    model = as_formation(spec)
+    spec = model.spec
+    say = progress or (lambda _m: None)
+    routes = tuple(routes) if routes is not None else ("validated",)
+    chk = run_check(spec, model)
+    hyps = structure_and_gains(chk)
+    if not chk.ok:
+        verdict, reasons = decide(hyps)
+        return Certificate(
+            spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_on(hyps, None),
+            command=command,
+        )  # fmt: skip
+    from .ratecert import analyse_rates
+
+    say("PE levels, gamma, c and Theorem 3 rates")
+    T, rows = analyse_rates(spec, window, with_sdp=True, model=model)
+    hyps += assumption1_motion(model)
+    hyps += pe_and_theorem3(rows, model.traj.horizon is not None)
+    hyps += collision_lyapunov(model, rows)
+    validated = None
+    if "validated" in routes:
+        from .validated import validated_group
+
+        say("validated convergence certificate (enclosure of the real closed loop)")
+        vh, validated = validated_group(model, rows)
+        hyps += vh
+    proven_collision = {
+        h.agent or 0
+        for h in hyps
+        if h.name.startswith("Assumption 3") and h.rigorous and h.status is Status.HOLDS
     }
-
-
-def certificate_text(cert: Certificate) -> str:
-    lines = [f"{cert.verdict}: {cert.spec.name}"]
-    for r in cert.reasons:
-        lines.append(f"  - {r}")
-    weak = sorted(
-        {
-            h.how
-            for h in cert.hypotheses
-            if h.status == "holds"
-            and not h.how.startswith("exact")
-            and not h.how.startswith("closed form")
-        }
+    say(f"simulating {tf:g} s (closed loop and unforced) for the cross-check")
+    sh, sim = simulation_group(model, rows, tf, window, proven_collision)
+    hyps += sh
+    verdict, reasons = decide(hyps)
+    notes = []
+    if model.traj.horizon is not None:
+        notes.append(
+            f"the desired motion is given on a finite horizon of {model.traj.horizon:g} s: "
+            "'for all t' means on that horizon"
+        )
+    if validated is not None and not validated.ok:
+        notes.append(f"validated route: {validated.summary}")
+    return Certificate(
+        spec,
+        verdict,
+        tuple(reasons),
+        tuple(hyps),
+        _follower_rows(rows, sim, validated),
+        chk,
+        rests_on(hyps, validated),
+        T,
+        sim,
+        tuple(rows),
+        validated,
+        tuple(notes),
+        command,
     )
-    if cert.verdict == CERTIFIED and weak:
-        lines.append("  checked numerically or by simulation only: " + "; ".join(weak))
-    for n in cert.notes:
-        lines.append(f"  note: {n}")
-    if cert.agents:
-        lines.append("")
-        lines.append(
-            f"{'agent':>5} {'mu':>10} {'printed':>10} {'tightened':>10} {'cascade':>10} {'exact loc':>10} {'measured':>10}"
-        )
-        for a in cert.agents:
-            rt = a["rate"]
-
-            def f(x):
-                return f"{x:.4g}" if x is not None else "-"
-
-            lines.append(
-                f"{a['id']:>5} {a['mu']:>10.4g} {f(rt['as_printed']):>10} {f(rt['tightened']):>10} "
-                f"{f(rt['cascade']):>10} {f(rt['exact_local']):>10} {f(rt['measured']):>10}"
-            )
-        lines.append(
-            "rates of ||x~|| in 1/s; certified = as printed / tightened (Theorem 3), cascade (Proposition)"
-        )
-    return "\n".join(lines)

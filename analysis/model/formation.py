@@ -56,12 +56,11 @@ class Formation:
         return self._traj
 
     def follower(self, agent_id: int) -> FollowerData:
+        """Follower ``agent_id``'s data: N_i, gains and desired relative positions p_ij*(0)."""
         a = self.by_id[agent_id]
         p0 = self.traj.positions(np.zeros(1))[0]
         idx = self.traj.index
-        rel = tuple(
-            tuple(float(x) for x in (p0[idx[j]] - p0[idx[agent_id]])) for j in a.neighbors
-        )
+        rel = tuple(tuple(float(x) for x in (p0[idx[j]] - p0[idx[agent_id]])) for j in a.neighbors)
         return FollowerData(a.id, a.neighbors, a.kp, a.kd, rel)  # type: ignore[arg-type]
 
     @property

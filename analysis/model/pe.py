@@ -41,6 +41,7 @@ class PELevel:
     method: str
     coverage: str
     guard: float
+    validated: bool = False  # True when ``lower`` is proven by ball arithmetic (not a float)
 
     @property
     def pe(self) -> bool:

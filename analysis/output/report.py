@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..certificate.certify import CERTIFIED, REPLACED, Certificate
+from ..certificate.certify import CERTIFIED, REPLACED, SUPPORTED, Certificate
 from .io import write_atomic
 
 
@@ -43,31 +43,25 @@ def mermaid(cert: Certificate) -> list[str]:
 
 def certificate_markdown(cert: Certificate, command: str, figures: list[str]) -> str:
     spec = cert.spec
-    badge = {
-        "CERTIFIED": "CERTIFIED",
-        "NOT_CERTIFIED": "NOT CERTIFIED",
-        "INCONCLUSIVE": "INCONCLUSIVE",
-    }[cert.verdict]
+    badge = cert.verdict.value.replace("_", " ")
     out = [f"# bearcert certificate: {spec.name}", "", f"## Verdict: **{badge}**", ""]
     if cert.reasons:
         out += [f"- {r}" for r in cert.reasons] + [""]
-    weak = sorted(
-        {
-            h.how
-            for h in cert.hypotheses
-            if h.status == "holds" and not h.how.startswith(("exact", "closed form"))
-        }
-    )
     if cert.verdict == CERTIFIED:
         out.append(
-            "Every hypothesis of Theorem 2 and of Theorem 3 (as used in Lemmas 2 and 3) holds for this spec."
+            "Every hypothesis of Theorem 2 and of Theorem 3 (as used in Lemmas 2 and 3) holds for "
+            "this spec, each by a rigorous method (exact, closed form, validated numerics)."
         )
-        if weak:
-            out.append(
-                "Checked numerically or by simulation only (evidence, not proof): "
-                + "; ".join(weak)
-                + "."
-            )
+        out.append("")
+    elif cert.verdict == SUPPORTED:
+        out.append(
+            "No hypothesis fails, but the ones listed above hold only on sampled, finite-horizon "
+            "or simulated evidence: the verdict is SUPPORTED, not CERTIFIED."
+        )
+        out.append("")
+    if cert.rests_on:
+        out += ["What the verdict rests on that is not proven:", ""]
+        out += [f"- `{r.id}`: {r.status}, {r.evidence} ({r.detail})" for r in cert.rests_on]
         out.append("")
     out += [f"- note: {n}" for n in cert.notes]
     out += ["## Formation", "", spec.description or "(no description)", ""]
@@ -95,9 +89,17 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
     out += [""] + mermaid(cert) + [""]
     out += ["## Hypotheses", ""]
     out += _table(
-        ["agent", "hypothesis", "status", "checked by", "detail", "margin"],
+        ["agent", "hypothesis", "status", "evidence", "checked by", "detail", "margin"],
         [
-            [h.agent if h.agent is not None else "all", h.name, h.status, h.how, h.detail, h.margin]
+            [
+                h.agent if h.agent is not None else "all",
+                h.name,
+                h.status.value,
+                h.evidence.value,
+                h.how,
+                h.detail,
+                h.margin,
+            ]
             for h in cert.hypotheses
         ],
     )
@@ -139,24 +141,24 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
         out += ["", "## Rates (of the error norm, 1/s)", ""]
         rows = []
         for a in cert.agents:
-            rt = a["rate"]
+            rt = a.rate
             ratio = (
-                rt["tightened"] / rt["exact_local"]
-                if rt["tightened"] and rt["exact_local"] and rt["exact_local"] > 0
+                rt.tightened / rt.exact_local
+                if rt.tightened and rt.exact_local and rt.exact_local > 0
                 else None
             )
             rows.append(
                 [
-                    a["id"],
-                    rt["as_printed"],
-                    a["overshoot"]["as_printed"],
-                    rt["tightened"],
-                    a["tightened_window"],
-                    a["overshoot"]["tightened"],
-                    rt["cascade_as_printed"],
-                    rt["cascade"],
-                    rt["exact_local"],
-                    rt["measured"],
+                    a.id,
+                    rt.as_printed,
+                    a.overshoot_as_printed,
+                    rt.tightened,
+                    a.tightened_window,
+                    a.overshoot_tightened,
+                    rt.cascade_as_printed,
+                    rt.cascade,
+                    rt.exact_local,
+                    rt.measured,
                     ratio,
                 ]
             )
@@ -178,13 +180,13 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
         )
         env_rows = [
             [
-                a["id"],
-                a["cascade_envelope"]["constant"],
-                a["cascade_envelope"]["rate"],
-                a["cascade_envelope"]["max_simulated_ratio"],
+                a.id,
+                a.cascade_envelope.constant,
+                a.cascade_envelope.rate,
+                a.cascade_envelope.max_simulated_ratio,
             ]
             for a in cert.agents
-            if a.get("cascade_envelope")
+            if a.cascade_envelope
         ]
         if env_rows:
             out += [
@@ -196,10 +198,10 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
                 "",
             ]
             out += _table(["agent", "constant", "rate", "max simulated / envelope"], env_rows)
-        slowest = min(cert.agents, key=lambda a: a["rate"]["exact_local"] or 0)
+        slowest = min(cert.agents, key=lambda a: a.rate.exact_local or 0)
         out += [
             "",
-            f"Slowest follower (smallest exact local rate): agent {slowest['id']}. The certified envelope of follower i is "
+            f"Slowest follower (smallest exact local rate): agent {slowest.id}. The certified envelope of follower i is "
             "||x~_ij(t)|| <= overshoot * ||x~_i(0)|| * exp(-rate * t) for the unforced error system; the cascade "
             "column is the rate of the real, coupled loop (Proposition).",
         ]
@@ -207,12 +209,6 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
         out += ["", "## Figures", ""]
         for f in figures:
             out += [f"![{f}]({f})", ""]
-    out += ["## Assumptions and how each was checked", ""]
-    out += [
-        f"- **{a['name']}**{' (agent ' + str(a['agent']) + ')' if a['agent'] is not None else ''}: {a['status']}, "
-        f"checked by {a['checked_by']}"
-        for a in cert.assumptions
-    ]
     out += ["", "## Paper formulas replaced by corrected ones", ""]
     out += _table(["proofs check", "paper", "used instead", "why"], [list(x) for x in REPLACED])
     out += [

@@ -1,0 +1,172 @@
+"""Plain-text output of every command (what the CLI prints on stdout)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..certificate.check import CheckResult
+    from ..certificate.pecert import FollowerPE
+    from ..certificate.ratecert import FollowerRates
+    from ..certificate.simcert import SimulationReport
+    from ..spec import Spec
+
+
+def check_text(res: CheckResult) -> str:
+    s = res.structure
+    lines = [f"bearcert check: {res.spec.name}", ""]
+    kind = "leader-follower" if s.leader_follower else "NOT leader-follower"
+    extra = [w for w, f in (("minimal", s.minimal), ("leader-first-follower", s.lff)) if f]
+    lines.append(f"structure   {kind}" + (f" ({', '.join(extra)})" if extra else ""))
+    if s.order:
+        lines.append(
+            f"order       {' '.join(map(str, s.order))}  (leader first; N_i among earlier agents)"
+        )
+    for p in s.problems:
+        lines.append(f"  problem   {p}")
+    lines.append("")
+    lines.append(
+        f"{'agent':>5}  {'N_i':<12} {'m':>2}  {'kd > 1/m':<22} {'kp < 4/m - 4/(kd^2 m^3)':<30}"
+    )
+    for g in res.gains:
+        nb = ",".join(map(str, res.spec.agent(g.agent).neighbors))
+        kd_c, kp_c = g.kd_condition, g.kp_condition
+        kd_s = f"{'ok ' if kd_c.holds else 'NO '}margin {float(kd_c.margin):.4g}"
+        kp_s = f"{'ok ' if kp_c.holds else 'NO '}{float(kp_c.lhs):.4g} < {float(kp_c.rhs):.6g}"
+        lines.append(f"{g.agent:>5}  {nb:<12} {g.m:>2}  {kd_s:<22} {kp_s:<30}")
+    lines.append("")
+    if res.rigidity is not None:
+        r = res.rigidity
+        word = "infinitesimally bearing rigid" if r.rigid else "not bearing rigid"
+        lines.append(
+            f"rigidity    {word} at t = 0 (rank {r.rank}, rigid needs 3n-4 = {r.required})"
+        )
+        if not r.rigid:
+            lines.append(
+                "            (not needed: bearing PE of the desired motion replaces rigidity)"
+            )
+    lines.append("")
+    lines.append(
+        "result      " + ("all structure and gain conditions hold" if res.ok else "FAILED")
+    )
+    for f in res.failures():
+        lines.append(f"  - {f}")
+    return "\n".join(lines)
+
+
+def pe_text(spec: Spec, T: float, rows: list[FollowerPE]) -> str:
+    lines = [f"bearcert pe: {spec.name}   window T = {T:.6g} s", ""]
+    lines.append(
+        f"{'agent':>5} {'m':>2} {'mu':>12} {'method':<12} {'SDP mu':>12} {'gamma paper':>12} {'gamma tight':>12} {'c lemma':>10} {'c tight':>10}"
+    )
+    for r in rows:
+        sdp = f"{r.sdp.value:.6g}" if r.sdp and r.sdp.value is not None else "-"
+        lines.append(
+            f"{r.agent:>5} {r.m:>2} {r.level.lower:>12.8g} {r.level.method:<12} {sdp:>12} {r.gamma.paper:>12.4g} "
+            f"{r.gamma.tight:>12.4g} {r.c.lemma:>10.4g} {r.c.tight:>10.4g}"
+        )
+    lines.append("")
+    for r in rows:
+        verdict = "PE" if r.level.pe else "NOT PE"
+        lines.append(
+            f"agent {r.agent}: {verdict}; Lemma 1: {r.lemma1.describe()}; {r.level.coverage}"
+        )
+    return "\n".join(lines)
+
+
+def rates_text(spec: Spec, T: float, rows: list[FollowerRates]) -> str:
+    lines = [
+        f"bearcert rates: {spec.name}   (as printed at T = {T:.6g} s; rates of ||x~|| in 1/s)",
+        "",
+    ]
+    lines.append(
+        f"{'agent':>5} {'printed':>10} {'overshoot':>10} {'tightened':>10} {'T*':>7} {'overshoot':>10} "
+        f"{'cascade p':>10} {'cascade t':>10} {'exact loc':>10} {'tight/exact':>11}"
+    )
+
+    def f(x):
+        return f"{x:.4g}" if x is not None else "-"
+
+    for r in rows:
+        p, t = r.printed, r.tightened
+        ratio = t.rate / r.local.rate if t and r.local.rate > 0 else None
+        lines.append(
+            f"{r.agent:>5} {f(p.rate if p else None):>10} {f(p.overshoot if p else None):>10} {f(t.rate if t else None):>10} "
+            f"{f(t.window if t else None):>7} {f(t.overshoot if t else None):>10} {f(r.cascade_printed):>10} "
+            f"{f(r.cascade_tightened):>10} {f(r.local.rate):>10} {f(ratio):>11}"
+        )
+    lines.append("")
+    lines.append("exact local rate: " + ", ".join(sorted({r.local.method for r in rows})))
+    return "\n".join(lines)
+
+
+def simulation_text(rep: SimulationReport) -> str:
+    def f(x):
+        return f"{x:.4g}" if x is not None else "-"
+
+    lines = [f"bearcert simulate: {rep.spec.name}   tf = {rep.tf:.4g} s", ""]
+    lines.append(
+        f"{'agent':>5} {'envelope':>9} {'max/env':>8} {'meas unf':>9} {'meas cl':>9} {'exact loc':>9} "
+        f"{'rel diff':>8} {'certified':>10} {'cert/meas':>10} {'est. err':>9}"
+    )
+    for r, c in zip(rep.rates, rep.checks):
+        cert = r.tightened.rate if r.tightened else None
+        ratio = cert / c.measured_unforced if cert and c.measured_unforced else None
+        lines.append(
+            f"{c.agent:>5} {'holds' if c.envelope_ok else 'VIOLATED':>9} {f(c.worst_ratio):>8} {f(c.measured_unforced):>9} "
+            f"{f(c.measured_closed):>9} {f(c.exact_local):>9} {f(c.local_agreement):>8} {f(cert):>10} {f(ratio):>10} "
+            f"{f(rep.estimator_final.get(c.agent)):>9}"
+        )
+    lines.append("")
+    lines.append(
+        "envelope: the tightened and as-printed Theorem 3 envelopes checked at every sample of the unforced run"
+    )
+    lines.append(
+        "meas unf / meas cl: tail-fitted rates of the unforced run and of the real cascade"
+    )
+    return "\n".join(lines)
+
+
+def _g(x) -> str:
+    if x is None:
+        return "-"
+    if x == 0:
+        return "0"  # never print -0
+    return f"{x:.4g}"
+
+
+def certificate_text(cert) -> str:
+    """What ``bearcert certify`` prints: the verdict line, reasons, what it rests on, a table."""
+    from ..certificate.certify import SUPPORTED
+
+    lines = [f"{cert.verdict.value}: {cert.spec.name}"]
+    for r in cert.reasons:
+        lines.append(f"  - {r}")
+    if cert.verdict is not SUPPORTED and cert.rests_on:
+        lines.append("  rests on (not proven):")
+        lines += [f"    - {r.id}: {r.status}, {r.evidence} ({r.detail})" for r in cert.rests_on]
+    elif cert.rests_on:
+        extra = [r for r in cert.rests_on if r.id.startswith("claim")]
+        if extra:
+            lines.append("  also rests on (not proven):")
+            lines += [f"    - {r.id}: {r.status} ({r.detail})" for r in extra]
+    for n in cert.notes:
+        lines.append(f"  note: {n}")
+    if cert.agents:
+        lines.append("")
+        lines.append(
+            f"{'agent':>5} {'mu':>10} {'Thm3 paper':>11} {'Thm3 tight':>11} {'cascade':>10} "
+            f"{'validated':>10} {'exact local':>11} {'simulated':>10}"
+        )
+        for a in cert.agents:
+            rt = a.rate
+            lines.append(
+                f"{a.id:>5} {_g(a.mu):>10} {_g(rt.as_printed):>11} {_g(rt.tightened):>11} "
+                f"{_g(rt.cascade):>10} {_g(rt.validated):>10} {_g(rt.exact_local):>11} "
+                f"{_g(rt.measured):>10}"
+            )
+        lines.append(
+            "rates of ||x~|| in 1/s: Theorem 3 as printed / tightened, cascade (Proposition), "
+            "validated (rigorous, real closed loop), exact local (linearisation), simulated"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,214 @@
+"""Issue #11: the layout shows the pipeline, imports go one way, one model per run, a public API
+with docstrings, closed status sets, and no generic top-level import names."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import bearcert
+import pytest
+from bearcert.status import Evidence, SimMode, Status, Verdict
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "analysis"
+# layer of each part of the package: a module may import only from its own layer or lower ones
+LAYER = {"base": 0, "model": 1, "certificate": 2, "output": 3, "cli": 4}
+BASE = {"__init__", "errors", "status", "tolerances", "spec", "expr", "examples"}
+
+
+def _layer(rel: tuple[str, ...]) -> str:
+    if rel[0] in ("model", "certificate", "output"):
+        return rel[0]
+    name = rel[0].removesuffix(".py")
+    if name in ("cli", "__main__"):
+        return "cli"
+    if name == "proofs_check":
+        return "base"
+    assert name in BASE, f"module {name} at the top of analysis/ has no layer"
+    return "base"
+
+
+def _imports(path: Path) -> list[tuple[str, ...]]:
+    """Targets of relative imports, as paths inside the package."""
+    rel = path.relative_to(PKG).with_suffix("").parts
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = list(rel[: len(rel) - node.level])
+            target = base + (node.module.split(".") if node.module else [])
+            if not target:
+                target = [a.name for a in node.names]
+            out.append(tuple(target))
+    return out
+
+
+def test_imports_go_one_way() -> None:
+    back = []
+    for path in PKG.rglob("*.py"):
+        src = _layer(path.relative_to(PKG).parts)
+        for target in _imports(path):
+            if target in (("__version__",),):
+                continue
+            dst = _layer(target)
+            if LAYER[dst] > LAYER[src]:
+                back.append(f"{path.relative_to(ROOT)} imports {'.'.join(target)} ({src} -> {dst})")
+    assert not back, "imports against the pipeline direction:\n" + "\n".join(back)
+
+
+def test_every_package_folder_is_installed() -> None:
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    listed = set(conf["tool"]["setuptools"]["packages"])
+    found = {"bearcert"} | {
+        "bearcert." + ".".join(p.parent.relative_to(PKG).parts)
+        for p in PKG.rglob("__init__.py")
+        if p.parent != PKG
+    }
+    found |= {
+        "bearcert.proofs_check"
+        + "".join("." + x for x in p.parent.relative_to(ROOT / "proofs_check").parts)
+        for p in (ROOT / "proofs_check").rglob("__init__.py")
+    }
+    assert found == listed
+
+
+def test_one_model_per_certify(monkeypatch) -> None:
+    from bearcert.model import trajectory
+
+    made = []
+    original = trajectory.DesiredTrajectory.__init__
+
+    def counting(self, spec):
+        made.append(spec.name)
+        original(self, spec)
+
+    monkeypatch.setattr(trajectory.DesiredTrajectory, "__init__", counting)
+    cert = bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=5.0)
+    assert cert.agents and made == ["paper-pyramid"]
+
+
+def test_public_names_have_docstrings() -> None:
+    missing = []
+    for name in bearcert.__all__:
+        if name == "__version__":
+            continue
+        obj = getattr(bearcert, name)
+        doc = inspect.getdoc(obj)
+        if not doc or len(doc) < 20:
+            missing.append(name)
+        if inspect.isclass(obj):
+            for meth, fn in vars(obj).items():
+                if not meth.startswith("_") and callable(fn) and not inspect.getdoc(fn):
+                    missing.append(f"{name}.{meth}")
+    assert not missing, f"public names without a docstring: {missing}"
+
+
+def test_closed_sets() -> None:
+    with pytest.raises(ValueError):
+        Status("fail")
+    with pytest.raises(ValueError):
+        Evidence("numerical")
+    with pytest.raises(ValueError):
+        Verdict("certified")
+    with pytest.raises(ValueError):
+        SimMode("unforcd")
+    from bearcert.certificate.certify import Hypothesis
+
+    with pytest.raises(ValueError):
+        Hypothesis("x", None, "fail", "exact", "how", "detail")
+    assert {v: v.exit_code for v in Verdict} == {
+        Verdict.CERTIFIED: 0,
+        Verdict.NOT_CERTIFIED: 1,
+        Verdict.INCONCLUSIVE: 3,
+        Verdict.SUPPORTED: 5,
+    }
+
+
+def test_simulate_rejects_unknown_mode() -> None:
+    from bearcert.model.simulate import simulate
+
+    with pytest.raises(ValueError):
+        simulate(bearcert.examples.load("paper-pyramid"), 1.0, mode="unforcd")
+
+
+def test_certificate_is_frozen() -> None:
+    import dataclasses
+
+    cert = bearcert.certify(bearcert.examples.load("static-pyramid"), tf=2.0, routes=())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cert.verdict = Verdict.CERTIFIED  # type: ignore[misc]
+    assert isinstance(cert.agents, tuple) and isinstance(cert.hypotheses, tuple)
+
+
+def test_spec_from_dict_and_with_gains() -> None:
+    text_spec = bearcert.examples.load("paper-pyramid")
+    data = {
+        "name": "two",
+        "motion": {"rotation": {"axis": [0, 0, 1], "rate": 0.4}},
+        "agent": [
+            {"id": 1, "desired": [0, 0, 0]},
+            {"id": 2, "neighbors": [1], "kp": 3.0, "kd": 10.0, "desired": [0, 1, 0]},
+        ],
+    }
+    spec = bearcert.Spec.from_dict(data)
+    assert spec.agent(2).kp == 3 and spec.agent(2).kd == 10
+    faster = text_spec.with_gains(kp={3: 2.5}, kd=6)
+    assert [(a.kp, a.kd) for a in faster.followers] == [(3, 6), (2.5, 6), (3, 6)]
+    assert faster.source_sha256 != text_spec.source_sha256
+    with pytest.raises(bearcert.SpecError, match=r"agent\[2\]\.kd"):
+        text_spec.with_gains(kd=-1)
+    with pytest.raises(bearcert.SpecError, match=r"kp\[1\]"):
+        text_spec.with_gains(kp={1: 2})  # the leader has no gains
+    with pytest.raises(bearcert.SpecError, match=r"agent#2"):
+        bearcert.Spec.from_dict({**data, "agent": [data["agent"][0], {"neighbors": [1]}]})
+    toml = (PKG / "examples" / "paper-pyramid.toml").read_text()
+    assert bearcert.load_spec(toml).agents == text_spec.agents
+
+
+def test_every_json_output_has_versions(capsys) -> None:
+    import json
+
+    from bearcert.cli import main
+
+    for cmd in (
+        ["check"],
+        ["pe"],
+        ["rates"],
+        ["simulate", "--tf", "2"],
+        ["certify", "--tf", "2", "--routes", "as_printed"],
+        ["proofs", "--only", "gains.psd"],
+    ):
+        main([*cmd, "--json"] if cmd[0] != "proofs" else [*cmd, "--json"])
+        doc = json.loads(capsys.readouterr().out)
+        assert isinstance(doc, dict), cmd
+        assert doc["schema_version"] >= 1 and doc["bearcert_version"] == bearcert.__version__, cmd
+
+
+def test_api_from_a_folder_with_a_decoy_analysis_package(tmp_path) -> None:
+    decoy = tmp_path / "analysis"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("raise ImportError('decoy analysis package imported')\n")
+    (tmp_path / "proofs_check.py").write_text("raise ImportError('decoy proofs_check')\n")
+    code = (
+        "import bearcert; "
+        "spec = bearcert.load_spec(bearcert.examples.text('paper-pyramid')); "
+        "print(bearcert.certify(spec, tf=2.0, routes=()).verdict)"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() in {v.value for v in Verdict}
+    cli = subprocess.run(
+        [sys.executable, "-m", "bearcert", "check", "--example", "paper-pyramid"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert cli.returncode == 0, cli.stderr
+    assert "leader-follower" in cli.stdout
