@@ -117,12 +117,17 @@ def _proofs_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
-def _window(args: argparse.Namespace) -> float | None:
+def _window(args: argparse.Namespace, spec=None) -> float | None:
     from .errors import SpecError
 
     w = getattr(args, "window", None)
     if w is not None and not (w > 0 and w < 1e9):
         raise SpecError("--window", f"must be a positive number of seconds, got {w}")
+    horizon = spec.motion.horizon if spec is not None else None
+    if w is not None and horizon is not None and w >= horizon:
+        raise SpecError(
+            "--window", f"must be shorter than the motion's horizon of {horizon:g} s, got {w:g}"
+        )
     return w
 
 
@@ -132,7 +137,7 @@ def cmd_pe(args: argparse.Namespace) -> int:
     from .output.text import pe_text
 
     spec = _load(args)
-    T, rows = analyse_pe(spec, _window(args))
+    T, rows = analyse_pe(spec, _window(args, spec))
     _emit(args, pe_json(spec, T, rows), pe_text(spec, T, rows))
     return EXIT_OK if all(r.level.pe for r in rows) else EXIT_FAIL
 
@@ -142,7 +147,9 @@ def _window_arg(p: argparse.ArgumentParser) -> None:
         "--window",
         type=float,
         metavar="T",
-        help="PE window length T in seconds (default: see README)",
+        help="PE window length T in seconds (default: pi/|w|, half a rotation period, for a "
+        "rotating similarity motion; 1 s for constant bearings; half the declared period of an "
+        "expression motion, or a tenth of its horizon)",
     )
 
 
@@ -152,7 +159,7 @@ def cmd_rates(args: argparse.Namespace) -> int:
     from .output.text import rates_text
 
     spec = _load(args)
-    T, rows = analyse_rates(spec, _window(args))
+    T, rows = analyse_rates(spec, _window(args, spec))
     _emit(args, rates_json(spec, T, rows), rates_text(spec, T, rows))
     return EXIT_OK if all(r.printed is not None for r in rows) else EXIT_FAIL
 
@@ -170,14 +177,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .certificate.simcert import run_simulation
     from .output.figures import write_figures
     from .output.jsonout import simulation_json
-    from .output.text import simulation_text
+    from .output.text import not_decaying, simulation_text
 
     spec = _load(args)
-    rep = run_simulation(spec, _tf(args), _window(args))
+    rep = run_simulation(spec, _tf(args), _window(args, spec))
     if args.plot:
         write_figures(rep, args.plot, spec.name)
     _emit(args, simulation_json(rep), simulation_text(rep))
-    return EXIT_OK
+    return EXIT_OK if not not_decaying(rep) else EXIT_FAIL
 
 
 def _sim_args(p: argparse.ArgumentParser) -> None:
@@ -217,7 +224,12 @@ def cmd_certify(args: argparse.Namespace) -> int:
     tf = _tf(args) or 30.0
     command = _command_line(args)
     cert = certify(
-        spec, _window(args), tf, progress=_progress(args), routes=_routes(args), command=command
+        spec,
+        _window(args, spec),
+        tf,
+        progress=_progress(args),
+        routes=_routes(args),
+        command=command,
     )
     if args.report:
         for path in write_certificate_report(cert, args.report, command):
@@ -359,7 +371,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_INPUT
-    from .errors import BearcertError, BearingUndefinedError, SpecError
+    from .errors import (
+        BearcertError,
+        BearingUndefinedError,
+        CrossCheckError,
+        SimulationBudgetError,
+        SpecError,
+    )
 
     try:
         return COMMANDS[args.command][0](args)
@@ -369,7 +387,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BearingUndefinedError as exc:
         print(f"bearcert: invalid input: {exc}", file=sys.stderr)
         return EXIT_INPUT
-    except BearcertError as exc:  # collisions (Assumption 3), cross-check violations
+    except (CrossCheckError, SimulationBudgetError) as exc:  # as certify: INCONCLUSIVE
+        print(f"bearcert: INCONCLUSIVE: {exc}", file=sys.stderr)
+        return EXIT_INCONCLUSIVE
+    except BearcertError as exc:  # collisions (Assumption 3)
         print(f"bearcert: {exc}", file=sys.stderr)
         return EXIT_FAIL
     except BrokenPipeError:  # the reader closed the pipe (e.g. `| head`): not an error

@@ -283,11 +283,15 @@ def _vector(v: Any, where: str) -> tuple[float, float, float]:
         raise SpecError(where, f"must be an array of 3 numbers, got {_type_name(v)}")
     if len(v) != 3:
         raise SpecError(where, f"must have 3 components, got {len(v)}")
-    return (
+    out = (
         _number(v[0], f"{where}[0]"),
         _number(v[1], f"{where}[1]"),
         _number(v[2], f"{where}[2]"),
     )
+    for k, x in enumerate(out):
+        if abs(x) > MAX_COORD:
+            raise SpecError(f"{where}[{k}]", f"magnitude must be <= {MAX_COORD:g}, got {x:.6g}")
+    return out
 
 
 def _string(v: Any, where: str, limit: int) -> str:

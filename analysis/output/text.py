@@ -97,6 +97,15 @@ def rates_text(spec: Spec, T: float, rows: list[FollowerRates]) -> str:
         )
     lines.append("")
     lines.append("exact local rate: " + ", ".join(sorted({r.local.method for r in rows})))
+    for r in rows:
+        if r.printed is None:
+            why = (
+                f"the desired bearings are not PE (mu = {_g(max(r.pe.level.upper, 0.0))} over windows of "
+                f"T = {r.pe.level.window:.4g} s)"
+                if r.pe.level.lower <= 0
+                else f"gamma = {_g(r.pe.gamma.paper)} is not positive"
+            )
+            lines.append(f"agent {r.agent}: no Theorem 3 rate: {why}")
     return "\n".join(lines)
 
 
@@ -124,7 +133,36 @@ def simulation_text(rep: SimulationReport) -> str:
     lines.append(
         "meas unf / meas cl: tail-fitted rates of the unforced run and of the real cascade"
     )
+    stuck = not_decaying(rep)
+    if stuck:
+        lines.append("")
+        for aid, (ratio, rate) in stuck.items():
+            lines.append(
+                f"NOT CONVERGING: agent {aid}: its closed-loop error at t = {rep.tf:g} s is "
+                f"{ratio:.3g} x its initial value (fitted rate {_g(rate)} 1/s); 'holds' above "
+                "refers only to the certified envelopes of the unforced run"
+            )
     return "\n".join(lines)
+
+
+def not_decaying(rep) -> dict[int, tuple[float, float | None]]:
+    """Followers whose closed-loop edge error has not decayed: the largest error over the last
+    tenth of the run is above half the initial one, or the fitted tail rate is not positive."""
+    out = {}
+    closed = rep.closed
+    tail = closed.t >= 0.9 * closed.t[-1]
+    for c in rep.checks:
+        cols = [k for k, (i, _j) in enumerate(closed.edges) if i == c.agent]
+        if not cols:
+            continue
+        err = closed.edge_errors[:, cols].max(axis=1)
+        x0 = float(err[0])
+        if x0 <= 1e-12:
+            continue
+        ratio = float(err[tail].max()) / x0
+        if ratio > 0.5 or (c.measured_closed is not None and c.measured_closed <= 0):
+            out[c.agent] = (ratio, c.measured_closed)
+    return out
 
 
 def _g(x) -> str:
