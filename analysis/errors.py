@@ -52,3 +52,25 @@ class CollisionError(BearcertError):
 
 class CrossCheckError(BearcertError):
     """A simulated error exceeded a certified envelope."""
+
+
+class NumericResolutionError(BearcertError):
+    """A float step next to an exactly decided quantity cannot represent or resolve it (an exact
+    margin below floating-point resolution, a constant that overflows a float, a float input where
+    the exact value was needed).  Not a bug and not a failed hypothesis: the verdict is
+    INCONCLUSIVE with ``step`` named.
+
+    Parameters
+    ----------
+    step : str
+        The quantity that could not be computed, e.g. ``lambda_min(M_i)`` or ``c_i (Lemma A2)``.
+    detail : str
+        Why, in one short phrase (``below floating-point resolution (~1e-400)``).
+    agent : int or None
+        The follower concerned, when there is one.
+    """
+
+    def __init__(self, step: str, detail: str, agent: int | None = None) -> None:
+        self.step, self.detail, self.agent = step, detail, agent
+        who = f"agent {agent}: " if agent is not None else ""
+        super().__init__(f"{who}{step}: {detail}")

@@ -45,3 +45,9 @@ RATE_TIE_FACTOR = 0.99
 # The simulator stops after this many right-hand-side evaluations (a stiff or pathological
 # formation); the cross-check is then reported as not run.
 MAX_RHS_EVALUATIONS = 200_000
+
+# A float computed from exact rationals in a handful of correctly rounded operations (a sum, a
+# sqrt, a quotient) is within a few ulp (~1e-15 relative) of the exact value; bounds.py moves such
+# a float by this relative amount in the safe direction (a lower bound down, an upper bound up) so
+# that the float it reports is on the right side of the exact quantity.
+FLOAT_ROUNDING_GUARD = 1e-13

@@ -8,10 +8,14 @@ configuration (with equality cases on the boundary).
 
 from __future__ import annotations
 
+import math
+import sys
 from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
+
+from ..errors import NumericResolutionError
 
 
 @dataclass(frozen=True)
@@ -67,10 +71,55 @@ def _f(x: Fraction) -> str:
     return str(x.numerator) if x.denominator == 1 else f"{float(x):.10g}"
 
 
+# ----------------------------------------------------------------------------- exact -> float
+Real = float | Fraction
+
+
+def exact(x: Real) -> Fraction:
+    """``x`` as an exact Fraction (a float is taken as the binary number it is)."""
+    return x if isinstance(x, Fraction) else Fraction(x)
+
+
+def log10_abs(x: Fraction) -> float:
+    """log10 |x| of a nonzero Fraction, finite even where float(x) under- or overflows."""
+    n, d = abs(x.numerator), x.denominator
+    shift = n.bit_length() - d.bit_length()
+    # n/d = 2^shift * (n 2^-shift / d) with the second factor in (1/2, 2)
+    mant = Fraction(n, d) / (Fraction(2) ** shift)
+    return (shift * math.log(2.0) + math.log(float(mant))) / math.log(10.0)
+
+
+def to_float(x: Fraction, step: str, agent: int | None = None) -> float:
+    """A positive exact quantity as a float of full relative precision, or
+    :class:`NumericResolutionError` naming ``step`` when the float cannot hold it (underflow to
+    a subnormal or 0, overflow).  Never returns 0.0 or inf for a positive exact value."""
+    if x <= 0:
+        raise ValueError(f"{step}: to_float needs a positive value, got {x}")
+    lg = log10_abs(x)
+    if lg < math.log10(sys.float_info.min):
+        raise NumericResolutionError(
+            step, f"below floating-point resolution (exact value > 0, about 1e{lg:.0f})", agent
+        )
+    if lg > math.log10(sys.float_info.max) - 1e-9:
+        raise NumericResolutionError(step, f"overflows a float (about 1e{lg:.0f})", agent)
+    return float(x)
+
+
 # ----------------------------------------------------------------------------- matrices
-def lyapunov_constants(kp: float, kd: float, m: int) -> tuple[float, float, float]:
+def lyapunov_constants_exact(kp: Real, kd: Real, m: int) -> tuple[Fraction, Fraction, Fraction]:
+    """(c1, c2, c3) of eq. [eq:Qi_Sigmai] in rational arithmetic (c1 = kd - 1/(kd m^2) cancels
+    when kd is near 1/m: the float form loses every digit there)."""
+    kp, kd = exact(kp), exact(kd)
+    return kd - 1 / (kd * m * m), kp / 2, kp / (kd * m)
+
+
+def lyapunov_constants(kp: Real, kd: Real, m: int) -> tuple[float, float, float]:
     """(c1, c2, c3) of Q_i written per neighbor as [[c3 pi, c2 pi], [c2 pi, c1 I]] (eq. [eq:Qi_Sigmai]):
-    c3 = kp/(kd m), c2 = kp/2, c1 = kd - 1/(kd m^2)."""
+    c3 = kp/(kd m), c2 = kp/2, c1 = kd - 1/(kd m^2).  Fraction gains give each constant to full
+    relative precision (computed exactly, then rounded once)."""
+    if isinstance(kp, Fraction) or isinstance(kd, Fraction):
+        c1, c2, c3 = lyapunov_constants_exact(kp, kd, m)
+        return float(c1), float(c2), float(c3)
     return kd - 1.0 / (kd * m * m), kp / 2.0, kp / (kd * m)
 
 
@@ -81,10 +130,28 @@ def p_matrix(kd: float, m: int) -> np.ndarray:
     return 0.5 * np.block([[eye, a * eye], [a * eye, eye]])
 
 
-def p_eigenvalues(kd: float, m: int) -> tuple[float, float]:
-    """(lambda_1, lambda_2) = (lambda_min(P_i), lambda_max(P_i)) = ((1 - 1/(kd m))/2, (1 + 1/(kd m))/2)."""
-    a = 1.0 / (kd * m)
-    return 0.5 * (1.0 - a), 0.5 * (1.0 + a)
+def p_eigenvalues_exact(kd: Real, m: int) -> tuple[Fraction, Fraction]:
+    """(lambda_1, lambda_2) = ((kd m - 1)/(2 kd m), (kd m + 1)/(2 kd m)) exactly."""
+    km = exact(kd) * m
+    return (km - 1) / (2 * km), (km + 1) / (2 * km)
+
+
+def p_eigenvalues(kd: Real, m: int, agent: int | None = None) -> tuple[float, float]:
+    """(lambda_1, lambda_2) = (lambda_min(P_i), lambda_max(P_i)) = ((1 - 1/(kd m))/2, (1 + 1/(kd m))/2).
+
+    Computed exactly and rounded once, so lambda_1 keeps its relative precision when kd is within
+    1e-12 (or less) of 1/m.  Pass the exact Fraction kd: a float kd already carries a rounding
+    error of 1e-16, which is all of lambda_1 when kd m - 1 is that small; when the float kd is
+    not > 1/m at all, :class:`NumericResolutionError` names the step (kd > 1/m is decided on the
+    exact value by :func:`check_gains`)."""
+    lam1, lam2 = p_eigenvalues_exact(kd, m)
+    if lam1 <= 0:
+        raise NumericResolutionError(
+            "lambda_1(P_i) = (1 - 1/(kd m))/2",
+            "the float kd passed is not > 1/m (pass the exact kd)",
+            agent,
+        )
+    return to_float(lam1, "lambda_1(P_i) = (1 - 1/(kd m))/2", agent), float(lam2)
 
 
 def a_matrix(kp: float, kd: float, s_sum: np.ndarray) -> np.ndarray:
