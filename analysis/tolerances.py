@@ -51,3 +51,7 @@ MAX_RHS_EVALUATIONS = 200_000
 # a float by this relative amount in the safe direction (a lower bound down, an upper bound up) so
 # that the float it reports is on the right side of the exact quantity.
 FLOAT_ROUNDING_GUARD = 1e-13
+
+# Wall-clock budget of the validated route (enclosure + region), seconds: past it the route
+# reports that it could not reach the region and the other routes stand.
+VALIDATED_TIME_BUDGET = 60.0

@@ -106,3 +106,99 @@ def write_figures(rep, folder: str | Path, stem: str) -> list[Path]:
     desired = rep.traj.positions(rep.closed.t)
     trajectory_figure(rep.closed, desired, t_path, f"{rep.spec.name}: trajectories")
     return [e_path, u_path, t_path]
+
+
+def _edge_label(i: int, j: int) -> str:
+    return f"x~({i},{j})"
+
+
+def graph_figure(spec, folder: str | Path, stem: str) -> Path:
+    """The sensing graph as a PNG (Mermaid shows as raw code outside GitHub/GitLab): agents by
+    topological depth from the leader, arrows i -> j for "i senses j"."""
+    import networkx as nx
+
+    plt = _plt()
+    g = nx.DiGraph()
+    g.add_nodes_from(a.id for a in spec.agents)
+    g.add_edges_from((a.id, j) for a in spec.agents for j in a.neighbors)
+    leader = spec.leader.id
+    depth = {leader: 0}
+    for n in nx.topological_sort(g.reverse(copy=False)) if nx.is_directed_acyclic_graph(g) else []:
+        for m in g.predecessors(n):
+            depth[m] = max(depth.get(m, 0), depth.get(n, 0) + 1)
+    layers: dict[int, list[int]] = {}
+    for n in g.nodes:
+        layers.setdefault(depth.get(n, 0), []).append(n)
+    pos = {}
+    for d, nodes in layers.items():
+        for k, n in enumerate(sorted(nodes)):
+            pos[n] = (d, k - (len(nodes) - 1) / 2)
+    n = len(spec.agents)
+    fig, ax = plt.subplots(
+        figsize=(
+            min(12.0, 2.0 + 1.2 * len(layers)),
+            min(9.0, 2.0 + 0.5 * max(len(v) for v in layers.values())),
+        )
+    )
+    nx.draw_networkx(
+        g,
+        pos,
+        ax=ax,
+        node_color=["#f4a582" if v == leader else "#92c5de" for v in g.nodes],
+        node_size=500 if n <= 60 else 60,
+        with_labels=n <= 60,
+        font_size=8,
+        arrows=True,
+        arrowsize=10,
+    )
+    ax.set_title(f"{spec.name}: sensing graph (i -> j: agent i measures agent j; leader orange)")
+    ax.set_axis_off()
+    fig.tight_layout()
+    path = Path(folder) / f"{stem}-graph.png"
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
+def validated_figures(cert, folder: str | Path, stem: str) -> list[Path]:
+    """One figure per follower: its simulated closed-loop edge errors, the validated envelope and
+    the Theorem 3 envelopes (unforced system) on a log scale.  Colour = edge, line style = kind."""
+    sim = getattr(cert.sim, "closed", None)
+    if sim is None or not cert.agents:
+        return []
+    plt = _plt()
+    v = cert.validated if cert.validated is not None and cert.validated.ok else None
+    paths = []
+    for a in cert.agents[:12]:
+        fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for k, j in enumerate(a.neighbors):
+            c = colors[k % len(colors)]
+            err = np.maximum(sim.edge_error(a.id, j), 1e-16)
+            ax.semilogy(sim.t, err, color=c, lw=1.5, label=f"{_edge_label(a.id, j)} simulated")
+            if v is not None and a.id in v.followers:
+                ax.semilogy(
+                    sim.t, v.envelope((a.id, j), sim.t), color=c, lw=1.1, ls="-.",
+                    label=f"{_edge_label(a.id, j)} validated envelope",
+                )  # fmt: skip
+            x0 = float(err[0])
+            for label, over, rate, ls in (
+                ("Thm 3 tightened", a.overshoot_tightened, a.rate.tightened, "--"),
+                ("Thm 3 as printed", a.overshoot_as_printed, a.rate.as_printed, ":"),
+            ):
+                if over is not None and rate is not None and k == 0:
+                    ax.semilogy(
+                        sim.t, over * x0 * np.exp(-rate * sim.t), color="0.4", lw=0.9, ls=ls,
+                        label=f"{label} (unforced system)",
+                    )  # fmt: skip
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("||x~_ij(t)||")
+        ax.set_title(f"{cert.spec.name}: follower {a.id}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+        fig.tight_layout()
+        path = Path(folder) / f"{stem}-follower-{a.id}.png"
+        _save(fig, path)
+        plt.close(fig)
+        paths.append(path)
+    return paths
