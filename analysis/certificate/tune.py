@@ -1,0 +1,444 @@
+"""``bearcert tune``: per follower, gains inside the admissible region that maximise the exact
+local rate (optionally weighted against the transient overshoot or the control effort).
+
+Admissible region (Section 4, after eq. [eq:ui]; decided exactly by
+:func:`bearcert.model.gains.check_gains`): kd > 1/m and 0 < kp < 4/m - 4/(kd^2 m^3).  Tuning keeps
+a relative *margin* delta inside it: kd >= (1 + delta)/m and kp <= (1 - delta)(4/m - 4/(kd^2 m^3)),
+both decided in exact rational arithmetic on the decimal gains that are written out.
+
+Objective.  For a similarity motion the linearised unforced error system of follower i is constant
+in the rotating frame (see :mod:`bearcert.model.rates`): z' = M z with
+M = [[w K, I], [-kp S, w K - kd m I]], S = sum_j pi(g_ij*(0)), K = [axis]x, and the exact local
+rate is -max Re eig M.  The rotation is orthogonal, so norms are those of the original frame.  The
+score maximised is log(rate) - weight * log(penalty), i.e. rate / penalty^weight, with penalty
+``overshoot`` = sup_t ||exp(M t)||_2 (peak transient growth of the linearisation) or ``effort`` =
+sup_t ||[kp S, kd m I] exp(M t)||_2 (peak control per unit initial error); weight 0 is the rate
+alone.  Other motions use the model's Floquet / finite-horizon rate (numeric, slower; rate only).
+
+Search: a coarse grid over (kp, kd), then a Nelder-Mead refinement (scipy.optimize) from the best
+admissible grid point, then rounding to a few significant digits, an exact admissibility check and a
+re-evaluation of the rate at the rounded gains with :func:`bearcert.model.rates.local_rate`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from decimal import Decimal
+from fractions import Fraction
+
+import numpy as np
+
+from ..errors import SpecError
+from ..model.formation import Formation, as_formation
+from ..model.gains import check_gains, kp_bound
+from ..model.geometry import proj, skew
+from ..model.rates import local_rate
+from ..spec import Spec
+
+OBJECTIVES = ("rate", "overshoot", "effort")
+DEFAULT_MARGIN = 0.05
+DEFAULT_DIGITS = 4
+_PENALTY_STEPS = 80  # samples of sup_t (a weighting, not a bound: sampling is enough)
+_STARTS = 6  # Nelder-Mead starts (the best grid points)
+_PENALTY_GRID = 21  # coarse grid per axis when the penalty is on (each point costs ~80 SVDs)
+
+
+@dataclass(frozen=True)
+class RateGrid:
+    """The rate over a rectangle of the (kp, kd) plane (for the figure): ``rate[a, b]`` at
+    ``kd[a]``, ``kp[b]``; ``admissible[a, b]`` is the margin-shrunk admissible region."""
+
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    rate: np.ndarray
+    admissible: np.ndarray
+
+
+@dataclass(frozen=True)
+class TunedFollower:
+    """Follower i before and after tuning.
+
+    ``rate_*`` are exact local rates (1/s) from :func:`local_rate`; ``penalty_*`` the overshoot or
+    effort of the objective (None for the rate objective); ``kd_margin``/``kp_margin`` the exact
+    distances of the tuned gains to the two gain inequalities (Fractions, positive inside)."""
+
+    agent: int
+    m: int
+    kp_before: Fraction
+    kd_before: Fraction
+    rate_before: float
+    kp: Fraction
+    kd: Fraction
+    rate: float
+    method: str
+    penalty_before: float | None
+    penalty: float | None
+    kd_margin: Fraction
+    kp_margin: Fraction
+    grid: RateGrid | None
+
+    @property
+    def gain(self) -> float:
+        """rate / rate_before (inf when the old rate was not positive)."""
+        return self.rate / self.rate_before if self.rate_before > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """The result of :func:`tune`: the original and the tuned spec and one row per follower."""
+
+    spec: Spec
+    tuned: Spec
+    followers: tuple[TunedFollower, ...]
+    objective: str
+    weight: float
+    margin: float
+
+    @property
+    def rate_before(self) -> float:
+        """Slowest follower's exact local rate before tuning."""
+        return min(f.rate_before for f in self.followers)
+
+    @property
+    def rate_after(self) -> float:
+        return min(f.rate for f in self.followers)
+
+    def follower(self, agent: int) -> TunedFollower:
+        return next(f for f in self.followers if f.agent == agent)
+
+
+# ----------------------------------------------------------------------------- the linearisation
+@dataclass(frozen=True)
+class _Local:
+    S: np.ndarray  # sum_j pi(g_ij*(0))
+    K: np.ndarray  # w [axis]x
+    m: int
+
+
+def _matrices(loc: _Local, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
+    """M = [[w K, I], [-kp S, w K - kd m I]] for every (kp, kd) pair (stack (N, 6, 6))."""
+    kp, kd = np.asarray(kp, float).ravel(), np.asarray(kd, float).ravel()
+    n = kp.size
+    M = np.zeros((n, 6, 6))
+    M[:, :3, :3] = loc.K
+    M[:, :3, 3:] = np.eye(3)
+    M[:, 3:, :3] = -kp[:, None, None] * loc.S
+    M[:, 3:, 3:] = loc.K - (kd * loc.m)[:, None, None] * np.eye(3)
+    return M
+
+
+def _rates(loc: _Local, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
+    M = _matrices(loc, kp, kd)
+    return -np.max(np.linalg.eigvals(M).real, axis=-1)
+
+
+def _penalty(loc: _Local, kp: np.ndarray, kd: np.ndarray, what: str, rate: np.ndarray) -> np.ndarray:
+    """sup_t ||G exp(M t)||_2 sampled on t in [0, 6/rate] (``_PENALTY_STEPS`` steps), G = I
+    (overshoot) or the feedback [kp S, kd m I] (effort)."""
+    kp, kd = np.asarray(kp, float).ravel(), np.asarray(kd, float).ravel()
+    M = _matrices(loc, kp, kd)
+    steps = _PENALTY_STEPS
+    horizon = 6.0 / np.clip(rate, 1e-3, None)
+    E = _expm(M * (horizon / steps)[:, None, None])
+    if what == "overshoot":
+        G = np.broadcast_to(np.eye(6), M.shape).copy()
+    else:
+        G = np.zeros((kp.size, 3, 6))
+        G[:, :, :3] = kp[:, None, None] * loc.S
+        G[:, :, 3:] = (kd * loc.m)[:, None, None] * np.eye(3)
+    X = np.empty((steps + 1,) + G.shape)
+    X[0] = G
+    for q in range(steps):
+        X[q + 1] = X[q] @ E
+    return np.linalg.svd(X, compute_uv=False)[..., 0].max(axis=0)
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """exp of a stack of matrices: scaling and squaring with a degree-16 Taylor polynomial
+    (||A / 2^s|| <= 1/2, truncation error < 1e-19 relative)."""
+    nrm = float(np.max(np.abs(A).sum(axis=-1))) if A.size else 0.0
+    s = max(0, math.ceil(math.log2(nrm / 0.5))) if nrm > 0.5 else 0
+    B = A / 2.0**s
+    eye = np.broadcast_to(np.eye(A.shape[-1]), A.shape)
+    E = eye.copy()
+    term = eye.copy()
+    for k in range(1, 17):
+        term = term @ B / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+# ----------------------------------------------------------------------------- admissible region
+def _kd_min(m: int, margin: float) -> float:
+    return (1.0 + margin) / m
+
+
+def _kp_max(kd: np.ndarray | float, m: int, margin: float) -> np.ndarray | float:
+    return (1.0 - margin) * (4.0 / m - 4.0 / (np.asarray(kd, float) ** 2 * m**3))
+
+
+def _admissible(kp, kd, m: int, margin: float) -> np.ndarray:
+    kp, kd = np.asarray(kp, float), np.asarray(kd, float)
+    return (kd >= _kd_min(m, margin)) & (kp > 0) & (kp <= _kp_max(kd, m, margin))
+
+
+def _exact_ok(kp: Fraction, kd: Fraction, m: int, margin: Fraction) -> bool:
+    """kd >= (1 + delta)/m and 0 < kp <= (1 - delta) kp_bound(kd), in rational arithmetic, and
+    the unshrunk inequalities of check_gains."""
+    chk = check_gains(0, m, kp, kd)
+    return (
+        chk.ok
+        and kp > 0
+        and kd >= (1 + margin) / m
+        and kp <= (1 - margin) * kp_bound(kd, m)
+    )
+
+
+def _decimal(x: float, digits: int) -> Fraction:
+    return Fraction(Decimal(f"{x:.{digits}g}"))
+
+
+def _round_inside(
+    kp: float, kd: float, m: int, margin: Fraction, digits: int
+) -> tuple[Fraction, Fraction]:
+    """The gains as short decimals, moved inward (kd up, kp down) until they are exactly inside
+    the margin-shrunk region."""
+    for d in range(digits, digits + 8):
+        qd = _decimal(kd, d)
+        step = Fraction(Decimal(f"1e{math.floor(math.log10(kd)) - d + 1}"))
+        for _ in range(20):
+            if qd >= (1 + margin) / m:
+                break
+            qd += step
+        qp = _decimal(kp, d)
+        stepp = Fraction(Decimal(f"1e{math.floor(math.log10(max(kp, 1e-12))) - d + 1}"))
+        for _ in range(20):
+            if _exact_ok(qp, qd, m, margin) or qp - stepp <= 0:
+                break
+            qp -= stepp
+        if _exact_ok(qp, qd, m, margin):
+            return qp, qd
+    raise ArithmeticError(f"could not round kp={kp}, kd={kd} into the admissible region")
+
+
+def _best_neighbour(kp, kd, m, margin, digits, score) -> tuple[Fraction, Fraction]:
+    """Among the decimals kp, kd +- up to 3 units of their last digit, the exactly admissible pair
+    with the best score (ties: the given pair)."""
+    def ulp(x: Fraction) -> Fraction:
+        return Fraction(Decimal(f"1e{math.floor(math.log10(float(x))) - digits + 1}"))
+
+    up, ud = ulp(kp), ulp(kd)
+    cands = [(kp, kd)] + [
+        (kp + a * up, kd + b * ud) for a in range(-3, 4) for b in range(-3, 4) if a or b
+    ]
+    cands = [(p, d) for p, d in cands if p > 0 and _exact_ok(p, d, m, margin)]
+    sc = score(np.array([float(p) for p, _ in cands]), np.array([float(d) for _, d in cands]))
+    return cands[int(np.argmax(sc))]
+
+
+# ----------------------------------------------------------------------------- per follower
+def _tune_one(
+    model: Formation,
+    agent: int,
+    objective: str,
+    weight: float,
+    margin: float,
+    grid: int,
+    kd_max: float | None,
+    digits: int,
+) -> TunedFollower:
+    from scipy.optimize import minimize
+
+    traj = model.traj
+    a = model.spec.agent(agent)
+    m = a.m
+    exact = traj.kind == "similarity"
+    loc = None
+    if exact:
+        edges = [e for e in traj.edges if e.i == agent]
+        S0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
+        loc = _Local(S0, traj.rate * skew(traj.axis), m)
+
+    def rates(kp, kd):
+        if loc is not None:
+            return _rates(loc, kp, kd)
+        return np.array(
+            [local_rate(traj, agent, float(p), float(d)).rate for p, d in zip(kp.ravel(), kd.ravel())]
+        )
+
+    def score(kp, kd):
+        r = rates(kp, kd)
+        s = np.where(r > 0, np.log(np.clip(r, 1e-300, None)), -np.inf)
+        if weight > 0 and objective != "rate":
+            s = s - weight * np.log(_penalty(loc, kp, kd, objective, r))
+        return s
+
+    kd_hi = kd_max if kd_max is not None else max(2.0 * float(a.kd), 20.0 / m)
+    kd_lo = 0.5 / m
+    n = grid if exact else min(grid, 9)
+    kd_axis = np.geomspace(kd_lo, kd_hi, n)
+    kp_axis = np.linspace(4.0 / m / n, 4.0 / m, n)
+    KD, KP = np.meshgrid(kd_axis, kp_axis, indexing="ij")
+    rate_grid = rates(KP, KD).reshape(KD.shape)
+    # the search grid: (kd, s) with kp = s * kp_max(kd), every point admissible
+    ns = min(n, _PENALTY_GRID) if (weight > 0 and objective != "rate") else n
+    kd_s = np.geomspace(_kd_min(m, margin), kd_hi, ns)
+    s_s = np.linspace(1.0 / ns, 1.0, ns)
+    SD, SS = np.meshgrid(kd_s, s_s, indexing="ij")
+    SP = SS * _kp_max(SD, m, margin)
+    sc = score(SP.ravel(), SD.ravel())
+    # the landscape has several local maxima (eigenvalue crossings): refine from the best few
+    starts = [int(k) for k in np.argsort(-sc, kind="stable")[: _STARTS if exact else 1]]
+
+    lo = (math.log(_kd_min(m, margin)), math.log(kd_hi))
+
+    def neg(x):
+        kd = math.exp(min(max(x[0], lo[0]), lo[1]))
+        s = min(max(x[1], 1e-9), 1.0)
+        v = float(score(np.array([s * _kp_max(kd, m, margin)]), np.array([kd]))[0])
+        return -v if math.isfinite(v) else math.inf
+
+    # Nelder-Mead inside the box (the rate is a max of eigenvalue real parts: not smooth)
+    best_x, best_f = None, math.inf
+    for k in starts:
+        x0 = np.array([math.log(SD.ravel()[k]), SS.ravel()[k]])
+        f0 = neg(x0)
+        if f0 < best_f:
+            best_x, best_f = x0, f0
+        opt = minimize(neg, x0, method="Nelder-Mead", bounds=[lo, (1e-9, 1.0)],
+                       options={"xatol": 1e-7, "fatol": 1e-12, "maxfev": 300 if exact else 30})  # fmt: skip
+        if opt.fun < best_f:
+            best_x, best_f = np.asarray(opt.x), float(opt.fun)
+    if best_x is None:
+        raise ArithmeticError(f"agent {agent}: no admissible gain with a positive local rate")
+    # zoom grids around the best point: Nelder-Mead stalls on the non-smooth ridges of the rate
+    step = np.array([(lo[1] - lo[0]) / ns, 1.0 / ns])
+    if exact:
+        for _ in range(8):
+            U, V = np.meshgrid(
+                np.linspace(-1, 1, 11) * step[0] + best_x[0],
+                np.linspace(-1, 1, 11) * step[1] + best_x[1],
+                indexing="ij",
+            )
+            U, V = np.clip(U, *lo).ravel(), np.clip(V, 1e-9, 1.0).ravel()
+            kd_z = np.exp(U)
+            sz = score(V * _kp_max(kd_z, m, margin), kd_z)
+            q = int(np.argmax(sz))
+            if -sz[q] < best_f:
+                best_x, best_f = np.array([U[q], V[q]]), float(-sz[q])
+            step = step / 3.0
+    x = best_x
+    kd_best = math.exp(x[0])
+    kp_best = x[1] * float(_kp_max(kd_best, m, margin))
+    kp_q, kd_q = _round_inside(kp_best, kd_best, m, Fraction(Decimal(str(margin))), digits)
+    if exact:  # the optimum is often a cusp (eigenvalues meeting): pick the best nearby decimal
+        kp_q, kd_q = _best_neighbour(kp_q, kd_q, m, Fraction(Decimal(str(margin))), digits, score)
+    # the reported rates come from the model's own local_rate, not from the search code
+    before = local_rate(traj, agent, float(a.kp), float(a.kd))
+    after = local_rate(traj, agent, float(kp_q), float(kd_q))
+    pen_b = pen_a = None
+    if objective != "rate" and loc is not None:
+        pen_b = float(_penalty(loc, np.array([float(a.kp)]), np.array([float(a.kd)]), objective,
+                               np.array([before.rate]))[0])  # fmt: skip
+        pen_a = float(_penalty(loc, np.array([float(kp_q)]), np.array([float(kd_q)]), objective,
+                               np.array([after.rate]))[0])  # fmt: skip
+    chk = check_gains(agent, m, kp_q, kd_q)
+    fig_grid = RateGrid(
+        tuple(float(v) for v in kp_axis),
+        tuple(float(v) for v in kd_axis),
+        rate_grid,
+        _admissible(KP, KD, m, margin),
+    )
+    return TunedFollower(
+        agent, m, a.kp, a.kd, before.rate, kp_q, kd_q, after.rate, after.method,  # type: ignore[arg-type]
+        pen_b, pen_a, chk.kd_condition.margin, chk.kp_condition.margin, fig_grid,
+    )  # fmt: skip
+
+
+def tune(
+    spec: Spec | Formation,
+    *,
+    objective: str = "rate",
+    weight: float = 0.0,
+    margin: float = DEFAULT_MARGIN,
+    agents: list[int] | None = None,
+    grid: int = 41,
+    kd_max: float | None = None,
+    digits: int = DEFAULT_DIGITS,
+) -> TuneResult:
+    """Per follower, admissible gains (with a margin) that maximise the exact local rate.
+
+    Parameters
+    ----------
+    spec : Spec or Formation
+        The formation; its followers' current gains are the "before" column.
+    objective : {"rate", "overshoot", "effort"}
+        What the rate is weighed against (``rate``: nothing).
+    weight : float
+        Exponent w >= 0 of the penalty in rate / penalty^w (0: the rate alone).
+    margin : float
+        Relative margin delta in [0, 0.5) kept inside the admissible region of Section 4.
+    agents : list of int, optional
+        Followers to tune (default: all); the others keep their gains.
+    grid : int
+        Points per axis of the coarse grid (3..201).
+    kd_max : float, optional
+        Upper end of the kd search (default max(2 kd_current, 20/m)).
+    digits : int
+        Significant digits of the written gains (2..12).
+
+    Returns
+    -------
+    TuneResult
+        ``tuned`` is the spec with the new gains (built with :meth:`Spec.with_gains`).
+    """
+    if objective not in OBJECTIVES:
+        raise SpecError("--objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    if not (isinstance(weight, (int, float)) and 0.0 <= weight <= 100.0):
+        raise SpecError("--weight", f"must be a number in [0, 100], got {weight!r}")
+    if not (isinstance(margin, (int, float)) and 0.0 <= margin < 0.5):
+        raise SpecError("--margin", f"must be a number in [0, 0.5), got {margin!r}")
+    if not (isinstance(grid, int) and 3 <= grid <= 201):
+        raise SpecError("--grid", f"must be an integer in 3..201, got {grid!r}")
+    if not (isinstance(digits, int) and 2 <= digits <= 12):
+        raise SpecError("--digits", f"must be an integer in 2..12, got {digits!r}")
+    model = as_formation(spec)
+    spec = model.spec
+    followers = [a.id for a in spec.followers]
+    if agents is not None:
+        for aid in agents:
+            if aid not in followers:
+                raise SpecError("--agent", f"{aid} is not a follower id of this spec")
+        followers = [a for a in followers if a in agents]
+    if kd_max is not None and not (0 < kd_max <= 1e4):
+        raise SpecError("--kd-max", f"must be in (0, 1e4], got {kd_max!r}")
+    if objective != "rate" and weight > 0 and model.traj.kind != "similarity":
+        raise SpecError(
+            "--objective", "overshoot/effort weighting needs a similarity motion (constant rotating-frame linearisation)"
+        )
+    if model.traj.kind == "similarity":
+        model.traj.check_bearings_defined()
+    rows = tuple(
+        _tune_one(model, aid, objective, weight, margin, grid, kd_max, digits) for aid in followers
+    )
+    tuned = spec.with_gains(
+        kp={r.agent: Decimal(decimal_text(r.kp)) for r in rows},
+        kd={r.agent: Decimal(decimal_text(r.kd)) for r in rows},
+    )
+    for r in rows:  # the written gains are exactly the checked ones
+        a = tuned.agent(r.agent)
+        if (a.kp, a.kd) != (r.kp, r.kd):
+            raise ArithmeticError(f"agent {r.agent}: tuned gains changed when the spec was built")
+    return TuneResult(spec, tuned, rows, objective, float(weight), float(margin))
+
+
+def decimal_text(x: Fraction) -> str:
+    """A gain's exact decimal text (the tuned gains are short decimals by construction)."""
+    d = Decimal(x.numerator) / Decimal(x.denominator)
+    if Fraction(d) != x:
+        raise ArithmeticError(f"{x} has no short decimal form")
+    s = format(d.normalize(), "f")
+    return s if "." in s or "e" in s.lower() else s + ".0"
