@@ -74,3 +74,13 @@ class NumericResolutionError(BearcertError):
         self.step, self.detail, self.agent = step, detail, agent
         who = f"agent {agent}: " if agent is not None else ""
         super().__init__(f"{who}{step}: {detail}")
+
+
+class EnvelopeViolationError(CrossCheckError):
+    """A simulated error exceeded a certified envelope by more than the simulation's own numerical
+    error.  ``str()`` is one short line (the count and the worst case); ``violations`` holds every
+    case (agent, variant, t, error, envelope, allowed slack) for the JSON and the report."""
+
+    def __init__(self, summary: str, violations: tuple = ()) -> None:
+        self.violations = tuple(violations)
+        super().__init__(summary)

@@ -55,3 +55,11 @@ FLOAT_ROUNDING_GUARD = 1e-13
 # Wall-clock budget of the validated route (enclosure + region), seconds: past it the route
 # reports that it could not reach the region and the other routes stand.
 VALIDATED_TIME_BUDGET = 60.0
+
+# Cross-check slack for the simulation's own global error: per component the integrator keeps its
+# local error below SIM_RTOL |y| + SIM_ATOL; the global error of an edge error (6 components) is
+# taken as sqrt(6) * SIM_GLOBAL_ERROR_FACTOR * (SIM_RTOL * state scale + SIM_ATOL), the state scale
+# being the largest |p_i|, |v_i| component along the run.  Measured against an rtol 1e-12 run: at
+# most 0.11 x (SIM_RTOL scale + SIM_ATOL) on the bundled examples and 8e-4 x on a 300-agent grid
+# (30 s); 10 leaves two orders of headroom for longer runs.  Evidence, like the cross-check itself.
+SIM_GLOBAL_ERROR_FACTOR = 10.0
