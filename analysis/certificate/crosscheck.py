@@ -92,16 +92,18 @@ def envelope(t: np.ndarray, overshoot: float, rate: float, x0: float) -> np.ndar
 
 def numerical_error_bound(
     sim: SimResult, agent: int, rtol: float | None = None, atol: float | None = None
-) -> float:
-    """Bound on the integrator's global error in ||x~_ij(t)|| of ``agent`` (tolerances.py
-    SIM_GLOBAL_ERROR_FACTOR): sqrt(6) F (rtol * scale + atol), scale = the largest |component| of
-    p_i and v_i along the run.  In the unforced run the neighbor is the exact desired state, so
-    only agent i's 6 integrated components carry error."""
+) -> np.ndarray:
+    """Bound on the integrator's global error in ||x~_ij(t)|| of ``agent`` at each sample
+    (tolerances.py SIM_GLOBAL_ERROR_FACTOR): sqrt(6) F (rtol * scale(t) + atol), scale(t) = the
+    largest |component| of p_i and v_i over [0, t] (the error up to t was made there).  In the
+    unforced run the neighbor is the exact desired state, so only agent i's 6 integrated
+    components carry error."""
     rtol = rtol if rtol is not None else float(getattr(sim, "rtol", SIM_RTOL))
     atol = atol if atol is not None else float(getattr(sim, "atol", SIM_ATOL))
     k = sim.ids.index(agent)
-    scale = max(float(np.max(np.abs(sim.p[:, k]))), float(np.max(np.abs(sim.v[:, k]))))
-    return float(np.sqrt(6.0) * SIM_GLOBAL_ERROR_FACTOR * (rtol * scale + atol))
+    per_t = np.maximum(np.abs(sim.p[:, k]).max(axis=-1), np.abs(sim.v[:, k]).max(axis=-1))
+    scale = np.maximum.accumulate(per_t)
+    return np.sqrt(6.0) * SIM_GLOBAL_ERROR_FACTOR * (rtol * scale + atol)
 
 
 def summarize(violations: list[Violation]) -> str:
