@@ -19,7 +19,106 @@ from typing import Any
 import sympy as sp
 
 PROVEN, REFUTED, UNDECIDED, NUMERIC = "proven", "refuted", "undecided", "numeric"
-STATUSES = (PROVEN, REFUTED, UNDECIDED, NUMERIC)
+# every machine-checkable step is proven, but at least one step is a written argument (named in
+# the claim's summary, e.g. "proven, 1 step by argument: spectral reduction"): never a bare proven
+ARGUED = "proven-by-argument"
+STATUSES = (PROVEN, ARGUED, REFUTED, UNDECIDED, NUMERIC)
+
+# how a step was established (closed set)
+EV_IDENTITY = "symbolic identity"  # numerator reduced to 0 (Groebner basis modulo the constraints)
+EV_LDL = "exact LDL^T"  # rational matrix, LDL^T with diagonal pivoting, every pivot >= 0
+EV_MINORS = "principal minors"  # symbolic principal minors, each manifestly >= 0
+EV_ROOTS = "real-root isolation"  # exact count of real roots of a univariate polynomial on an interval
+EV_BERNSTEIN = "Bernstein coefficients"  # polynomial >= 0 on [0, 1]: every Bernstein coefficient >= 0
+EV_DERIVATIVE = "derivative sign"  # monotonicity from the exact sign of the derivative
+EV_EXACT = "exact arithmetic"  # rational numbers, no rounding
+EV_INTERVAL = "interval arithmetic"  # outward-rounded enclosures (mpmath.iv)
+EV_COUNTEREXAMPLE = "counterexample"  # a point evaluated in this run where the claim fails
+EV_NUMERIC = "numeric"  # floating point: evidence, never proof
+EV_ARGUMENT = "argument"  # a written step, not machine-checked
+EV_OPEN = "open"  # a step nobody has established (e.g. hypothesis H): always undecided
+EVIDENCE = (
+    EV_OPEN,
+    EV_IDENTITY,
+    EV_LDL,
+    EV_MINORS,
+    EV_ROOTS,
+    EV_BERNSTEIN,
+    EV_DERIVATIVE,
+    EV_EXACT,
+    EV_INTERVAL,
+    EV_COUNTEREXAMPLE,
+    EV_NUMERIC,
+    EV_ARGUMENT,
+)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a claim's proof: its own status and evidence.  ``role`` says whether it
+    belongs to the claim as printed (``claim``) or to its correction (``correction``)."""
+
+    name: str
+    status: str
+    evidence: str
+    detail: str
+    counterexample: dict[str, float] | None = None
+    role: str = "claim"
+
+    def __post_init__(self) -> None:
+        if self.status not in (PROVEN, REFUTED, UNDECIDED, NUMERIC):
+            raise ValueError(f"unknown step status {self.status!r}")
+        if self.evidence not in EVIDENCE:
+            raise ValueError(f"unknown evidence {self.evidence!r}")
+        if self.status == REFUTED and not self.counterexample:
+            raise ValueError("a refuted step needs the counterexample evaluated in this run")
+        if self.evidence == EV_OPEN and self.status != UNDECIDED:
+            raise ValueError("an open step is undecided")
+        if self.evidence == EV_ARGUMENT and self.status != PROVEN:
+            raise ValueError("an argument step is a written proof; it is proven or not a step")
+        if self.role not in ("claim", "correction"):
+            raise ValueError(f"unknown role {self.role!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "name": self.name,
+            "status": self.status,
+            "evidence": self.evidence,
+            "detail": self.detail,
+        }
+        if self.counterexample is not None:
+            d["counterexample"] = self.counterexample
+        if self.role != "claim":
+            d["role"] = self.role
+        return d
+
+
+def combine(steps: Sequence[Step]) -> tuple[str, dict[str, float] | None]:
+    """The status of a list of steps: refuted (with that step's counterexample) beats undecided
+    beats numeric beats argued beats proven.  An empty list is undecided, never proven."""
+    if not steps:
+        return UNDECIDED, None
+    for st in steps:
+        if st.status == REFUTED:
+            return REFUTED, st.counterexample
+    for want in (UNDECIDED, NUMERIC):
+        if any(st.status == want for st in steps):
+            return want, None
+    if any(st.evidence == EV_ARGUMENT for st in steps):
+        return ARGUED, None
+    return PROVEN, None
+
+
+def summary_of(status: str, steps: Sequence[Step]) -> str:
+    """``proven``, or ``proven, 1 step by argument: <name>``, or the status with the failing step."""
+    args = [s.name for s in steps if s.evidence == EV_ARGUMENT]
+    if status == ARGUED:
+        n = len(args)
+        return f"proven, {n} step{'s' * (n != 1)} by argument: " + "; ".join(args)
+    if status in (REFUTED, UNDECIDED, NUMERIC):
+        bad = [s.name for s in steps if s.status == status]
+        return f"{status} ({', '.join(bad)})" if bad else status
+    return status
 
 
 @dataclass(frozen=True)
@@ -32,12 +131,24 @@ class Outcome:
     correction: str | None = None
     correction_status: str | None = None
     data: dict[str, Any] = field(default_factory=dict)
+    steps: tuple[Step, ...] = ()
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"unknown status {self.status!r}")
         if self.status == REFUTED and not self.counterexample:
             raise ValueError("a refutation needs a concrete counterexample")
+        claim_steps = [s for s in self.steps if s.role == "claim"]
+        if claim_steps and combine(claim_steps)[0] != self.status:
+            raise ValueError(
+                f"status {self.status!r} disagrees with its steps ({combine(claim_steps)[0]!r})"
+            )
+        if self.status in (PROVEN, ARGUED) and not claim_steps:
+            raise ValueError("a proven claim lists its steps")
+
+    @property
+    def summary(self) -> str:
+        return summary_of(self.status, [s for s in self.steps if s.role == "claim"])
 
 
 @dataclass(frozen=True)

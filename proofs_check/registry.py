@@ -1,9 +1,12 @@
-"""The registry of named checks: one per claim of the paper."""
+"""The registry of named checks: one per claim of the paper.
+
+This module imports none of the claims: each claim module (``proofs_check/claims/*.py``)
+registers its checks with :func:`claim` when it is imported, and :mod:`.runner` imports them
+explicitly.  Importing the registry alone registers nothing.
+"""
 
 from __future__ import annotations
 
-import time
-import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -40,6 +43,7 @@ class Result:
             "method": c.method,
             "assumptions": c.assumptions,
             "status": o.status if o else "error",
+            "summary": o.summary if o else "error",
             "detail": o.detail if o else self.error,
             "seconds": round(self.seconds, 3),
         }
@@ -50,6 +54,8 @@ class Result:
             out["correction_status"] = o.correction_status
         if o is not None and o.data:
             out["data"] = o.data
+        if o is not None:
+            out["steps"] = [st.as_dict() for st in o.steps]
         return out
 
 
@@ -73,30 +79,10 @@ def claim(
 def run_checks(
     only: list[str] | None = None, progress: Callable[[str], None] | None = None
 ) -> list[Result]:
-    from . import claims  # noqa: F401  (registers the checks)
+    """Run the registered checks (all claim modules are loaded by :mod:`.runner`).
 
-    ids = list(REGISTRY)
-    if only:
-        unknown = [i for i in only if i not in REGISTRY]
-        if unknown:
-            from analysis.errors import SpecError
+    Kept here for callers of ``registry.run_checks``; the implementation is
+    :func:`.runner.run_checks`."""
+    from .runner import run_checks as _run
 
-            raise SpecError(
-                "--only", f"unknown check id(s) {', '.join(unknown)}; known: {', '.join(ids)}"
-            )
-        ids = [i for i in ids if i in only]
-    results = []
-    for cid in ids:
-        check = REGISTRY[cid]
-        if progress:
-            progress(cid)
-        t0 = time.perf_counter()
-        try:
-            outcome, error = check.run(), None
-        except Exception as exc:  # a check that crashes is reported, never hidden
-            outcome, error = (
-                None,
-                f"{type(exc).__name__}: {exc} ({traceback.format_exc(limit=1).splitlines()[-1]})",
-            )
-        results.append(Result(check, outcome, error, time.perf_counter() - t0))
-    return results
+    return _run(only, progress)

@@ -7,13 +7,44 @@ import json
 import numpy as np
 import pytest
 import sympy as sp
-
 from bearcert.cli import main
-from bearcert.proofs_check.claims import lyapunov_identity, lyapunov_matrices
-from bearcert.proofs_check.core import PROVEN, REFUTED, Domain, decide_zero, proj, unit_vector
+from bearcert.proofs_check.claims._symbols import lyapunov_identity, lyapunov_matrices
+from bearcert.proofs_check.core import (
+    ARGUED,
+    EV_ARGUMENT,
+    NUMERIC,
+    PROVEN,
+    REFUTED,
+    UNDECIDED,
+    Domain,
+    decide_zero,
+    proj,
+    unit_vector,
+)
 from bearcert.proofs_check.registry import REGISTRY, run_checks
 
+# claims that must exist (the registry itself is the list that is checked for a decision)
 REQUIRED = [
+    "lemma1.pe_direction",
+    "thm1.convergence",
+    "gains.equivalence",
+    "lemmaA1.multi_neighbor",
+    "cascade.hypothesis_H",
+    "cascade.tie_factor",
+    "thm2.cascade_step",
+    "section5.not_bearing_rigid",
+    "section5.rate_order",
+    "pe.rotation_window",
+    "pe.rotation_average",
+    "prop.cascade_tight",
+    "thm3.numeric_sanity",
+    "rotating.error_equations",
+    "rotating.linear_form",
+    "rotating.cap_norm",
+    "rotating.cap_angle",
+    "validated.integral_bound",
+    "validated.resonant_bound",
+    "validated.first_exit",
     "proj.identities",
     "lemma1.two_directions",
     "remark.similarity_bearings",
@@ -44,18 +75,48 @@ def results():
     return {r.check.id: r for r in run_checks()}
 
 
+# the only claims allowed to stay undecided, each for a stated reason
+UNDECIDED_BY_DESIGN = {"cascade.hypothesis_H", "thm2.cascade_step"}
+NUMERIC_BY_DESIGN = {"thm3.numeric_sanity", "section5.rate_order"}
+
+
 def test_every_claim_registered_and_decided(results) -> None:
     assert set(REQUIRED) <= set(REGISTRY)
-    for cid in REQUIRED:
-        r = results[cid]
+    assert set(results) == set(REGISTRY)
+    for cid, r in results.items():
         assert r.outcome is not None, r.error
-        assert r.outcome.status in ("proven", "refuted", "numeric"), (cid, r.outcome.detail)
+        if cid in UNDECIDED_BY_DESIGN:
+            assert r.outcome.status == UNDECIDED, cid
+        elif cid in NUMERIC_BY_DESIGN:
+            assert r.outcome.status == NUMERIC, cid
+        else:
+            assert r.outcome.status in (PROVEN, ARGUED, REFUTED), (cid, r.outcome.summary)
+
+
+def test_no_bare_proven_with_a_prose_step(results) -> None:
+    for cid, r in results.items():
+        o = r.outcome
+        assert o.steps, f"{cid} lists no steps"
+        prose = [s for s in o.steps if s.role == "claim" and s.evidence == EV_ARGUMENT]
+        if prose:
+            assert o.status != PROVEN, cid
+            if o.status == ARGUED:
+                assert o.summary.startswith(f"proven, {len(prose)} step") and prose[0].name in o.summary
+        if o.status == PROVEN:
+            assert all(s.status == PROVEN and s.evidence != EV_ARGUMENT for s in o.steps if s.role == "claim")
 
 
 def test_corrections_are_proven(results) -> None:
     for r in results.values():
         if r.outcome and r.outcome.status == REFUTED and r.outcome.correction:
-            assert r.outcome.correction_status == PROVEN, r.check.id
+            assert r.outcome.correction_status in (PROVEN, ARGUED), r.check.id
+
+
+def test_refutations_come_from_a_refuted_step(results) -> None:
+    for cid, r in results.items():
+        if r.outcome.status == REFUTED:
+            bad = [s for s in r.outcome.steps if s.role == "claim" and s.status == REFUTED]
+            assert bad and bad[0].counterexample == r.outcome.counterexample, cid
 
 
 # ---- every refutation's counterexample, re-evaluated numerically with numpy only ----
@@ -103,6 +164,8 @@ def test_lemmaA2_hypothesis_counterexample_numeric(results) -> None:
     assert c["c3"] * c["c5"] > c["c4"] ** 2  # the lemma's hypothesis holds
     pi = np.diag([1.0, 1.0, 0.0])
     Q = np.block([[c["c3"] * pi, c["c2"] * pi], [c["c2"] * pi, c["m"] * c["c1"] * np.eye(3)]])
+    x = np.array([c[f"x{k}"] for k in range(1, 7)])
+    assert x @ Q @ x < 0 and abs(x @ Q @ x - c["xQx"]) < 1e-9
     S = pi
     A = np.block([[np.zeros((3, 3)), -np.eye(3)], [c["c4"] * S, c["c5"] * np.eye(3)]])
     for cc in (1.0, 10.0, 1e3, 1e6):  # no c works: Q has a negative direction
@@ -164,9 +227,12 @@ def test_cli_proofs_json_and_report(tmp_path, capsys) -> None:
         )
         == 0
     )
-    out = json.loads(capsys.readouterr().out)
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["schema_version"] >= 2 and doc["bearcert_version"]
+    out = doc["claims"]
     assert [d["id"] for d in out] == ["lemma2.gamma2", "thm3.young"]
     assert out[0]["status"] == "refuted" and "correction" in out[0] and "counterexample" in out[0]
+    assert all(d["steps"] and {"name", "status", "evidence", "detail"} <= set(d["steps"][0]) for d in out)
     text = rep.read_text()
     assert text.index("lemma2.gamma2") < text.index("thm3.young")  # errata first
 

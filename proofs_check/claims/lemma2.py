@@ -1,0 +1,91 @@
+"""Lemma 2 [lem:2agent]: the first follower."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..core import EV_COUNTEREXAMPLE, PROVEN, REFUTED, UNDECIDED, Domain, Step
+from ..registry import claim
+from ..steps import argument, identity, monotone
+from ._symbols import finish, kd, kp, lambda_M, m
+
+
+@claim(
+    "lemma2.gamma2",
+    "Lemma 2 [lem:2agent], the closed form of gamma_2 in its proof",
+    "gamma_2 = kp (kd - kp kd^2/4 - 1) / (kd (kp + kd - 1)) min alpha_2^2 > 0",
+    "gamma_2 / min alpha^2 should equal lambda_M(c1, c2, c3) with m = 1",
+    "symbolic identity",
+    "m = 1, kd > 1, kp < 4 - 4/kd^2",
+)
+def _lemma2():
+    c1, c2, c3 = kd - 1 / kd, kp / 2, kp / kd
+    lam = sp.together(lambda_M(c1, c2, c3))
+    paper = kp * (kd - kp * kd**2 / 4 - 1) / (kd * (kp + kd - 1))
+    corrected = kp * (kd**2 - 1 - kp * kd**2 / 4) / (kd * (kp + kd**2 - 1))
+    d = Domain(
+        positive=[kp, kd],
+        ranges={kd: (1.05, 20.0), kp: (0.05, 3.9)},
+        accept=lambda p: p[kp] < 4 - 4 / p[kd] ** 2,
+    )
+    at = {kp: 3, kd: 10}
+    at_paper, at_true = paper.subs(at), lam.subs(at)  # exact rationals
+    wrong = at_paper != at_true
+    steps = [
+        Step(
+            "printed factor at the paper's own gains kp = 3, kd = 10 (exact)",
+            REFUTED if wrong else UNDECIDED,
+            EV_COUNTEREXAMPLE,
+            f"printed factor = {at_paper} = {float(at_paper):.6g} < 0, lambda_M = {at_true} = {float(at_true):.6g}",
+            {"kp": 3.0, "kd": 10.0, "paper_value": float(at_paper), "lambda_M": float(at_true)}
+            if wrong
+            else None,
+        ),
+        identity("lambda_M(c1, c2, c3) = corrected closed form", lam - corrected, d, role="correction"),
+    ]
+    return finish(
+        steps,
+        f"At the paper's own gains kp = 3, kd = 10 the printed factor is {float(at_paper):.6g} < 0 "
+        f"(contradicting gamma_2 > 0) while lambda_M = {float(at_true):.6g}",
+        correction="gamma_2 = kp (kd^2 - 1 - kp kd^2/4) / (kd (kp + kd^2 - 1)) * min(1, min alpha_2^2) "
+        "(= lambda_M(c1, c2, c3) min(1, min alpha^2); see lemmaA1.gamma for the min(1, .))",
+    )
+
+
+@claim(
+    "lemma2.alpha_bound",
+    "Lemma 2 [lem:2agent], the bound on min alpha_2^2",
+    "min alpha_2^2 >= min ||p21*||^2 / (sqrt(lambda_max(P)/lambda_min(P)) ||x~(0)|| + max ||p21*||)^2",
+    "lambda_1 ||x||^2 <= x^T P x <= lambda_2 ||x||^2 and L decreasing => ||p~(t)|| <= sqrt(lambda_2/lambda_1) ||x~(0)||; "
+    "||p|| <= ||p*|| + ||p~||",
+    "symbolic inequality",
+    "kd m > 1 (P > 0), Q >= 0 (L non-increasing)",
+)
+def _alpha():
+    a = kd * m
+    lam1, lam2 = (1 - 1 / a) / 2, (1 + 1 / a) / 2
+    x = sp.symbols("x1:3", real=True)
+    quad = sp.Rational(1, 2) * (x[0] ** 2 + 2 * x[0] * x[1] / a + x[1] ** 2)
+    dd, r = sp.symbols("d r", positive=True)
+    steps = [
+        identity(
+            "x^T P x - lambda_1 ||x||^2 = (p + v)^2/(2 kd m) >= 0 (per coordinate)",
+            sp.expand(quad - lam1 * (x[0] ** 2 + x[1] ** 2) - (x[0] + x[1]) ** 2 / (2 * a)),
+        ),
+        identity(
+            "lambda_2 ||x||^2 - x^T P x = (p - v)^2/(2 kd m) >= 0 (per coordinate)",
+            sp.expand(lam2 * (x[0] ** 2 + x[1] ** 2) - quad - (x[0] - x[1]) ** 2 / (2 * a)),
+        ),
+        monotone("d/(d + r) is increasing in d (used with d = ||p*||)", dd / (dd + r), dd),
+        argument(
+            "the chain",
+            "L = x^T P x is non-increasing (lyapunov.identity with Q >= 0, gains.psd), so "
+            "||x(t)||^2 <= L(t)/lambda_1 <= L(0)/lambda_1 <= (lambda_2/lambda_1) ||x(0)||^2; with ||p|| <= ||p*|| + ||p~|| "
+            "(triangle inequality) alpha = ||p*||/||p|| >= ||p*||/(||p*|| + r), r = sqrt(lambda_2/lambda_1) ||x(0)||, "
+            "and the printed bound min||p*||^2/(r + max||p*||)^2 is below it",
+        ),
+    ]
+    return finish(steps, "the two quadratic-form bounds and the monotonicity are machine-checked")
+
+
+_ = (PROVEN,)

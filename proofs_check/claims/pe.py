@@ -1,0 +1,84 @@
+"""Definition 1 [def:pe of matrix] for rotations: the window average and its closed form."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..core import Domain, skew, unit_vector
+from ..registry import claim
+from ..steps import argument, identity
+from ._symbols import I3, finish
+
+
+@claim(
+    "pe.rotation_window",
+    "Definition 1 [def:pe of matrix] with the Remark after Theorem 1 (used by analysis/pe.py)",
+    "For R(t) = exp(w t [a]x), the window average of R^T M R over [t, t+T] equals R(t)^T A(0) R(t): every window has the spectrum of A(0)",
+    "R(t + s) = R(t) R(s) (Rodrigues, angle addition) => int_t^{t+T} R(tau)^T M R(tau) dtau = R(t)^T [int_0^T R(s)^T M R(s) ds] R(t)",
+    "symbolic identity",
+    "a in S^2; angles th, ph real",
+)
+def _pe_rot():
+    a = unit_vector("a")
+    th, ph = sp.symbols("th ph", real=True)
+    K = skew(a)
+
+    def R(x):
+        return I3 + sp.sin(x) * K + (1 - sp.cos(x)) * K * K
+
+    diff = sp.expand(sp.expand_trig(R(th + ph) - R(ph) * R(th)))
+    ct, st_, cp, sp_ = sp.symbols("ct st cp sp", real=True)
+    poly = diff.subs({sp.cos(th): ct, sp.sin(th): st_, sp.cos(ph): cp, sp.sin(ph): sp_})
+    d = Domain(unit_vectors=[a, (ct, st_), (cp, sp_)])
+    steps = [
+        identity("R(th + ph) = R(ph) R(th) (modulo |a| = 1, cos^2 + sin^2 = 1)", list(poly), d),
+        argument(
+            "factor R(t) out of the integral",
+            "substituting tau = t + s, R(tau) = R(s) R(t), so R(tau)^T M R(tau) = R(t)^T [R(s)^T M R(s)] R(t) and the "
+            "constant factors leave the integral; a similarity by the orthogonal R(t) keeps the spectrum",
+        ),
+    ]
+    return finish(steps, "every window average is R(t)^T A(0) R(t)")
+
+
+@claim(
+    "pe.rotation_average",
+    "Definition 1 [def:pe of matrix] for rotations: the closed form of A(0) used by analysis/model/pe.py and proofs_check/exact_pe.py",
+    "R(th)^T M0 R(th) = C0 + C1 cos th + S1 sin th + C2 cos 2th + S2 sin 2th with C0 = P M0 P + (Pp M0 Pp - K M0 K)/2, "
+    "C1 = P M0 Pp + Pp M0 P, S1 = P M0 K - K M0 P, C2 = (Pp M0 Pp + K M0 K)/2, S2 = (Pp M0 K - K M0 Pp)/2 (P = a a^T, Pp = I - P, K = [a]x); "
+    "(1/T) int_0^T of cos(w tau), sin(w tau), cos(2 w tau), sin(2 w tau) = sin(wT)/(wT), (1 - cos wT)/(wT), sin(2wT)/(2wT), (1 - cos 2wT)/(2wT)",
+    "R(th) = P + cos th Pp + sin th K (Rodrigues)",
+    "symbolic identity",
+    "a in S^2, M0 symmetric, w T != 0",
+)
+def _pe_avg():
+    a = unit_vector("a")
+    co, si = sp.symbols("co si", real=True)
+    M0 = sp.Matrix(3, 3, lambda r, c: sp.Symbol(f"M{min(r, c)}{max(r, c)}", real=True))
+    av = sp.Matrix(a)
+    P = av * av.T
+    Pp = I3 - P
+    K = skew(a)
+    R = P + co * Pp + si * K
+    C0 = P * M0 * P + (Pp * M0 * Pp - K * M0 * K) / 2
+    C1 = P * M0 * Pp + Pp * M0 * P
+    S1 = P * M0 * K - K * M0 * P
+    C2 = (Pp * M0 * Pp + K * M0 * K) / 2
+    S2 = (Pp * M0 * K - K * M0 * Pp) / 2
+    c2, s2 = 2 * co**2 - 1, 2 * si * co
+    d = Domain(unit_vectors=[a, (co, si)], real=list(M0.free_symbols))
+    Rr = I3 + si * K + (1 - co) * K * K
+    w, T, tau = sp.symbols("w T tau", positive=True)
+    avg = [
+        sp.integrate(sp.cos(w * tau), (tau, 0, T)) / T - sp.sin(w * T) / (w * T),
+        sp.integrate(sp.sin(w * tau), (tau, 0, T)) / T - (1 - sp.cos(w * T)) / (w * T),
+        sp.integrate(sp.cos(2 * w * tau), (tau, 0, T)) / T - sp.sin(2 * w * T) / (2 * w * T),
+        sp.integrate(sp.sin(2 * w * tau), (tau, 0, T)) / T - (1 - sp.cos(2 * w * T)) / (2 * w * T),
+    ]
+    steps = [
+        identity("Rodrigues: I + sin K + (1 - cos) K^2 = P + cos Pp + sin K", list(Rr - R), d),
+        identity("R^T M0 R = C0 + C1 cos + S1 sin + C2 cos 2th + S2 sin 2th", list(R.T * M0 * R - (C0 + C1 * co + S1 * si + C2 * c2 + S2 * s2)), d),
+        identity("S1, S2 are symmetric", list(S1 - S1.T) + list(S2 - S2.T), d),
+        identity("window averages of the harmonics", [sp.simplify(e) for e in avg]),
+    ]
+    return finish(steps, "A(0) is affine in the four harmonic averages, with symmetric coefficient matrices")

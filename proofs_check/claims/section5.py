@@ -1,0 +1,122 @@
+"""Section 5 [sec:sim]: the paper's example (pyramid rotating about z)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import sympy as sp
+
+from ..core import EV_EXACT, EV_NUMERIC, NUMERIC, PROVEN, REFUTED, Step
+from ..registry import claim
+from ._symbols import finish
+
+# p_i*(0) of Section 5, exact
+DESIRED = {
+    1: sp.Matrix([0, 0, 0]),
+    2: sp.Matrix([0, 1, 0]),
+    3: sp.Matrix([sp.sqrt(3) / 2, sp.Rational(1, 2), 0]),
+    4: sp.Matrix([sp.Rational(1, 2), sp.sqrt(3) / 2, 1]),
+}
+EDGES = [(2, 1), (3, 2), (4, 3)]  # (i, j): i measures j
+
+
+@claim(
+    "section5.gains",
+    "Section 5 (Simulation Results)",
+    "The example's gains kp = 3, kd = 10 (m = 1) satisfy kd > 1 and kp < 4 - 4/kd^2",
+    "10 > 1 and 3 < 4 - 4/100 = 3.96",
+    "exact arithmetic",
+    "m_i = 1 for the directed path",
+)
+def _sec5():
+    kpv, kdv, mv = Fraction(3), Fraction(10), 1
+    bound = Fraction(4, mv) - Fraction(4) / (kdv**2 * mv**3)
+    ok = kdv > Fraction(1, mv) and kpv < bound
+    step = Step(
+        "kd > 1/m and kp < 4/m - 4/(kd^2 m^3) (exact)",
+        PROVEN if ok else REFUTED,
+        EV_EXACT,
+        f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} > 0",
+        None if ok else {"kp": 3.0, "kd": 10.0, "bound": float(bound)},
+    )
+    return finish([step], f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} = {float(bound - kpv)} > 0 (exact)")
+
+
+@claim(
+    "section5.not_bearing_rigid",
+    "Section 5: 'the desired formation is not bearing rigid but relaxed bearing rigid'",
+    "The desired pyramid with the path graph 2->1, 3->2, 4->3 is not infinitesimally bearing rigid at any t: the bearing rigidity "
+    "matrix has rank 6 < d n - d - 1 = 8",
+    "R_B = [pi_ij/||p_ij|| (e_j - e_i)^T (x) I3]_{(i,j) in E};  rank R_B <= sum rank pi_ij = 2 |E| = 6",
+    "exact arithmetic",
+    "Zhao & Zheng's criterion (d = 3, n = 4); the rank is the same at every t since p*(t) is a similarity of p*(0)",
+)
+def _sec5_rigid():
+    rows = []
+    for i, j in EDGES:
+        p = DESIRED[j] - DESIRED[i]
+        n2 = (p.T * p)[0]
+        pi = sp.eye(3) - p * p.T / n2
+        blk = sp.zeros(3, 12)
+        blk[:, 3 * (j - 1) : 3 * j] = pi
+        blk[:, 3 * (i - 1) : 3 * i] = -pi
+        rows.append(blk)
+    RB = sp.Matrix.vstack(*rows)
+    rank = RB.rank(simplify=True)
+    need = 3 * 4 - 3 - 1
+    step = Step(
+        "exact rank of the bearing rigidity matrix at t = 0",
+        PROVEN if rank < need else REFUTED,
+        EV_EXACT,
+        f"rank R_B = {rank} < {need} (the 1/||p_ij|| scaling does not change the rank)",
+        None if rank < need else {"rank": float(rank)},
+    )
+    return finish([step], f"rank {rank} < {need}: not infinitesimally bearing rigid; PE (relaxed rigidity) is checked by bearcert pe")
+
+
+@claim(
+    "section5.rate_order",
+    "Section 5: 'the convergence of x~21 is the fastest and of x~43 the slowest' (with Proposition [prop:rate])",
+    "For the linearised cascade in the rotating frame the rate of x~_ij is min over i and its ancestors of the followers' exact local "
+    "rates b_k, so rate(x~21) >= rate(x~32) >= rate(x~43); the certified lower bounds of the Proposition are strictly ordered "
+    "(b, b/2, b/4)",
+    "block-triangular linearisation: spec = union of the blocks' spectra; nested ancestor sets {2} < {2,3} < {2,3,4}",
+    "numeric",
+    "the local rates b_k are floating-point eigenvalues (evidence); the ordering of the bounds is exact",
+)
+def _sec5_order():
+    import numpy as np
+
+    w, kp, kd = 0.4, 3.0, 10.0
+    K = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    rates = {}
+    for i, j in EDGES:
+        d = np.array([float(v) for v in DESIRED[j] - DESIRED[i]])
+        pi = np.eye(3) - np.outer(d, d) / (d @ d)
+        M = np.block([[w * K, np.eye(3)], [-kp * pi, w * K - kd * np.eye(3)]])
+        rates[i] = float(-np.max(np.linalg.eigvals(M).real))
+    edge_rate = {f"x{i}{j}": min(rates[k] for k in range(2, i + 1)) for i, j in EDGES}
+    b = Fraction(1)
+    bounds = [b, b / 2, b / 4]
+    steps = [
+        Step(
+            "the Proposition's bounds are strictly ordered (exact)",
+            PROVEN if bounds[0] > bounds[1] > bounds[2] else REFUTED,
+            EV_EXACT,
+            "c_2 = b > c_3 = b/2 > c_4 = b/4",
+        ),
+        Step(
+            "local rates of the followers' rotating-frame blocks (floating point)",
+            NUMERIC,
+            EV_NUMERIC,
+            "b_2, b_3, b_4 = " + ", ".join(f"{rates[k]:.6g}" for k in (2, 3, 4)) + "; edge rates "
+            + ", ".join(f"{k} {v:.6g}" for k, v in edge_rate.items()),
+        ),
+    ]
+    out = finish(
+        steps,
+        "the ordering holds weakly for the exponential rates (min over nested sets) and strictly for the bounds; "
+        f"b_2 = b_3 = {rates[2]:.6g} (bearings in the rotation plane), b_4 = {rates[4]:.6g}",
+        data={"local_rates": {str(k): v for k, v in rates.items()}, "edge_rates": edge_rate},
+    )
+    return out

@@ -1,0 +1,55 @@
+"""The comparison steps of the validated route (issue #12): cascade bounds without hypothesis H."""
+
+from __future__ import annotations
+
+from ..registry import claim
+from ..steps import argument
+from ._symbols import finish
+from .cascade import integral_bound_steps, resonant_bound_steps
+
+
+@claim(
+    "validated.integral_bound",
+    "validated route (issue #12), cascade of certified envelopes; Proposition [prop:rate] tightened",
+    "int_0^t e^{-a(t-s)} e^{-b s} ds <= e^{-min(a,b) t}/|a - b| for a != b (a, b > 0)",
+    "int_0^t e^{-a(t-s)} e^{-b s} ds = (e^{-bt} - e^{-at})/(a - b)",
+    "symbolic identity",
+    "a, b > 0, a != b",
+)
+def _int_bound():
+    return finish(integral_bound_steps(), "closed form of the convolution and the dropped negative term, machine-checked")
+
+
+@claim(
+    "validated.resonant_bound",
+    "validated route (issue #12), equal rates in the cascade",
+    "t e^{-a t} <= e^{-a' t}/(e (a - a')) for 0 < a' < a and t >= 0",
+    "max_t t e^{-(a - a') t} = 1/(e (a - a')) at t = 1/(a - a')",
+    "symbolic identity",
+    "0 < a' < a",
+)
+def _res_bound():
+    return finish(resonant_bound_steps(), "h(t) = t e^{-d t} has its maximum 1/(e d) at t = 1/d")
+
+
+@claim(
+    "validated.first_exit",
+    "validated route (issue #12): the certified region is forward invariant",
+    "If V = z^T P z satisfies V' <= -2 lambda V at every z of the sublevel set {V <= c} (all bearings in the certified cap) and "
+    "V(z(t0)) < c, then z(t) stays in the set for all t >= t0 and V(z(t)) <= e^{-2 lambda (t - t0)} V(z(t0))",
+    "first exit time t* = inf{t >= t0: V(z(t)) >= c}: on [t0, t*] V' <= -2 lambda V gives V(t*) <= V(t0) < c, a contradiction",
+    "symbolic inequality",
+    "z absolutely continuous (a classical solution of the closed loop); the cap and the LMI are certified by analysis/",
+)
+def _first_exit():
+    return finish(
+        [
+            argument(
+                "first-exit-time argument",
+                "suppose t* = inf{t >= t0: V(z(t)) >= c} is finite; by continuity V(z(t*)) = c and z(t) is in the set on "
+                "[t0, t*], where V' <= -2 lambda V, so by the comparison lemma V(z(t*)) <= e^{-2 lambda (t* - t0)} V(z(t0)) "
+                "< c: contradiction. Hence t* = oo and the comparison bound holds for all t >= t0",
+            )
+        ],
+        "prose (the standard first-exit argument), labelled as such",
+    )

@@ -1,0 +1,288 @@
+"""Machine checks for the steps of a claim, each returning a :class:`~.core.Step`.
+
+* ``identity``: a symbolic identity decided by :func:`~.core.decide_zero` (three-valued).
+* ``psd_rational``: a rational symmetric matrix is PSD, decided exactly by LDL^T with diagonal
+  pivoting; a failure comes with the vector x (rational) and the value x^T M x < 0.
+* ``nonneg_bernstein``: a polynomial in u is >= 0 on [0, 1] when every Bernstein coefficient is
+  manifestly >= 0 (sympy's sign inference on positive symbols); otherwise undecided.
+* ``positive_on_interval``: a univariate rational polynomial is > 0 on [a, b]: no real root in
+  [a, b] (exact isolation, ``Poly.count_roots``) and positive at a; a negative value at a
+  rational point is a refutation.
+* ``monotone``: the sign of an exact derivative (sign inference on positive symbols, or
+  ``positive_on_interval`` on the derivative's numerator for a univariate rational function).
+* ``argument``: a written step, kept visible as such.
+
+Nothing here turns "not proven" into "refuted": a refuted step always carries the point that
+was evaluated in this run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from fractions import Fraction
+
+import sympy as sp
+
+from .core import (
+    EV_ARGUMENT,
+    EV_BERNSTEIN,
+    EV_DERIVATIVE,
+    EV_IDENTITY,
+    EV_LDL,
+    EV_ROOTS,
+    PROVEN,
+    REFUTED,
+    UNDECIDED,
+    Domain,
+    Step,
+    decide_zero,
+    matrix_identity,
+)
+
+
+def identity(
+    name: str, exprs, domain: Domain = Domain(), *, role: str = "claim", note: str = ""
+) -> Step:
+    """Step: every expression in ``exprs`` vanishes on the domain."""
+    st, cex, det = decide_zero(exprs, domain)
+    return Step(name, st, EV_IDENTITY, det + (f"; {note}" if note else ""), cex, role)
+
+
+def matrix_eq(
+    name: str, lhs: sp.Matrix, rhs: sp.Matrix, domain: Domain = Domain(), *, role: str = "claim"
+) -> Step:
+    """Step: ``lhs == rhs`` entrywise on the domain."""
+    st, cex, det = matrix_identity(lhs, rhs, domain)
+    return Step(name, st, EV_IDENTITY, det, cex, role)
+
+
+def argument(name: str, text: str, *, role: str = "claim") -> Step:
+    """A written step (not machine-checked), reported as such."""
+    return Step(name, PROVEN, EV_ARGUMENT, text, None, role)
+
+
+def from_result(
+    name: str, result: tuple[str, dict | None, str], evidence: str, *, role: str = "claim"
+) -> Step:
+    st, cex, det = result
+    return Step(name, st, evidence, det, cex, role)
+
+
+# ----------------------------------------------------------------------------- exact PSD
+def _q(x) -> sp.Rational:
+    if isinstance(x, Fraction):
+        return sp.Rational(x.numerator, x.denominator)
+    r = sp.nsimplify(x) if isinstance(x, float) else sp.sympify(x)
+    if not r.is_Rational:
+        raise ValueError(f"psd_rational needs rational entries, got {x!r}")
+    return r
+
+
+def ldl_psd(M) -> tuple[bool, list[sp.Rational], list[sp.Rational] | None]:
+    """Exact PSD test of a symmetric rational matrix: (is_psd, pivots, witness).
+
+    LDL^T with diagonal pivoting on the Schur complements.  If a Schur complement has a negative
+    diagonal entry, or a zero diagonal with a nonzero off-diagonal entry, ``witness`` is a
+    rational vector x with x^T M x < 0."""
+    A = sp.Matrix(M).applyfunc(_q)
+    n = A.rows
+    if A != A.T:
+        raise ValueError("ldl_psd needs a symmetric matrix")
+    elim: list[int] = []
+    pivots: list[sp.Rational] = []
+    while True:
+        rest = [k for k in range(n) if k not in elim]
+        if not rest:
+            return True, pivots, None
+        if elim:
+            AEE = A.extract(elim, elim)
+            AER = A.extract(elim, rest)
+            S = A.extract(rest, rest) - AER.T * AEE.inv() * AER
+        else:
+            S = A.extract(rest, rest)
+
+        def lift(z: sp.Matrix) -> list[sp.Rational]:
+            x = sp.zeros(n, 1)
+            for k, r in enumerate(rest):
+                x[r] = z[k]
+            if elim:
+                xe = -AEE.inv() * AER * z
+                for k, e in enumerate(elim):
+                    x[e] = xe[k]
+            return list(x)
+
+        diag = [S[k, k] for k in range(len(rest))]
+        neg = [k for k, d in enumerate(diag) if d < 0]
+        if neg:
+            z = sp.zeros(len(rest), 1)
+            z[neg[0]] = 1
+            return False, pivots + [diag[neg[0]]], lift(z)
+        j = max(range(len(rest)), key=lambda k: diag[k])
+        if diag[j] == 0:
+            for a in range(len(rest)):
+                for b in range(len(rest)):
+                    if S[a, b] != 0:
+                        z = sp.zeros(len(rest), 1)
+                        z[a], z[b] = 1, -sp.sign(S[a, b])
+                        return False, pivots, lift(z)
+            return True, pivots + [sp.Integer(0)] * len(rest), None
+        pivots.append(diag[j])
+        elim.append(rest[j])
+
+
+def psd_rational(name: str, M, *, role: str = "claim", what: str = "M") -> Step:
+    """Step: the rational symmetric matrix ``M`` is PSD (exact LDL^T)."""
+    ok, piv, x = ldl_psd(M)
+    if ok:
+        pd = all(p > 0 for p in piv) and len(piv) == sp.Matrix(M).rows
+        return Step(
+            name,
+            PROVEN,
+            EV_LDL,
+            f"{what} {'> 0' if pd else '>= 0'}: exact LDL^T pivots "
+            + ", ".join(str(p) if len(str(p)) < 24 else f"{float(p):.6g}" for p in piv),
+            None,
+            role,
+        )
+    A = sp.Matrix(M).applyfunc(_q)
+    xv = sp.Matrix(x)
+    val = (xv.T * A * xv)[0]
+    assert val < 0  # the witness is evaluated here, exactly
+    cex = {f"x{k + 1}": float(v) for k, v in enumerate(x)} | {"xMx": float(val)}
+    return Step(name, REFUTED, EV_LDL, f"{what} is not PSD: x^T {what} x = {val} < 0", cex, role)
+
+
+# ----------------------------------------------------------------------------- polynomials
+def bernstein_coefficients(p: sp.Expr, u: sp.Symbol) -> list[sp.Expr]:
+    """Bernstein coefficients b_k of p on [0, 1]: p(u) = sum_k b_k C(n,k) u^k (1-u)^(n-k)."""
+    P = sp.Poly(sp.expand(p), u)
+    n = P.degree()
+    a = [P.coeff_monomial(u**i) for i in range(n + 1)]
+    return [
+        sp.simplify(sum(sp.binomial(k, i) / sp.binomial(n, i) * a[i] for i in range(k + 1)))
+        for k in range(n + 1)
+    ]
+
+
+def nonneg_bernstein(name: str, p: sp.Expr, u: sp.Symbol, *, role: str = "claim") -> Step:
+    """Step: p(u) >= 0 for u in [0, 1], from manifestly nonnegative Bernstein coefficients."""
+    bs = bernstein_coefficients(p, u)
+    unknown = [b for b in bs if b.is_nonnegative is not True]
+    if not unknown:
+        return Step(
+            name,
+            PROVEN,
+            EV_BERNSTEIN,
+            f"{len(bs)} Bernstein coefficients on [0, 1], each >= 0: " + ", ".join(map(str, bs)),
+            None,
+            role,
+        )
+    return Step(
+        name,
+        UNDECIDED,
+        EV_BERNSTEIN,
+        f"sign of Bernstein coefficient(s) {', '.join(map(str, unknown))} not inferred",
+        None,
+        role,
+    )
+
+
+def positive_on_interval(
+    name: str, p: sp.Expr, x: sp.Symbol, a, b, *, role: str = "claim", closed: bool = True
+) -> Step:
+    """Step: the univariate rational polynomial p is > 0 on [a, b] (or (a, b) with
+    ``closed=False``), by exact real-root isolation."""
+    P = sp.Poly(sp.expand(p), x)
+    if not P.free_symbols <= {x} or not all(c.is_Rational for c in P.all_coeffs()):
+        return Step(name, UNDECIDED, EV_ROOTS, "not a rational univariate polynomial", None, role)
+    a, b = sp.Rational(a), sp.Rational(b)
+    n_roots = P.count_roots(a, b)
+    inner = [r for r in P.real_roots() if a <= r <= b] if n_roots else []
+    if not closed:
+        inner = [r for r in inner if r != a and r != b]
+    mid = (a + b) / 2
+    if not inner and P.eval(mid) > 0:
+        return Step(
+            name,
+            PROVEN,
+            EV_ROOTS,
+            f"no real root of {P.as_expr()} in {'[' if closed else '('}{a}, {b}{']' if closed else ')'} "
+            f"(exact count {n_roots} on the closed interval) and p({mid}) = {P.eval(mid)} > 0",
+            None,
+            role,
+        )
+    # look for a rational point with p < 0: endpoints, midpoints between isolated roots
+    pts = [a, b, mid]
+    ivs = P.intervals(inf=a, sup=b, eps=sp.Rational(1, 10**6))
+    edges = sorted({a, b, *[sp.Rational(lo) for (lo, hi), _ in ivs], *[sp.Rational(hi) for (lo, hi), _ in ivs]})
+    pts += [(u + v) / 2 for u, v in zip(edges, edges[1:])]
+    for q in pts:
+        if (closed or a < q < b) and P.eval(q) < 0:
+            return Step(
+                name,
+                REFUTED,
+                EV_ROOTS,
+                f"p({q}) = {P.eval(q)} < 0",
+                {str(x): float(q), "p": float(P.eval(q))},
+                role,
+            )
+    return Step(
+        name, UNDECIDED, EV_ROOTS, f"{len(inner)} root(s) in the interval, no negative value found", None, role
+    )
+
+
+def monotone(
+    name: str,
+    f: sp.Expr,
+    x: sp.Symbol,
+    *,
+    increasing: bool = True,
+    interval: tuple | None = None,
+    role: str = "claim",
+) -> Step:
+    """Step: f is strictly increasing (decreasing) in x, from the exact sign of df/dx: sign
+    inference on positive symbols, or root isolation of the numerator on ``interval``."""
+    df = sp.factor(sp.together(sp.diff(f, x)))
+    target = df if increasing else -df
+    if target.is_positive:
+        return Step(name, PROVEN, EV_DERIVATIVE, f"d/d{x} = {df}, sign inferred", None, role)
+    if interval is not None:
+        num, den = sp.fraction(sp.together(target))
+
+        def sign(e) -> int:
+            for sgn in (1, -1):
+                if positive_on_interval(name, sgn * e, x, *interval, role=role, closed=False).status == PROVEN:
+                    return sgn
+            return 0
+
+        sn, sd = sign(num), sign(den)
+        if sn * sd == 1:
+            return Step(
+                name,
+                PROVEN,
+                EV_DERIVATIVE,
+                f"d/d{x} = {df}: numerator and denominator have constant signs on the open interval "
+                f"{interval} (exact root isolation)",
+                None,
+                role,
+            )
+    return Step(name, UNDECIDED, EV_DERIVATIVE, f"sign of d/d{x} = {df} not decided", None, role)
+
+
+def all_proven(steps: Sequence[Step]) -> bool:
+    return all(s.status == PROVEN for s in steps)
+
+
+__all__ = [
+    "argument",
+    "from_result",
+    "identity",
+    "ldl_psd",
+    "matrix_eq",
+    "monotone",
+    "nonneg_bernstein",
+    "positive_on_interval",
+    "psd_rational",
+    "bernstein_coefficients",
+    "EV_ARGUMENT",
+]
