@@ -71,12 +71,16 @@ def lambda_pair(kp: Real, kd: Real, m: int, agent: int | None = None) -> tuple[f
     if det <= 0 or c1 + c3 <= 0:  # outside the admissible region: only the sign matters
         v = min(float(det), 0.0)
         return v, v
-    lam_M = to_float(det / (c1 + c3), "lambda_M = (c1 c3 - c2^2)/(c1 + c3)", agent)
+    lam_M = to_float(det / (c1 + c3), "lambda_M = (c1 c3 - c2^2)/(c1 + c3)", agent) * (
+        1.0 - FLOAT_ROUNDING_GUARD
+    )
     lam_min = (
         to_float(det, "det M_i = c1 c3 - c2^2", agent)
         / _lam_max2(c3, c2, c1)
         * (1.0 - FLOAT_ROUNDING_GUARD)
     )
+    # det/tr <= det/lambda_max exactly (tr >= lambda_max): keep the order after the roundings
+    lam_min = max(lam_min, lam_M)
     if lam_min <= 0 or not math.isfinite(lam_min):
         raise NumericResolutionError(
             "lambda_min(M_i)", "below floating-point resolution (exact value > 0)", agent
@@ -95,6 +99,7 @@ def gamma_bound(
     r = math.sqrt(lam2 / lam1) * x0_norm
     a_paper = min(dmin * dmin / (r + dmax) ** 2 for dmin, dmax in dist_ranges)
     a_tight = min((dmin / (dmin + r)) ** 2 for dmin, _ in dist_ranges)
+    a_tight = max(a_tight, a_paper)  # exact: dmin/(dmin + r) >= dmin/(dmax + r); keep it after rounding
     lam_M, lam_min = lambda_pair(kp, kd, m, agent)
     return Gamma(agent, lam_M, lam_min, r, a_paper, a_tight)
 

@@ -21,8 +21,8 @@ from ..tolerances import SDP_RECHECK_TOL as RECHECK_TOL
 # what cvxpy's status strings mean for Clarabel (cvxpy maps the native status onto these)
 _STATUS_MEANING = {
     "optimal": "Clarabel Solved",
-    "optimal_inaccurate": "Clarabel AlmostSolved: tolerances not reached, not a certificate",
-    "user_limit": "Clarabel MaxIterations/MaxTime: stopped early, not a certificate",
+    "optimal_inaccurate": "Clarabel AlmostSolved: tolerances not reached",
+    "user_limit": "Clarabel MaxIterations/MaxTime: stopped early",
     "infeasible": "primal infeasible",
     "unbounded": "dual infeasible",
     "infeasible_inaccurate": "Clarabel AlmostPrimalInfeasible",
