@@ -319,11 +319,12 @@ def assumption1_motion(model: Formation) -> list[Hypothesis]:
     ]
 
 
-def pe_and_theorem3(rows, horizon: bool) -> list[Hypothesis]:
+def pe_and_theorem3(rows, model: Formation) -> list[Hypothesis]:
     """Per follower: bearing PE (Definition 1), gamma > 0 (Lemma A1) and condition 2 of Theorem 3."""
     hyps = []
+    horizon = model.traj.horizon is not None
     for r in rows:
-        hyps.append(_pe_hypothesis(r, horizon))
+        hyps.append(_pe_hypothesis(r, horizon, _exact_mu(model, r)))
         hyps.append(
             Hypothesis(
                 "gamma > 0 (Lemma A1, corrected)",
@@ -348,13 +349,42 @@ def pe_and_theorem3(rows, horizon: bool) -> list[Hypothesis]:
     return hyps
 
 
-def _pe_hypothesis(r, horizon: bool) -> Hypothesis:
+def _exact_mu(model: Formation, r):
+    """mu for a rotation proven in exact arithmetic (proofs_check.exact_pe): A(0) - mu_q I >= 0 by
+    exact LDL^T, the transcendental window averages enclosed in rational intervals."""
+    if r.pe.level.method != "closed-form" or r.pe.level.lower <= 0:
+        return None
+    import math
+    from fractions import Fraction
+
+    from ..proofs_check.exact_pe import certify_mu_rotation
+
+    traj = model.traj
+    f = model.follower(r.agent)
+    kw = {}
+    if traj.rate != 0.0:
+        T = r.pe.level.window
+        if abs(T * abs(traj.rate) - math.pi) <= 1e-12 * math.pi:
+            kw["angle_over_pi"] = 1  # the default window pi/|w|: half a rotation
+        else:
+            kw["angle"] = Fraction(traj.rate) * Fraction(T)
+    cert = certify_mu_rotation(
+        [list(d) for d in f.desired_relative], list(model.spec.motion.axis), **kw
+    )
+    return cert if cert.proven and cert.mu_q > 0 else None
+
+
+def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
     lvl = r.pe.level
     if lvl.method == "closed-form":
-        ev = Evidence.VALIDATED if lvl.validated else Evidence.NUMERIC
+        if exact is None:
+            ev = Evidence.NUMERIC
+        else:  # transcendental window averages enclosed by interval arithmetic: validated
+            ev = Evidence.EXACT if exact.evidence == "exact" else Evidence.VALIDATED
         how = (
-            "closed form (all t), validated lower bound (arb ball arithmetic)"
-            if lvl.validated
+            f"closed form (all t), mu >= {float(exact.mu_q):.6g} proven ({exact.evidence}: "
+            "exact LDL^T of A(0) - mu I)"
+            if exact is not None
             else "closed form (all t), float eigenvalue minus guard band"
         )
     else:
@@ -617,7 +647,7 @@ def certify(
     say("PE levels, gamma, c and Theorem 3 rates")
     T, rows = analyse_rates(spec, window, with_sdp=True, model=model)
     hyps += assumption1_motion(model)
-    hyps += pe_and_theorem3(rows, model.traj.horizon is not None)
+    hyps += pe_and_theorem3(rows, model)
     hyps += collision_lyapunov(model, rows)
     validated = None
     if "validated" in routes:
