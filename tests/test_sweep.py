@@ -11,10 +11,9 @@ import sys
 import threading
 import time
 
+import bearcert
 import numpy as np
 import pytest
-
-import bearcert
 from bearcert.certificate.sweep import SweepPoint, SweepResult, SweepTask, _variant, sweep
 from bearcert.errors import SpecError
 from bearcert.output.design import sweep_csv, sweep_markdown, sweep_text
@@ -33,7 +32,12 @@ def serial(pyramid):
 
 
 def test_serial_points_and_inequalities(serial):
-    assert [(p.kp, p.kd) for p in serial.points] == [(1.0, 2.0), (3.0, 2.0), (1.0, 10.0), (3.0, 10.0)]
+    assert [(p.kp, p.kd) for p in serial.points] == [
+        (1.0, 2.0),
+        (3.0, 2.0),
+        (1.0, 10.0),
+        (3.0, 10.0),
+    ]
     by = {(p.kp, p.kd): p for p in serial.points}
     # kp < 4 - 4/kd^2 (m = 1): 3 < 4 - 1 fails at kd = 2, holds elsewhere
     assert not by[(3.0, 2.0)].admissible and by[(3.0, 2.0)].verdict == "NOT_CERTIFIED"
@@ -123,8 +127,17 @@ def test_scheduler_and_two_workers_lose_no_point_when_one_dies(pyramid, serial):
                    "--dashboard-address", ":0")]  # fmt: skip
     try:
         workers = [
-            _dask("worker", addr, "--nthreads", "1", "--nworkers", "1", "--no-nanny",
-                  "--host", "127.0.0.1")  # fmt: skip
+            _dask(
+                "worker",
+                addr,
+                "--nthreads",
+                "1",
+                "--nworkers",
+                "1",
+                "--no-nanny",
+                "--host",
+                "127.0.0.1",
+            )  # fmt: skip
             for _ in range(2)
         ]
         procs += workers

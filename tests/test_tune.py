@@ -10,10 +10,9 @@ from __future__ import annotations
 import argparse
 from fractions import Fraction
 
+import bearcert
 import numpy as np
 import pytest
-
-import bearcert
 from bearcert.certificate.tune import tune
 from bearcert.errors import SpecError
 from bearcert.output.design import tune_json, tune_text, tuned_toml

@@ -204,7 +204,9 @@ def evaluate_point(
     local = cert_rate = measured = None
     detail = ""
     if cert.agents:
-        local = float(min(a.rate.exact_local for a in cert.agents if a.rate.exact_local is not None))
+        local = float(
+            min(a.rate.exact_local for a in cert.agents if a.rate.exact_local is not None)
+        )
         tight = [a.rate.tightened for a in cert.agents]
         cert_rate = float(min(tight)) if all(t is not None for t in tight) else None
         meas = [a.rate.measured for a in cert.agents]
@@ -342,8 +344,17 @@ def _run_dask(spec, tasks, agent, tf, routes, scheduler, n_workers, client, prog
         spec_f = client.scatter(spec, broadcast=True)
         run = repr((spec.source_sha256, agent, tf, routes))
         futures = [
-            client.submit(evaluate_point, spec_f, t, agent, tf, routes, retries=retries,
-                          key=_key(run, t), pure=False)  # fmt: skip
+            client.submit(
+                evaluate_point,
+                spec_f,
+                t,
+                agent,
+                tf,
+                routes,
+                retries=retries,
+                key=_key(run, t),
+                pure=False,
+            )  # fmt: skip
             for t in tasks
         ]
         bar = _bar(len(futures), progress)

@@ -133,7 +133,9 @@ def _rates(loc: _Local, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
     return -np.max(np.linalg.eigvals(M).real, axis=-1)
 
 
-def _penalty(loc: _Local, kp: np.ndarray, kd: np.ndarray, what: str, rate: np.ndarray) -> np.ndarray:
+def _penalty(
+    loc: _Local, kp: np.ndarray, kd: np.ndarray, what: str, rate: np.ndarray
+) -> np.ndarray:
     """sup_t ||G exp(M t)||_2 sampled on t in [0, 6/rate] (``_PENALTY_STEPS`` steps), G = I
     (overshoot) or the feedback [kp S, kd m I] (effort)."""
     kp, kd = np.asarray(kp, float).ravel(), np.asarray(kd, float).ravel()
@@ -189,12 +191,7 @@ def _exact_ok(kp: Fraction, kd: Fraction, m: int, margin: Fraction) -> bool:
     """kd >= (1 + delta)/m and 0 < kp <= (1 - delta) kp_bound(kd), in rational arithmetic, and
     the unshrunk inequalities of check_gains."""
     chk = check_gains(0, m, kp, kd)
-    return (
-        chk.ok
-        and kp > 0
-        and kd >= (1 + margin) / m
-        and kp <= (1 - margin) * kp_bound(kd, m)
-    )
+    return chk.ok and kp > 0 and kd >= (1 + margin) / m and kp <= (1 - margin) * kp_bound(kd, m)
 
 
 def _decimal(x: float, digits: int) -> Fraction:
@@ -227,6 +224,7 @@ def _round_inside(
 def _best_neighbour(kp, kd, m, margin, digits, score) -> tuple[Fraction, Fraction]:
     """Among the decimals kp, kd +- up to 3 units of their last digit, the exactly admissible pair
     with the best score (ties: the given pair)."""
+
     def ulp(x: Fraction) -> Fraction:
         return Fraction(Decimal(f"1e{math.floor(math.log10(float(x))) - digits + 1}"))
 
@@ -266,7 +264,10 @@ def _tune_one(
         if loc is not None:
             return _rates(loc, kp, kd)
         return np.array(
-            [local_rate(traj, agent, float(p), float(d)).rate for p, d in zip(kp.ravel(), kd.ravel())]
+            [
+                local_rate(traj, agent, float(p), float(d)).rate
+                for p, d in zip(kp.ravel(), kd.ravel())
+            ]
         )
 
     def score(kp, kd):
@@ -417,7 +418,8 @@ def tune(
         raise SpecError("--kd-max", f"must be in (0, 1e4], got {kd_max!r}")
     if objective != "rate" and weight > 0 and model.traj.kind != "similarity":
         raise SpecError(
-            "--objective", "overshoot/effort weighting needs a similarity motion (constant rotating-frame linearisation)"
+            "--objective",
+            "overshoot/effort weighting needs a similarity motion (constant rotating-frame linearisation)",
         )
     if model.traj.kind == "similarity":
         model.traj.check_bearings_defined()

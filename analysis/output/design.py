@@ -63,10 +63,18 @@ def tune_json(res: TuneResult) -> dict:
             {
                 "agent": f.agent,
                 "m": f.m,
-                "before": {"kp": float(f.kp_before), "kd": float(f.kd_before),
-                           "exact_local_rate": f.rate_before, "penalty": f.penalty_before},
-                "after": {"kp": decimal_text(f.kp), "kd": decimal_text(f.kd),
-                          "exact_local_rate": f.rate, "penalty": f.penalty},
+                "before": {
+                    "kp": float(f.kp_before),
+                    "kd": float(f.kd_before),
+                    "exact_local_rate": f.rate_before,
+                    "penalty": f.penalty_before,
+                },
+                "after": {
+                    "kp": decimal_text(f.kp),
+                    "kd": decimal_text(f.kd),
+                    "exact_local_rate": f.rate,
+                    "penalty": f.penalty,
+                },
                 "method": f.method,
                 "kd_margin": float(f.kd_margin),
                 "kp_margin": float(f.kp_margin),
@@ -195,7 +203,9 @@ def write_sweep_table(res: SweepResult, path: str | Path) -> Path:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError as exc:
-            raise SpecError("--out", "Parquet output needs pyarrow (pip install pyarrow); use .csv") from exc
+            raise SpecError(
+                "--out", "Parquet output needs pyarrow (pip install pyarrow); use .csv"
+            ) from exc
         table = pa.Table.from_pylist([asdict(p) for p in res.points])
         buf = pa.BufferOutputStream()
         pq.write_table(table, buf)
@@ -289,7 +299,11 @@ def sweep_text(res: SweepResult) -> str:
         counts[p.verdict] = counts.get(p.verdict, 0) + 1
     lines = [
         f"sweep {res.spec.name}: {len(res.points)} points"
-        + (f" ({len(res.kd_values)} kd x {len(res.kp_values)} kp" if res.kp_values or res.kd_values else " (")
+        + (
+            f" ({len(res.kd_values)} kd x {len(res.kp_values)} kp"
+            if res.kp_values or res.kd_values
+            else " ("
+        )
         + (f", {res.ics} initial conditions" if res.ics else "")
         + (f", agent {res.agent} only" if res.agent else "")
         + f"), cross-check simulations of {res.tf:g} s, routes {','.join(res.routes)}",
@@ -348,4 +362,3 @@ def sweep_markdown(res: SweepResult, figures: list[Path] | None = None, command:
     for f in figures or []:
         lines += ["", f"![{f.stem}]({f.name})"]
     return "\n".join(lines) + "\n"
-

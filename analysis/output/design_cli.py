@@ -7,6 +7,28 @@ import argparse
 import sys
 from pathlib import Path
 
+# the certificate routes of cli.ROUTES (output/ may not import cli: tests/test_layout.py)
+_ROUTES = ("as_printed", "tightened", "cascade", "validated")
+
+
+def _load(args: argparse.Namespace):
+    """SPEC or --example, as cli._load."""
+    from .. import examples
+    from ..errors import SpecError
+    from ..spec import load_spec
+
+    if args.spec and args.example:
+        raise SpecError("SPEC/--example", "give a spec file or --example, not both")
+    if args.spec:
+        return load_spec(args.spec)
+    return examples.load(args.example or examples.DEFAULT)
+
+
+def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
+    from .io import to_json
+
+    print(to_json(payload) if args.json else text)
+
 
 def add_tune_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", metavar="TUNED.toml", help="write the tuned spec (atomically)")
@@ -19,7 +41,9 @@ def add_tune_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--agent", type=int, action="append", metavar="ID",
                    help="tune only this follower (repeatable; default all)")  # fmt: skip
     p.add_argument("--grid", type=int, default=41, help="coarse grid points per axis (default 41)")
-    p.add_argument("--plot", metavar="DIR", help="write the rate maps over (kp, kd) as PNG into DIR")
+    p.add_argument(
+        "--plot", metavar="DIR", help="write the rate maps over (kp, kd) as PNG into DIR"
+    )
     p.add_argument("--certify", action="store_true",
                    help="certify the tuned spec; the exit code is then its verdict's")  # fmt: skip
 
@@ -27,7 +51,6 @@ def add_tune_args(p: argparse.ArgumentParser) -> None:
 def cmd_tune(args: argparse.Namespace) -> int:
     from .. import examples
     from ..certificate.tune import tune
-    from ..cli import _emit, _load
     from .design import tune_figure, tune_json, tune_text, tuned_toml
     from .io import write_atomic
 
@@ -98,16 +121,15 @@ def add_sweep_args(p: argparse.ArgumentParser) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ..certificate.sweep import sweep
-    from ..cli import ROUTES, _emit, _load
     from ..errors import SpecError
     from .design import sweep_figures, sweep_json, sweep_markdown, sweep_text, write_sweep_table
     from .io import write_atomic
 
     spec = _load(args)
     routes = tuple(x.strip() for x in args.routes.split(",") if x.strip())
-    bad = [x for x in routes if x not in ROUTES]
+    bad = [x for x in routes if x not in _ROUTES]
     if bad:
-        raise SpecError("--routes", f"unknown route {bad[0]!r} (choose from {', '.join(ROUTES)})")
+        raise SpecError("--routes", f"unknown route {bad[0]!r} (choose from {', '.join(_ROUTES)})")
     res = sweep(
         spec,
         kp=_range(args.kp, "--kp"),
