@@ -8,7 +8,8 @@ import numpy as np
 
 from ..model.formation import Formation
 from ..model.gains import p_eigenvalues
-from ..model.pe import default_window, pe_level
+from ..model.pe import closed_form_levels, default_window, pe_level
+from ..model.progress import bar
 from ..model.rates import (
     CascadeEnvelope,
     LocalRate,
@@ -59,16 +60,21 @@ def analyse_rates(
     rows = []
     own_p: dict[int, float] = {}
     own_t: dict[int, float] = {}
-    for r in pes:
-        a = spec.agent(r.agent)
+    candidates = window_candidates(traj, base)  # the same windows for every follower
+    for r in bar(pes, "Theorem 3 rates"):
+        a = model.by_id[r.agent]
         lam1, lam2 = p_eigenvalues(float(a.kd), a.m)
         mu = r.level.sigma_level
         printed = tightened = None
         if mu > 0 and r.gamma.paper > 0:
             printed = theorem3_printed(lam1, lam2, r.lambda_sigma, mu, T, r.gamma.paper, r.c.lemma)
             best = None
-            for Tc in window_candidates(traj, base):
-                mu_c = pe_level(traj, r.agent, Tc).sigma_level
+            if traj.kind == "similarity":  # every candidate window in one batched eigvalsh
+                mus = np.minimum(closed_form_levels(traj, r.agent, candidates), 1.0)
+            else:
+                mus = [pe_level(traj, r.agent, Tc).sigma_level for Tc in candidates]
+            for Tc, mu_c in zip(candidates, mus):
+                mu_c = float(mu_c)
                 if mu_c <= 0:
                     continue
                 cand = theorem3_tightened(

@@ -46,7 +46,9 @@ class Formation:
         self.spec = spec
         self.structure: Structure = check_structure(spec)
         self.by_id: dict[int, Agent] = {a.id: a for a in spec.agents}
+        self.followers: tuple[Agent, ...] = tuple(a for a in spec.agents if not a.is_leader)
         self._traj: DesiredTrajectory | None = None
+        self._p0: np.ndarray | None = None
 
     @property
     def traj(self) -> DesiredTrajectory:
@@ -58,7 +60,9 @@ class Formation:
     def follower(self, agent_id: int) -> FollowerData:
         """Follower ``agent_id``'s data: N_i, gains and desired relative positions p_ij*(0)."""
         a = self.by_id[agent_id]
-        p0 = self.traj.positions(np.zeros(1))[0]
+        if self._p0 is None:  # p*(0) of every agent, computed once
+            self._p0 = self.traj.positions(np.zeros(1))[0]
+        p0 = self._p0
         idx = self.traj.index
         rel = tuple(tuple(float(x) for x in (p0[idx[j]] - p0[idx[agent_id]])) for j in a.neighbors)
         return FollowerData(a.id, a.neighbors, a.kp, a.kd, rel)  # type: ignore[arg-type]

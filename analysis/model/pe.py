@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..tolerances import PE_EIGEN_GUARD as GUARD
-from .geometry import proj
+from .geometry import proj, rotation
 from .trajectory import DesiredTrajectory, Edge
 
 
@@ -97,7 +97,7 @@ def pe_closed_form(
     starting at t is A(t) = R(t)^T A(0) R(t): every window has the same spectrum, so
     mu = lambda_min(A(0)) exactly, for all t.  The eigenvalue of the 3x3 closed form is computed
     in floating point and reported minus a guard band."""
-    edges = edges if edges is not None else [e for e in traj.edges if e.i == agent]
+    edges = edges if edges is not None else traj.edges_of(agent)
     g0 = traj.bearings(np.zeros(1), edges)[0]
     m0 = proj(g0).sum(axis=0)
     guard = GUARD * max(1.0, len(edges))
@@ -128,7 +128,7 @@ def pe_quadrature(
 ) -> PELevel:
     """Quadrature lower bound (cumulative trapezoid), for any motion.  Numeric evidence: the
     bound on sup ||F''|| comes from sampled derivatives."""
-    edges = edges if edges is not None else [e for e in traj.edges if e.i == agent]
+    edges = edges if edges is not None else traj.edges_of(agent)
     m = len(edges)
     if traj.period is not None:
         span, coverage = traj.period, f"one period ({traj.period:.6g} s) of window starts"
@@ -150,13 +150,9 @@ def pe_quadrature(
     vals = _lmin(avg)
     k = int(np.argmin(vals))
     # bound on ||F''|| <= sum_j (2||g''|| + 2||g'||^2), ||g'|| <= ||p'||/r, ||g''|| <= ||p''||/r + 3||p'||^2/r^2
-    pr = traj.relative(ts, edges)
-    ii = [traj.index[e.i] for e in edges]
-    jj = [traj.index[e.j] for e in edges]
-    v = traj.velocities(ts)
-    a = traj.accelerations(ts)
-    dp = np.linalg.norm(v[:, jj] - v[:, ii], axis=-1)
-    ddp = np.linalg.norm(a[:, jj] - a[:, ii], axis=-1)
+    pr, vr, ar = traj.relative_states(ts, edges, 3)  # this follower's edges only
+    dp = np.linalg.norm(vr, axis=-1)
+    ddp = np.linalg.norm(ar, axis=-1)
     r = np.linalg.norm(pr, axis=-1)
     g1 = dp / r
     g2 = ddp / r + 3 * g1**2
@@ -186,6 +182,48 @@ def pe_level(
     if traj.kind == "similarity":
         return pe_closed_form(traj, agent, window, edges)
     return pe_quadrature(traj, agent, window, edges=edges)
+
+
+def closed_form_levels(
+    traj: DesiredTrajectory, agent: int, windows, edges: list[Edge] | None = None
+) -> np.ndarray:
+    """The reported PE levels ``pe_closed_form(traj, agent, T).lower`` for many windows T at
+    once (one A(0) stack, one batched eigvalsh): the same formula, window by window."""
+    edges = edges if edges is not None else traj.edges_of(agent)
+    windows = np.asarray(windows, dtype=float)
+    g0 = traj.bearings(np.zeros(1), edges)[0]
+    m0 = proj(g0).sum(axis=0)
+    guard = GUARD * max(1.0, len(edges))
+    if traj.rate == 0.0:
+        if len(edges) == 1:
+            return np.full(windows.shape, -guard)
+        lam = float(_lmin(m0[None])[0])
+        return np.full(windows.shape, lam - guard)
+    C0, C1, S1, C2, S2 = rotation_coefficients(m0, traj.axis)
+    wT = (traj.rate * windows)[:, None, None]
+    a0 = (
+        C0
+        + (C1 * np.sin(wT) + S1 * (1.0 - np.cos(wT))) / wT
+        + (C2 * np.sin(2 * wT) + S2 * (1.0 - np.cos(2 * wT))) / (2 * wT)
+    )
+    return _lmin(a0) - guard
+
+
+def similarity_window_map(
+    traj: DesiredTrajectory, window: float, starts: np.ndarray, n: int = 2001
+) -> np.ndarray:
+    """For a similarity motion, the composite-Simpson window averages of sum_j pi_{g_ij*(t)} are a
+    fixed linear map of M0 = sum_j pi_{g_ij*(0)}: pi_{R^T g} = R^T pi_g R, so
+    avg_s = sum_k w_k R(tau_k)^T M0 R(tau_k) = L_s vec(M0).  Returns L, shape (len(starts), 9, 9)
+    (row-major vec), computed once for every follower; quadrature, not the closed form."""
+    taus = starts[:, None] + np.linspace(0.0, window, n)[None, :]
+    r = rotation(traj.axis, traj.rate * taus)  # (S, n, 3, 3)
+    w = np.ones(n)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    w = w * (window / (n - 1) / 3.0) / window
+    # (R^T M R)_ab = sum_cd R_ca M_cd R_db  ->  L[(a,b),(c,d)] = sum_k w_k R_ca R_db
+    L = np.einsum("k,skca,skdb->sabcd", w, r, r)
+    return L.reshape(len(starts), 9, 9)
 
 
 def default_window(traj: DesiredTrajectory) -> float:
@@ -224,7 +262,7 @@ class Lemma1:
 
 
 def lemma1(traj: DesiredTrajectory, agent: int, window: float) -> Lemma1:
-    edges = [e for e in traj.edges if e.i == agent]
+    edges = traj.edges_of(agent)
     pe_dirs = []
     for e in edges:
         lvl = pe_level(traj, agent, window, [e])

@@ -39,6 +39,10 @@ class DesiredTrajectory:
         self.ids = [a.id for a in spec.agents]
         self.index = {aid: k for k, aid in enumerate(self.ids)}
         self.edges = [Edge(a.id, j) for a in spec.agents for j in a.neighbors]
+        self._edges_of: dict[int, list[Edge]] = {}
+        for e in self.edges:
+            self._edges_of.setdefault(e.i, []).append(e)
+        self._dist0: dict[Edge, float] | None = None
         m = spec.motion
         self.kind = m.kind
         if m.kind == "similarity":
@@ -87,13 +91,16 @@ class DesiredTrajectory:
                     f"the trajectories are not periodic with period {period:g} (mismatch {gap:.3g} on samples)",
                 )
 
-    def _eval_expr(self, t: np.ndarray, level: int) -> np.ndarray:
+    def _eval_expr(self, t: np.ndarray, level: int, agents: list[int] | None = None) -> np.ndarray:
+        """Level-``level`` states of the agents at indices ``agents`` (default: all), (T, k, 3)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.empty((t.size, len(self.ids), 3))
+        ks = range(len(self.ids)) if agents is None else agents
+        out = np.empty((t.size, len(ks), 3))
         with np.errstate(all="ignore"):
-            for k, f in enumerate(self._funcs):
+            for c, k in enumerate(ks):
+                f = self._funcs[k]
                 for q in range(3):
-                    out[:, k, q] = np.broadcast_to(f[level][q](t), t.shape)
+                    out[:, c, q] = np.broadcast_to(f[level][q](t), t.shape)
         return out
 
     # ------------------------------------------------------------------ similarity motions
@@ -214,13 +221,50 @@ class DesiredTrajectory:
     def accelerations(self, t: np.ndarray) -> np.ndarray:
         return self.state(t, 2)
 
-    def relative(self, t: np.ndarray, edges: list[Edge] | None = None) -> np.ndarray:
-        """p_ij*(t) = p_j*(t) - p_i*(t), stack ``(len(t), len(edges), 3)``."""
+    def edges_of(self, agent: int) -> list[Edge]:
+        """The edges (agent, j), j in N_agent, in the spec's neighbor order (a dict lookup)."""
+        return self._edges_of.get(agent, [])
+
+    def relative_states(
+        self, t: np.ndarray, edges: list[Edge] | None = None, levels: int = 1
+    ) -> list[np.ndarray]:
+        """[p_ij*(t), v_ij*(t), u_ij*(t)][:levels], each ``(len(t), len(edges), 3)``.
+
+        Only the given edges are touched (cost O(len(t) len(edges)), not O(len(t) n)): for a
+        similarity motion the translation c(t) cancels in the differences and
+        p_ij*(t) = s(t) R(t)^T p_ij*(0), so only the edge vectors are rotated; for expression
+        motions only the agents of these edges are evaluated."""
         edges = self.edges if edges is None else edges
-        p = self.positions(t)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
         ii = [self.index[e.i] for e in edges]
         jj = [self.index[e.j] for e in edges]
-        return p[:, jj, :] - p[:, ii, :]
+        if self.kind != "similarity":
+            used = sorted(set(ii) | set(jj))
+            pos = {k: c for c, k in enumerate(used)}
+            ci = [pos[k] for k in ii]
+            cj = [pos[k] for k in jj]
+            out = []
+            for lv in range(levels):
+                x = self._eval_expr(t, lv, used)
+                out.append(x[:, cj, :] - x[:, ci, :])
+            return out
+        d0 = self.p0[jj] - self.p0[ii]  # (E, 3): p_ij*(0)
+        r = rotation(self.axis, self.rate * t)  # (T, 3, 3)
+        q = np.einsum("eq,tqr->ter", d0, r)  # rows (R(t)^T d0)^T = d0^T R(t)
+        s = [self._scale(t, lv)[:, None, None] for lv in range(levels)]
+        out = [s[0] * q]
+        if levels > 1:
+            k = skew(self.axis)
+            dq = -self.rate * (q @ k.T)  # d/dt R^T d0 = -w [a]x R^T d0
+            out.append(s[1] * q + s[0] * dq)
+            if levels > 2:
+                ddq = -self.rate * (dq @ k.T)
+                out.append(s[2] * q + 2.0 * s[1] * dq + s[0] * ddq)
+        return out
+
+    def relative(self, t: np.ndarray, edges: list[Edge] | None = None) -> np.ndarray:
+        """p_ij*(t) = p_j*(t) - p_i*(t), stack ``(len(t), len(edges), 3)`` (edges' own cost)."""
+        return self.relative_states(t, edges, 1)[0]
 
     def bearings(self, t: np.ndarray, edges: list[Edge] | None = None) -> np.ndarray:
         """g_ij*(t), stack ``(len(t), len(edges), 3)``."""
@@ -261,7 +305,11 @@ class DesiredTrajectory:
         (4097 points of the period/horizon) for expression motions."""
         if self.kind == "similarity":
             s = self.spec.motion.scale
-            d0 = float(np.linalg.norm(self.relative(np.zeros(1), [edge])[0, 0]))
+            if self._dist0 is None:  # ||p_ij*(0)|| of every edge, computed once
+                d = np.linalg.norm(self.p0[[self.index[e.j] for e in self.edges]]
+                                   - self.p0[[self.index[e.i] for e in self.edges]], axis=-1)
+                self._dist0 = dict(zip(self.edges, (float(x) for x in d)))
+            d0 = self._dist0[edge]
             return (s.mean - abs(s.amplitude)) * d0, (s.mean + abs(s.amplitude)) * d0
         ts = np.linspace(0.0, self.sample_span(), 4097)
         d = np.linalg.norm(self.relative(ts, [edge])[:, 0, :], axis=-1)

@@ -1,0 +1,101 @@
+"""Scale (issue #17): per-follower work on the follower's own edges, batched windows and SDPs give
+the same numbers as the direct computations; the distance range of a breathing motion."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bearcert import examples
+from bearcert.certificate.pecert import sdp_starts, window_averages_by_quadrature
+from bearcert.model.geometry import proj
+from bearcert.model.pe import closed_form_levels, default_window, pe_closed_form, similarity_window_map
+from bearcert.model.sdp import c_sdp, pe_sdp
+from bearcert.model.sdp_batch import c_sdp_batch, pe_sdp_batch
+from bearcert.model.trajectory import DesiredTrajectory
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+
+
+@pytest.mark.parametrize("name", ["breathing-pyramid", "lff-5", "orbit-expr"])
+def test_edge_states_match_agent_differences(name: str) -> None:
+    tr = DesiredTrajectory(examples.load(name))
+    ts = np.linspace(0.0, 9.0, 37)
+    P, V, U = tr.states(ts)  # every agent, then differences: the direct computation
+    ii = [tr.index[e.i] for e in tr.edges]
+    jj = [tr.index[e.j] for e in tr.edges]
+    got = tr.relative_states(ts, tr.edges, 3)
+    for want, have in zip((P, V, U), got):
+        np.testing.assert_allclose(have, want[:, jj] - want[:, ii], rtol=1e-12, atol=1e-12)
+    a = tr.spec.followers[-1].id
+    assert [e.j for e in tr.edges_of(a)] == list(tr.spec.agent(a).neighbors)
+
+
+def test_breathing_distance_range_is_the_sampled_one() -> None:
+    # ||p_ij*(t)|| = s(t) ||p_ij*(0)|| with s in [1.2, 1.8] (mean 1.5, amplitude 0.3): sampled
+    # from the agents' positions over many scale periods, independent of distance_range
+    tr = DesiredTrajectory(examples.load("breathing-pyramid"))
+    ts = np.linspace(0.0, 200.0, 40001)
+    P = tr.positions(ts)
+    for e in tr.edges:
+        d = np.linalg.norm(P[:, tr.index[e.j]] - P[:, tr.index[e.i]], axis=-1)
+        lo, hi = tr.distance_range(e)
+        assert lo <= d.min() + 1e-9 and hi >= d.max() - 1e-9
+        assert abs(lo - d.min()) < 1e-6 * hi and abs(hi - d.max()) < 1e-6 * hi
+
+
+@pytest.mark.parametrize("name", ["paper-pyramid", "lff-5", "static-pyramid"])
+def test_batched_windows_equal_one_by_one(name: str) -> None:
+    tr = DesiredTrajectory(examples.load(name))
+    windows = [0.3, 1.0, 2.5, 7.0, 13.0]
+    for a in tr.spec.followers:
+        got = closed_form_levels(tr, a.id, windows)
+        want = [pe_closed_form(tr, a.id, T).lower for T in windows]
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-14)
+
+
+def test_window_map_equals_quadrature_of_the_bearings() -> None:
+    tr = DesiredTrajectory(examples.load("lff-5"))
+    T = default_window(tr)
+    starts = sdp_starts(tr, T)
+    L = similarity_window_map(tr, T, starts)
+    for a in tr.spec.followers:
+        m0 = proj(tr.bearings(np.zeros(1), tr.edges_of(a.id))[0]).sum(axis=0)
+        want = window_averages_by_quadrature(tr, a.id, T, starts)
+        np.testing.assert_allclose((L @ m0.reshape(9)).reshape(-1, 3, 3), want, atol=1e-13)
+
+
+def test_batched_sdps_agree_with_single_problems() -> None:
+    rng = np.random.default_rng(3)
+    avs = []
+    for _ in range(40):  # random PSD stacks with known minimum eigenvalue
+        X = rng.normal(size=(6, 3, 3))
+        avs.append(np.einsum("kij,klj->kil", X, X) / 3 + 0.2 * np.eye(3))
+    batch = pe_sdp_batch(avs)
+    for a, b in zip(avs[:5], batch[:5]):
+        assert b.certified and abs(b.value - pe_sdp(a).value) < 1e-6
+    for a, b in zip(avs, batch):
+        assert b.certified and abs(b.value - np.linalg.eigvalsh(a).min()) < 1e-6
+    # c: minimise c s.t. c Q - W >= 0; reference = largest generalised eigenvalue, by hand
+    Q = [np.array([[0.0, 0], [0, 4.0]]), np.array([[1.0, 0.3], [0.3, 4.0]])]
+    W = [np.array([[0.0, 0], [0, 2.0]]), np.array([[2.0, 1.0], [1.0, 2.0]])]
+    ref = max(
+        float(np.max(np.linalg.eigvals(np.linalg.solve(Q[1], W[1])).real)), W[0][1, 1] / Q[0][1, 1]
+    )
+    got = c_sdp_batch([(Q, W)] * 3)
+    assert all(r.certified and abs(r.value - ref) < 1e-6 for r in got)
+    assert abs(c_sdp(Q, W).value - ref) < 1e-6
+
+
+def test_scale_generator_is_valid_and_pe_runs_at_200() -> None:
+    from bench_scale import scale_spec
+
+    from bearcert.certificate.pecert import analyse_pe
+
+    spec = scale_spec(200)
+    assert len(spec.agents) == 200
+    _, rows = analyse_pe(spec)
+    assert len(rows) == 199 and all(r.level.lower > 0 for r in rows)
+    assert sum(r.sdp.certified for r in rows) >= 195
