@@ -29,7 +29,7 @@ def main() -> None:
     times, results = {}, {}
     for workers in (1, 2):
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
+                          dashboard_address=":0") as cluster, Client(cluster) as client:  # fmt: skip
             # warm every worker (imports of scipy/cvxpy, first certify) outside the timing
             sweep(spec, kp=(1.0,) * 1, kd=tuple(2.0 + k for k in range(2 * workers)), tf=1.0,
                   client=client, progress=False)  # fmt: skip

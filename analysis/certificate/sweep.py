@@ -103,11 +103,16 @@ class SweepResult:
     @property
     def roa_radius(self) -> float | None:
         """Estimated region-of-attraction radius: the smallest sampled radius whose run did not
-        converge (collision, divergence or no positive measured rate), or ``radius`` when every
-        sample converged; None without sampled initial conditions.  Sampled, not a bound."""
+        converge (collision, divergence or no positive measured rate) among the points with
+        admissible gains, or ``radius`` when every such sample converged; None without sampled
+        initial conditions.  Sampled, not a bound."""
         if not self.ics:
             return None
-        bad = [p.ic_radius for p in self.points if p.ic_radius is not None and not _converged(p)]
+        bad = [
+            p.ic_radius
+            for p in self.points
+            if p.ic_radius is not None and p.admissible and not _converged(p)
+        ]
         return min(bad) if bad else self.radius
 
 
@@ -336,7 +341,7 @@ def _run_dask(spec, tasks, agent, tf, routes, scheduler, n_workers, client, prog
             else:
                 cluster = LocalCluster(
                     n_workers=n_workers or 2, threads_per_worker=1, processes=True,
-                    dashboard_address=None,
+                    dashboard_address=":0",
                 )  # fmt: skip
                 own.append(cluster)
                 client = Client(cluster)
