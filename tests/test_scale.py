@@ -99,3 +99,39 @@ def test_scale_generator_is_valid_and_pe_runs_at_200() -> None:
     _, rows = analyse_pe(spec)
     assert len(rows) == 199 and all(r.level.lower > 0 for r in rows)
     assert sum(r.sdp.certified for r in rows) >= 195
+
+
+def test_structure_order_is_networkx_lexicographic_order() -> None:
+    import networkx as nx
+    from bench_scale import scale_dict
+
+    from bearcert.model.graph import check_structure
+    from bearcert.spec import Spec
+
+    for seed in range(3):
+        d = scale_dict(60, seed)
+        # shuffle the ids so that id order and spec order differ
+        perm = np.random.default_rng(seed).permutation(60) + 1
+        for a in d["agent"]:
+            a["id"] = int(perm[a["id"] - 1])
+            if "neighbors" in a:
+                a["neighbors"] = sorted(int(perm[j - 1]) for j in a["neighbors"])
+        spec = Spec.from_dict(d)
+        g = nx.DiGraph()
+        g.add_nodes_from(a.id for a in spec.agents)
+        g.add_edges_from((a.id, j) for a in spec.agents for j in a.neighbors)
+        want = tuple(nx.lexicographical_topological_sort(g.reverse(), key=lambda n: n))
+        st = check_structure(spec)
+        assert st.leader_follower and st.order == want
+
+
+def test_rigidity_is_capped_with_a_stated_note() -> None:
+    from bench_scale import scale_spec
+
+    from bearcert.certificate.check import run_check
+    from bearcert.model.rigidity import DENSE_MAX_AGENTS
+
+    res = run_check(scale_spec(DENSE_MAX_AGENTS + 1))
+    assert res.ok and res.rigidity is None and str(DENSE_MAX_AGENTS) in res.rigidity_note
+    small = run_check(examples.load("paper-pyramid"))
+    assert small.rigidity is not None and small.rigidity_note is None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 from ..model.formation import Formation
 from ..model.gains import GainCheck, check_gains
 from ..model.graph import Structure
-from ..model.rigidity import Rigidity, desired_rigidity
+from ..model.rigidity import Rigidity, desired_rigidity, rigidity_note
 from ..spec import Spec
 
 
@@ -19,6 +20,7 @@ class CheckResult:
     structure: Structure
     gains: tuple[GainCheck, ...]
     rigidity: Rigidity | None
+    rigidity_note: str | None = None  # why ``rigidity`` is None for a valid structure (size cap)
 
     @property
     def ok(self) -> bool:
@@ -40,10 +42,21 @@ def run_check(spec: Spec, model: Formation | None = None) -> CheckResult:
     """Structure (Definition 2), exact gain inequalities (Section 4) and bearing rigidity at t = 0."""
     model = model or Formation(spec)
     structure = model.structure
-    gains = tuple(check_gains(a.id, a.m, a.kp, a.kd) for a in spec.followers)  # type: ignore[arg-type]
-    rigidity = None
+    # the exact decision depends only on (m, kp, kd): once per distinct triple
+    memo: dict = {}
+    gains = []
+    for a in model.followers:
+        key = (a.m, a.kp, a.kd)
+        if key not in memo:
+            memo[key] = check_gains(a.id, a.m, a.kp, a.kd)  # type: ignore[arg-type]
+        g = memo[key]
+        gains.append(g if g.agent == a.id else dataclasses.replace(g, agent=a.id))
+    gains = tuple(gains)
+    rigidity = note = None
     if structure.leader_follower:
-        traj = model.traj
-        p0 = traj.positions(np.zeros(1))[0]
-        rigidity = desired_rigidity(spec, {aid: p0[k] for k, aid in enumerate(traj.ids)})
-    return CheckResult(spec, structure, gains, rigidity)
+        note = rigidity_note(len(spec.agents))
+        if note is None:
+            traj = model.traj
+            p0 = traj.positions(np.zeros(1))[0]
+            rigidity = desired_rigidity(spec, {aid: p0[k] for k, aid in enumerate(traj.ids)})
+    return CheckResult(spec, structure, gains, rigidity, note)

@@ -42,9 +42,32 @@ def sensing_graph(spec: Spec) -> nx.DiGraph:
     return g
 
 
+def _lexicographic_order(spec: Spec) -> tuple[int, ...] | None:
+    """Kahn's algorithm with a min-heap on ids: the order of ``nx.lexicographical_topological_sort``
+    on the reversed graph (j before i when i senses j), in O(E log n); None when there is a cycle."""
+    import heapq
+
+    pending = {a.id: len(set(a.neighbors)) for a in spec.agents}
+    sensed_by: dict[int, list[int]] = {}
+    for a in spec.agents:
+        for j in set(a.neighbors):
+            sensed_by.setdefault(j, []).append(a.id)
+    heap = [aid for aid, k in pending.items() if k == 0]
+    heapq.heapify(heap)
+    order = []
+    while heap:
+        j = heapq.heappop(heap)
+        order.append(j)
+        for i in sensed_by.get(j, ()):
+            pending[i] -= 1
+            if pending[i] == 0:
+                heapq.heappush(heap, i)
+    return tuple(order) if len(order) == len(pending) else None
+
+
 def check_structure(spec: Spec) -> Structure:
-    """Run every structure check; never raises on a bad graph, reports it instead."""
-    g = sensing_graph(spec)
+    """Run every structure check; never raises on a bad graph, reports it instead.  Linear in the
+    number of edges (networkx only to name a cycle)."""
     problems: list[str] = []
     roots = sorted(a.id for a in spec.agents if a.is_leader)
     leader = roots[0] if roots else None
@@ -53,13 +76,18 @@ def check_structure(spec: Spec) -> Structure:
             f"agents {', '.join(map(str, roots))} have no neighbors: only the leader may have none, "
             f"so there is no directed spanning tree rooted at one leader"
         )
-    loops = sorted(n for n in g.nodes if g.has_edge(n, n))
+    loops = sorted(a.id for a in spec.agents if a.id in a.neighbors)
     for n in loops:
         problems.append(f"agent {n} lists itself as a neighbor (self-loop)")
-    h = g.copy()
-    h.remove_edges_from((n, n) for n in loops)
-    acyclic = nx.is_directed_acyclic_graph(h)
+    order_or_none = None if loops else _lexicographic_order(spec)
+    acyclic = order_or_none is not None
+    if loops:  # decide acyclicity without the self-loops, as before
+        g = sensing_graph(spec)
+        g.remove_edges_from((n, n) for n in loops)
+        acyclic = nx.is_directed_acyclic_graph(g)
     if not acyclic:
+        h = sensing_graph(spec)
+        h.remove_edges_from((n, n) for n in loops)
         cycle = [u for u, _ in nx.find_cycle(h)]
         problems.append(
             "directed cycle "
@@ -67,16 +95,24 @@ def check_structure(spec: Spec) -> Structure:
             + " (the graph must be acyclic)"
         )
     if leader is not None:
-        reach = nx.ancestors(h, leader)  # agents with a directed path to the leader
-        missing = sorted(set(h.nodes) - reach - {leader})
+        sensed_by: dict[int, list[int]] = {}
+        for a in spec.agents:
+            for j in a.neighbors:
+                if j != a.id:
+                    sensed_by.setdefault(j, []).append(a.id)
+        reach = {leader}  # agents with a directed path to the leader
+        stack = [leader]
+        while stack:
+            for i in sensed_by.get(stack.pop(), ()):
+                if i not in reach:
+                    reach.add(i)
+                    stack.append(i)
+        missing = sorted(a.id for a in spec.agents if a.id not in reach)
         if missing:
             problems.append(
                 f"agents {', '.join(map(str, missing))} have no directed path to the leader {leader}"
             )
-    order: tuple[int, ...] = ()
-    if acyclic and not loops:
-        # in the reversed graph an edge j -> i means "i senses j": j comes first.
-        order = tuple(nx.lexicographical_topological_sort(h.reverse(copy=False), key=lambda n: n))
+    order: tuple[int, ...] = order_or_none if (acyclic and not loops and order_or_none) else ()
     ok = not problems
     followers = [a for a in spec.agents if not a.is_leader]
     minimal = ok and all(a.m == 1 for a in followers)
