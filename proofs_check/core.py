@@ -28,8 +28,12 @@ STATUSES = (PROVEN, ARGUED, REFUTED, UNDECIDED, NUMERIC)
 EV_IDENTITY = "symbolic identity"  # numerator reduced to 0 (Groebner basis modulo the constraints)
 EV_LDL = "exact LDL^T"  # rational matrix, LDL^T with diagonal pivoting, every pivot >= 0
 EV_MINORS = "principal minors"  # symbolic principal minors, each manifestly >= 0
-EV_ROOTS = "real-root isolation"  # exact count of real roots of a univariate polynomial on an interval
-EV_BERNSTEIN = "Bernstein coefficients"  # polynomial >= 0 on [0, 1]: every Bernstein coefficient >= 0
+EV_ROOTS = (
+    "real-root isolation"  # exact count of real roots of a univariate polynomial on an interval
+)
+EV_BERNSTEIN = (
+    "Bernstein coefficients"  # polynomial >= 0 on [0, 1]: every Bernstein coefficient >= 0
+)
 EV_DERIVATIVE = "derivative sign"  # monotonicity from the exact sign of the derivative
 EV_EXACT = "exact arithmetic"  # rational numbers, no rounding
 EV_INTERVAL = "interval arithmetic"  # outward-rounded enclosures (mpmath.iv)

@@ -5,7 +5,14 @@ from __future__ import annotations
 from .registry import Result
 
 SCHEMA_VERSION = 2  # 2: an object with the claims and, per claim, its steps and summary (issue #13)
-ORDER = {"refuted": 0, "error": 1, "undecided": 2, "numeric": 3, "proven-by-argument": 4, "proven": 5}
+ORDER = {
+    "refuted": 0,
+    "error": 1,
+    "undecided": 2,
+    "numeric": 3,
+    "proven-by-argument": 4,
+    "proven": 5,
+}
 
 
 def _version() -> str:
@@ -117,7 +124,11 @@ def proofs_markdown(results: list[Result], version: str) -> str:
         if d.get("correction"):
             out.append(f"- **correction** ({d.get('correction_status')}): {d['correction']}")
         if d.get("steps"):
-            out += ["", "| step | role | status | evidence | detail |", "| --- | --- | --- | --- | --- |"]
+            out += [
+                "",
+                "| step | role | status | evidence | detail |",
+                "| --- | --- | --- | --- | --- |",
+            ]
             for st in d["steps"]:
                 out.append(
                     f"| {_md(st['name'])} | {st.get('role', 'claim')} | {st['status']} | {st['evidence']} | "

@@ -39,9 +39,11 @@ from .core import (
     matrix_identity,
 )
 
+NO_CONSTRAINTS = Domain()
+
 
 def identity(
-    name: str, exprs, domain: Domain = Domain(), *, role: str = "claim", note: str = ""
+    name: str, exprs, domain: Domain = NO_CONSTRAINTS, *, role: str = "claim", note: str = ""
 ) -> Step:
     """Step: every expression in ``exprs`` vanishes on the domain."""
     st, cex, det = decide_zero(exprs, domain)
@@ -49,7 +51,12 @@ def identity(
 
 
 def matrix_eq(
-    name: str, lhs: sp.Matrix, rhs: sp.Matrix, domain: Domain = Domain(), *, role: str = "claim"
+    name: str,
+    lhs: sp.Matrix,
+    rhs: sp.Matrix,
+    domain: Domain = NO_CONSTRAINTS,
+    *,
+    role: str = "claim",
 ) -> Step:
     """Step: ``lhs == rhs`` entrywise on the domain."""
     st, cex, det = matrix_identity(lhs, rhs, domain)
@@ -214,7 +221,9 @@ def positive_on_interval(
     # look for a rational point with p < 0: endpoints, midpoints between isolated roots
     pts = [a, b, mid]
     ivs = P.intervals(inf=a, sup=b, eps=sp.Rational(1, 10**6))
-    edges = sorted({a, b, *[sp.Rational(lo) for (lo, hi), _ in ivs], *[sp.Rational(hi) for (lo, hi), _ in ivs]})
+    edges = sorted(
+        {a, b, *[sp.Rational(lo) for (lo, hi), _ in ivs], *[sp.Rational(hi) for (lo, hi), _ in ivs]}
+    )
     pts += [(u + v) / 2 for u, v in zip(edges, edges[1:])]
     for q in pts:
         if (closed or a < q < b) and P.eval(q) < 0:
@@ -227,7 +236,12 @@ def positive_on_interval(
                 role,
             )
     return Step(
-        name, UNDECIDED, EV_ROOTS, f"{len(inner)} root(s) in the interval, no negative value found", None, role
+        name,
+        UNDECIDED,
+        EV_ROOTS,
+        f"{len(inner)} root(s) in the interval, no negative value found",
+        None,
+        role,
     )
 
 
@@ -251,7 +265,12 @@ def monotone(
 
         def sign(e) -> int:
             for sgn in (1, -1):
-                if positive_on_interval(name, sgn * e, x, *interval, role=role, closed=False).status == PROVEN:
+                if (
+                    positive_on_interval(
+                        name, sgn * e, x, *interval, role=role, closed=False
+                    ).status
+                    == PROVEN
+                ):
                     return sgn
             return 0
 

@@ -101,9 +101,16 @@ def test_no_bare_proven_with_a_prose_step(results) -> None:
         if prose:
             assert o.status != PROVEN, cid
             if o.status == ARGUED:
-                assert o.summary.startswith(f"proven, {len(prose)} step") and prose[0].name in o.summary
+                assert (
+                    o.summary.startswith(f"proven, {len(prose)} step")
+                    and prose[0].name in o.summary
+                )
         if o.status == PROVEN:
-            assert all(s.status == PROVEN and s.evidence != EV_ARGUMENT for s in o.steps if s.role == "claim")
+            assert all(
+                s.status == PROVEN and s.evidence != EV_ARGUMENT
+                for s in o.steps
+                if s.role == "claim"
+            )
 
 
 def test_corrections_are_proven(results) -> None:
@@ -232,7 +239,9 @@ def test_cli_proofs_json_and_report(tmp_path, capsys) -> None:
     out = doc["claims"]
     assert [d["id"] for d in out] == ["lemma2.gamma2", "thm3.young"]
     assert out[0]["status"] == "refuted" and "correction" in out[0] and "counterexample" in out[0]
-    assert all(d["steps"] and {"name", "status", "evidence", "detail"} <= set(d["steps"][0]) for d in out)
+    assert all(
+        d["steps"] and {"name", "status", "evidence", "detail"} <= set(d["steps"][0]) for d in out
+    )
     text = rep.read_text()
     assert text.index("lemma2.gamma2") < text.index("thm3.young")  # errata first
 
@@ -240,3 +249,113 @@ def test_cli_proofs_json_and_report(tmp_path, capsys) -> None:
 def test_cli_proofs_unknown_id(capsys) -> None:
     assert main(["proofs", "--only", "nope", "--quiet"]) == 2
     assert "--only" in capsys.readouterr().err
+
+
+# ---- what certify rests on (proofs_check.status) and the ids analysis/ cites
+def test_known_status_table_is_fresh(results) -> None:
+    from bearcert.proofs_check.status import KNOWN, effective
+
+    assert set(KNOWN) == set(results)
+    for cid, r in results.items():
+        assert KNOWN[cid] == effective(r.outcome), f"proofs_check/status.py KNOWN[{cid!r}] is stale"
+
+
+def test_certify_dependencies_exist_and_H_is_listed() -> None:
+    from bearcert.proofs_check.status import (
+        DEPENDS_ON_FOR_CERTIFY,
+        DEPENDS_ON_FOR_VALIDATED,
+        KNOWN,
+        rests_on,
+    )
+
+    assert set(DEPENDS_ON_FOR_CERTIFY + DEPENDS_ON_FOR_VALIDATED) <= set(KNOWN)
+    rests = {d["id"]: d for d in rests_on()}
+    assert rests["cascade.hypothesis_H"]["status"] == UNDECIDED
+    assert all(d["status"] != PROVEN for d in rests.values())
+
+
+def test_every_id_cited_in_analysis_exists_and_is_usable(results) -> None:
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "analysis"
+    prefixes = {cid.split(".")[0] for cid in results}
+    pat = re.compile(r"\b(" + "|".join(sorted(prefixes)) + r")\.([A-Za-z_][A-Za-z0-9_]*)\b")
+    import io
+    import tokenize
+
+    cited = set()
+    for f in root.rglob(
+        "*.py"
+    ):  # ids cited in strings, docstrings and comments (not attribute access)
+        toks = tokenize.generate_tokens(io.StringIO(f.read_text()).readline)
+        for tok in toks:
+            if tok.type in (tokenize.STRING, tokenize.COMMENT):
+                text = re.sub(r"\{[^{}]*\}", "", tok.string)  # drop f-string fields
+                cited |= {f"{a}.{b}" for a, b in pat.findall(text)}
+    import importlib
+
+    def is_code_name(
+        cid: str,
+    ) -> bool:  # "gains.check_gains" in a docstring names a function, not a claim
+        mod, name = cid.split(".", 1)
+        for pkg in (
+            "bearcert.model",
+            "bearcert.model.validated",
+            "bearcert.certificate",
+            "bearcert",
+        ):
+            try:
+                if hasattr(importlib.import_module(f"{pkg}.{mod}"), name):
+                    return True
+            except ImportError:
+                continue
+        return False
+
+    cited = {c for c in cited if c in results or not is_code_name(c)}
+    missing = sorted(c for c in cited if c not in results)
+    assert not missing, f"analysis/ cites unknown claim ids: {missing}"
+    for cid in cited:
+        o = results[cid].outcome
+        if o.status == REFUTED:  # an erratum: analysis must use the (proven) correction
+            assert o.correction and o.correction_status in (PROVEN, ARGUED), cid
+
+
+# ---- mu for rotations in exact arithmetic
+def test_exact_mu_rotation_against_the_closed_form() -> None:
+    from fractions import Fraction
+
+    from bearcert.model.pe import window_average_at_zero
+    from bearcert.proofs_check.exact_pe import certify_mu_rotation
+
+    cases = [
+        ([["0", "-1", "0"]], [0, 0, 1]),
+        ([["-0.3660254037844386", "-0.3660254037844386", "-1"]], [0, 0, 1]),
+        ([["1", "0", "0"], ["0", "1", "1"]], [1, 2, 2]),
+    ]
+    for ds, axis in cases:
+        cert = certify_mu_rotation(ds, axis, angle_over_pi=1)
+        m0 = sum(
+            np.eye(3) - np.outer(d, d) / (d @ d)
+            for d in (np.array([float(v) for v in x]) for x in ds)
+        )
+        lam = np.linalg.eigvalsh(
+            window_average_at_zero(
+                m0, np.array(axis, float) / np.linalg.norm(axis), 0.4, np.pi / 0.4
+            )
+        )[0]
+        assert cert.proven and cert.mu_q <= Fraction(lam) and lam - float(cert.mu_q) < 1e-6
+        assert cert.evidence == "exact + interval"
+        # the other side: a level just above lambda_min is not certified
+        above = certify_mu_rotation(ds, axis, angle_over_pi=1, mu_float=lam * (1 + 1e-3) + 1e-3)
+        assert above.mu_q <= Fraction(lam)
+
+
+def test_exact_mu_rotation_rejects_a_level_above_lambda_min() -> None:
+    import sympy as sp
+    from bearcert.proofs_check.steps import ldl_psd
+
+    # A(0) for one bearing e1 rotating about e3 over a half period: diag(1 - 1/2, 1/2, 1) + (2/pi) S1 = diag(1/2, 1/2, 1)
+    A = sp.diag(sp.Rational(1, 2), sp.Rational(1, 2), 1)
+    assert ldl_psd(A - sp.Rational(1, 2) * sp.eye(3))[0]
+    assert not ldl_psd(A - (sp.Rational(1, 2) + sp.Rational(1, 10**12)) * sp.eye(3))[0]

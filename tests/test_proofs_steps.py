@@ -6,7 +6,6 @@ import subprocess
 import sys
 
 import sympy as sp
-
 from bearcert.proofs_check.core import ARGUED, PROVEN, REFUTED, UNDECIDED, Step
 from bearcert.proofs_check.steps import (
     ldl_psd,
@@ -58,7 +57,10 @@ def test_bernstein() -> None:
     u = sp.Symbol("u")
     a = sp.Symbol("a", positive=True)
     assert nonneg_bernstein("b", a * u * (1 - u), u).status == PROVEN
-    assert nonneg_bernstein("b", (u - sp.Rational(1, 2)) ** 2 - sp.Rational(1, 100), u).status == UNDECIDED
+    assert (
+        nonneg_bernstein("b", (u - sp.Rational(1, 2)) ** 2 - sp.Rational(1, 100), u).status
+        == UNDECIDED
+    )
 
 
 def test_step_invariants() -> None:
@@ -92,7 +94,9 @@ def test_lemmaA2_factorisations_undecided_is_not_refuted(monkeypatch) -> None:
     def forced(what, mm, *, role="claim"):
         st = real(what, mm, role=role)
         if what == "AtA" and mm == 2:
-            return Step(st.name, UNDECIDED, st.evidence, "forced undecided by the test", None, st.role)
+            return Step(
+                st.name, UNDECIDED, st.evidence, "forced undecided by the test", None, st.role
+            )
         return st
 
     monkeypatch.setattr(lemmaA2, "subcheck", forced)
@@ -126,9 +130,8 @@ def test_cap_angle_mutation() -> None:
 
 def test_numeric_sanity_is_the_exact_supremum() -> None:
     import numpy as np
-    from scipy.integrate import solve_ivp
-
     from bearcert.proofs_check.claims.thm3 import rotating_frame_supremum
+    from scipy.integrate import solve_ivp
 
     q, Tw = rotating_frame_supremum()
     assert abs(q - 0.11836) < 1e-4

@@ -27,10 +27,16 @@ def integral_bound_steps(*, role: str = "claim") -> list[Step]:
     closed = (sp.exp(-c * t) - sp.exp(-b * t)) / (b - c)
     d = sp.Symbol("d", positive=True)  # b = c + d > c (the other case is symmetric)
     return [
-        identity("int_0^t e^{-b(t-s)} e^{-c s} ds = (e^{-ct} - e^{-bt})/(b - c)", sp.simplify(integral - closed), role=role),
+        identity(
+            "int_0^t e^{-b(t-s)} e^{-c s} ds = (e^{-ct} - e^{-bt})/(b - c)",
+            sp.simplify(integral - closed),
+            role=role,
+        ),
         Step(
             "dropping the negative term: for b = c + d, d > 0, the bound e^{-ct}/d minus the integral is e^{-bt}/d > 0",
-            PROVEN if sp.simplify(sp.exp(-c * t) / d - closed.subs(b, c + d)).is_positive else UNDECIDED,
+            PROVEN
+            if sp.simplify(sp.exp(-c * t) / d - closed.subs(b, c + d)).is_positive
+            else UNDECIDED,
             EV_EXACT,
             "e^{-ct}/(b - c) - (e^{-ct} - e^{-bt})/(b - c) = e^{-bt}/(b - c) > 0; c > b is the same with b, c swapped",
             role=role,
@@ -43,10 +49,18 @@ def resonant_bound_steps(*, role: str = "claim") -> list[Step]:
     t, dd = sp.symbols("t d", positive=True)  # d = a - a'
     h = t * sp.exp(-dd * t)
     return [
-        identity("h(t) = t e^{-d t}: h'(t) = e^{-d t} (1 - d t)", sp.simplify(sp.diff(h, t) - sp.exp(-dd * t) * (1 - dd * t)), role=role,
-                 note="h' > 0 for t < 1/d and < 0 after: h is maximal at t = 1/d"),
-        identity("h(1/d) = 1/(e d)", sp.simplify(h.subs(t, 1 / dd) - 1 / (sp.E * dd)), role=role,
-                 note="so t e^{-a t} = h(t) e^{-a' t} <= e^{-a' t}/(e (a - a'))"),
+        identity(
+            "h(t) = t e^{-d t}: h'(t) = e^{-d t} (1 - d t)",
+            sp.simplify(sp.diff(h, t) - sp.exp(-dd * t) * (1 - dd * t)),
+            role=role,
+            note="h' > 0 for t < 1/d and < 0 after: h is maximal at t = 1/d",
+        ),
+        identity(
+            "h(1/d) = 1/(e d)",
+            sp.simplify(h.subs(t, 1 / dd) - 1 / (sp.E * dd)),
+            role=role,
+            note="so t e^{-a t} = h(t) e^{-a' t} <= e^{-a' t}/(e (a - a'))",
+        ),
     ]
 
 
@@ -77,7 +91,10 @@ def _prop():
             "c_i = b/2^(i-2) exactly" if bad is None else f"mismatch at i = {bad}",
             None if bad is None else {"i": float(bad), "b": float(b)},
         ),
-        identity("induction step: (b/2^k)/2 = b/2^(k+1), with b/2^k <= b", sp.simplify(bs / 2**k / 2 - bs / 2 ** (k + 1))),
+        identity(
+            "induction step: (b/2^k)/2 = b/2^(k+1), with b/2^k <= b",
+            sp.simplify(bs / 2**k / 2 - bs / 2 ** (k + 1)),
+        ),
     ]
     return finish(
         steps,
@@ -96,8 +113,14 @@ def _prop():
 )
 def _cascade_tight():
     return finish(
-        [*integral_bound_steps(), argument("variation of constants", "x(t) = Phi(t, 0) x(0) + int_0^t Phi(t, s) B y(s) ds "
-                                           "with the stated bounds on Phi (hypothesis H) and y")],
+        [
+            *integral_bound_steps(),
+            argument(
+                "variation of constants",
+                "x(t) = Phi(t, 0) x(0) + int_0^t Phi(t, s) B y(s) ds "
+                "with the stated bounds on Phi (hypothesis H) and y",
+            ),
+        ],
         "the integral bound is machine-checked",
     )
 
@@ -114,13 +137,26 @@ def _cascade_tight():
 def _tie():
     a = sp.Symbol("a", positive=True)
     steps = [
-        identity("int_0^t e^{-a(t-s)} e^{-a s} ds = t e^{-a t}",
-                 sp.simplify(sp.integrate(sp.exp(-a * (sp.Symbol("t", positive=True) - sp.Symbol("s"))) * sp.exp(-a * sp.Symbol("s")),
-                                          (sp.Symbol("s"), 0, sp.Symbol("t", positive=True))) - sp.Symbol("t", positive=True) * sp.exp(-a * sp.Symbol("t", positive=True)))),
+        identity(
+            "int_0^t e^{-a(t-s)} e^{-a s} ds = t e^{-a t}",
+            sp.simplify(
+                sp.integrate(
+                    sp.exp(-a * (sp.Symbol("t", positive=True) - sp.Symbol("s")))
+                    * sp.exp(-a * sp.Symbol("s")),
+                    (sp.Symbol("s"), 0, sp.Symbol("t", positive=True)),
+                )
+                - sp.Symbol("t", positive=True) * sp.exp(-a * sp.Symbol("t", positive=True))
+            ),
+        ),
         *resonant_bound_steps(),
-        identity("with a' = 99 a/100: 1/(e (a - a')) = 1/(e 0.01 a)", sp.simplify(1 / (sp.E * (a - sp.Rational(99, 100) * a)) - 1 / (sp.E * a / 100))),
+        identity(
+            "with a' = 99 a/100: 1/(e (a - a')) = 1/(e 0.01 a)",
+            sp.simplify(1 / (sp.E * (a - sp.Rational(99, 100) * a)) - 1 / (sp.E * a / 100)),
+        ),
     ]
-    return finish(steps, "the 0.99 tie factor and its constant are exact consequences of the resonant bound")
+    return finish(
+        steps, "the 0.99 tie factor and its constant are exact consequences of the resonant bound"
+    )
 
 
 @claim(
@@ -152,11 +188,25 @@ def _thm2():
     y = unit_vector("y")
     x = sp.Matrix(sp.symbols("x1:4", real=True))
     steps = [
-        identity("B is bounded: ||pi_y x||^2 = ||x||^2 - (y^T x)^2 <= ||x||^2 (entries of B are gains times projections)",
-                 ((proj(y) * x).T * (proj(y) * x))[0] - (x.T * x)[0] + (sp.Matrix(y).T * x)[0] ** 2, Domain(unit_vectors=[y], real=list(x))),
+        identity(
+            "B is bounded: ||pi_y x||^2 = ||x||^2 - (y^T x)^2 <= ||x||^2 (entries of B are gains times projections)",
+            ((proj(y) * x).T * (proj(y) * x))[0] - (x.T * x)[0] + (sp.Matrix(y).T * x)[0] ** 2,
+            Domain(unit_vectors=[y], real=list(x)),
+        ),
         *integral_bound_steps(),
-        monotone("e^{-b t} is decreasing", sp.exp(-sp.Symbol("b", positive=True) * sp.Symbol("t", positive=True)),
-                 sp.Symbol("t", positive=True), increasing=False),
-        Step("uniform envelope of the unforced system (hypothesis H)", UNDECIDED, EV_OPEN, HYPOTHESIS_H),
+        monotone(
+            "e^{-b t} is decreasing",
+            sp.exp(-sp.Symbol("b", positive=True) * sp.Symbol("t", positive=True)),
+            sp.Symbol("t", positive=True),
+            increasing=False,
+        ),
+        Step(
+            "uniform envelope of the unforced system (hypothesis H)",
+            UNDECIDED,
+            EV_OPEN,
+            HYPOTHESIS_H,
+        ),
     ]
-    return finish(steps, "every step but hypothesis H is machine-checked; the claim rests on H (undecided)")
+    return finish(
+        steps, "every step but hypothesis H is machine-checked; the claim rests on H (undecided)"
+    )

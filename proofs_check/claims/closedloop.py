@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import Domain, blocks, proj, unit_vector
+from ..core import EV_IDENTITY, Domain, blocks, proj, unit_vector
 from ..registry import claim
 from ..steps import from_result, matrix_eq
-from ..core import EV_IDENTITY
 from ._symbols import I3, Z3, finish, kd, kp, lyapunov_identity, lyapunov_matrices, m
 
 

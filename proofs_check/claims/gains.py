@@ -63,7 +63,12 @@ def _gains():
         "determinant kp s (bracket) with the bracket decreasing in s, worst at the attained s = m, giving exactly "
         "kp <= 4/m - 4/(kd^2 m^3)",
         data={
-            "necessity_witness": {"m": mv, "kd": float(kdv), "kp": float(kpv), "block_det": float(det_w)}
+            "necessity_witness": {
+                "m": mv,
+                "kd": float(kdv),
+                "kp": float(kpv),
+                "block_det": float(det_w),
+            }
         },
     )
 
@@ -87,9 +92,16 @@ def _gains_eq():
             sp.expand(c1 * c3 - c2**2 - kp / 4 * (4 / m - 4 / (kd**2 * m**3) - kp)),
             note="kp/4 > 0, so the signs agree",
         ),
-        identity("c1 = (kd^2 m^2 - 1)/(kd m^2)", sp.together(c1 - (kd**2 * m**2 - 1) / (kd * m**2))),
+        identity(
+            "c1 = (kd^2 m^2 - 1)/(kd m^2)", sp.together(c1 - (kd**2 * m**2 - 1) / (kd * m**2))
+        ),
         identity("l_Q l_max = c1 c3 - c2^2", sp.expand(lq * lmax - (c1 * c3 - c2**2))),
-        identity("l_Q + l_max = c1 + c3", sp.expand(lq + lmax - (c1 + c3)), note=(
-            "with c1 + c3 > 0, the product is > 0 iff both eigenvalues are > 0")),
+        identity(
+            "l_Q + l_max = c1 + c3",
+            sp.expand(lq + lmax - (c1 + c3)),
+            note=("with c1 + c3 > 0, the product is > 0 iff both eigenvalues are > 0"),
+        ),
     ]
-    return finish(steps, "the gain condition on kp is exactly c1 c3 > c2^2, i.e. l_Q > 0 (given kd m > 1)")
+    return finish(
+        steps, "the gain condition on kp is exactly c1 c3 > c2^2, i.e. l_Q > 0 (given kd m > 1)"
+    )

@@ -41,7 +41,9 @@ def _lemma2():
             if wrong
             else None,
         ),
-        identity("lambda_M(c1, c2, c3) = corrected closed form", lam - corrected, d, role="correction"),
+        identity(
+            "lambda_M(c1, c2, c3) = corrected closed form", lam - corrected, d, role="correction"
+        ),
     ]
     return finish(
         steps,

@@ -6,7 +6,19 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_COUNTEREXAMPLE, EV_MINORS, PROVEN, REFUTED, UNDECIDED, Domain, Step, blocks, proj, skew, unit_vector
+from ..core import (
+    EV_COUNTEREXAMPLE,
+    EV_MINORS,
+    PROVEN,
+    REFUTED,
+    UNDECIDED,
+    Domain,
+    Step,
+    blocks,
+    proj,
+    skew,
+    unit_vector,
+)
 from ..registry import claim
 from ..steps import argument, identity, matrix_eq, psd_rational
 from ._symbols import I3, Z3, finish, lambda_M
@@ -27,7 +39,9 @@ def manifold_identity_step(name: str = "x^T Gamma x = x^T Gamma' x where pi_y1 x
     G = blocks(c3 * proj(y), c2 * proj(y), c2 * proj(y), c1 * I3)
     Gp = _gamma_prime(rs / r, c1, c2, c3, y, ys)
     d = Domain(unit_vectors=[y, ys], positive=[r, rs, c1, c2, c3], real=list(x2))
-    return identity(name, (xt.T * (G - Gp) * xt)[0], d, note="uses y1*^T pi_y1 y1* = y1^T pi_y1* y1")
+    return identity(
+        name, (xt.T * (G - Gp) * xt)[0], d, note="uses y1*^T pi_y1 y1* = y1^T pi_y1* y1"
+    )
 
 
 @claim(
@@ -58,7 +72,14 @@ def _a1_fact():
     M = blocks(c3 * I3, c2 * skew(y), -c2 * skew(y), c1 * I3)
     d = Domain(unit_vectors=[y, ys], positive=[al, c1, c2, c3])
     return finish(
-        [matrix_eq("Gamma' = S^T Lambda M Lambda S", S.T * L * M * L * S, _gamma_prime(al, c1, c2, c3, y, ys), d)],
+        [
+            matrix_eq(
+                "Gamma' = S^T Lambda M Lambda S",
+                S.T * L * M * L * S,
+                _gamma_prime(al, c1, c2, c3, y, ys),
+                d,
+            )
+        ],
         "factorisation holds entrywise modulo |y1| = |y1*| = 1",
     )
 
@@ -91,12 +112,17 @@ def _a1_lambda():
     tight = ((c1 + c3) - sp.sqrt((c1 - c3) ** 2 + 4 * c2**2)) / 2
     big = ((c1 + c3) + sp.sqrt((c1 - c3) ** 2 + 4 * c2**2)) / 2
     steps = [
-        identity("det([[c3 - l, c2],[c2, c1 - l]]) at l = lambda_M equals lambda_M^2", sp.together(det2 - lm**2)),
+        identity(
+            "det([[c3 - l, c2],[c2, c1 - l]]) at l = lambda_M equals lambda_M^2",
+            sp.together(det2 - lm**2),
+        ),
         Step(
             "principal minors at l = lambda_M are > 0 (c1 = (g + c2^2)/c3, g = c1 c3 - c2^2 > 0)",
             PROVEN if ok else UNDECIDED,
             EV_MINORS,
-            "c3 - lambda_M, c1 - lambda_M, lambda_M = " + ", ".join(map(str, minors)) + (" (all > 0)" if ok else ""),
+            "c3 - lambda_M, c1 - lambda_M, lambda_M = "
+            + ", ".join(map(str, minors))
+            + (" (all > 0)" if ok else ""),
         ),
         matrix_eq("[y]x^T [y]x = pi_y", K.T * K, proj(y), Domain(unit_vectors=[y])),
         matrix_eq(
@@ -147,8 +173,14 @@ def _a1_gamma():
             EV_COUNTEREXAMPLE,
             f"x^T Gamma x = {lhs} < gamma x^T Sigma x = {rhs}",
             {
-                "c1": float(c1), "c2": float(c2), "c3": float(c3), "alpha": float(alpha),
-                "x1_tilde": -0.5, "x2_tilde": 1.0, "lhs_xGammax": float(lhs), "rhs_gamma_xSigmax": float(rhs),
+                "c1": float(c1),
+                "c2": float(c2),
+                "c3": float(c3),
+                "alpha": float(alpha),
+                "x1_tilde": -0.5,
+                "x2_tilde": 1.0,
+                "lhs_xGammax": float(lhs),
+                "rhs_gamma_xSigmax": float(rhs),
             }
             if wrong
             else None,
@@ -193,9 +225,22 @@ def _a1_multi():
         ys = [unit_vector(f"y{k}_") for k in range(mm)]
         S = sum((proj(y) for y in ys), sp.zeros(3))
         Q = blocks(c3 * S, c2 * S, c2 * S, mm * c1 * I3)
-        G = sum((blocks(c3 * proj(y), c2 * proj(y), c2 * proj(y), c1 * I3) for y in ys), sp.zeros(6))
-        steps.append(matrix_eq(f"Q_i = sum_j Gamma_j (m = {mm})", Q, G, Domain(unit_vectors=ys, positive=[c1, c2, c3])))
-    steps.append(manifold_identity_step("per neighbor: x^T Gamma_j x = x^T Gamma_j' x (the same x~ for every j)"))
+        G = sum(
+            (blocks(c3 * proj(y), c2 * proj(y), c2 * proj(y), c1 * I3) for y in ys), sp.zeros(6)
+        )
+        steps.append(
+            matrix_eq(
+                f"Q_i = sum_j Gamma_j (m = {mm})",
+                Q,
+                G,
+                Domain(unit_vectors=ys, positive=[c1, c2, c3]),
+            )
+        )
+    steps.append(
+        manifold_identity_step(
+            "per neighbor: x^T Gamma_j x = x^T Gamma_j' x (the same x~ for every j)"
+        )
+    )
     for mm in (2, 3):
         steps.append(
             psd_rational(

@@ -6,7 +6,19 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_IDENTITY, EV_LDL, EV_MINORS, PROVEN, REFUTED, UNDECIDED, Domain, Step, blocks, proj, unit_vector
+from ..core import (
+    EV_IDENTITY,
+    EV_LDL,
+    EV_MINORS,
+    PROVEN,
+    REFUTED,
+    UNDECIDED,
+    Domain,
+    Step,
+    blocks,
+    proj,
+    unit_vector,
+)
 from ..registry import claim
 from ..steps import argument, identity, ldl_psd, matrix_eq, monotone, nonneg_bernstein
 from ._symbols import I3, SPECTRAL, Z3, a2_matrices, finish
@@ -16,8 +28,18 @@ C1_5 = sp.symbols("c1:6", positive=True)
 # a round-number instance of the m = 2 failure of A^T A = H D H (used only if the symbolic
 # sub-check refuted the identity in this run, and only after it evaluates nonzero here)
 ROUND_CEX = {
-    "m": 2, "c1": 1, "c2": 1, "c3": 1, "c4": 1, "c5": 1,
-    "y1_1": 1, "y1_2": 0, "y1_3": 0, "y2_1": 0, "y2_2": 1, "y2_3": 0,
+    "m": 2,
+    "c1": 1,
+    "c2": 1,
+    "c3": 1,
+    "c4": 1,
+    "c5": 1,
+    "y1_1": 1,
+    "y1_2": 0,
+    "y1_3": 0,
+    "y2_1": 0,
+    "y2_2": 1,
+    "y2_3": 0,
 }
 
 
@@ -43,7 +65,13 @@ def subcheck(what: str, mm: int, *, role: str = "claim") -> Step:
     if what == "Q":
         C = blocks(c3 * I3, c2 * I3, c2 * I3, c1 * I3)
         Hi = [blocks(p, Z3, Z3, I3) for p in pis]
-        return matrix_eq(f"Q = sum H_i C H_i (m = {mm})", sum((h * C * h for h in Hi), sp.zeros(6)), Q, d, role=role)
+        return matrix_eq(
+            f"Q = sum H_i C H_i (m = {mm})",
+            sum((h * C * h for h in Hi), sp.zeros(6)),
+            Q,
+            d,
+            role=role,
+        )
     if what == "AtA":
         return matrix_eq(f"A^T A = H D H (m = {mm})", A.T * A, H * D * H, d, role=role)
     Kb = blocks(S, Z3, Z3, I3)
@@ -67,9 +95,13 @@ def _a2_fact():
             res = _round_cex_residual()
             if res != 0:  # evaluated here: a readable counterexample of the same identity
                 st = Step(
-                    st.name, REFUTED, st.evidence,
-                    st.detail + f"; at y1 = e1, y2 = e2, c = 1: max |A^T A - H D H| = {res} (exact)",
-                    {k: float(v) for k, v in ROUND_CEX.items()}, st.role,
+                    st.name,
+                    REFUTED,
+                    st.evidence,
+                    st.detail
+                    + f"; at y1 = e1, y2 = e2, c = 1: max |A^T A - H D H| = {res} (exact)",
+                    {k: float(v) for k, v in ROUND_CEX.items()},
+                    st.role,
                 )
         steps.append(st)
         steps.append(subcheck("AtA=KDK", mm, role="correction"))
@@ -96,7 +128,13 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
     """Steps of lemmaA2.hypothesis.  ``lq_sign = -1`` is the mutation used by the tests (Q >= -l_Q H)."""
     c1, c2, c3, c4, c5 = C1_5
     # ---- the lemma as stated: c3 c5 > c4^2 does not give any c (exact)
-    cv = {"c1": Fraction(1), "c2": Fraction(10), "c3": Fraction(1), "c4": Fraction(1), "c5": Fraction(2)}
+    cv = {
+        "c1": Fraction(1),
+        "c2": Fraction(10),
+        "c3": Fraction(1),
+        "c4": Fraction(1),
+        "c5": Fraction(2),
+    }
     pi = sp.diag(1, 1, 0)  # y = e3
     Qn = blocks(cv["c3"] * pi, cv["c2"] * pi, cv["c2"] * pi, cv["c1"] * I3)
     psd, _piv, x = ldl_psd(Qn)
@@ -106,11 +144,16 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
         xQx = (xv.T * Qn * xv)[0]
         stated = Step(
             "the stated hypothesis c3 c5 > c4^2 admits Q with x^T Q x < 0 (exact LDL^T witness)",
-            REFUTED, EV_LDL,
+            REFUTED,
+            EV_LDL,
             f"c1 = c3 = 1, c2 = 10, c4 = 1, c5 = 2, m = 1, y = e3: c3 c5 = 2 > c4^2 = 1, x^T Q x = {xQx} < 0 for "
             f"x = {list(x)}, so x^T (c Q - A^T A) x <= c x^T Q x < 0 for every c > 0",
-            {**{k: float(v) for k, v in cv.items()}, "m": 1.0, **{f"x{k + 1}": float(v) for k, v in enumerate(x)},
-             "xQx": float(xQx)},
+            {
+                **{k: float(v) for k, v in cv.items()},
+                "m": 1.0,
+                **{f"x{k + 1}": float(v) for k, v in enumerate(x)},
+                "xQx": float(xQx),
+            },
         )
     else:
         stated = Step("the stated hypothesis", UNDECIDED, EV_LDL, "no witness found")
@@ -137,30 +180,66 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
     cc = mm * la / lq
     diag_s = sp.diag(cc * lq * s - la * s**2, cc * lq * mm - la)
     corr = [
-        identity("det(C - l_Q I) = (c3 - l_Q)(c1 - l_Q) - c2^2 = 0", sp.expand((c3 - lQ) * (c1 - lQ) - c2**2),
-                 role="correction"),
-        identity("tr(C - l_Q I) = (c3 - l_Q) + (c1 - l_Q) = sqrt((c1 - c3)^2 + 4 c2^2) >= 0",
-                 sp.expand((c3 - lQ) + (c1 - lQ) - r), role="correction",
-                 note="product 0 and sum >= 0: both diagonal minors >= 0, so C - l_Q I >= 0 (principal minors)"),
-        matrix_eq("Q - l H = sum_i H_i (C - l I) H_i for every l (m = 2): with l = l_Q, Q >= l_Q H", Q2 - l * H2,
-                  congr, Domain(unit_vectors=ys, positive=list(C1_5), real=[l]), role="correction"),
-        identity("per eigenvalue s: det(Q_s - l diag(s, m)) = s (m (c3 - l)(c1 - l) - c2^2 s)",
-                 sp.expand(det_s - s * (mm * (c3 - l) * (c1 - l) - c2**2 * s)), role="correction",
-                 note="at l = l_Q (first step: (c3 - l_Q)(c1 - l_Q) = c2^2) this is s (c1 - l_Q)(c3 - l_Q)(m - s)"),
-        nonneg_bernstein("s c2^2 (m - s) >= 0 on [0, m] (s = m u): with the diagonal (c3 - l_Q) s, m (c1 - l_Q) "
-                         ">= 0 (second step), Q_s >= l_Q H_s", sp.expand((mm * u) * C1_5[1] ** 2 * (mm - mm * u)), u,
-                         role="correction"),
-        identity("l_A I - D >= 0, l_A = lambda_max(D): det(l_A I - D) = 0",
-                 sp.expand((lA - c4**2) * (lA - c5**2 - 1) - c4**2 * c5**2), role="correction"),
-        identity("tr(l_A I - D) = sqrt(...) >= 0", sp.expand((lA - c4**2) + (lA - c5**2 - 1) - rD),
-                 role="correction", note="so A^T A = K D K <= l_A K^2 (congruence)"),
-        identity("c l_Q H - l_A K^2 at c = m l_A/l_Q is diag(l_A s (m - s), l_A (m^2 - 1))",
-                 list(diag_s - sp.diag(la * s * (mm - s), la * (mm**2 - 1))), role="correction"),
-        nonneg_bernstein("l_A s (m - s) >= 0 on [0, m] (s = m u)", sp.expand(la * (mm * u) * (mm - mm * u)), u,
-                         role="correction"),
-        Step("l_A (m^2 - 1) >= 0 for m = 1 + e, e >= 0", PROVEN
-             if sp.expand(la * ((1 + e) ** 2 - 1)).is_nonnegative else UNDECIDED,
-             EV_MINORS, f"l_A (m^2 - 1) = {sp.factor(la * ((1 + e) ** 2 - 1))}", role="correction"),
+        identity(
+            "det(C - l_Q I) = (c3 - l_Q)(c1 - l_Q) - c2^2 = 0",
+            sp.expand((c3 - lQ) * (c1 - lQ) - c2**2),
+            role="correction",
+        ),
+        identity(
+            "tr(C - l_Q I) = (c3 - l_Q) + (c1 - l_Q) = sqrt((c1 - c3)^2 + 4 c2^2) >= 0",
+            sp.expand((c3 - lQ) + (c1 - lQ) - r),
+            role="correction",
+            note="product 0 and sum >= 0: both diagonal minors >= 0, so C - l_Q I >= 0 (principal minors)",
+        ),
+        matrix_eq(
+            "Q - l H = sum_i H_i (C - l I) H_i for every l (m = 2): with l = l_Q, Q >= l_Q H",
+            Q2 - l * H2,
+            congr,
+            Domain(unit_vectors=ys, positive=list(C1_5), real=[l]),
+            role="correction",
+        ),
+        identity(
+            "per eigenvalue s: det(Q_s - l diag(s, m)) = s (m (c3 - l)(c1 - l) - c2^2 s)",
+            sp.expand(det_s - s * (mm * (c3 - l) * (c1 - l) - c2**2 * s)),
+            role="correction",
+            note="at l = l_Q (first step: (c3 - l_Q)(c1 - l_Q) = c2^2) this is s (c1 - l_Q)(c3 - l_Q)(m - s)",
+        ),
+        nonneg_bernstein(
+            "s c2^2 (m - s) >= 0 on [0, m] (s = m u): with the diagonal (c3 - l_Q) s, m (c1 - l_Q) "
+            ">= 0 (second step), Q_s >= l_Q H_s",
+            sp.expand((mm * u) * C1_5[1] ** 2 * (mm - mm * u)),
+            u,
+            role="correction",
+        ),
+        identity(
+            "l_A I - D >= 0, l_A = lambda_max(D): det(l_A I - D) = 0",
+            sp.expand((lA - c4**2) * (lA - c5**2 - 1) - c4**2 * c5**2),
+            role="correction",
+        ),
+        identity(
+            "tr(l_A I - D) = sqrt(...) >= 0",
+            sp.expand((lA - c4**2) + (lA - c5**2 - 1) - rD),
+            role="correction",
+            note="so A^T A = K D K <= l_A K^2 (congruence)",
+        ),
+        identity(
+            "c l_Q H - l_A K^2 at c = m l_A/l_Q is diag(l_A s (m - s), l_A (m^2 - 1))",
+            list(diag_s - sp.diag(la * s * (mm - s), la * (mm**2 - 1))),
+            role="correction",
+        ),
+        nonneg_bernstein(
+            "l_A s (m - s) >= 0 on [0, m] (s = m u)",
+            sp.expand(la * (mm * u) * (mm - mm * u)),
+            u,
+            role="correction",
+        ),
+        Step(
+            "l_A (m^2 - 1) >= 0 for m = 1 + e, e >= 0",
+            PROVEN if sp.expand(la * ((1 + e) ** 2 - 1)).is_nonnegative else UNDECIDED,
+            EV_MINORS,
+            f"l_A (m^2 - 1) = {sp.factor(la * ((1 + e) ** 2 - 1))}",
+            role="correction",
+        ),
         argument(*SPECTRAL, role="correction"),
     ]
     del D2
@@ -207,7 +286,12 @@ def tight_c_steps(*, slope_sign: int = 1) -> list[Step]:
     expected = -slope_sign * (c4**2 * (c * mm * c1 - 1 - c5**2) + (c * c2 - c4 * c5) ** 2)
     slope_X = -slope_sign * (c4**2 * X + (c * c2 - c4 * c5) ** 2)  # expected with W_22 = X
     return [
-        Step("det(W)/s is affine in s", PROVEN if deg == 1 else UNDECIDED, EV_IDENTITY, f"degree in s: {deg}"),
+        Step(
+            "det(W)/s is affine in s",
+            PROVEN if deg == 1 else UNDECIDED,
+            EV_IDENTITY,
+            f"degree in s: {deg}",
+        ),
         identity("slope of det(W)/s = -[c4^2 W_22 + (c c2 - c4 c5)^2]", slope - expected),
         Step(
             "the slope is <= 0 when W_22 = X >= 0",
@@ -215,8 +299,12 @@ def tight_c_steps(*, slope_sign: int = 1) -> list[Step]:
             EV_MINORS,
             f"slope = {sp.factor(slope_X)}",
         ),
-        monotone("W_11/s = c c3 - c4^2 s is decreasing in s", c * c3 - c4**2 * s, s, increasing=False),
-        identity("W at s = 0 is diag(0, W_22)", list(W.subs(s, 0) - sp.diag(0, c * mm * c1 - 1 - c5**2))),
+        monotone(
+            "W_11/s = c c3 - c4^2 s is decreasing in s", c * c3 - c4**2 * s, s, increasing=False
+        ),
+        identity(
+            "W at s = 0 is diag(0, W_22)", list(W.subs(s, 0) - sp.diag(0, c * mm * c1 - 1 - c5**2))
+        ),
     ]
 
 

@@ -77,8 +77,14 @@ def _pe_avg():
     ]
     steps = [
         identity("Rodrigues: I + sin K + (1 - cos) K^2 = P + cos Pp + sin K", list(Rr - R), d),
-        identity("R^T M0 R = C0 + C1 cos + S1 sin + C2 cos 2th + S2 sin 2th", list(R.T * M0 * R - (C0 + C1 * co + S1 * si + C2 * c2 + S2 * s2)), d),
+        identity(
+            "R^T M0 R = C0 + C1 cos + S1 sin + C2 cos 2th + S2 sin 2th",
+            list(R.T * M0 * R - (C0 + C1 * co + S1 * si + C2 * c2 + S2 * s2)),
+            d,
+        ),
         identity("S1, S2 are symmetric", list(S1 - S1.T) + list(S2 - S2.T), d),
         identity("window averages of the harmonics", [sp.simplify(e) for e in avg]),
     ]
-    return finish(steps, "A(0) is affine in the four harmonic averages, with symmetric coefficient matrices")
+    return finish(
+        steps, "A(0) is affine in the four harmonic averages, with symmetric coefficient matrices"
+    )

@@ -71,16 +71,31 @@ def _rot_eq():
         matrix_eq("R' = w K R (a = e_z)", Rz.diff(t) - w * Kz * Rz, sp.zeros(3)),
         matrix_eq("R' = w K R (generic unit axis)", dRa, w * Ka * Ra, da),
         matrix_eq("R^T R = I (generic unit axis)", Ra.T * Ra, I3, da),
-        identity("|R p|^2 = |p|^2 (generic unit axis)", ((Ra * p).T * (Ra * p))[0] - (p.T * p)[0],
-                 Domain(unit_vectors=[a, (co, si)], real=list(p))),
-        matrix_eq("R (|p|^2 I - p p^T) R^T = |p|^2 I - (R p)(R p)^T, hence R pi(p) R^T = pi(R p) (generic unit axis)",
-                  Ra * ((p.T * p)[0] * I3 - p * p.T) * Ra.T, (p.T * p)[0] * I3 - (Ra * p) * (Ra * p).T,
-                  Domain(unit_vectors=[a, (co, si)], real=list(p))),
+        identity(
+            "|R p|^2 = |p|^2 (generic unit axis)",
+            ((Ra * p).T * (Ra * p))[0] - (p.T * p)[0],
+            Domain(unit_vectors=[a, (co, si)], real=list(p)),
+        ),
+        matrix_eq(
+            "R (|p|^2 I - p p^T) R^T = |p|^2 I - (R p)(R p)^T, hence R pi(p) R^T = pi(R p) (generic unit axis)",
+            Ra * ((p.T * p)[0] * I3 - p * p.T) * Ra.T,
+            (p.T * p)[0] * I3 - (Ra * p) * (Ra * p).T,
+            Domain(unit_vectors=[a, (co, si)], real=list(p)),
+        ),
         matrix_eq("R p_ij = s d_ij + y_j - y_i (a = e_z)", Rf * pij, q, dz),
-        matrix_eq("R (e_j - e_i) = y_j - y_i and R (e_j' - e_i') = u_j - u_i", Rf * sp.Matrix.hstack(F0 - E0, F1 - E1),
-                  sp.Matrix.hstack(yj - yi, uj - ui), dz),
+        matrix_eq(
+            "R (e_j - e_i) = y_j - y_i and R (e_j' - e_i') = u_j - u_i",
+            Rf * sp.Matrix.hstack(F0 - E0, F1 - E1),
+            sp.Matrix.hstack(yj - yi, uj - ui),
+            dz,
+        ),
         matrix_eq("y' = w K y + u (a = e_z)", flat((Rz * ei).diff(t)), w * Kz * yi + ui, dz),
-        matrix_eq("u' = w K u + R e'' (a = e_z)", flat((Rz * ei.diff(t)).diff(t)), w * Kz * ui + Rf * E2, dz),
+        matrix_eq(
+            "u' = w K u + R e'' (a = e_z)",
+            flat((Rz * ei.diff(t)).diff(t)),
+            w * Kz * ui + Rf * E2,
+            dz,
+        ),
         argument(
             "assembling u'",
             "with e_i'' = sum_j [kp pi(p_ij)(e_j - e_i) + kd (e_j' - e_i')] (closedloop.cascade_B's u_i - u_i*, using "
@@ -89,7 +104,10 @@ def _rot_eq():
             "generic axis since only R' = w K R, R^T R = I and R pi(p) R^T = pi(R p) are used",
         ),
     ]
-    return finish(steps, "the rotating-frame system is autonomous: the time enters only through R, which cancels")
+    return finish(
+        steps,
+        "the rotating-frame system is autonomous: the time enters only through R, which cancels",
+    )
 
 
 @claim(
@@ -133,7 +151,9 @@ def _cap_norm():
     c = sum(x * y for x, y in zip(g, h))
     cp = sp.Poly(sp.expand((lam * I3 - D).det() - lam * (lam**2 - (1 - c**2))), lam).all_coeffs()
     steps = [
-        identity("charpoly(pi(g) - pi(h)) = l (l^2 - (1 - (g^T h)^2))", cp, Domain(unit_vectors=[g, h])),
+        identity(
+            "charpoly(pi(g) - pi(h)) = l (l^2 - (1 - (g^T h)^2))", cp, Domain(unit_vectors=[g, h])
+        ),
         argument(
             "spectral norm of a symmetric matrix",
             "the 2-norm of the symmetric difference is its largest |eigenvalue| = sqrt(1 - cos^2) = sin(angle) (>= 0 on [0, pi])",
@@ -153,7 +173,10 @@ def cap_angle_steps(*, sq_sign: int = 1) -> list[Step]:
     e = sp.Symbol("e", positive=True)  # S = 1 - e
     low = sp.expand((1 - S).subs(S, 1 - e))
     return [
-        identity("at the worst |v_perp|^2 = sin^2 - x^2: f = (x + sin^2)^2 >= 0", sp.expand(worst - sq_sign * (x + S**2) ** 2)),
+        identity(
+            "at the worst |v_perp|^2 = sin^2 - x^2: f = (x + sin^2)^2 >= 0",
+            sp.expand(worst - sq_sign * (x + S**2) ** 2),
+        ),
         Step(
             "f decreases in |v_perp|^2 (coefficient -cos^2 theta <= 0)",
             PROVEN if sp.expand(sp.diff(f, r2) + (1 - S**2)) == 0 else UNDECIDED,
@@ -184,4 +207,7 @@ def cap_angle_steps(*, sq_sign: int = 1) -> list[Step]:
     "d != 0; 0 < theta < pi/2",
 )
 def _cap_angle():
-    return finish(cap_angle_steps(), "the relative position stays in the cap of half-angle theta around its desired value")
+    return finish(
+        cap_angle_steps(),
+        "the relative position stays in the cap of half-angle theta around its desired value",
+    )

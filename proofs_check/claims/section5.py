@@ -39,7 +39,10 @@ def _sec5():
         f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} > 0",
         None if ok else {"kp": 3.0, "kd": 10.0, "bound": float(bound)},
     )
-    return finish([step], f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} = {float(bound - kpv)} > 0 (exact)")
+    return finish(
+        [step],
+        f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} = {float(bound - kpv)} > 0 (exact)",
+    )
 
 
 @claim(
@@ -71,7 +74,10 @@ def _sec5_rigid():
         f"rank R_B = {rank} < {need} (the 1/||p_ij|| scaling does not change the rank)",
         None if rank < need else {"rank": float(rank)},
     )
-    return finish([step], f"rank {rank} < {need}: not infinitesimally bearing rigid; PE (relaxed rigidity) is checked by bearcert pe")
+    return finish(
+        [step],
+        f"rank {rank} < {need}: not infinitesimally bearing rigid; PE (relaxed rigidity) is checked by bearcert pe",
+    )
 
 
 @claim(
@@ -109,7 +115,9 @@ def _sec5_order():
             "local rates of the followers' rotating-frame blocks (floating point)",
             NUMERIC,
             EV_NUMERIC,
-            "b_2, b_3, b_4 = " + ", ".join(f"{rates[k]:.6g}" for k in (2, 3, 4)) + "; edge rates "
+            "b_2, b_3, b_4 = "
+            + ", ".join(f"{rates[k]:.6g}" for k in (2, 3, 4))
+            + "; edge rates "
             + ", ".join(f"{k} {v:.6g}" for k, v in edge_rate.items()),
         ),
     ]

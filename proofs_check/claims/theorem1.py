@@ -69,7 +69,12 @@ def _thm1_conv():
             2 * K.det() * S,
             d,
         ),
-        matrix_eq("det(K) V' = -2 det(K) p~^T S p~", sp.Matrix([Vdot]), sp.Matrix([-2 * K.det() * (p.T * S * p)[0]]), d),
+        matrix_eq(
+            "det(K) V' = -2 det(K) p~^T S p~",
+            sp.Matrix([Vdot]),
+            sp.Matrix([-2 * K.det() * (p.T * S * p)[0]]),
+            d,
+        ),
         argument(
             "Theorem 3's remaining hypotheses",
             "Sigma = S is PE (the formation is bearing PE), Q = 2 Sigma (gamma = 2), ||A|| <= m ||K|| is bounded, "

@@ -29,7 +29,10 @@ def _young():
     b = sp.Matrix(sp.symbols("b1:4", real=True))
     diff = ((a + b).T * (a + b))[0] - rho / (1 + rho) * (a.T * a)[0] + rho * (b.T * b)[0]
     w = a / sp.sqrt(1 + rho) + sp.sqrt(1 + rho) * b
-    return finish([identity("difference is the square ||w||^2", sp.expand(diff - (w.T * w)[0]))], "a sum of squares")
+    return finish(
+        [identity("difference is the square ||w||^2", sp.expand(diff - (w.T * w)[0]))],
+        "a sum of squares",
+    )
 
 
 @claim(
@@ -61,11 +64,17 @@ def _sigma():
             sp.together(L - k * L / ((1 + b) * lam2) - (1 - general) * L),
             note="D (1 + b) >= k ||x||^2 >= k L/lambda_2 and L(t+T) = L(t) - D",
         ),
-        identity("sigma at rho = lambda_2/(mu T gamma)", sp.together(general.subs(rho, r) - simplified)),
-        identity("1/sigma - 1 = rho + rho beta + rho^2 beta > 0 (so sigma < 1)",
-                 sp.expand(1 / s - 1 - (rho + rho * beta + rho**2 * beta))),
+        identity(
+            "sigma at rho = lambda_2/(mu T gamma)", sp.together(general.subs(rho, r) - simplified)
+        ),
+        identity(
+            "1/sigma - 1 = rho + rho beta + rho^2 beta > 0 (so sigma < 1)",
+            sp.expand(1 / s - 1 - (rho + rho * beta + rho**2 * beta)),
+        ),
     ]
-    return finish(steps, "the algebra is machine-checked; the integral estimate is the paper's argument")
+    return finish(
+        steps, "the algebra is machine-checked; the integral estimate is the paper's argument"
+    )
 
 
 @claim(
@@ -87,8 +96,10 @@ def _rate():
         identity("f'(sigma) = sigma/(1 - sigma)", sp.simplify(sp.diff(f, sig) - sig / (1 - sig))),
         identity("f(0) = 0", f.subs(sig, 0)),
         monotone("f is increasing on (0, 1), so f > 0 there: b > sigma/T", f, sig, interval=(0, 1)),
-        identity("(1-sigma)^(N-1) = exp(-b N T)/(1-sigma) (logarithms)",
-                 sp.expand(sp.expand_log(lhs_log - rhs_log, force=True))),
+        identity(
+            "(1-sigma)^(N-1) = exp(-b N T)/(1-sigma) (logarithms)",
+            sp.expand(sp.expand_log(lhs_log - rhs_log, force=True)),
+        ),
         monotone("exp(-b t) is decreasing in t (t <= N T)", sp.exp(-bb * t), t, increasing=False),
         argument(
             "norm envelope",
@@ -116,11 +127,19 @@ def _tight():
     f = rho * K / ((1 + rho) * (1 + rho * beta))
     num = sp.numer(sp.together(sp.diff(f, rho)))
     steps = [
-        identity("inner integral = (T^2 - (s-t)^2)/2 (<= T^2/2)", sp.expand(inner - (T**2 - (s - t) ** 2) / 2)),
-        identity("numerator of f'(rho) = K (1 - beta rho^2)", sp.expand(num - K * (1 - beta * rho**2)),
-                 note="positive below rho = 1/sqrt(beta), negative above: the unique maximum"),
-        identity("f(1/sqrt(beta)) = K/(1 + sqrt(beta))^2",
-                 sp.simplify(f.subs(rho, 1 / sp.sqrt(beta)) - K / (1 + sp.sqrt(beta)) ** 2)),
+        identity(
+            "inner integral = (T^2 - (s-t)^2)/2 (<= T^2/2)",
+            sp.expand(inner - (T**2 - (s - t) ** 2) / 2),
+        ),
+        identity(
+            "numerator of f'(rho) = K (1 - beta rho^2)",
+            sp.expand(num - K * (1 - beta * rho**2)),
+            note="positive below rho = 1/sqrt(beta), negative above: the unique maximum",
+        ),
+        identity(
+            "f(1/sqrt(beta)) = K/(1 + sqrt(beta))^2",
+            sp.simplify(f.subs(rho, 1 / sp.sqrt(beta)) - K / (1 + sp.sqrt(beta)) ** 2),
+        ),
         argument(
             "inside Theorem 3's proof",
             "the Schwarz step with weight (tau - t) replaces c T^2 by c T^2/2 in b; the rest of thm3.sigma is unchanged",
@@ -129,7 +148,9 @@ def _tight():
     return finish(steps, "both tightenings' algebra is machine-checked")
 
 
-def rotating_frame_supremum(kp: float = 3.0, kd: float = 10.0, w: float = 0.4) -> tuple[float, float]:
+def rotating_frame_supremum(
+    kp: float = 3.0, kd: float = 10.0, w: float = 0.4
+) -> tuple[float, float]:
     """(sup over x(0) and t of L(t+T)/L(t), T) for x' = -A_2(g*(t)) x with g*(t) = R(t)^T e1 about e_z.
 
     In coordinates rotating with R(t) the system is z' = M z, M = [[w K, I], [-kp pi0, w K - kd I]],

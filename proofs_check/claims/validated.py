@@ -17,7 +17,10 @@ from .cascade import integral_bound_steps, resonant_bound_steps
     "a, b > 0, a != b",
 )
 def _int_bound():
-    return finish(integral_bound_steps(), "closed form of the convolution and the dropped negative term, machine-checked")
+    return finish(
+        integral_bound_steps(),
+        "closed form of the convolution and the dropped negative term, machine-checked",
+    )
 
 
 @claim(
