@@ -30,9 +30,7 @@ def main() -> None:
     for workers in (1, 2):
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           dashboard_address=":0") as cluster, Client(cluster) as client:  # fmt: skip
-            # warm every worker (imports of scipy/cvxpy, first certify) outside the timing
-            sweep(spec, kp=(1.0,) * 1, kd=tuple(2.0 + k for k in range(2 * workers)), tf=1.0,
-                  client=client, progress=False)  # fmt: skip
+            client.run(lambda: __import__("bearcert.certificate.certify"))  # warm imports
             t0 = time.perf_counter()
             results[workers] = sweep(spec, kp=kp, kd=kd, tf=a.tf, client=client, progress=False)
             times[workers] = time.perf_counter() - t0
