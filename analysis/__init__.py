@@ -41,6 +41,10 @@ _PUBLIC = {
     "BearcertError": ("errors", "BearcertError"),
     "SpecError": ("errors", "SpecError"),
     "examples": ("examples", None),
+    "tune": ("certificate.tune", "tune"),
+    "TuneResult": ("certificate.tune", "TuneResult"),
+    "sweep": ("certificate.sweep", "sweep"),
+    "SweepResult": ("certificate.sweep", "SweepResult"),
 }
 
 __all__ = sorted(_PUBLIC) + ["__version__"]

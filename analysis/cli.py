@@ -221,7 +221,7 @@ def cmd_certify(args: argparse.Namespace) -> int:
     from .output.text import certificate_text
 
     spec = _load(args)
-    tf = _tf(args) or 30.0
+    tf = _tf(args)
     command = _command_line(args)
     cert = certify(
         spec,
@@ -253,7 +253,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     for name in examples.names():
         if say:
             say(f"certifying {name}")
-        cert = certify(examples.load(name), None, 30.0)
+        cert = certify(examples.load(name), None, None)
         write_certificate_report(cert, out / f"{name}.md", f"bearcert certify --example {name}")
     if say:
         say("running the proofs suite")
@@ -265,7 +265,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 def _certify_args(p: argparse.ArgumentParser) -> None:
     _window_arg(p)
     p.add_argument(
-        "--tf", type=float, metavar="SECONDS", help="simulated time of the cross-check (default 30)"
+        "--tf", type=float, metavar="SECONDS", help="simulated time of the cross-check (default 30 s, longer when the validated route "
+        "certifies a time to 0.1%% beyond that: 1.2 x that time, at most 600 s)"
     )
     p.add_argument(
         "--report", metavar="PATH.md", help="write the Markdown report (figures beside it)"
@@ -353,7 +354,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+from .output import design_cli  # noqa: E402  (argparse only; the stages load lazily)
+
+COMMANDS["tune"] = (
+    design_cli.cmd_tune,
+    "gains inside the admissible region that maximise the exact local rate",
+)
+COMMANDS["sweep"] = (
+    design_cli.cmd_sweep,
+    "certify over a gain grid and/or sampled initial conditions on dask.distributed",
+)
+
 _EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
+    "tune": design_cli.add_tune_args,
+    "sweep": design_cli.add_sweep_args,
     "pe": _window_arg,
     "rates": _window_arg,
     "simulate": _sim_args,

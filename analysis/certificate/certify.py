@@ -585,23 +585,39 @@ def rests_on(hyps: Sequence[Hypothesis], validated) -> tuple[RestsOn, ...]:
 
 
 def _undecided_claims(validated) -> list[RestsOn]:
-    """Claims of proofs_check the verdict uses that are not proven (e.g. hypothesis H)."""
-    try:
-        from ..proofs_check.dependencies import certify_dependencies
-    except ImportError:  # pragma: no cover - the registry always ships it
-        return []
-    coupled_by_validated = validated is not None and validated.ok
+    """Claims of proofs_check the verdict uses that are not fully machine-checked: steps argued
+    in prose, numeric checks, and undecided claims such as hypothesis H (the paper's cascade
+    step), which the validated route replaces where it succeeds."""
+    from ..proofs_check.status import (
+        DEPENDS_ON_FOR_CERTIFY,
+        DEPENDS_ON_FOR_VALIDATED,
+        REPLACED_BY_VALIDATED,
+    )
+    from ..proofs_check.status import rests_on as claim_rests_on
+
+    ids = list(DEPENDS_ON_FOR_CERTIFY)
+    if validated is not None and validated.ok:
+        ids = [c for c in ids if c not in REPLACED_BY_VALIDATED] + list(DEPENDS_ON_FOR_VALIDATED)
     return [
-        RestsOn(cid, status, evidence, detail)
-        for cid, status, evidence, detail in certify_dependencies(coupled_by_validated)
+        RestsOn(f"claim: {r['id']}", r["status"], r["evidence"], r["detail"])
+        for r in claim_rests_on(ids)
     ]
+
+
+def _default_tf(validated) -> float:
+    times = [
+        f.time_to_converge.get("0.001")
+        for f in (validated.followers.values() if validated is not None and validated.ok else ())
+    ]
+    longest = max((t for t in times if t is not None), default=0.0)
+    return float(min(600.0, max(30.0, 1.2 * longest)))
 
 
 # ----------------------------------------------------------------------------- certify
 def certify(
     spec: Spec | Formation,
     window: float | None = None,
-    tf: float = 30.0,
+    tf: float | None = None,
     progress: Callable[[str], None] | None = None,
     *,
     routes: Sequence[str] | None = None,
@@ -615,8 +631,10 @@ def certify(
         The formation (a :class:`~bearcert.model.formation.Formation` built from it is reused).
     window : float, optional
         The PE window T of Definition 1 (default: half a rotation period, see the README).
-    tf : float
-        Length of the cross-check simulation in seconds.
+    tf : float, optional
+        Length of the cross-check simulation in seconds (default: 30 s, or longer when the
+        validated route certifies a time to 0.1% beyond that: 1.2 times it, at most 600 s, so
+        that certified and simulated times to converge can be compared).
     progress : callable, optional
         Receives one line per stage (the CLI prints them on stderr).
     routes : sequence of str, optional
@@ -661,10 +679,20 @@ def certify(
         for h in hyps
         if h.name.startswith("Assumption 3") and h.rigorous and h.status is Status.HOLDS
     }
+    if tf is None:
+        tf = _default_tf(validated)
     say(f"simulating {tf:g} s (closed loop and unforced) for the cross-check")
     sh, sim = simulation_group(model, rows, tf, window, proven_collision)
     hyps += sh
     verdict, reasons = decide(hyps)
+    rests = rests_on(hyps, validated)
+    open_claims = [r for r in rests if r.id.startswith("claim:") and r.status == "undecided"]
+    if verdict in (CERTIFIED, SUPPORTED) and open_claims:
+        reasons = ([] if verdict is CERTIFIED else reasons) + [
+            f"rests on the undecided claim {r.id.removeprefix('claim: ')} (see rests_on)"
+            for r in open_claims
+        ]
+        verdict = SUPPORTED
     notes = []
     if model.traj.horizon is not None:
         notes.append(
@@ -680,7 +708,7 @@ def certify(
         tuple(hyps),
         _follower_rows(rows, sim, validated),
         chk,
-        rests_on(hyps, validated),
+        rests,
         T,
         sim,
         tuple(rows),

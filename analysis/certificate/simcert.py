@@ -24,6 +24,17 @@ class SimulationReport:
     estimator_final: dict[int, float]
     estimator_rate: dict[int, float | None]
     traj: object = None  # the model's DesiredTrajectory (figures reuse it)
+    unforced_meeting: object = None  # Meeting when the unforced run stopped at one (not Assumption 3)
+
+    @property
+    def notes(self) -> list[str]:
+        """Lines to print with the report (the unforced run's meeting, when there is one)."""
+        if self.unforced_meeting is None:
+            return []
+        return [
+            f"{self.unforced_meeting.describe()}; the envelope cross-check covers "
+            f"t <= {self.unforced.t[-1]:.4g} s only"
+        ]
 
 
 def default_tf(rows: list[FollowerRates]) -> float:
@@ -52,16 +63,28 @@ def run_simulation(
     closed = simulate(
         spec, tf, samples=samples, estimator=estimator, control_sign=control_sign, traj=traj
     )
+    # the unforced run (Theorem 3's systems) stops at a meeting instead of failing Assumption 3:
+    # only the closed loop speaks to Assumption 3.  (store_states=False would keep only the edge
+    # errors and SimResult.agent_scale; crosscheck.numerical_error_bound still reads p and v.)
     unforced = simulate(
-        spec, tf, samples=samples, mode="unforced", control_sign=control_sign, traj=traj
+        spec,
+        tf,
+        samples=samples,
+        mode="unforced",
+        control_sign=control_sign,
+        traj=traj,
+        on_collision="stop",
     )
     checks = cross_check(rows, unforced, closed)
     final, rate = {}, {}
     if estimator:
         est_err = np.linalg.norm(closed.p_hat - closed.p, axis=-1)  # (K, n)
+        leader = spec.leader.id
         for k, aid in enumerate(closed.ids):
-            if spec.agent(aid).is_leader:
+            if aid == leader:
                 continue
             final[aid] = float(est_err[-1, k])
             rate[aid] = measure_decay(closed.t, est_err[:, k]).rate
-    return SimulationReport(spec, tf, rows, closed, unforced, checks, final, rate, traj)
+    return SimulationReport(
+        spec, tf, rows, closed, unforced, checks, final, rate, traj, unforced.meeting
+    )

@@ -133,10 +133,11 @@ def validated_group(model: Formation, rows, *, budget: float | None = None):
     result = route.run(model, budget=budget or VALIDATED_TIME_BUDGET)
     if not result.ok:
         return _fallback(result.summary, t0)
-    return _hypotheses(result), _certificate(result, t0)
+    cert = _certificate(result, t0)
+    return _hypotheses(cert), cert
 
 
-def _hypotheses(result) -> list:
+def _hypotheses(result: ValidatedCertificate) -> list:
     from .certify import Hypothesis
 
     hyps = [

@@ -29,10 +29,36 @@ from .trajectory import DesiredTrajectory, initial_states
 
 
 @dataclass(frozen=True)
+class Meeting:
+    """Two agents joined by an edge closer than the collision distance (the first such time)."""
+
+    run: str  # "closed loop" | "unforced"
+    i: int
+    j: int
+    t: float
+    distance: float
+    threshold: float
+
+    def describe(self) -> str:
+        if self.run == "unforced":
+            what = (
+                f"in the unforced run (agent {self.i} against agent {self.j}'s desired position; "
+                "not the real loop, so not Assumption 3)"
+            )
+        else:
+            what = "in the closed loop"
+        return (
+            f"agents {self.i} and {self.j} meet at t = {self.t:.4g} s {what}: the first meeting, "
+            f"distance {self.distance:.2g} < {self.threshold:.2g} (1% of the shortest desired "
+            "edge), checked between every pair of solver steps"
+        )
+
+
+@dataclass(frozen=True)
 class SimResult:
     t: np.ndarray  # (K,)
-    p: np.ndarray  # (K, n, 3)
-    v: np.ndarray  # (K, n, 3)
+    p: np.ndarray | None  # (K, n, 3); None when the run was made with store_states=False
+    v: np.ndarray | None  # (K, n, 3)
     p_hat: np.ndarray | None  # (K, n, 3) estimates (Theorem 1)
     edge_errors: np.ndarray  # (K, E) ||x~_ij(t)||
     edges: list[tuple[int, int]]
@@ -40,9 +66,18 @@ class SimResult:
     mode: str
     nfev: int
     diverged: bool = False  # stopped because the state grew beyond 1e6 x its initial size
+    meeting: Meeting | None = None  # set when the run stopped at a meeting (on_collision="stop")
+    steps: int = 0
+    agent_scale: np.ndarray | None = None  # (K, n): max(|p_i|_inf, |v_i|_inf), kept without states
+    rtol: float = SIM_RTOL
+    atol: float = SIM_ATOL
 
     def edge_error(self, i: int, j: int) -> np.ndarray:
-        return self.edge_errors[:, self.edges.index((i, j))]
+        k = self.__dict__.get("_edge_index")
+        if k is None:
+            k = {e: n for n, e in enumerate(self.edges)}
+            object.__setattr__(self, "_edge_index", k)
+        return self.edge_errors[:, k[(i, j)]]
 
 
 class ClosedLoop:
@@ -159,41 +194,56 @@ class ClosedLoop:
         return float(d[k]), k
 
 
-def _hermite_min_distance(t, p, v, ei, ej, pieces: int = 4) -> tuple[float, float, int]:
-    """Smallest edge length between samples, from the cubic Hermite interpolant of p (p' = v)."""
-    h = np.diff(t)[:, None, None]
-    D0 = p[:-1, ej] - p[:-1, ei]
-    D1 = p[1:, ej] - p[1:, ei]
-    V0 = (v[:-1, ej] - v[:-1, ei]) * h
-    V1 = (v[1:, ej] - v[1:, ei]) * h
-    best = (np.inf, 0.0, 0)
-    for s in np.linspace(0.0, 1.0, pieces + 1)[1:-1]:
-        h00, h10, h01, h11 = (
-            2 * s**3 - 3 * s**2 + 1,
-            s**3 - 2 * s**2 + s,
-            -2 * s**3 + 3 * s**2,
-            s**3 - s**2,
-        )
-        D = h00 * D0 + h10 * V0 + h01 * D1 + h11 * V1
-        d = np.sqrt(np.sum(D * D, axis=-1))
-        k = np.unravel_index(int(np.argmin(d)), d.shape)
-        if d[k] < best[0]:
-            best = (float(d[k]), float(t[k[0]] + s * (t[k[0] + 1] - t[k[0]])), int(k[1]))
-    # a relative position that turns by more than 90 degrees within one sample interval means the
-    # agents passed (near) each other unresolved: take the distance of the chord to the origin
-    dots = np.sum(D0 * D1, axis=-1)
-    flip = np.argwhere(dots < 0)
-    if flip.size:
-        d0, d1 = D0[flip[:, 0], flip[:, 1]], D1[flip[:, 0], flip[:, 1]]
-        w = d1 - d0
-        s_ = np.clip(
-            -np.sum(d0 * w, axis=-1) / np.maximum(np.sum(w * w, axis=-1), 1e-300), 0.0, 1.0
-        )
-        chord = np.linalg.norm(d0 + s_[:, None] * w, axis=-1)
-        q = int(np.argmin(chord))
-        k0, e = int(flip[q, 0]), int(flip[q, 1])
-        if chord[q] < best[0]:
-            best = (float(chord[q]), float(t[k0] + s_[q] * (t[k0 + 1] - t[k0])), e)
+def hermite_min_distance(
+    D0: np.ndarray, V0: np.ndarray, D1: np.ndarray, V1: np.ndarray, h: float, threshold: float,
+    grid: int = 4,
+) -> tuple[float, float, int] | None:
+    """First s in [0, 1] where the cubic Hermite interpolant D(s) of relative positions
+    (D(0) = D0, D(1) = D1, D'(0) = h V0, D'(1) = h V1; one row per edge) is shorter than
+    ``threshold``, as (distance, s, edge); None when no edge gets that close.
+
+    Cannot miss a dip between samples: on [0, 1], ||D'(s)|| <= L = ||c1|| + 2||c2|| + 3||c3|| (the
+    monomial coefficients), so min ||D|| >= min over a grid of spacing 1/grid minus L/(2 grid).
+    Only edges whose bound is below the threshold are refined, exactly: the real roots in [0, 1]
+    of d/ds ||D(s)||^2 (degree 5) and of ||D(s)||^2 - threshold^2 (degree 6)."""
+    c0, c1 = D0, V0 * h
+    c2 = 3.0 * (D1 - D0) - 2.0 * c1 - V1 * h
+    c3 = 2.0 * (D0 - D1) + c1 + V1 * h
+    nrm = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731
+    lip = nrm(c1) + 2.0 * nrm(c2) + 3.0 * nrm(c3)
+    ss = np.linspace(0.0, 1.0, grid + 1)
+    dmin = np.full(len(D0), np.inf)
+    for sv in ss:
+        dmin = np.minimum(dmin, nrm(c0 + sv * (c1 + sv * (c2 + sv * c3))))
+    cand = np.nonzero(dmin - lip / (2.0 * grid) < threshold)[0]
+    best: tuple[float, float, int] | None = None
+    for k in cand:
+        # ||D(s)||^2 = sum_q (c0 + c1 s + c2 s^2 + c3 s^3)_q^2 as a polynomial in s (low order first)
+        coef = np.zeros(7)
+        cs = (c0[k], c1[k], c2[k], c3[k])
+        for a in range(4):
+            for b in range(4):
+                coef[a + b] += float(cs[a] @ cs[b])
+        poly = np.polynomial.Polynomial(coef)
+        pts = list(np.linspace(0.0, 1.0, 65))  # a fine grid besides the stationary points
+        for r in poly.deriv().roots():
+            if abs(r.imag) < 1e-7 and -1e-12 <= r.real <= 1.0 + 1e-12:
+                pts.append(min(max(float(r.real), 0.0), 1.0))
+        thr2 = threshold * threshold
+        if min(poly(x) for x in pts) >= thr2:
+            continue
+        if poly(0.0) < thr2:
+            s_first = 0.0
+        else:  # the first crossing: the smallest root of ||D||^2 = threshold^2 in [0, 1]
+            crossings = [
+                float(r.real) for r in (poly - thr2).roots()
+                if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1.0 + 1e-12
+            ]
+            s_first = min(max(min(crossings), 0.0), 1.0) if crossings else min(
+                (x for x in pts if poly(x) < thr2)
+            )
+        if best is None or s_first < best[1]:
+            best = (float(np.sqrt(max(poly(s_first), 0.0))), s_first, int(k))
     return best
 
 
@@ -209,69 +259,125 @@ def simulate(
     traj: DesiredTrajectory | None = None,
     rtol: float = SIM_RTOL,
     atol: float = SIM_ATOL,
+    on_collision: str = "raise",
+    store_states: bool = True,
 ) -> SimResult:
-    from scipy.integrate import solve_ivp
+    """Integrate the closed loop (or the unforced error systems) with DOP853, step by step.
 
+    Between every two accepted steps the relative position of every edge is the cubic Hermite
+    interpolant of (p, v) at the steps, and its distance is bounded from below rigorously
+    (:func:`hermite_min_distance`): a meeting between samples cannot be missed, and the first one
+    is the one reported.  ``on_collision="raise"`` raises :class:`CollisionError` naming the run
+    and the first time; ``"stop"`` returns the run up to the meeting with ``meeting`` set.
+
+    Memory: only the samples are stored (a uniform grid of ``samples`` points, or the solver's
+    steps when ``samples`` is None), never the solver's own history; ``store_states=False`` keeps
+    only the per-edge error norms (K, E), not the (K, n, 3) states."""
+    from scipy.integrate import DOP853
+
+    if on_collision not in ("raise", "stop"):
+        raise ValueError("on_collision must be 'raise' or 'stop'")
     sys_ = ClosedLoop(spec, traj, mode=mode, estimator=estimator, control_sign=control_sign)
     y0 = sys_.initial_state()
     if collision_distance is None:  # 1% of the shortest desired edge length
         collision_distance = 0.01 * min(sys_.traj.distance_range(e)[0] for e in sys_.traj.edges)
     if samples is not None:
-        samples = max(samples, int(10 * tf) + 1)  # <= 0.1 s between samples for the Hermite check
-
-    def event(t, y):
-        return sys_.min_edge_distance(t, y)[0] - collision_distance
-
-    event.terminal = True  # type: ignore[attr-defined]
+        samples = max(samples, int(10 * tf) + 1)  # <= 0.1 s between samples
     limit = 1e6 * (1.0 + float(np.max(np.abs(y0))))
+    n3 = 3 * sys_.n
+    unforced = mode == "unforced"
+    traj_ = sys_.traj
 
-    def blowup(t, y):
-        return limit - float(np.max(np.abs(y)))
+    def rel(t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Relative position and velocity of every edge (against the desired neighbour when unforced)."""
+        p = y[:n3].reshape(sys_.n, 3)
+        v = y[n3 : 2 * n3].reshape(sys_.n, 3)
+        if unforced:
+            ps, vs, _ = traj_.states_at(t)
+            return sys_.sel_j @ ps - sys_.sel_i @ p, sys_.sel_j @ vs - sys_.sel_i @ v
+        return sys_.diff @ p, sys_.diff @ v
 
-    blowup.terminal = True  # type: ignore[attr-defined]
-    # samples=None: the integrator's own steps are the samples (no dense-output stages, and the
-    # envelope is then checked at every step); otherwise a uniform grid
-    t_eval = np.linspace(0.0, tf, samples) if samples is not None else None
-    sol = solve_ivp(
-        sys_.rhs,
-        (0.0, tf),
-        y0,
-        method="DOP853",
-        t_eval=t_eval,
-        events=[event, blowup],
-        rtol=rtol,
-        atol=atol,
+    def edge_err(t: float, y: np.ndarray) -> np.ndarray:
+        pr, vr = rel(t, y)
+        pstar, vstar, _ = traj_.edge_states_at(t, sys_.diff)
+        dp, dv = pr - pstar, vr - vstar
+        return np.sqrt(np.einsum("ij,ij->i", dp, dp) + np.einsum("ij,ij->i", dv, dv))
+
+    ts: list[float] = []
+    errs: list[np.ndarray] = []
+    scales: list[np.ndarray] = []
+    states: list[np.ndarray] = []
+    keep = slice(0, 3 * n3 if estimator else 2 * n3)
+
+    def record(t: float, y: np.ndarray) -> None:
+        ts.append(t)
+        errs.append(edge_err(t, y))
+        scales.append(np.maximum(
+            np.abs(y[:n3]).reshape(sys_.n, 3).max(axis=1),
+            np.abs(y[n3 : 2 * n3]).reshape(sys_.n, 3).max(axis=1),
+        ))
+        if store_states:
+            states.append(np.array(y[keep], dtype=float))
+
+    grid = np.linspace(0.0, tf, samples) if samples is not None else None
+    gk = 0
+    record(0.0, y0)
+    if grid is not None:
+        gk = 1
+    solver = DOP853(sys_.rhs, 0.0, y0, tf, rtol=rtol, atol=atol)
+    meeting: Meeting | None = None
+    diverged = False
+    d_old, w_old = rel(0.0, y0)
+    steps = 0
+    while solver.status == "running":
+        msg = solver.step()
+        if solver.status == "failed":
+            raise BearcertError(f"integration failed: {msg}")
+        steps += 1
+        t0, t1, y1 = solver.t_old, solver.t, solver.y
+        d_new, w_new = rel(t1, y1)
+        hit = hermite_min_distance(d_old, w_old, d_new, w_new, t1 - t0, collision_distance)
+        if hit is not None:
+            d, s_, k = hit
+            e = traj_.edges[k]
+            meeting = Meeting(
+                "unforced" if unforced else "closed loop", e.i, e.j, t0 + s_ * (t1 - t0), d,
+                collision_distance,
+            )
+            if on_collision == "raise":
+                exc = CollisionError(e.i, e.j, meeting.t, d)
+                exc.args = (f"Assumption 3 violated: {meeting.describe()}" if not unforced
+                            else f"meeting {meeting.describe()}",)
+                exc.run = meeting.run  # type: ignore[attr-defined]
+                raise exc
+            t1 = meeting.t  # keep the samples before the meeting, then stop
+        if grid is not None:
+            dense = None
+            while gk < grid.size and grid[gk] <= t1:
+                dense = dense or solver.dense_output()
+                record(float(grid[gk]), dense(grid[gk]))
+                gk += 1
+        else:
+            record(t1, y1 if meeting is None else solver.dense_output()(t1))
+        if meeting is not None:
+            break
+        if float(np.max(np.abs(y1))) > limit:
+            diverged = True
+            break
+        d_old, w_old = d_new, w_new
+    t_arr = np.array(ts)
+    E = np.stack(errs) if errs else np.zeros((0, len(traj_.edges)))
+    p = v = ph = None
+    if store_states:
+        Y = np.stack(states)
+        p = Y[:, :n3].reshape(-1, sys_.n, 3)
+        v = Y[:, n3 : 2 * n3].reshape(-1, sys_.n, 3)
+        ph = Y[:, 2 * n3 :].reshape(-1, sys_.n, 3) if estimator else None
+    edges = [(e.i, e.j) for e in traj_.edges]
+    return SimResult(
+        t_arr, p, v, ph, E, edges, traj_.ids, mode, int(solver.nfev), diverged, meeting, steps,
+        np.stack(scales), rtol, atol,
     )
-    if sol.status == 1 and sol.t_events[0].size:
-        te = float(sol.t_events[0][0])
-        d, k = sys_.min_edge_distance(te, sol.y_events[0][0])
-        e = sys_.traj.edges[k]
-        raise CollisionError(e.i, e.j, te, d)
-    if sol.status < 0:
-        raise BearcertError(f"integration failed: {sol.message}")
-    Y = sol.y.T
-    p, v, ph = sys_.split(Y)
-    ps, vs = sys_.traj.positions(sol.t), sys_.traj.velocities(sol.t)
-    if mode == "unforced":
-        pj, vj = ps[:, sys_.ej], vs[:, sys_.ej]
-    else:
-        pj, vj = p[:, sys_.ej], v[:, sys_.ej]
-    dp = (pj - p[:, sys_.ei]) - (ps[:, sys_.ej] - ps[:, sys_.ei])
-    dv = (vj - v[:, sys_.ei]) - (vs[:, sys_.ej] - vs[:, sys_.ei])
-    errs = np.sqrt(np.sum(dp**2, axis=-1) + np.sum(dv**2, axis=-1))
-    edges = [(e.i, e.j) for e in sys_.traj.edges]
-    # a pass-through between two solver steps escapes the event: check the Hermite interpolant too
-    if mode == "unforced":
-        P_ext = np.concatenate([p, ps], axis=1)
-        V_ext = np.concatenate([v, vs], axis=1)
-        dmin, tmin, kmin = _hermite_min_distance(sol.t, P_ext, V_ext, sys_.ei, sys_.ej + sys_.n)
-    else:
-        dmin, tmin, kmin = _hermite_min_distance(sol.t, p, v, sys_.ei, sys_.ej)
-    if dmin < collision_distance:
-        e = sys_.traj.edges[kmin]
-        raise CollisionError(e.i, e.j, tmin, dmin)
-    diverged = bool(sol.status == 1 and sol.t_events[1].size)
-    return SimResult(sol.t, p, v, ph, errs, edges, sys_.traj.ids, mode, int(sol.nfev), diverged)
 
 
 # ----------------------------------------------------------------------------- decay measurement

@@ -173,21 +173,29 @@ def _g(x) -> str:
     return f"{x:.4g}"
 
 
+def _short(text: str, n: int = 100) -> str:
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
 def certificate_text(cert) -> str:
     """What ``bearcert certify`` prints: the verdict line, reasons, what it rests on, a table."""
-    from ..certificate.certify import SUPPORTED
-
     lines = [f"{cert.verdict.value}: {cert.spec.name}"]
     for r in cert.reasons:
         lines.append(f"  - {r}")
-    if cert.verdict is not SUPPORTED and cert.rests_on:
-        lines.append("  rests on (not proven):")
-        lines += [f"    - {r.id}: {r.status}, {r.evidence} ({r.detail})" for r in cert.rests_on]
-    elif cert.rests_on:
-        extra = [r for r in cert.rests_on if r.id.startswith("claim")]
-        if extra:
-            lines.append("  also rests on (not proven):")
-            lines += [f"    - {r.id}: {r.status} ({r.detail})" for r in extra]
+    shown = [
+        r for r in cert.rests_on if r.status != "proven-by-argument" and r.id.startswith("claim:")
+    ]
+    prose = [r for r in cert.rests_on if r.status == "proven-by-argument"]
+    if shown:
+        lines.append("  rests on claims that are not proven:")
+        lines += [
+            f"    - {r.id.removeprefix('claim: ')}: {r.status} ({_short(r.detail)})" for r in shown
+        ]
+    if prose:
+        lines.append(
+            f"  {len(prose)} claims it uses are proven with a step argued in prose "
+            "(listed in --json 'rests_on' and in the report)"
+        )
     for n in cert.notes:
         lines.append(f"  note: {n}")
     if cert.agents:
