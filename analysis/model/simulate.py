@@ -150,6 +150,13 @@ class ClosedLoop:
         ph = y[..., 2 * n3 :].reshape(y.shape[:-1] + (self.n, 3)) if self.estimator else None
         return p, v, ph
 
+    def _gather(self, term: np.ndarray) -> np.ndarray:
+        """sum over the edges (i, j) of agent i of the per-edge rows (bincount, no sparse dispatch)."""
+        n = self.n
+        return np.stack(
+            [np.bincount(self.ei, weights=term[:, q], minlength=n) for q in range(3)], axis=1
+        )
+
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         self.calls = getattr(self, "calls", 0) + 1
         if self.calls > MAX_RHS_EVALUATIONS:
@@ -157,27 +164,28 @@ class ClosedLoop:
                 f"the simulation needed more than {MAX_RHS_EVALUATIONS} right-hand-side evaluations (stopped at t = {t:.4g} s)"
             )
         p, v, ph = self.split(y)
+        ei, ej = self.ei, self.ej
         if self.mode == "unforced":
             ps, vs, us = self.traj.states_at(t)
-            pstar = self.diff @ ps
-            prel = self.sel_j @ ps - self.sel_i @ p
-            vtil = self.sel_i @ (vs - v)
+            pstar = ps[ej] - ps[ei]
+            prel = ps[ej] - p[ei]
+            vtil = vs[ei] - v[ei]
         else:
             pstar, dvs, us = self.traj.edge_states_at(t, self.diff)
-            prel = self.diff @ p
-            vtil = self.diff @ v - dvs
+            prel = p[ej] - p[ei]
+            vtil = v[ej] - v[ei] - dvs
         dist = np.sqrt(np.einsum("ij,ij->i", prel, prel))
         g = prel / dist[:, None]
         term = (
             -self.kp[:, None] * (pstar - g * np.einsum("ij,ij->i", g, pstar)[:, None])
             + self.kd[:, None] * vtil
         )
-        u = us + self.sign * (self.gather @ term)
+        u = us + self.sign * self._gather(term)
         out = [v.ravel(), u.ravel()]
         if self.estimator:
             # eq. [eq:observer]: p^_i' = v_i - K sum_j pi_ij (p^_i - p^_j), p^_1 = p_1 (exact)
-            diff = self.sel_i @ ph - (self.sel_j @ (ph if self.mode != "unforced" else p))
-            corr = self.gather @ (diff - g * np.sum(g * diff, axis=1)[:, None])
+            diff = ph[ei] - (ph if self.mode != "unforced" else p)[ej]
+            corr = self._gather(diff - g * np.einsum("ij,ij->i", g, diff)[:, None])
             dph = v - self.k_obs * corr
             dph[self.leader] = v[self.leader]
             out.append(dph.ravel())
