@@ -135,3 +135,21 @@ def test_rigidity_is_capped_with_a_stated_note() -> None:
     assert res.ok and res.rigidity is None and str(DENSE_MAX_AGENTS) in res.rigidity_note
     small = run_check(examples.load("paper-pyramid"))
     assert small.rigidity is not None and small.rigidity_note is None
+
+
+@pytest.mark.slow
+def test_certify_1000_agents_end_to_end() -> None:
+    """Issue #17: a 1,000-agent formation certifies end to end (validated route skipped) without a
+    MemoryError or internal error, one verdict for every follower; PE holds for all of them."""
+    import resource
+
+    from bench_scale import scale_spec
+
+    from bearcert.certificate.certify import certify
+    from bearcert.status import Verdict
+
+    cert = certify(scale_spec(1000), tf=30.0, routes=())
+    assert cert.verdict in (Verdict.SUPPORTED, Verdict.CERTIFIED, Verdict.INCONCLUSIVE)
+    assert len(cert.agents) == 999 and all(r.mu > 0 for r in cert.agents)
+    assert cert.sim is not None and cert.sim.closed.t[-1] == pytest.approx(30.0)
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 2 * 1024 * 1024  # KiB: < 2 GiB

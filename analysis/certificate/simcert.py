@@ -78,7 +78,11 @@ def run_simulation(
     checks = cross_check(rows, unforced, closed)
     final, rate = {}, {}
     if estimator:
-        est_err = np.linalg.norm(closed.p_hat - closed.p, axis=-1)  # (K, n)
+        # ||p^_i - p_i|| (K, n), in blocks of samples (no (K, n, 3) temporary)
+        est_err = np.empty(closed.p.shape[:2])
+        for k0 in range(0, closed.t.size, 128):
+            d = closed.p_hat[k0 : k0 + 128] - closed.p[k0 : k0 + 128]
+            est_err[k0 : k0 + 128] = np.sqrt(np.einsum("kij,kij->ki", d, d))
         leader = spec.leader.id
         for k, aid in enumerate(closed.ids):
             if aid == leader:

@@ -66,23 +66,20 @@ def svec(mats: np.ndarray) -> np.ndarray:
 def _solve_chunk(
     q: np.ndarray, blocks: list[list[tuple[np.ndarray, np.ndarray]]], k: int
 ) -> list[tuple[str, float | None]]:
-    """(status, x_f) per variable: the whole chunk at once, else one by one (default tolerances)."""
+    """(status, x_f) per variable: the whole chunk at once; a chunk that does not end Solved is
+    split in halves (recursively), and a single follower is finally solved with Clarabel's
+    default tolerances, so one hard follower costs O(log CHUNK) extra solves, not CHUNK."""
+    gap = GAP_TOL if len(blocks) > 1 else None
     try:
-        status, x = _solve_blocks(q, blocks, k, GAP_TOL)
+        status, x = _solve_blocks(q, blocks, k, gap)
     except Exception as exc:  # noqa: BLE001 - a solver failure is a status, not a crash
         status, x = f"solver_error: {exc}", None
     if x is not None:
         return [(status, float(v)) for v in x]
     if len(blocks) == 1:
         return [(status, None)]
-    out: list[tuple[str, float | None]] = []
-    for f in range(len(blocks)):
-        try:
-            st, xf = _solve_blocks(q[f : f + 1], blocks[f : f + 1], k, None)
-        except Exception as exc:  # noqa: BLE001
-            st, xf = f"solver_error: {exc}", None
-        out.append((st, float(xf[0]) if xf is not None else None))
-    return out
+    h = len(blocks) // 2
+    return _solve_chunk(q[:h], blocks[:h], k) + _solve_chunk(q[h:], blocks[h:], k)
 
 
 def _solve_blocks(

@@ -311,21 +311,34 @@ def simulate(
         dp, dv = pr - pstar, vr - vstar
         return np.sqrt(np.einsum("ij,ij->i", dp, dp) + np.einsum("ij,ij->i", dv, dv))
 
-    ts: list[float] = []
-    errs: list[np.ndarray] = []
-    scales: list[np.ndarray] = []
-    states: list[np.ndarray] = []
-    keep = slice(0, 3 * n3 if estimator else 2 * n3)
+    keep = 3 * n3 if estimator else 2 * n3
+    n_edges = len(traj_.edges)
+    # a uniform grid has a known size: preallocate (no list of rows stacked at the end, which
+    # would hold every sample twice); the solver's steps as samples grow by doubling
+    cap = samples if samples is not None else 256
+    buf = {
+        "t": np.empty(cap),
+        "err": np.empty((cap, n_edges)),
+        "scale": np.empty((cap, sys_.n)),
+        "y": np.empty((cap, keep)) if store_states else None,
+    }
+    count = [0]
 
     def record(t: float, y: np.ndarray) -> None:
-        ts.append(t)
-        errs.append(edge_err(t, y))
-        scales.append(np.maximum(
+        k = count[0]
+        if k == buf["t"].shape[0]:  # only when the steps are the samples
+            for key, arr in buf.items():
+                if arr is not None:
+                    buf[key] = np.concatenate([arr, np.empty_like(arr)])
+        buf["t"][k] = t
+        buf["err"][k] = edge_err(t, y)
+        buf["scale"][k] = np.maximum(
             np.abs(y[:n3]).reshape(sys_.n, 3).max(axis=1),
             np.abs(y[n3 : 2 * n3]).reshape(sys_.n, 3).max(axis=1),
-        ))
+        )
         if store_states:
-            states.append(np.array(y[keep], dtype=float))
+            buf["y"][k] = y[:keep]
+        count[0] = k + 1
 
     grid = np.linspace(0.0, tf, samples) if samples is not None else None
     gk = 0
@@ -373,18 +386,19 @@ def simulate(
             diverged = True
             break
         d_old, w_old = d_new, w_new
-    t_arr = np.array(ts)
-    E = np.stack(errs) if errs else np.zeros((0, len(traj_.edges)))
+    K = count[0]
+    t_arr = buf["t"][:K]
+    E = buf["err"][:K]
     p = v = ph = None
     if store_states:
-        Y = np.stack(states)
+        Y = buf["y"][:K]
         p = Y[:, :n3].reshape(-1, sys_.n, 3)
         v = Y[:, n3 : 2 * n3].reshape(-1, sys_.n, 3)
         ph = Y[:, 2 * n3 :].reshape(-1, sys_.n, 3) if estimator else None
     edges = [(e.i, e.j) for e in traj_.edges]
     return SimResult(
         t_arr, p, v, ph, E, edges, traj_.ids, mode, int(solver.nfev), diverged, meeting, steps,
-        np.stack(scales), rtol, atol,
+        buf["scale"][:K], rtol, atol,
     )
 
 
