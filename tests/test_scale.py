@@ -153,3 +153,19 @@ def test_certify_1000_agents_end_to_end() -> None:
     assert len(cert.agents) == 999 and all(r.mu > 0 for r in cert.agents)
     assert cert.sim is not None and cert.sim.closed.t[-1] == pytest.approx(30.0)
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 2 * 1024 * 1024  # KiB: < 2 GiB
+
+
+def test_progress_bars_off_without_a_terminal_and_when_quiet(capsys) -> None:
+    from bearcert.model import progress
+
+    items = list(range(500))
+    assert progress.bar(items, "x") is items  # pytest's stderr is not a terminal
+    progress.configure(force=True)
+    try:
+        assert list(progress.bar(items, "x")) == items
+        assert progress.bar(items[:10], "x") == items[:10]  # short loops: never a bar
+        progress.configure(quiet=True)
+        assert progress.bar(items, "x") is items
+    finally:
+        progress.configure(quiet=False, force=False)
+    assert capsys.readouterr().out == ""  # never on stdout

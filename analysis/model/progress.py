@@ -52,3 +52,40 @@ def bar(items: Iterable[T], desc: str, total: int | None = None) -> Iterator[T] 
     except ImportError:  # tqdm missing: no bar, never an error
         return items
     return tqdm(items, desc=desc, total=total, file=sys.stderr, leave=False, unit="agent")
+
+
+class _NoBar:
+    def advance_to(self, t: float) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class _TimeBar:
+    def __init__(self, desc: str, tf: float) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(
+            total=float(tf), desc=desc, file=sys.stderr, leave=False, unit="s",
+            bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]",
+        )
+        self._t = 0.0
+
+    def advance_to(self, t: float) -> None:
+        if t > self._t:
+            self._bar.update(t - self._t)
+            self._t = t
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def time_bar(desc: str, tf: float, size: int) -> _NoBar | _TimeBar:
+    """A bar over simulated time [0, tf] for a formation of ``size`` agents (off like :func:`bar`)."""
+    if not enabled(size):
+        return _NoBar()
+    try:
+        return _TimeBar(desc, tf)
+    except ImportError:
+        return _NoBar()

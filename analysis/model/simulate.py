@@ -350,11 +350,15 @@ def simulate(
     diverged = False
     d_old, w_old = rel(0.0, y0)
     steps = 0
+    from .progress import time_bar
+
+    tbar = time_bar(f"simulating ({mode})", tf, sys_.n)
     while solver.status == "running":
         msg = solver.step()
         if solver.status == "failed":
             raise BearcertError(f"integration failed: {msg}")
         steps += 1
+        tbar.advance_to(solver.t)
         t0, t1, y1 = solver.t_old, solver.t, solver.y
         d_new, w_new = rel(t1, y1)
         hit = hermite_min_distance(d_old, w_old, d_new, w_new, t1 - t0, collision_distance)
@@ -366,6 +370,7 @@ def simulate(
                 collision_distance,
             )
             if on_collision == "raise":
+                tbar.close()
                 exc = CollisionError(e.i, e.j, meeting.t, d)
                 exc.args = (f"Assumption 3 violated: {meeting.describe()}" if not unforced
                             else f"meeting {meeting.describe()}",)
@@ -386,6 +391,7 @@ def simulate(
             diverged = True
             break
         d_old, w_old = d_new, w_new
+    tbar.close()
     K = count[0]
     t_arr = buf["t"][:K]
     E = buf["err"][:K]
