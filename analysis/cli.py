@@ -216,10 +216,13 @@ def _command_line(args: argparse.Namespace) -> str:
 
 def cmd_certify(args: argparse.Namespace) -> int:
     from .certificate.certify import certify
+    from .errors import SpecError
     from .output.jsonout import certificate_json
     from .output.report import write_certificate_report
     from .output.text import certificate_text
 
+    if args.html and not args.report:
+        raise SpecError("--html", "needs --report PATH.md (the HTML page renders that report)")
     spec = _load(args)
     tf = _tf(args)
     command = _command_line(args)
@@ -234,6 +237,16 @@ def cmd_certify(args: argparse.Namespace) -> int:
     if args.report:
         for path in write_certificate_report(cert, args.report, command):
             print(f"bearcert: wrote {path}", file=sys.stderr)
+    if args.html:
+        from pathlib import Path
+
+        from .output.io import write_atomic
+        from .output.report import markdown_to_html
+
+        report = Path(args.report)
+        page = markdown_to_html(report.read_text("utf-8"), cert.spec.name, report.parent)
+        write_atomic(args.html, page)
+        print(f"bearcert: wrote {args.html}", file=sys.stderr)
     _emit(args, certificate_json(cert, command), certificate_text(cert))
     return cert.exit_code
 
@@ -265,11 +278,19 @@ def cmd_report(args: argparse.Namespace) -> int:
 def _certify_args(p: argparse.ArgumentParser) -> None:
     _window_arg(p)
     p.add_argument(
-        "--tf", type=float, metavar="SECONDS", help="simulated time of the cross-check (default 30 s, longer when the validated route "
-        "certifies a time to 0.1%% beyond that: 1.2 x that time, at most 600 s)"
+        "--tf",
+        type=float,
+        metavar="SECONDS",
+        help="simulated time of the cross-check (default 30 s, longer when the validated route "
+        "certifies a time to 0.1%% beyond that: 1.2 x that time, at most 600 s)",
     )
     p.add_argument(
         "--report", metavar="PATH.md", help="write the Markdown report (figures beside it)"
+    )
+    p.add_argument(
+        "--html",
+        metavar="PATH.html",
+        help="also render the report as one self-contained HTML page (figures inlined)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument(
@@ -389,6 +410,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         BearcertError,
         BearingUndefinedError,
         CrossCheckError,
+        NumericResolutionError,
         SimulationBudgetError,
         SpecError,
     )
@@ -401,7 +423,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BearingUndefinedError as exc:
         print(f"bearcert: invalid input: {exc}", file=sys.stderr)
         return EXIT_INPUT
-    except (CrossCheckError, SimulationBudgetError) as exc:  # as certify: INCONCLUSIVE
+    except (CrossCheckError, SimulationBudgetError, NumericResolutionError) as exc:  # INCONCLUSIVE
         print(f"bearcert: INCONCLUSIVE: {exc}", file=sys.stderr)
         return EXIT_INCONCLUSIVE
     except BearcertError as exc:  # collisions (Assumption 3)

@@ -103,7 +103,22 @@ def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
     assert "lemma2.gamma2" in text and "Reproduce: `bearcert certify`" in text
     html = markdown.markdown(text, extensions=["tables", "fenced_code"])
     imgs = re.findall(r'<img alt="[^"]*" src="([^"]+)"', html)
-    assert imgs == ["r-errors.png", "r-unforced.png", "r-trajectories.png"]
+    assert imgs == [
+        "r-graph.png",
+        "r-errors.png",
+        "r-unforced.png",
+        "r-trajectories.png",
+        "r-follower-2.png",
+        "r-follower-3.png",
+        "r-follower-4.png",
+    ]
+    # issue #15 item 7: text with Markdown's special characters survives rendering
+    import html as html_mod
+
+    plain = html_mod.unescape(re.sub(r"<[^>]+>", "", html))
+    assert "sup ||v*|| = 0.4, sup ||u*|| = 0.16" in plain
+    assert "PE direction g_i1* (condition 1)" in plain
+    assert "<em>" not in html
     for name in imgs:
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert html.count("<table>") >= 4

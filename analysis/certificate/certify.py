@@ -406,7 +406,7 @@ def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
     ):
         st, how = (
             Status.UNDECIDED,
-            how + "; SDP re-check failed: " + (sdp.detail if sdp else "not run"),
+            how + "; SDP re-check failed: " + (sdp.reason if sdp else "not run"),
         )
     detail = (
         f"mu = {lvl.lower:.6g} over windows of T = {lvl.window:.4g} s; Lemma 1: {r.pe.lemma1.describe()}"
@@ -433,7 +433,7 @@ def collision_lyapunov(model: Formation, rows) -> list[Hypothesis]:
     hyps = []
     for r in rows:
         a = model.by_id[r.agent]
-        lam1, lam2 = p_eigenvalues(float(a.kd), a.m)
+        lam1, lam2 = p_eigenvalues(a.kd, a.m)
         reach = np.sqrt(lam2 / lam1) * r.pe.x0_norm
         dmin = min(traj.distance_range(e)[0] for e in traj.edges if e.i == r.agent)
         if set(a.neighbors) == {leader} and reach < dmin:
@@ -660,10 +660,28 @@ def certify(
             spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_on(hyps, None),
             command=command,
         )  # fmt: skip
+    from ..errors import NumericResolutionError
     from .ratecert import analyse_rates
 
     say("PE levels, gamma, c and Theorem 3 rates")
-    T, rows = analyse_rates(spec, window, with_sdp=True, model=model)
+    try:
+        T, rows = analyse_rates(spec, window, with_sdp=True, model=model)
+    except NumericResolutionError as exc:  # a float cannot hold a value next to an exact decision
+        hyps.append(
+            Hypothesis(
+                "numeric step of Theorem 3",
+                getattr(exc, "agent", None),
+                Status.UNDECIDED,
+                Evidence.NUMERIC,
+                "floating point",
+                str(exc),
+            )
+        )
+        verdict, reasons = decide(hyps)
+        return Certificate(
+            spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_on(hyps, None),
+            command=command,
+        )  # fmt: skip
     hyps += assumption1_motion(model)
     hyps += pe_and_theorem3(rows, model)
     hyps += collision_lyapunov(model, rows)

@@ -203,8 +203,8 @@ def section_rates(cert: Certificate) -> list[str]:
     if env_rows:
         out += [
             "",
-            "Cascade envelopes of the coupled loop, ||x~_ij(t)|| <= constant * exp(-rate * t), "
-            "are *conditional*: they assume (hypothesis H) that each follower's unforced "
+            "Cascade envelopes of the coupled loop, `||x~_ij(t)|| <= constant * exp(-rate * t)`, "
+            "are conditional: they assume (hypothesis H) that each follower's unforced "
             "transition matrix obeys its Theorem 3 envelope from any initial time, the step the "
             "paper's cascade argument takes without proof. The validated column needs no such "
             "step. The last column below is the largest simulated error over the envelope "
@@ -216,7 +216,7 @@ def section_rates(cert: Certificate) -> list[str]:
     out += [
         "",
         f"Slowest follower (smallest exact local rate): agent {slowest.id}. The Theorem 3 "
-        "envelope of follower i is ||x~_ij(t)|| <= overshoot * ||x~_i(0)|| * exp(-rate * t) for "
+        "envelope of follower i is `||x~_ij(t)|| <= overshoot * ||x~_i(0)|| * exp(-rate * t)` for "
         "the unforced error system; the cascade and validated columns are rates of the real, "
         "coupled loop.",
         "",
@@ -235,7 +235,7 @@ def section_validated(cert: Certificate) -> list[str]:
         f"The real closed loop, from this spec's initial condition, enters a certified invariant "
         f"region at t = {v.t_entry:.4g} s (validated enclosure up to then); every edge length stays "
         f">= {v.min_distance:.4g} for all t >= 0 (Assumption 3 for all t). Envelopes "
-        "||x~_ij(t)|| <= constant * exp(-rate * t) hold for all t >= 0:",
+        "`||x~_ij(t)|| <= constant * exp(-rate * t)` hold for all t >= 0:",
         "",
     ]
     rows = []

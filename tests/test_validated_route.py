@@ -1,0 +1,229 @@
+"""Issue #12: the validated route on real specs, checked against an independent simulator.
+
+The reference is written here from the paper, in the ORIGINAL (inertial) frame: double
+integrators p_i'' = u_i with the control law [eq:ui]
+    u_i = sum_j [-kp_i pi(g_ij) p*_ij(t) + kd_i (v_ij - v*_ij)] + u*_i,
+the desired motion p*_i(t) = R(t)^T p*_i(0), R(t) = exp(w t [a]x) (Rodrigues), and the leader on
+its desired trajectory; solve_ivp DOP853 at rtol 1e-11.  It shares no code with bearcert's
+simulator or with the rotating-frame system of the validated route.
+"""
+
+from __future__ import annotations
+
+import bearcert
+import numpy as np
+import pytest
+from bearcert import examples
+from bearcert.status import Evidence, Status, Verdict
+from hypothesis import HealthCheck, given, settings
+from scipy.integrate import solve_ivp
+
+from .strategies import formations
+
+
+def _rot_T(axis, w, t):
+    """R(t)^T for R(t) = exp(w t [a]x)."""
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    th = w * t
+    R = np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * (K @ K)
+    return R.T, K
+
+
+def reference(spec, tf: float, n: int = 4001):
+    """Independent closed-loop simulation; returns t and {edge: ||x~_ij(t)||}."""
+    m = spec.motion
+    assert m.kind == "similarity" and m.scale.amplitude == 0 and m.translation.kind == "constant"
+    s0 = m.scale.mean
+    ids = [a.id for a in spec.agents]
+    k = {aid: q for q, aid in enumerate(ids)}
+    P0 = (
+        np.array(m.translation.value, float)
+        + np.array([a.desired for a in spec.agents], float) * s0
+    )
+    pos = np.array(
+        [a.position if a.position is not None else P0[k[a.id]] for a in spec.agents], float
+    )
+    _, K = _rot_T(m.axis, m.rate, 0.0)
+    w = m.rate
+
+    def desired(t):
+        RT, _ = _rot_T(m.axis, w, t)
+        p = (
+            np.array(m.translation.value, float)
+            + (P0 - np.array(m.translation.value, float)) @ RT.T
+        )
+        v = -w * (p @ K.T)  # d/dt R^T p0 = -w K R^T p0
+        a = -w * (v @ K.T)
+        return p, v, a
+
+    _, v0s, _ = desired(0.0)
+    vel = np.array(
+        [a.velocity if a.velocity is not None else v0s[k[a.id]] for a in spec.agents], float
+    )
+    edges = [(a.id, j) for a in spec.agents for j in a.neighbors]
+    leader = k[spec.leader.id]
+
+    def rhs(t, y):
+        p = y[: 3 * len(ids)].reshape(-1, 3)
+        v = y[3 * len(ids) :].reshape(-1, 3)
+        ps, vs, us = desired(t)
+        u = us.copy()
+        for i, j in edges:
+            a, b = k[i], k[j]
+            q = p[b] - p[a]
+            g = q / np.linalg.norm(q)
+            pstar = ps[b] - ps[a]
+            ag = spec.agent(i)
+            u[a] += -float(ag.kp) * (pstar - g * (g @ pstar)) + float(ag.kd) * (
+                (v[b] - v[a]) - (vs[b] - vs[a])
+            )
+        u[leader] = us[leader]
+        return np.concatenate([v.ravel(), u.ravel()])
+
+    t = np.linspace(0.0, tf, n)
+    sol = solve_ivp(
+        rhs, (0, tf), np.concatenate([pos.ravel(), vel.ravel()]), t_eval=t, method="DOP853",
+        rtol=1e-11, atol=1e-13,
+    )  # fmt: skip
+    assert sol.status == 0
+    p = sol.y[: 3 * len(ids)].T.reshape(len(t), -1, 3)
+    v = sol.y[3 * len(ids) :].T.reshape(len(t), -1, 3)
+    out = {}
+    for i, j in edges:
+        ps = np.stack([desired(x)[0] for x in t])
+        vs = np.stack([desired(x)[1] for x in t])
+        dp = (p[:, k[j]] - p[:, k[i]]) - (ps[:, k[j]] - ps[:, k[i]])
+        dv = (v[:, k[j]] - v[:, k[i]]) - (vs[:, k[j]] - vs[:, k[i]])
+        out[(i, j)] = np.sqrt(np.sum(dp**2 + dv**2, axis=1))
+    dist = {(i, j): np.linalg.norm(p[:, k[j]] - p[:, k[i]], axis=1) for i, j in edges}
+    return t, out, dist
+
+
+@pytest.fixture(scope="module")
+def pyramid():
+    spec = examples.load("paper-pyramid")
+    cert = bearcert.certify(spec)
+    return spec, cert, reference(spec, 500.0)
+
+
+def _exact_local_rate(kp, kd, ds, w, axis):
+    """-max Re eig of [[wK, I], [-kp S, wK - kd m I]] (MATH of the rotating frame), computed here."""
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    S = sum(np.eye(3) - np.outer(d, d) / (np.asarray(d) @ d) for d in map(np.asarray, ds))
+    B = np.block([[w * K, np.eye(3)], [-kp * S, w * K - kd * len(ds) * np.eye(3)]])
+    return -float(np.max(np.linalg.eigvals(B).real))
+
+
+def test_pyramid_is_certified_with_assumption3_for_all_t(pyramid) -> None:
+    _spec, cert, _ref = pyramid
+    assert cert.verdict is Verdict.CERTIFIED, cert.reasons
+    a3 = [h for h in cert.hypotheses if h.name.startswith("Assumption 3 for all t")]
+    assert len(a3) == 1 and a3[0].status is Status.HOLDS and a3[0].evidence is Evidence.VALIDATED
+    assert not [r for r in cert.rests_on if "hypothesis_H" in r.id]  # replaced by the route
+
+
+def test_pyramid_validated_rate_at_least_half_the_exact_local_rate(pyramid) -> None:
+    spec, cert, _ref = pyramid
+    p0 = {a.id: np.array(a.desired) for a in spec.agents}
+    for a in cert.agents:
+        ag = spec.agent(a.id)
+        exact = _exact_local_rate(
+            float(ag.kp), float(ag.kd), [p0[j] - p0[a.id] for j in ag.neighbors],
+            spec.motion.rate, spec.motion.axis,
+        )  # fmt: skip
+        assert a.rate.validated is not None and a.rate.validated >= 0.5 * exact, (a.id, exact)
+
+
+def test_pyramid_envelopes_hold_against_an_independent_simulation(pyramid) -> None:
+    _spec, cert, (t, ref, dist) = pyramid
+    v = cert.validated
+    for f in v.followers.values():
+        for e in f.envelopes:
+            err = ref[e.edge]
+            bound = v.envelope(e.edge, t)
+            assert np.all(err <= bound * (1 + 1e-9) + 1e-12), e.edge
+            single = e.constant * np.exp(-e.rate * t)
+            assert np.all(err <= single * (1 + 1e-9) + 1e-12), e.edge
+            assert abs(e.x0 - err[0]) <= 1e-9 * (1 + err[0])
+    assert min(float(d.min()) for d in dist.values()) >= v.min_distance
+
+
+def test_pyramid_certified_time_to_converge_sound_and_within_3x(pyramid) -> None:
+    _spec, cert, (t, ref, _d) = pyramid
+    for f in cert.validated.followers.values():
+        for e in f.envelopes:
+            err = ref[e.edge]
+            for frac, T in e.time_to.items():
+                assert T is not None
+                after = t >= T
+                assert np.all(err[after] <= float(frac) * err[0] * (1 + 1e-9)), (e.edge, frac)
+                above = np.nonzero(err > float(frac) * err[0])[0]
+                simulated = t[above[-1] + 1]
+                assert 3 * simulated >= T, (e.edge, frac, T, simulated)
+
+
+def test_json_fields_of_the_validated_route(capsys) -> None:
+    import json
+
+    from bearcert.cli import main
+
+    assert main(["certify", "--json", "--quiet", "--tf", "30"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for a in out["agents"]:
+        assert a["rate"]["validated"] > 0
+        env = a["validated_envelope"]
+        assert env and all(set(e) == {"edge", "rate", "constant", "method"} for e in env)
+        assert set(a["time_to_converge"]["certified"]) == {"0.01", "0.001"}
+
+
+def test_routes_option_skips_the_validated_route() -> None:
+    cert = bearcert.certify(examples.load("paper-pyramid"), tf=10.0, routes=("tightened",))
+    assert cert.validated is None and all(a.rate.validated is None for a in cert.agents)
+    assert cert.verdict is Verdict.SUPPORTED  # Assumption 3 by simulation only, H undecided
+    assert any("hypothesis_H" in r.id for r in cert.rests_on)
+
+
+def test_time_varying_scale_falls_back_in_one_line() -> None:
+    cert = bearcert.certify(examples.load("breathing-pyramid"), tf=10.0)
+    assert cert.validated is not None and not cert.validated.ok
+    assert "time-varying scale" in cert.validated.summary and "\n" not in cert.validated.summary
+    assert cert.verdict is not Verdict.CERTIFIED
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(formations(max_agents=4, admissible=True))
+def test_soundness_of_the_validated_envelope(f) -> None:
+    """Whenever the validated route succeeds on a random formation, the independent simulation
+    stays under its envelopes and never gets closer than its distance bound."""
+    spec = bearcert.parse_spec(f.text)
+    m = spec.motion
+    if m.scale.amplitude != 0 or m.translation.kind != "constant":
+        spec = bearcert.Spec(
+            spec.name,
+            spec.description,
+            bearcert.Motion("similarity", m.axis, m.rate),
+            spec.agents,
+            spec.source_sha256,
+        )
+    from bearcert.certificate.ratecert import analyse_rates
+    from bearcert.certificate.validated import validated_group
+    from bearcert.model.formation import Formation
+
+    model = Formation(spec)
+    if not model.structure.leader_follower:
+        return
+    _, rows = analyse_rates(spec, model=model)
+    _hyps, v = validated_group(model, rows, budget=20.0)
+    if not v.ok:
+        return
+    tf = min(
+        200.0,
+        max(40.0, max(e.time_to["0.01"] or 0 for f_ in v.followers.values() for e in f_.envelopes)),
+    )
+    t, ref, dist = reference(spec, tf, n=1501)
+    for fol in v.followers.values():
+        for e in fol.envelopes:
+            assert np.all(ref[e.edge] <= v.envelope(e.edge, t) * (1 + 1e-9) + 1e-12), e.edge
+    assert min(float(d.min()) for d in dist.values()) >= v.min_distance
