@@ -69,6 +69,24 @@ def _iv_frac(x) -> tuple[Fraction, Fraction]:
     return f(lo), f(hi)
 
 
+def _pd_fraction(V: sp.Matrix, mu: Fraction) -> bool:
+    """V - mu I > 0, decided by an exact Cholesky-type elimination in Fractions (every pivot > 0)."""
+    n = V.rows
+    A = [
+        [Fraction(int(V[i, j].p), int(V[i, j].q)) - (mu if i == j else 0) for j in range(n)]
+        for i in range(n)
+    ]
+    for k in range(n):
+        piv = A[k][k]
+        if piv <= 0:
+            return False
+        for i in range(k + 1, n):
+            f = A[i][k] / piv
+            for j in range(k + 1, n):
+                A[i][j] -= f * A[k][j]
+    return True
+
+
 def _mat(rows) -> sp.Matrix:
     return sp.Matrix(rows).applyfunc(
         lambda v: (
@@ -166,8 +184,10 @@ def certify_mu_rotation(
             )
 
     def ok(mu: Fraction) -> bool:
+        # strictly positive definite (exact Fraction pivots) implies PSD; only when that fails is
+        # the slower general LDL^T with diagonal pivoting (which also decides semi-definiteness) run
         muI = sp.Rational(mu.numerator, mu.denominator) * I3
-        return all(ldl_psd(V - muI)[0] for V in vertices())
+        return all(_pd_fraction(V, mu) or ldl_psd(V - muI)[0] for V in vertices())
 
     label = "exact + interval" if terms else "exact"
     data_note = (

@@ -120,11 +120,14 @@ def test_closed_loop_meeting_names_the_run_and_first_time() -> None:
     # the follower flies through the leader at 30 m/s from 0.5 m: first meeting near t = 0.5/30
     spec = parse_spec(
         THREE.replace(
-            "position = [1, 0, 0]\nvelocity = [0, 2, 0]", "position = [0, 0.5, 0]\nvelocity = [0, -30, 0]"
+            "position = [1, 0, 0]\nvelocity = [0, 2, 0]",
+            "position = [0, 0.5, 0]\nvelocity = [0, -30, 0]",
         ).replace("velocity = [-6, 2, 0]", "velocity = [0, 0, 0]")
     )
     with pytest.raises(CollisionError) as info:
         simulate(spec, 2.0)
     e = info.value
     assert (e.i, e.j) == (2, 1) and 0.0 < e.t < 0.5 / 30 * 1.2
-    assert "closed loop" in str(e) and "first meeting" in str(e) and str(e).startswith("Assumption 3")
+    assert (
+        "closed loop" in str(e) and "first meeting" in str(e) and str(e).startswith("Assumption 3")
+    )

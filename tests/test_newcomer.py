@@ -8,6 +8,7 @@ import sys
 
 from bearcert import examples
 from bearcert.cli import main
+
 from .helpers import two_agent_spec
 
 TRANSLATING = """

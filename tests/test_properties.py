@@ -25,6 +25,10 @@ from hypothesis import strategies as st
 
 from .strategies import formations, gains, relabel
 
+# the Theorem 3 routes only: the validated route has its own soundness property
+# (tests/test_validated_route.py), and running it on 200 formations would dominate the suite
+THEOREM3_ROUTES = ("as_printed", "tightened", "cascade")
+
 unit = st.tuples(st.floats(0, math.pi), st.floats(0, 2 * math.pi)).map(
     lambda a: np.array(
         [math.sin(a[0]) * math.cos(a[1]), math.sin(a[0]) * math.sin(a[1]), math.cos(a[0])]
@@ -121,17 +125,18 @@ def _initial_errors(spec) -> dict[int, float]:
     return out
 
 
-def _soundness(f) -> None:
+def _soundness(f) -> bool:
+    """Returns True when the envelopes were checked (the verdict was CERTIFIED or SUPPORTED)."""
     spec = parse_spec(f.text)
-    cert = certify(spec, None, 10.0)
+    cert = certify(spec, None, 10.0, routes=THEOREM3_ROUTES)
     event(f"verdict {cert.verdict}")
     if not f.admissible:
         assert cert.verdict not in (CERTIFIED, SUPPORTED)  # a gain hypothesis fails
-        return
+        return False
     if f.rate == 0.0 and any(len(n) == 1 for n in f.neighbors.values() if n):
         assert cert.verdict not in (CERTIFIED, SUPPORTED)  # a single constant bearing is never PE
     if cert.verdict not in (CERTIFIED, SUPPORTED):
-        return
+        return False
     x0 = _initial_errors(spec)
     sim = simulate(spec, 15.0, mode="unforced", samples=1501, rtol=1e-10, atol=1e-12)
     for a in cert.agents:
@@ -144,12 +149,24 @@ def _soundness(f) -> None:
                 * np.exp(-getattr(a.rate, variant) * sim.t)
             )
             assert np.all(errs <= env * (1 + 1e-7) + 1e-12), (a.id, variant)
+    return True
 
 
-@settings(max_examples=200)
-@given(formations(max_agents=5, admissible=None))
-def test_soundness_certified_means_under_the_envelope(f) -> None:
-    _soundness(f)
+def test_soundness_certified_means_under_the_envelope() -> None:
+    """Soundness on 120 formations (1,000 in the slow tier), and the property is not vacuous: at least a quarter of the
+    drawn formations reach a verdict whose envelopes are then checked (issue #13, item 5)."""
+    checked: list[bool] = []
+
+    @settings(max_examples=120)
+    @given(formations(max_agents=5, admissible=None))
+    def run(f) -> None:
+        checked.append(_soundness(f))
+
+    run()
+    share = sum(checked) / max(1, len(checked))
+    assert share >= 0.25, (
+        f"only {sum(checked)} of {len(checked)} formations had their envelopes checked"
+    )
 
 
 @pytest.mark.slow
@@ -162,14 +179,14 @@ def test_soundness_many(f) -> None:
 @settings(max_examples=15)
 @given(formations(max_agents=5, admissible=None), st.randoms(use_true_random=False))
 def test_verdict_independent_of_order_and_labels(f, rnd: random.Random) -> None:
-    base = certify(parse_spec(f.text), None, 5.0)
+    base = certify(parse_spec(f.text), None, 5.0, routes=THEOREM3_ROUTES)
     blocks = f.text.split("[[agent]]")
     head, agents = blocks[0], blocks[1:]
     rnd.shuffle(agents)
     shuffled = head + "".join("[[agent]]" + b for b in agents)
     new_ids = rnd.sample(range(100, 1000), len(f.ids))
     relabelled = relabel(shuffled, dict(zip(f.ids, new_ids)))
-    other = certify(parse_spec(relabelled), None, 5.0)
+    other = certify(parse_spec(relabelled), None, 5.0, routes=THEOREM3_ROUTES)
     assert other.verdict == base.verdict
     assert len(other.reasons) == len(base.reasons)
     rates = sorted(round(a.rate.tightened or 0, 12) for a in base.agents)

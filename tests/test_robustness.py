@@ -16,9 +16,6 @@ from types import SimpleNamespace
 import mpmath
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from bearcert.certificate.crosscheck import cross_check
 from bearcert.cli import main
 from bearcert.errors import CrossCheckError, EnvelopeViolationError, NumericResolutionError
@@ -32,6 +29,8 @@ from bearcert.model.rates import (
     theorem3_tightened,
 )
 from bearcert.model.simulate import SimResult
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from .helpers import assert_close, two_agent_spec
 
@@ -104,7 +103,9 @@ def test_lambda_pair_tiny_kp_margin_matches_closed_form(e: int) -> None:
     c1, c3 = kd - 1 / (kd * m * m), kp / (kd * m)
     det = kp / 4 * Fraction(1, 10**e)
     tr = c1 + c3
-    lam_M_ref = mpmath.mpf(det.numerator) / det.denominator / (mpmath.mpf(tr.numerator) / tr.denominator)
+    lam_M_ref = (
+        mpmath.mpf(det.numerator) / det.denominator / (mpmath.mpf(tr.numerator) / tr.denominator)
+    )
     M = mpmath.matrix([[float(c3), float(kp / 2)], [float(kp / 2), float(c1)]])
     lam_max = max(mpmath.eig(M)[0]).real  # the large eigenvalue is well conditioned
     lam_min_ref = mpmath.mpf(det.numerator) / det.denominator / lam_max
@@ -389,7 +390,9 @@ def test_property_bounds_and_rates_at_the_boundaries(g, x0, T) -> None:
     st.integers(6, 11),
     st.sampled_from(["kp", "kd"]),
 )
-def test_property_cli_boundary_gains_never_internal_error(tmp_path_factory, ekp, ekd, which) -> None:
+def test_property_cli_boundary_gains_never_internal_error(
+    tmp_path_factory, ekp, ekd, which
+) -> None:
     """Through the spec text (kp >= 1e-12 is the spec's own limit): exit 0 with positive,
     ordered rates, never exit 4."""
     if which == "kp":

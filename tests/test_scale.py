@@ -11,7 +11,12 @@ import pytest
 from bearcert import examples
 from bearcert.certificate.pecert import sdp_starts, window_averages_by_quadrature
 from bearcert.model.geometry import proj
-from bearcert.model.pe import closed_form_levels, default_window, pe_closed_form, similarity_window_map
+from bearcert.model.pe import (
+    closed_form_levels,
+    default_window,
+    pe_closed_form,
+    similarity_window_map,
+)
 from bearcert.model.sdp import c_sdp, pe_sdp
 from bearcert.model.sdp_batch import c_sdp_batch, pe_sdp_batch
 from bearcert.model.trajectory import DesiredTrajectory
@@ -90,9 +95,8 @@ def test_batched_sdps_agree_with_single_problems() -> None:
 
 
 def test_scale_generator_is_valid_and_pe_runs_at_200() -> None:
-    from bench_scale import scale_spec
-
     from bearcert.certificate.pecert import analyse_pe
+    from bench_scale import scale_spec
 
     spec = scale_spec(200)
     assert len(spec.agents) == 200
@@ -103,10 +107,9 @@ def test_scale_generator_is_valid_and_pe_runs_at_200() -> None:
 
 def test_structure_order_is_networkx_lexicographic_order() -> None:
     import networkx as nx
-    from bench_scale import scale_dict
-
     from bearcert.model.graph import check_structure
     from bearcert.spec import Spec
+    from bench_scale import scale_dict
 
     for seed in range(3):
         d = scale_dict(60, seed)
@@ -126,10 +129,9 @@ def test_structure_order_is_networkx_lexicographic_order() -> None:
 
 
 def test_rigidity_is_capped_with_a_stated_note() -> None:
-    from bench_scale import scale_spec
-
     from bearcert.certificate.check import run_check
     from bearcert.model.rigidity import DENSE_MAX_AGENTS
+    from bench_scale import scale_spec
 
     res = run_check(scale_spec(DENSE_MAX_AGENTS + 1))
     assert res.ok and res.rigidity is None and str(DENSE_MAX_AGENTS) in res.rigidity_note
@@ -143,10 +145,9 @@ def test_certify_1000_agents_end_to_end() -> None:
     MemoryError or internal error, one verdict for every follower; PE holds for all of them."""
     import resource
 
-    from bench_scale import scale_spec
-
     from bearcert.certificate.certify import certify
     from bearcert.status import Verdict
+    from bench_scale import scale_spec
 
     cert = certify(scale_spec(1000), tf=30.0, routes=())
     assert cert.verdict in (Verdict.SUPPORTED, Verdict.CERTIFIED, Verdict.INCONCLUSIVE)

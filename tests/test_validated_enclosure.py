@@ -5,31 +5,34 @@ The reference solutions are computed independently: an inertial-frame RHS
 integrated by scipy at rtol 1e-13 and rotated into the frame, or expm(tB) Z0 for
 a linear (invariant-line) case.
 """
-import os
-import sys
+
 import time
 from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
+from bearcert.model.validated.enclosure import enclose, lyapunov_weight
+from bearcert.model.validated.interval import Interval
+from bearcert.model.validated.system import FormationSystem
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-
-from bearcert.model.validated.interval import Interval
-from bearcert.model.validated.system import FormationSystem
-from bearcert.model.validated.enclosure import enclose, lyapunov_weight
-
 # ----------------------------------------------------------------- examples
-PYR_BASE = [["0", "0", "0"], ["0", "1", "0"], ["0.8660254037844386", "0.5", "0"],
-            ["0.5", "0.8660254037844386", "1"]]
+PYR_BASE = [
+    ["0", "0", "0"],
+    ["0", "1", "0"],
+    ["0.8660254037844386", "0.5", "0"],
+    ["0.5", "0.8660254037844386", "1"],
+]
 PYR_P0 = [[0, 0, 0], [-1, 2, 1], [-2, -1, -1], [-0.5, -0.5, 1]]
 PYR_V0 = [[0, 0, 0], [0, 1, 0], [1, 0, 0], [1, 0, -1]]
 
 
 def make_system(base, parents, kp, kd, s, omega, axis):
     b = [[Fr(x) for x in p] for p in base]
-    d = [[[b[j][c] - b[i + 1][c] for c in range(3)] for j in parents[i]] for i in range(len(parents))]
+    d = [
+        [[b[j][c] - b[i + 1][c] for c in range(3)] for j in parents[i]] for i in range(len(parents))
+    ]
     return FormationSystem(parents, kp, kd, d, s, omega, axis), b
 
 
@@ -55,12 +58,13 @@ def inertial_reference(parents, kp, kd, base, s, w, axis, p0, v0, t_eval, rtol=1
 
     def desired(t):
         RT = Rt(t).T
-        ps = s * base @ RT.T                   # rows: s R^T b_i
-        vs = -w * s * (K @ (RT @ base.T)).T    # s (R^T)' b_i
+        ps = s * base @ RT.T  # rows: s R^T b_i
+        vs = -w * s * (K @ (RT @ base.T)).T  # s (R^T)' b_i
         us = w * w * s * (K @ K @ (RT @ base.T)).T
         return ps, vs, us
 
     import math
+
     bl = [list(map(float, row)) for row in base]
     ax = np.asarray(axis, float) / np.linalg.norm(axis)
     ax = [float(v) for v in ax]
@@ -84,8 +88,8 @@ def inertial_reference(parents, kp, kd, base, s, w, axis, p0, v0, t_eval, rtol=1
             vs.append([-w * s * kr[m] for m in range(3)])
             kkr = cross(ax, kr)
             us.append([w * w * s * kkr[m] for m in range(3)])
-        P = [ps[0]] + [list(X[3 * k:3 * k + 3]) for k in range(F)]
-        V = [vs[0]] + [list(X[3 * F + 3 * k:3 * F + 3 * k + 3]) for k in range(F)]
+        P = [ps[0]] + [list(X[3 * k : 3 * k + 3]) for k in range(F)]
+        V = [vs[0]] + [list(X[3 * F + 3 * k : 3 * F + 3 * k + 3]) for k in range(F)]
         out = [0.0] * (6 * F)
         for k in range(F):
             i = k + 1
@@ -98,24 +102,33 @@ def inertial_reference(parents, kp, kd, base, s, w, axis, p0, v0, t_eval, rtol=1
                 gp = g[0] * pst[0] + g[1] * pst[1] + g[2] * pst[2]
                 for m in range(3):
                     u[m] += -kp[k] * (pst[m] - g[m] * gp) + kd[k] * (
-                        (V[j][m] - V[i][m]) - (vs[j][m] - vs[i][m]))
-            out[3 * k:3 * k + 3] = V[i]
-            out[3 * F + 3 * k:3 * F + 3 * k + 3] = u
+                        (V[j][m] - V[i][m]) - (vs[j][m] - vs[i][m])
+                    )
+            out[3 * k : 3 * k + 3] = V[i]
+            out[3 * F + 3 * k : 3 * F + 3 * k + 3] = u
         return np.array(out)
 
     X0 = np.concatenate([np.array(p0[1:], float).ravel(), np.array(v0[1:], float).ravel()])
-    sol = solve_ivp(rhs, [0, t_eval[-1]], X0, method="DOP853", rtol=rtol, atol=1e-14,
-                    t_eval=t_eval, dense_output=False)
+    sol = solve_ivp(
+        rhs,
+        [0, t_eval[-1]],
+        X0,
+        method="DOP853",
+        rtol=rtol,
+        atol=1e-14,
+        t_eval=t_eval,
+        dense_output=False,
+    )
     assert sol.success
     out = np.zeros((len(t_eval), 6 * F))
     for m, t in enumerate(sol.t):
         R = Rt(t)
         ps, vs, _ = desired(t)
-        P = sol.y[:3 * F, m].reshape(F, 3)
-        V = sol.y[3 * F:, m].reshape(F, 3)
+        P = sol.y[: 3 * F, m].reshape(F, 3)
+        V = sol.y[3 * F :, m].reshape(F, 3)
         for k in range(F):
-            out[m, 6 * k:6 * k + 3] = R @ (P[k] - ps[k + 1])
-            out[m, 6 * k + 3:6 * k + 6] = R @ (V[k] - vs[k + 1])
+            out[m, 6 * k : 6 * k + 3] = R @ (P[k] - ps[k + 1])
+            out[m, 6 * k + 3 : 6 * k + 6] = R @ (V[k] - vs[k + 1])
     return out
 
 
@@ -127,33 +140,52 @@ def test_pyramid_initial_state_and_rates():
     w = 0.4
     for k in range(3):
         bi = np.array([float(x) for x in b[k + 1]])
-        assert np.allclose(Z0[6 * k:6 * k + 3], np.array(PYR_P0[k + 1]) - bi, atol=1e-15)
-        assert np.allclose(Z0[6 * k + 3:6 * k + 6], np.array(PYR_V0[k + 1]) + w * np.cross([0, 0, 1], bi),
-                           atol=1e-15)
+        assert np.allclose(Z0[6 * k : 6 * k + 3], np.array(PYR_P0[k + 1]) - bi, atol=1e-15)
+        assert np.allclose(
+            Z0[6 * k + 3 : 6 * k + 6],
+            np.array(PYR_V0[k + 1]) + w * np.cross([0, 0, 1], bi),
+            atol=1e-15,
+        )
     box = S.initial_state(PYR_P0, PYR_V0, as_interval=True)
     assert np.all(box.contains(Z0)) and np.max(box.hi - box.lo) < 1e-15
     B = S.linearisation()
-    rates = [-np.linalg.eigvals(B[6 * f:6 * f + 6, 6 * f:6 * f + 6]).real.max() for f in range(3)]
+    rates = [
+        -np.linalg.eigvals(B[6 * f : 6 * f + 6, 6 * f : 6 * f + 6]).real.max() for f in range(3)
+    ]
     assert np.allclose(rates, [0.1548, 0.1548, 0.04561], atol=5e-5)
 
 
 def multi_system(omega=Fr(3, 10)):
-    base = [["0", "0", "0"], ["1", "0", "0"], ["0", "1", "0.5"], ["1", "1", "1"], ["0.5", "-1", "0.2"]]
+    base = [
+        ["0", "0", "0"],
+        ["1", "0", "0"],
+        ["0", "1", "0.5"],
+        ["1", "1", "1"],
+        ["0.5", "-1", "0.2"],
+    ]
     parents = [[0], [0, 1], [1, 2], [0, 2, 3]]
-    return make_system(base, parents, [2, 3, Fr(5, 2), 4], [5, 4, 6, 3], Fr(3, 2), omega, [1, 2, 2]), base, parents
+    return (
+        make_system(base, parents, [2, 3, Fr(5, 2), 4], [5, 4, 6, 3], Fr(3, 2), omega, [1, 2, 2]),
+        base,
+        parents,
+    )
 
 
 def test_rhs_matches_inertial_frame_pointwise():
     """F(Z) at t=0 equals the rotating-frame derivative computed from the inertial RHS."""
     (S, b), base, parents = multi_system()
     rng = np.random.default_rng(0)
-    p0 = [list(np.array([float(x) for x in p]) * 1.5 + (rng.normal(size=3) * 0.3 if i else 0))
-          for i, p in enumerate(base)]
+    p0 = [
+        list(np.array([float(x) for x in p]) * 1.5 + (rng.normal(size=3) * 0.3 if i else 0))
+        for i, p in enumerate(base)
+    ]
     v0 = [[0, 0, 0]] + [list(rng.normal(size=3)) for _ in range(4)]
     # leader: position and velocity of its desired trajectory (b_0 = 0, so zero)
     Z0 = S.initial_state(p0, v0)
     tt = np.array([0.0, 1e-3])
-    ref = inertial_reference(parents, [2, 3, 2.5, 4], [5, 4, 6, 3], base, 1.5, 0.3, [1, 2, 2], p0, v0, tt)
+    ref = inertial_reference(
+        parents, [2, 3, 2.5, 4], [5, 4, 6, 3], base, 1.5, 0.3, [1, 2, 2], p0, v0, tt
+    )
     assert np.allclose(ref[0], Z0, atol=1e-13)
     # derivative via a short Taylor step of our system vs the reference
     X = S.taylor_fast(Z0, 12)
@@ -186,7 +218,16 @@ def test_jacobian_against_finite_differences_and_enclosure():
 def test_edge_list_and_q():
     (S, b), base, parents = multi_system()
     edges = S.edge_list()
-    assert [(e.i, e.j) for e in edges] == [(1, 0), (2, 0), (2, 1), (3, 1), (3, 2), (4, 0), (4, 2), (4, 3)]
+    assert [(e.i, e.j) for e in edges] == [
+        (1, 0),
+        (2, 0),
+        (2, 1),
+        (3, 1),
+        (3, 2),
+        (4, 0),
+        (4, 2),
+        (4, 3),
+    ]
     rng = np.random.default_rng(1)
     Z = rng.normal(size=S.n)
     q = S.q_edges(Z)
@@ -212,8 +253,9 @@ def pyramid_run():
 
 def _reference_pyramid(times):
     b = [[Fr(x) for x in p] for p in PYR_BASE]
-    return inertial_reference([[0], [1], [2]], [3, 3, 3], [10, 10, 10], b, 1.0, 0.4, [0, 0, 1],
-                              PYR_P0, PYR_V0, times)
+    return inertial_reference(
+        [[0], [1], [2]], [3, 3, 3], [10, 10, 10], b, 1.0, 0.4, [0, 0, 1], PYR_P0, PYR_V0, times
+    )
 
 
 def _piece_index(t_nodes, times):
@@ -223,8 +265,10 @@ def _piece_index(t_nodes, times):
 
 def test_pyramid_reaches_60s_with_small_radius(pyramid_run):
     S, b, Z0, enc, elapsed = pyramid_run
-    print(f"\npaper-pyramid: {enc.status}, pieces={len(enc.t) - 1}, time={elapsed:.2f}s, "
-          f"final radius={enc.final_radius:.3e}, max radius={enc.radius.max():.3e}")
+    print(
+        f"\npaper-pyramid: {enc.status}, pieces={len(enc.t) - 1}, time={elapsed:.2f}s, "
+        f"final radius={enc.final_radius:.3e}, max radius={enc.radius.max():.3e}"
+    )
     assert enc.status == "reached t_end"
     assert enc.t[-1] == 60.0
     assert enc.final_radius < 1e-6
@@ -387,8 +431,15 @@ def test_near_collision_distance_bound_is_never_optimistic():
     md = enc.min_distance_bounds()
     # reference minimum distance (fine, accurate float simulation)
     times = np.linspace(0, enc.t_reached, 4001)
-    sol = solve_ivp(lambda t, z: S.f(z), [0, enc.t_reached], Z0, method="DOP853", rtol=1e-13,
-                    atol=1e-15, t_eval=times)
+    sol = solve_ivp(
+        lambda t, z: S.f(z),
+        [0, enc.t_reached],
+        Z0,
+        method="DOP853",
+        rtol=1e-13,
+        atol=1e-15,
+        t_eval=times,
+    )
     qn = np.linalg.norm(S.q_edges(sol.y.T), axis=-1)[:, 0]
     k = _piece_index(enc.t, times)
     assert np.all(md[k, 0] <= qn + 1e-12)

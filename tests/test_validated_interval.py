@@ -1,22 +1,28 @@
 """Soundness tests for vpkg.interval (exact Fraction checks, python-flint arb cross-checks)."""
+
 import math
-import os
-import sys
 from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st, assume
-
-
-from bearcert.model.validated.interval import (Interval, imatmul, imatmul_elementwise, fraction_enclosure,
-                           arb_enclosure)
+from bearcert.model.validated.interval import (
+    Interval,
+    arb_enclosure,
+    fraction_enclosure,
+    imatmul,
+    imatmul_elementwise,
+)
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e300, max_value=1e300)
 small = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6)
 frac01 = st.floats(min_value=0.0, max_value=1.0)
-tiny_or_any = st.one_of(finite, st.floats(min_value=-1e-300, max_value=1e-300),
-                        st.sampled_from([0.0, -0.0, 5e-324, -5e-324, 1.0, -1.0, 2.0 ** -1022]))
+tiny_or_any = st.one_of(
+    finite,
+    st.floats(min_value=-1e-300, max_value=1e-300),
+    st.sampled_from([0.0, -0.0, 5e-324, -5e-324, 1.0, -1.0, 2.0**-1022]),
+)
 
 
 def _iv(a, b):
@@ -48,8 +54,8 @@ def test_add_sub_mul_contain_exact(a, b, c, d, s, t):
     assert _inside(X + Y, fx + fy)
     assert _inside(X - Y, fx - fy)
     assert _inside(X * Y, fx * fy)
-    assert _inside(X * y, fx * fy)      # interval * exact float
-    assert _inside(x - Y, fx - fy)      # reflected op with a float
+    assert _inside(X * y, fx * fy)  # interval * exact float
+    assert _inside(x - Y, fx - fy)  # reflected op with a float
     assert _inside(-X, -fx)
 
 
@@ -142,6 +148,7 @@ def test_matmul_batched_and_tight():
 
 def test_fraction_and_arb_enclosures():
     from flint import arb, ctx
+
     for x in [Fraction(1, 3), Fraction(-2, 7), Fraction(10) ** 30 + 1, Fraction("0.1"), 0]:
         lo, hi = fraction_enclosure(x)
         assert Fraction(lo) <= Fraction(x) <= Fraction(hi)
@@ -161,6 +168,7 @@ def test_fraction_and_arb_enclosures():
 
 def _arb_of(x):
     from flint import arb
+
     return arb(float(x))
 
 
@@ -168,6 +176,7 @@ def _arb_of(x):
 def test_compound_expressions_against_arb(seed):
     """(x*y + z)/(x - 3) - sqrt(x*x + y*y) * z, and a polynomial by Horner, vs arb balls."""
     from flint import arb, ctx
+
     rng = np.random.default_rng(seed)
     x, y, z = rng.uniform(-2, 2, 3)
     X, Y, Z = (Interval(np.array([v])) for v in (x, y, z))

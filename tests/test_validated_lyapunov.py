@@ -1,18 +1,25 @@
 """Tests of vpkg.lyapunov (MATH.md steps 1-2): exact verification and the bearing cap."""
+
 import math
-import os
-import sys
 from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st, HealthCheck
-
-
 from bearcert.model.validated import lyapunov as ly
-from bearcert.model.validated.lyapunov import (build_B, build_B_float, certify_local, verify_local,
-                           verify_cap, is_positive_definite, perturbed_B_float, mfloat,
-                           EVIDENCE_EXACT, EVIDENCE_ARB)
+from bearcert.model.validated.lyapunov import (
+    EVIDENCE_ARB,
+    EVIDENCE_EXACT,
+    build_B,
+    build_B_float,
+    certify_local,
+    is_positive_definite,
+    mfloat,
+    perturbed_B_float,
+    verify_cap,
+    verify_local,
+)
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 W = Fr(2, 5)
 Z = (0, 0, 1)
@@ -26,8 +33,9 @@ def cert2():
 
 @pytest.fixture(scope="module")
 def cert_two_edges_irrational():
-    return certify_local(3, 10, [(0, -1, 0), (Fr(1, 2), Fr(1, 3), 1)], 1, W, (1, 1, 1),
-                         lam_frac=0.6)
+    return certify_local(
+        3, 10, [(0, -1, 0), (Fr(1, 2), Fr(1, 3), 1)], 1, W, (1, 1, 1), lam_frac=0.6
+    )
 
 
 def test_exact_rate_paper(cert2):
@@ -85,14 +93,14 @@ def test_non_pd_P_rejected(cert2):
     assert not v.ok and "P not positive definite" in v.reason
     # non-symmetric rejected
     P = [list(r) for r in cert2.P]
-    P[0][1] += Fr(1, 10 ** 6)
+    P[0][1] += Fr(1, 10**6)
     assert not verify_local(B, P, cert2.lambda_, cert2.q0)
 
 
 def test_rate_above_exact_rate_not_certifiable(cert2):
     B, _ = build_B(3, 10, [(0, -1, 0)], W, Z)
     lam_bad = Fr(cert2.exact_rate_float) * Fr(101, 100)
-    assert not verify_local(B, cert2.P, lam_bad, Fr(1, 10 ** 12))
+    assert not verify_local(B, cert2.P, lam_bad, Fr(1, 10**12))
     with pytest.raises(ValueError):
         certify_local(3, 10, [(0, -1, 0)], 1, W, Z, lam=lam_bad)
 
@@ -111,7 +119,7 @@ def test_arb_path_irrational_axis(cert_two_edges_irrational):
     assert verify_local(B, c.P, c.lambda_, c.q0).ok
     negP = [[-x for x in r] for r in c.P]
     assert not verify_local(B, negP, c.lambda_, c.q0)
-    assert not verify_local(B, c.P, c.lambda_, c.q0 * 10 ** 6)
+    assert not verify_local(B, c.P, c.lambda_, c.q0 * 10**6)
     assert c.reverify()
 
 
@@ -153,15 +161,15 @@ def test_cap_holds_on_dense_samples(which, request):
 
 
 def _search_violation(c, factor, n=3000, seed=2):
-    from scipy.optimize import minimize
+
     rng = np.random.default_rng(seed)
     thetas = [min(factor * th, math.pi / 2) for th in c.cap_angles]
-    best, bestg = -np.inf, None
+    best, _bestg = -np.inf, None
     for _ in range(n):
         gs = [_random_in_cap(rng, d, th, boundary_frac=1.0) for d, th in zip(c.ds, thetas)]
         v = _max_eig_G(c, gs)
         if v > best:
-            best, bestg = v, gs
+            best, _bestg = v, gs
     if best > 0:
         return best
     # local ascent on the boundary sphere-circle (parametrised by a direction angle)
@@ -213,10 +221,14 @@ def test_lower_lambda_keeps_certificate(cert2):
 
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(kp=st.integers(1, 3), kd=st.integers(2, 12),
-       d=st.tuples(st.integers(-3, 3), st.integers(-3, 3), st.integers(-3, 3)).filter(
-           lambda v: any(v)),
-       frac=st.sampled_from([0.5, 0.7, 0.9]))
+@given(
+    kp=st.integers(1, 3),
+    kd=st.integers(2, 12),
+    d=st.tuples(st.integers(-3, 3), st.integers(-3, 3), st.integers(-3, 3)).filter(
+        lambda v: any(v)
+    ),
+    frac=st.sampled_from([0.5, 0.7, 0.9]),
+)
 def test_property_random_followers(kp, kd, d, frac):
     c = certify_local(kp, kd, [d], 1, W, Z, lam_frac=frac)
     assert c.reverify()

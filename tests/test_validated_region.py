@@ -1,24 +1,30 @@
 """Tests of vpkg.region (MATH.md steps 3 and 5) against an independent float simulation of the
 full nonlinear rotating-frame system (RHS written here from MATH.md, not taken from vpkg)."""
+
 import math
-import os
-import sys
 from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
-
 from bearcert.model.validated import region as rg
-from bearcert.model.validated.region import (ExpPoly, Formation, CascadeRegion, certify_formation, combine,  # noqa
-                         beta_upper, single_exponential, EVIDENCE_STEPS)
+from bearcert.model.validated.region import (
+    EVIDENCE_STEPS,
+    CascadeRegion,
+    ExpPoly,
+    Formation,
+    beta_upper,
+    certify_formation,
+    combine,  # noqa
+    single_exponential,
+)
+from scipy.integrate import solve_ivp
 
 R3 = 0.8660254037844386
 W = Fr(2, 5)
 
 
 # ------------------------------------------------------------------ independent simulator
+
 
 def Kmat(axis):
     a = np.asarray([float(x) for x in axis])
@@ -36,7 +42,7 @@ def make_rhs(form):
         if j == 0:
             return np.zeros(3), np.zeros(3)
         k = idx[j]
-        return Zv[6 * k:6 * k + 3], Zv[6 * k + 3:6 * k + 6]
+        return Zv[6 * k : 6 * k + 3], Zv[6 * k + 3 : 6 * k + 6]
 
     def rhs(t, Zv):
         out = np.empty_like(Zv)
@@ -49,8 +55,8 @@ def make_rhs(form):
                 Pq = np.eye(3) - np.outer(q, q) / q.dot(q)
                 acc = acc + float(form.kp[i]) * Pq @ (yj - yi) + float(form.kd[i]) * (uj - ui)
             k = idx[i]
-            out[6 * k:6 * k + 3] = w * K @ yi + ui
-            out[6 * k + 3:6 * k + 6] = acc
+            out[6 * k : 6 * k + 3] = w * K @ yi + ui
+            out[6 * k + 3 : 6 * k + 6] = acc
         return out
 
     return rhs, get
@@ -63,7 +69,7 @@ def simulate(form, Z0, T=200.0, n=4001):
     sol = solve_ivp(rhs, (0, T), Z0, t_eval=ts, rtol=1e-11, atol=1e-13 * scale, method="DOP853")
     assert sol.success
     errs = {}
-    for (i, j) in form.edges():
+    for i, j in form.edges():
         vals = []
         for k in range(len(ts)):
             yi, ui = get(sol.y[:, k], i)
@@ -75,8 +81,9 @@ def simulate(form, Z0, T=200.0, n=4001):
 
 def paper_form():
     des = {0: (0, 0, 0), 2: (0, 1, 0), 3: (R3, 0.5, 0), 4: (0.5, R3, 1)}
-    return Formation.from_positions(des, {2: (0,), 3: (2,), 4: (3,)}, 3, 10, 1, W, (0, 0, 1),
-                                    followers=(2, 3, 4)), des
+    return Formation.from_positions(
+        des, {2: (0,), 3: (2,), 4: (3,)}, 3, 10, 1, W, (0, 0, 1), followers=(2, 3, 4)
+    ), des
 
 
 def paper_z0(form, des):
@@ -95,7 +102,7 @@ def paper_z0(form, des):
 def betas(reg, Z):
     out = {}
     for k, i in enumerate(reg.form.followers):
-        out[i] = beta_upper(reg.certs[i].P, [Fr(float(x)) for x in Z[6 * k:6 * k + 6]])
+        out[i] = beta_upper(reg.certs[i].P, [Fr(float(x)) for x in Z[6 * k : 6 * k + 6]])
     return out
 
 
@@ -109,21 +116,29 @@ def paper():
 
 # ------------------------------------------------------------------ ExpPoly machinery
 
+
 def test_conv_exact_against_quadrature():
     from scipy.integrate import quad
+
     f = ExpPoly({(0, Fr(1, 5)): Fr(2), (1, Fr(1, 10)): Fr(-1, 3), (2, Fr(1, 2)): Fr(3)})
     for lam in (Fr(1, 10), Fr(1, 5), Fr(3, 10), Fr(1, 2)):  # includes the ties
         g = f.conv(lam)
         for t in (0.0, 0.7, 3.0, 11.0, 40.0):
-            ref = quad(lambda s: math.exp(-float(lam) * (t - s)) * f.value_float(s), 0, t,
-                       epsabs=1e-13, limit=200)[0]
+            ref = quad(
+                lambda s: math.exp(-float(lam) * (t - s)) * f.value_float(s),
+                0,
+                t,
+                epsabs=1e-13,
+                limit=200,
+            )[0]
             assert abs(g.value_float(t) - ref) < 1e-9 * (1 + abs(ref))
 
 
 def test_sup_and_first_time_rigorous():
-    lam2, lam4 = Fr(77387, 10 ** 6), Fr(22805, 10 ** 6)
-    f = ExpPoly({(0, lam4): Fr(864732, 10 ** 6), (0, lam2): -Fr(864696, 10 ** 6),
-                 (1, lam2): -Fr(46753, 10 ** 6)})
+    lam2, lam4 = Fr(77387, 10**6), Fr(22805, 10**6)
+    f = ExpPoly(
+        {(0, lam4): Fr(864732, 10**6), (0, lam2): -Fr(864696, 10**6), (1, lam2): -Fr(46753, 10**6)}
+    )
     ts = np.linspace(0, 2000, 200001)
     vals = np.array([f.value_float(t) for t in ts])
     S = f.sup_upper(0)
@@ -137,6 +152,7 @@ def test_sup_and_first_time_rigorous():
 
 
 # ------------------------------------------------------------------ region constants
+
 
 def test_constants_and_evidence(paper):
     form, des, certs, reg = paper
@@ -175,14 +191,16 @@ def test_outside_is_rejected(paper):
 
 # ------------------------------------------------------------------ against simulation
 
+
 def _check_sim_below_envelope(form, reg, Z0, T=200.0):
     beta0 = betas(reg, Z0)
     verdict = reg.inside(beta0)
     assert verdict, verdict.reason
     post = reg.edge_post_bounds(beta0)
     ts, errs, sol = simulate(form, Z0, T)
-    env = combine([0], [], form.edges(), post, 0, {e: Fr(errs[e][0]) * Fr(999, 1000)
-                                                   for e in form.edges()})
+    env = combine(
+        [0], [], form.edges(), post, 0, {e: Fr(errs[e][0]) * Fr(999, 1000) for e in form.edges()}
+    )
     worst = {}
     for e in form.edges():
         fb = np.array([post[e].value_float(t) for t in ts])
@@ -217,8 +235,9 @@ def strongly_coupled_form():
     # follower 1 senses the leader; follower 2 senses the leader AND follower 1 (so the edge
     # (2, 0) error is |z_2| and is driven only through the coupling from follower 1)
     des = {0: (0, 0, 0), 1: (0, 1, 0), 2: (1, 1, 0)}
-    return Formation.from_positions(des, {1: (0,), 2: (0, 1)}, 3, 10, 1, W, (0, 0, 1),
-                                    followers=(1, 2))
+    return Formation.from_positions(
+        des, {1: (0,), 2: (0, 1)}, 3, 10, 1, W, (0, 0, 1), followers=(1, 2)
+    )
 
 
 def _coupled_case(monkeypatch=None):
@@ -249,6 +268,7 @@ def test_mutation_drop_coupling_fails(monkeypatch):
 
 
 # ------------------------------------------------------------------ combine
+
 
 def test_combine_pieces_and_times(paper):
     form, des, certs, reg = paper
