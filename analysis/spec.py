@@ -556,7 +556,46 @@ def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
                 raise SpecError(f"agent[{agent.id}].neighbors[{q}]", f"unknown agent id {j}")
     if not any(a.is_leader for a in agents):
         raise SpecError("agent", "no leader: every agent has neighbors (the leader has none)")
+    _check_initial_bearings(motion, agents)
     return Spec(name, description, motion, tuple(agents), digest)
+
+
+def _check_initial_bearings(motion: Motion, agents: list[Agent]) -> None:
+    """A follower that starts on a neighbour has an undefined initial bearing: an input error
+    naming both agents (issue #15).  Positions not given default to the desired ones at t = 0
+    (known here for similarity motions; for expressions only explicit positions are compared)."""
+    by_id = {a.id: a for a in agents}
+    s0 = motion.scale.mean + motion.scale.amplitude * math.sin(motion.scale.phase)
+
+    def start(a: Agent):
+        if a.position is not None:
+            return a.position
+        if motion.kind == "similarity" and a.desired is not None:
+            return tuple(s0 * x for x in a.desired)  # the common translation cancels below
+        return None
+
+    scale = 0.0
+    pairs = []
+    for a in agents:
+        for j in a.neighbors:
+            b = by_id[j]
+            if a.desired is not None and b.desired is not None:
+                scale = max(scale, sum((x - y) ** 2 for x, y in zip(a.desired, b.desired)) ** 0.5)
+            pairs.append((a, b))
+    scale = max(scale * abs(s0), 1e-300)
+    for a, b in pairs:
+        pa, pb = start(a), start(b)
+        if pa is None or pb is None:
+            continue
+        if a.position is None and b.position is None:
+            continue  # both on their desired positions: checked as the desired bearing
+        dist = sum((x - y) ** 2 for x, y in zip(pa, pb)) ** 0.5
+        if dist <= 1e-9 * scale:
+            raise SpecError(
+                f"agent[{a.id}].position",
+                f"coincides with agent {b.id}'s initial position: the initial bearing "
+                f"g_{a.id}{b.id} is undefined",
+            )
 
 
 def load_spec(path: str | Path) -> Spec:

@@ -98,3 +98,10 @@ def test_window_help_states_its_default(capsys) -> None:
         pass
     out = " ".join(capsys.readouterr().out.split())
     assert "see README" not in out and "half a rotation period" in out
+
+
+def test_follower_starting_on_its_neighbour_is_an_input_error(tmp_path, capsys) -> None:
+    text = two_agent_spec(position="[0, 0, 0]")  # the leader is at its desired [0, 0, 0]
+    assert main(["certify", _write(tmp_path, text), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "agent[2].position" in err and "agent 1" in err and "RuntimeWarning" not in err

@@ -374,6 +374,37 @@ def _exact_mu(model: Formation, r):
     return cert if cert.proven and cert.mu_q > 0 else None
 
 
+def sanity(rows) -> list[Hypothesis]:
+    """Computed quantities that cannot be what they are (issue #16 item 4): a window average of
+    projectors has its level in [0, m]; gamma and c are positive when defined; all finite.  Such a
+    value is a bug or an invalid (e.g. unbounded) desired motion, never 'undecided'."""
+    import math
+
+    out = []
+    for r in rows:
+        lvl = r.pe.level
+        m = r.pe.m
+        bad = []
+        if not (math.isfinite(lvl.upper) and -1e-6 <= lvl.upper <= m + 1e-6):
+            bad.append(f"mu = {lvl.upper:.4g} outside [0, m = {m}]")
+        for name, v in (("gamma", r.pe.gamma.paper), ("c", r.pe.c.lemma)):
+            if v is not None and (isinstance(v, float) and math.isnan(v) or v < 0):
+                bad.append(f"{name} = {v:.4g} < 0")
+        if bad:
+            out.append(
+                Hypothesis(
+                    "bounded desired trajectory (Assumption 1)",
+                    r.agent,
+                    Status.FAILS,
+                    Evidence.NUMERIC,
+                    "sanity of computed quantities",
+                    "; ".join(bad)
+                    + ": impossible for a bounded desired motion (a pole or unbounded growth)",
+                )
+            )
+    return out
+
+
 def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
     lvl = r.pe.level
     if lvl.method == "closed-form":
@@ -399,11 +430,16 @@ def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
     else:
         st = Status.UNDECIDED
     sdp = r.pe.sdp
-    if st is Status.HOLDS and (
-        sdp is None
-        or not sdp.certified
-        or abs(sdp.value - lvl.upper) > SDP_AGREEMENT_RTOL * max(1, lvl.upper)
-    ):
+    # like with like: the SDP is certified only when its own eigenvalue re-check over the SAME
+    # window starts agrees; for rotations every window has the same spectrum, so it must also
+    # match the closed form (for quadrature the SDP's 12 windows and the all-window minimum differ)
+    closed_mismatch = (
+        lvl.method == "closed-form"
+        and sdp is not None
+        and sdp.value is not None
+        and abs(sdp.value - lvl.upper) > SDP_AGREEMENT_RTOL * max(1, lvl.upper)
+    )
+    if st is Status.HOLDS and (sdp is None or not sdp.certified or closed_mismatch):
         st, how = (
             Status.UNDECIDED,
             how + "; SDP re-check failed: " + (sdp.reason if sdp else "not run"),
@@ -462,6 +498,26 @@ def simulation_group(model: Formation, rows, tf: float, window, collision_proven
         sim = run_simulation(
             model.spec, tf, window, rows=rows, samples=1501, estimator=False, model=model
         )
+        closed = sim.closed
+        if getattr(closed, "diverged", False) or float(closed.t[-1]) < tf * (1 - 1e-9):
+            t_end = float(closed.t[-1])
+            grew = bool(getattr(closed, "diverged", False))
+            hyps.append(
+                Hypothesis(
+                    "convergence of the closed loop along the simulated run",
+                    None,
+                    Status.FAILS if grew else Status.UNDECIDED,
+                    Evidence.SIMULATION,
+                    "simulation",
+                    (
+                        f"the closed-loop error diverges: the run stopped at t = {t_end:.4g} s"
+                        if grew
+                        else f"the run stopped at t = {t_end:.4g} s before its horizon {tf:g} s"
+                    )
+                    + "; a truncated run supports no 'no collision' claim",
+                )
+            )
+            return hyps, sim
         hyps.append(
             Hypothesis(
                 "Assumption 3 (no collision or occlusion) along the simulated run",
@@ -683,7 +739,8 @@ def certify(
             command=command,
         )  # fmt: skip
     hyps += assumption1_motion(model)
-    hyps += pe_and_theorem3(rows, model)
+    insane = sanity(rows)
+    hyps += insane or pe_and_theorem3(rows, model)
     hyps += collision_lyapunov(model, rows)
     validated = None
     if "validated" in routes:
