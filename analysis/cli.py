@@ -62,6 +62,15 @@ def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
 # ----------------------------------------------------------------------------- commands
 def cmd_examples(args: argparse.Namespace) -> int:
     from . import examples
+    from .errors import SpecError
+
+    if getattr(args, "show", None):
+        if args.show not in examples.names():
+            raise SpecError(
+                "--show", f"unknown example {args.show!r} (one of {', '.join(examples.names())})"
+            )
+        print(examples.text(args.show), end="")
+        return EXIT_OK
 
     rows = [(n, examples.load(n)) for n in examples.names()]
     if args.json:
@@ -365,6 +374,12 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
         if name == "examples":
             p.add_argument("--json", action="store_true", help="print JSON")
+            p.add_argument(
+                "--show", metavar="NAME", help="print a bundled spec (a template for your own)"
+            )
+        elif name == "init":
+            p.add_argument("path", help="where to write the starter spec (.toml)")
+            p.add_argument("--force", action="store_true", help="overwrite an existing file")
         elif name == "proofs":
             _proofs_args(p)
         elif name == "report":
@@ -377,6 +392,51 @@ def build_parser() -> argparse.ArgumentParser:
 
 from .output import design_cli  # noqa: E402  (argparse only; the stages load lazily)
 
+STARTER = """# A bearcert formation spec (see the README's "Formation spec" section).
+name = "my-formation"
+description = "a leader and two followers on a rotating triangle"
+
+[motion]                                      # p_i*(t) = c(t) + s(t) R(t)^T p_i*(0)
+rotation = { axis = [0, 0, 1], rate = 0.4 }   # rad/s; rate = 0 gives constant bearings
+scale = { kind = "constant", value = 1.0 }
+translation = { kind = "constant", value = [0, 0, 0] }
+
+[[agent]]
+id = 1                 # the leader: no neighbors
+desired = [0, 0, 0]    # p_1*(0)
+
+[[agent]]
+id = 2
+neighbors = [1]        # agent 2 measures the bearing to agent 1
+kp = 1.0               # needs kd > 1/m and kp < 4/m - 4/(kd^2 m^3), m = number of neighbors
+kd = 3.0
+desired = [0, 1, 0]
+position = [0.1, 1.2, 0]   # optional initial position (default: the desired one)
+
+[[agent]]
+id = 3
+neighbors = [1, 2]
+kp = 0.5
+kd = 2.0
+desired = [0.9, 0.5, 0]
+"""
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import SpecError
+    from .output.io import write_atomic
+
+    path = Path(args.path)
+    if path.exists() and not args.force:
+        raise SpecError("PATH", f"{path} exists (use --force to overwrite)")
+    write_atomic(path, STARTER)
+    print(f"bearcert: wrote {path}; try: bearcert certify {path}", file=sys.stderr)
+    return EXIT_OK
+
+
+COMMANDS["init"] = (cmd_init, "write a commented starter spec")
 COMMANDS["tune"] = (
     design_cli.cmd_tune,
     "gains inside the admissible region that maximise the exact local rate",

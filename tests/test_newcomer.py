@@ -105,3 +105,20 @@ def test_follower_starting_on_its_neighbour_is_an_input_error(tmp_path, capsys) 
     assert main(["certify", _write(tmp_path, text), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "agent[2].position" in err and "agent 1" in err and "RuntimeWarning" not in err
+
+
+def test_init_writes_a_starter_spec_that_loads(tmp_path, capsys) -> None:
+    from bearcert.spec import load_spec
+
+    path = tmp_path / "starter.toml"
+    assert main(["init", str(path)]) == 0
+    spec = load_spec(path)
+    assert [a.id for a in spec.agents] == [1, 2, 3] and spec.agent(3).neighbors == (1, 2)
+    assert main(["init", str(path)]) == 2  # never overwritten silently
+    assert "--force" in capsys.readouterr().err
+
+
+def test_examples_show_prints_a_bundled_spec(capsys) -> None:
+    assert main(["examples", "--show", "paper-pyramid"]) == 0
+    assert capsys.readouterr().out == examples.text("paper-pyramid")
+    assert main(["examples", "--show", "nope"]) == 2
