@@ -474,7 +474,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         SimulationBudgetError,
         SpecError,
     )
+    from .model.progress import configure
 
+    configure(quiet=bool(getattr(args, "quiet", False)))
     try:
         return COMMANDS[args.command][0](args)
     except SpecError as exc:

@@ -13,12 +13,11 @@ import math
 import time
 
 import numpy as np
-
 from bearcert import examples
 from bearcert.model.geometry import proj
 from bearcert.model.pe import default_window, pe_closed_form, pe_quadrature
-from bearcert.spec import parse_spec
 from bearcert.model.trajectory import DesiredTrajectory
+from bearcert.spec import parse_spec
 
 
 def big_spec(n: int, seed: int = 0) -> str:

@@ -136,7 +136,9 @@ def main() -> None:
                         timeout=args.timeout,
                     )
                 except subprocess.TimeoutExpired:
-                    print(f"{cmd:>9} {n:>7} {'> ' + str(int(args.timeout)):>9} {'-':>13}", flush=True)
+                    print(
+                        f"{cmd:>9} {n:>7} {'> ' + str(int(args.timeout)):>9} {'-':>13}", flush=True
+                    )
                     best = None
                     break
                 if out.returncode != 0:

@@ -9,10 +9,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from bench_pe import big_spec
-
 from bearcert.model.simulate import ClosedLoop, simulate
 from bearcert.spec import parse_spec
+from bench_pe import big_spec
 
 
 def loop_rhs(cl: ClosedLoop, t: float, y: np.ndarray) -> np.ndarray:

@@ -40,7 +40,11 @@ def generated(n: int, seed: int = 1):
             }
         )
     return bearcert.Spec.from_dict(
-        {"name": f"gen-{n}", "motion": {"rotation": {"axis": [0, 0, 1], "rate": 0.4}}, "agent": agents}
+        {
+            "name": f"gen-{n}",
+            "motion": {"rotation": {"axis": [0, 0, 1], "rate": 0.4}},
+            "agent": agents,
+        }
     )
 
 

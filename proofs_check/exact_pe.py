@@ -17,6 +17,7 @@ each vertex is checked by an exact LDL^T.  Every window has the spectrum of A(0)
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -69,13 +70,62 @@ def _iv_frac(x) -> tuple[Fraction, Fraction]:
     return f(lo), f(hi)
 
 
-def _pd_fraction(V: sp.Matrix, mu: Fraction) -> bool:
+def _zeros() -> list:
+    return [[Fraction(0)] * 3 for _ in range(3)]
+
+
+def _eye() -> list:
+    return [[Fraction(int(i == j)) for j in range(3)] for i in range(3)]
+
+
+def _add(A, B, c=1) -> list:
+    return [[A[i][j] + c * B[i][j] for j in range(3)] for i in range(3)]
+
+
+def _scale(A, c) -> list:
+    return [[c * x for x in row] for row in A]
+
+
+def _mul(A, B) -> list:
+    return [[sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def _mul3(A, B, C) -> list:
+    return _mul(_mul(A, B), C)
+
+
+@functools.lru_cache(maxsize=64)
+def _harmonic_boxes(key: tuple, n2: Fraction) -> tuple:
+    """Rational enclosures (lo, hi) of sin(th)/th, (1 - cos th)/(th |a|), sin(2th)/(2th),
+    (1 - cos 2th)/(2 th |a|): mpmath interval arithmetic at DIGITS digits, outward rounded."""
+    import mpmath
+
+    with mpmath.workdps(DIGITS):
+        iv = mpmath.iv
+        iv.dps = DIGITS
+        kind, x = key
+        th = iv.mpf(x.numerator) / x.denominator
+        if kind == "pi":
+            th = th * iv.pi
+        na = iv.sqrt(iv.mpf(n2.numerator) / n2.denominator)
+        fs = [
+            iv.sin(th) / th,
+            (1 - iv.cos(th)) / (th * na),
+            iv.sin(2 * th) / (2 * th),
+            (1 - iv.cos(2 * th)) / (2 * th * na),
+        ]
+        return tuple(_iv_frac(f) for f in fs)
+
+
+def _psd_sympy(V, mu: Fraction) -> bool:
+    M = sp.Matrix(3, 3, lambda i, j: sp.Rational(V[i][j].numerator, V[i][j].denominator))
+    return ldl_psd(M - sp.Rational(mu.numerator, mu.denominator) * sp.eye(3))[0]
+
+
+def _pd_fraction(V, mu: Fraction) -> bool:
     """V - mu I > 0, decided by an exact Cholesky-type elimination in Fractions (every pivot > 0)."""
-    n = V.rows
-    A = [
-        [Fraction(int(V[i, j].p), int(V[i, j].q)) - (mu if i == j else 0) for j in range(n)]
-        for i in range(n)
-    ]
+    n = len(V)
+    A = [[V[i][j] - (mu if i == j else 0) for j in range(n)] for i in range(n)]
     for k in range(n):
         piv = A[k][k]
         if piv <= 0:
@@ -85,14 +135,6 @@ def _pd_fraction(V: sp.Matrix, mu: Fraction) -> bool:
             for j in range(k + 1, n):
                 A[i][j] -= f * A[k][j]
     return True
-
-
-def _mat(rows) -> sp.Matrix:
-    return sp.Matrix(rows).applyfunc(
-        lambda v: (
-            sp.Rational(v.numerator, v.denominator) if isinstance(v, Fraction) else sp.Rational(v)
-        )
-    )
 
 
 def certify_mu_rotation(
@@ -116,7 +158,6 @@ def certify_mu_rotation(
         a full period is 2).  Neither given: constant bearings (w = 0), A(0) = M0.
     mu_float : the floating-point level to certify just below (default: computed here).
     """
-    import mpmath
     import numpy as np
 
     floats = any(isinstance(v, float) for d in d_list for v in d) or any(
@@ -124,70 +165,56 @@ def certify_mu_rotation(
     )
     ds = [[_frac(v) for v in d] for d in d_list]
     a = [_frac(v) for v in axis]
-    I3 = sp.eye(3)
-    M0 = sp.zeros(3)
+    # everything below is exact Fraction arithmetic on 3x3 matrices (sympy only as a fallback)
+    M0 = _zeros()
     for d in ds:
-        dv = _mat([[v] for v in d])
-        M0 += I3 - dv * dv.T / (dv.T * dv)[0]
-    av = _mat([[v] for v in a])
-    n2 = (av.T * av)[0]
-    P = av * av.T / n2
-    Pp = I3 - P
-    Kh = sp.Matrix([[0, -av[2], av[1]], [av[2], 0, -av[0]], [-av[1], av[0], 0]])
-    C0 = P * M0 * P + (Pp * M0 * Pp - Kh * M0 * Kh / n2) / 2
-    C1 = P * M0 * Pp + Pp * M0 * P
-    S1h = P * M0 * Kh - Kh * M0 * P
-    C2 = (Pp * M0 * Pp + Kh * M0 * Kh / n2) / 2
-    S2h = (Pp * M0 * Kh - Kh * M0 * Pp) / 2
+        dd = sum(x * x for x in d)
+        M0 = _add(
+            M0, [[(1 if i == j else 0) - d[i] * d[j] / dd for j in range(3)] for i in range(3)]
+        )
+    n2 = sum(x * x for x in a)
+    P = [[a[i] * a[j] / n2 for j in range(3)] for i in range(3)]
+    Pp = _add(_eye(), P, -1)
+    Kh = [[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]]
+    Kh = [[Fraction(x) for x in row] for row in Kh]
+    PMP, PpMPp, KMK = _mul3(P, M0, P), _mul3(Pp, M0, Pp), _mul3(Kh, M0, Kh)
+    C0 = _add(PMP, _scale(_add(PpMPp, KMK, -1 / n2), Fraction(1, 2)))
+    C1 = _add(_mul3(P, M0, Pp), _mul3(Pp, M0, P))
+    S1h = _add(_mul3(P, M0, Kh), _mul3(Kh, M0, P), -1)
+    C2 = _scale(_add(PpMPp, KMK, 1 / n2), Fraction(1, 2))
+    S2h = _scale(_add(_mul3(Pp, M0, Kh), _mul3(Kh, M0, Pp), -1), Fraction(1, 2))
     if angle is None and angle_over_pi is None:
-        terms: list[tuple[sp.Matrix, Fraction, Fraction]] = []
+        terms: list[tuple[list, Fraction, Fraction]] = []
         base = M0
     else:
         base = C0
-        with mpmath.workdps(DIGITS):
-            iv = mpmath.iv
-            iv.dps = DIGITS
-            if angle_over_pi is not None:
-                th = (
-                    iv.mpf(_frac(angle_over_pi).numerator)
-                    / _frac(angle_over_pi).denominator
-                    * iv.pi
-                )
-            else:
-                fa = _frac(angle)
-                th = iv.mpf(fa.numerator) / fa.denominator
-            na = iv.sqrt(iv.mpf(n2.p) / n2.q)
-            fs = [
-                iv.sin(th) / th,
-                (1 - iv.cos(th)) / (th * na),
-                iv.sin(2 * th) / (2 * th),
-                (1 - iv.cos(2 * th)) / (2 * th * na),
-            ]
-            terms = [
-                (Mk, *_iv_frac(f)) for Mk, f in zip((C1, S1h, C2, S2h), fs) if Mk != sp.zeros(3)
-            ]
+        key = ("pi", _frac(angle_over_pi)) if angle_over_pi is not None else ("rad", _frac(angle))
+        fs = _harmonic_boxes(key, n2)
+        terms = [
+            (Mk, lo, hi)
+            for Mk, (lo, hi) in zip((C1, S1h, C2, S2h), fs)
+            if any(x != 0 for row in Mk for x in row)
+        ]
     # floating-point level at the box centre
-    centre = base + sum(((lo + hi) / 2 * Mk for Mk, lo, hi in terms), sp.zeros(3))
-    lam = float(np.linalg.eigvalsh(np.array(centre.evalf(30), dtype=float))[0])
+    centre = base
+    for Mk, lo, hi in terms:
+        centre = _add(centre, Mk, (lo + hi) / 2)
+    lam = float(np.linalg.eigvalsh(np.array([[float(x) for x in r] for r in centre]))[0])
     target = lam if mu_float is None else min(mu_float, lam)
     nvert = 2 ** sum(1 for _, lo, hi in terms if lo != hi)
 
     def vertices():
         choices = [(lo,) if lo == hi else (lo, hi) for _, lo, hi in terms]
         for pick in itertools.product(*choices):
-            yield base + sum(
-                (
-                    sp.Rational(f.numerator, f.denominator) * Mk
-                    for (Mk, _, _), f in zip(terms, pick)
-                ),
-                sp.zeros(3),
-            )
+            V = base
+            for (Mk, _, _), f in zip(terms, pick):
+                V = _add(V, Mk, f)
+            yield V
 
     def ok(mu: Fraction) -> bool:
         # strictly positive definite (exact Fraction pivots) implies PSD; only when that fails is
-        # the slower general LDL^T with diagonal pivoting (which also decides semi-definiteness) run
-        muI = sp.Rational(mu.numerator, mu.denominator) * I3
-        return all(_pd_fraction(V, mu) or ldl_psd(V - muI)[0] for V in vertices())
+        # the general LDL^T with diagonal pivoting (which also decides semi-definiteness) run
+        return all(_pd_fraction(V, mu) or _psd_sympy(V, mu) for V in vertices())
 
     label = "exact + interval" if terms else "exact"
     data_note = (

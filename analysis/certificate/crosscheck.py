@@ -38,7 +38,9 @@ class FollowerCheck:
     agent: int
     x0: float
     envelope_ok: bool
-    worst_ratio: float  # max_t ||x(t)|| / (envelope(t) + numerical slack), tightened (<= 1 when sound)
+    worst_ratio: (
+        float  # max_t ||x(t)|| / (envelope(t) + numerical slack), tightened (<= 1 when sound)
+    )
     measured_unforced: float | None
     measured_closed: float | None
     fit_window: tuple[float, float] | None

@@ -101,7 +101,9 @@ def analyse_pe(
         level = pe_level(traj, a.id, T, edges)
         if similarity:
             s0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
-            lam_sigma = max(1.0, float(np.linalg.eigvalsh(s0)[-1]))  # spectrum constant under rotation
+            lam_sigma = max(
+                1.0, float(np.linalg.eigvalsh(s0)[-1])
+            )  # spectrum constant under rotation
         else:
             s0 = None
             lam_sigma = float(max(1, a.m))  # ||sum pi|| <= m: a rigorous bound
@@ -124,11 +126,18 @@ def analyse_pe(
         for k, (a, level, lam_sigma, x0n, gam, cb) in enumerate(parts):
             cs = cres[(a.kp, a.kd, a.m)]
             cb = CBound(
-                cb.agent, cb.lemma, cb.tight, cb.exact_check, cs.value if cs.certified else None, cs.status
+                cb.agent,
+                cb.lemma,
+                cb.tight,
+                cb.exact_check,
+                cs.value if cs.certified else None,
+                cs.status,
             )
             parts[k] = (a, level, lam_sigma, x0n, gam, cb)
     out = [
-        FollowerPE(a.id, a.neighbors, a.m, level, lemma1(traj, a.id, T), lam_sigma, x0n, gam, cb, sdp)
+        FollowerPE(
+            a.id, a.neighbors, a.m, level, lemma1(traj, a.id, T), lam_sigma, x0n, gam, cb, sdp
+        )
         for (a, level, lam_sigma, x0n, gam, cb), sdp in zip(parts, sdps)
     ]
     return T, out

@@ -24,7 +24,9 @@ class SimulationReport:
     estimator_final: dict[int, float]
     estimator_rate: dict[int, float | None]
     traj: object = None  # the model's DesiredTrajectory (figures reuse it)
-    unforced_meeting: object = None  # Meeting when the unforced run stopped at one (not Assumption 3)
+    unforced_meeting: object = (
+        None  # Meeting when the unforced run stopped at one (not Assumption 3)
+    )
 
     @property
     def notes(self) -> list[str]:

@@ -105,6 +105,7 @@ class TuneResult:
         return min(f.rate for f in self.followers)
 
     def follower(self, agent: int) -> TunedFollower:
+        """The tuned row of follower ``agent`` (spec id)."""
         return next(f for f in self.followers if f.agent == agent)
 
 

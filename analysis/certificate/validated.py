@@ -202,4 +202,3 @@ def fraction_time(t: np.ndarray, err: np.ndarray, frac: float) -> float | None:
         return 0.0
     k = int(above[-1])
     return None if k + 1 >= len(t) else float(t[k + 1])
-

@@ -99,7 +99,9 @@ def gamma_bound(
     r = math.sqrt(lam2 / lam1) * x0_norm
     a_paper = min(dmin * dmin / (r + dmax) ** 2 for dmin, dmax in dist_ranges)
     a_tight = min((dmin / (dmin + r)) ** 2 for dmin, _ in dist_ranges)
-    a_tight = max(a_tight, a_paper)  # exact: dmin/(dmin + r) >= dmin/(dmax + r); keep it after rounding
+    a_tight = max(
+        a_tight, a_paper
+    )  # exact: dmin/(dmin + r) >= dmin/(dmax + r); keep it after rounding
     lam_M, lam_min = lambda_pair(kp, kd, m, agent)
     return Gamma(agent, lam_M, lam_min, r, a_paper, a_tight)
 

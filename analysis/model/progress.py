@@ -67,7 +67,11 @@ class _TimeBar:
         from tqdm import tqdm
 
         self._bar = tqdm(
-            total=float(tf), desc=desc, file=sys.stderr, leave=False, unit="s",
+            total=float(tf),
+            desc=desc,
+            file=sys.stderr,
+            leave=False,
+            unit="s",
             bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]",
         )
         self._t = 0.0

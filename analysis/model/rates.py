@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,7 +40,6 @@ from ..tolerances import RATE_TIE_FACTOR, RATE_TIE_RTOL
 from .gains import a_matrix
 from .geometry import proj, skew
 from .trajectory import DesiredTrajectory
-
 
 _LN_FLOAT_MIN = math.log(sys.float_info.min)  # below: subnormal or 0, not a meaningful float
 _LN_FLOAT_MAX = math.log(sys.float_info.max)
@@ -90,7 +89,9 @@ def _finish(
     """sigma, b = ln(1/(1 - sigma))/T (log1p), the rate (sigma/(2T) as printed, b/2 tightened),
     the overshoot sqrt(lambda_2/(lambda_1 (1 - sigma))) and the resolution flags."""
     if not log_sigma < 0.0:
-        raise ArithmeticError(f"sigma = exp({log_sigma:.6g}) outside (0, 1): inconsistent constants")
+        raise ArithmeticError(
+            f"sigma = exp({log_sigma:.6g}) outside (0, 1): inconsistent constants"
+        )
     sigma = math.exp(log_sigma)
     neg_l1m = -math.log1p(-sigma)  # ln(1/(1 - sigma)) > 0, = sigma (1 + sigma/2 + ...)
     b = neg_l1m / T
@@ -103,7 +104,9 @@ def _finish(
     notes = []
     if log_rate < _LN_FLOAT_MIN:
         rate = 0.0
-        notes.append(f"rate below floating-point resolution (about 1e{log_rate / math.log(10):.0f} 1/s)")
+        notes.append(
+            f"rate below floating-point resolution (about 1e{log_rate / math.log(10):.0f} 1/s)"
+        )
     if log_rho > _LN_FLOAT_MAX:
         notes.append(f"rho overflows a float (about 1e{log_rho / math.log(10):.0f})")
     overshoot = math.sqrt(lam2 / lam1) * math.exp(0.5 * neg_l1m)

@@ -17,7 +17,6 @@ import numpy as np
 
 from ..tolerances import SDP_RECHECK_TOL as RECHECK_TOL
 
-
 # what cvxpy's status strings mean for Clarabel (cvxpy maps the native status onto these)
 _STATUS_MEANING = {
     "optimal": "Clarabel Solved",

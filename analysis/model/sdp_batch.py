@@ -19,7 +19,7 @@ rejected), and every value is re-checked by numpy eigenvalues before it is a cer
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -43,7 +43,7 @@ _STATUS = {
 }
 
 
-@lru_cache(maxsize=None)
+@cache
 def _svec_index(k: int) -> tuple[list[int], list[int], np.ndarray]:
     """Clarabel's PSDTriangleConeT order: upper triangle column by column, off-diagonal entries
     scaled by sqrt(2)."""
@@ -178,14 +178,12 @@ def pe_sdp_batch(averages: list[np.ndarray]) -> list[SDPResult]:
     eye = svec(np.eye(3))
     for s0 in range(0, len(averages), CHUNK):
         chunk = averages[s0 : s0 + CHUNK]
-        blocks = [
-            [(eye, b) for b in svec(0.5 * (a + np.swapaxes(a, -1, -2)))] for a in chunk
-        ]
+        blocks = [[(eye, b) for b in svec(0.5 * (a + np.swapaxes(a, -1, -2)))] for a in chunk]
         sols = _solve_chunk(-np.ones(len(chunk)), blocks, 3)
         for f, (a, (status, x)) in enumerate(zip(chunk, sols)):
             res = _pe_result(a, status, x)
             if not res.certified and len(chunk) > 1 and x is not None:  # re-solve it alone
-                (status, x), = _solve_chunk(-np.ones(1), blocks[f : f + 1], 3)
+                ((status, x),) = _solve_chunk(-np.ones(1), blocks[f : f + 1], 3)
                 res = _pe_result(a, status, x)
             out.append(res)
     return out
@@ -201,7 +199,7 @@ def c_sdp_batch(problems: list[tuple[list[np.ndarray], list[np.ndarray]]]) -> li
         for f, ((Qs, Ws), (status, x)) in enumerate(zip(chunk, sols)):
             res = _c_result(Qs, Ws, status, x)
             if not res.certified and len(chunk) > 1 and x is not None:  # re-solve it alone
-                (status, x), = _solve_chunk(np.ones(1), blocks[f : f + 1], 2)
+                ((status, x),) = _solve_chunk(np.ones(1), blocks[f : f + 1], 2)
                 res = _c_result(Qs, Ws, status, x)
             out.append(res)
     return out

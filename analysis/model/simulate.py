@@ -203,7 +203,12 @@ class ClosedLoop:
 
 
 def hermite_min_distance(
-    D0: np.ndarray, V0: np.ndarray, D1: np.ndarray, V1: np.ndarray, h: float, threshold: float,
+    D0: np.ndarray,
+    V0: np.ndarray,
+    D1: np.ndarray,
+    V1: np.ndarray,
+    h: float,
+    threshold: float,
     grid: int = 4,
 ) -> tuple[float, float, int] | None:
     """First s in [0, 1] where the cubic Hermite interpolant D(s) of relative positions
@@ -244,11 +249,14 @@ def hermite_min_distance(
             s_first = 0.0
         else:  # the first crossing: the smallest root of ||D||^2 = threshold^2 in [0, 1]
             crossings = [
-                float(r.real) for r in (poly - thr2).roots()
+                float(r.real)
+                for r in (poly - thr2).roots()
                 if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1.0 + 1e-12
             ]
-            s_first = min(max(min(crossings), 0.0), 1.0) if crossings else min(
-                (x for x in pts if poly(x) < thr2)
+            s_first = (
+                min(max(min(crossings), 0.0), 1.0)
+                if crossings
+                else min(x for x in pts if poly(x) < thr2)
             )
         if best is None or s_first < best[1]:
             best = (float(np.sqrt(max(poly(s_first), 0.0))), s_first, int(k))
@@ -366,14 +374,21 @@ def simulate(
             d, s_, k = hit
             e = traj_.edges[k]
             meeting = Meeting(
-                "unforced" if unforced else "closed loop", e.i, e.j, t0 + s_ * (t1 - t0), d,
+                "unforced" if unforced else "closed loop",
+                e.i,
+                e.j,
+                t0 + s_ * (t1 - t0),
+                d,
                 collision_distance,
             )
             if on_collision == "raise":
                 tbar.close()
                 exc = CollisionError(e.i, e.j, meeting.t, d)
-                exc.args = (f"Assumption 3 violated: {meeting.describe()}" if not unforced
-                            else f"meeting {meeting.describe()}",)
+                exc.args = (
+                    f"Assumption 3 violated: {meeting.describe()}"
+                    if not unforced
+                    else f"meeting {meeting.describe()}",
+                )
                 exc.run = meeting.run  # type: ignore[attr-defined]
                 raise exc
             t1 = meeting.t  # keep the samples before the meeting, then stop
@@ -403,8 +418,21 @@ def simulate(
         ph = Y[:, 2 * n3 :].reshape(-1, sys_.n, 3) if estimator else None
     edges = [(e.i, e.j) for e in traj_.edges]
     return SimResult(
-        t_arr, p, v, ph, E, edges, traj_.ids, mode, int(solver.nfev), diverged, meeting, steps,
-        buf["scale"][:K], rtol, atol,
+        t_arr,
+        p,
+        v,
+        ph,
+        E,
+        edges,
+        traj_.ids,
+        mode,
+        int(solver.nfev),
+        diverged,
+        meeting,
+        steps,
+        buf["scale"][:K],
+        rtol,
+        atol,
     )
 
 

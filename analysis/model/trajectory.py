@@ -306,8 +306,11 @@ class DesiredTrajectory:
         if self.kind == "similarity":
             s = self.spec.motion.scale
             if self._dist0 is None:  # ||p_ij*(0)|| of every edge, computed once
-                d = np.linalg.norm(self.p0[[self.index[e.j] for e in self.edges]]
-                                   - self.p0[[self.index[e.i] for e in self.edges]], axis=-1)
+                d = np.linalg.norm(
+                    self.p0[[self.index[e.j] for e in self.edges]]
+                    - self.p0[[self.index[e.i] for e in self.edges]],
+                    axis=-1,
+                )
                 self._dist0 = dict(zip(self.edges, (float(x) for x in d)))
             d0 = self._dist0[edge]
             return (s.mean - abs(s.amplitude)) * d0, (s.mean + abs(s.amplitude)) * d0

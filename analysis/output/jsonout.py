@@ -58,6 +58,7 @@ def check_json(res: CheckResult) -> dict:
     return document(
         "check",
         {
+            "bearing_rigidity_note": getattr(res, "rigidity_note", None),
             "spec": res.spec.name,
             "ok": res.ok,
             "failures": res.failures(),

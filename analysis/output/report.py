@@ -115,6 +115,8 @@ def section_formation(cert: Certificate, figures: list[str]) -> list[str]:
         + (f" ({kind})" if kind else ""),
         f"- desired motion: {md(motion)}",
     ]
+    if getattr(cert.check, "rigidity_note", None):
+        out.append(f"- classical bearing rigidity at t = 0: {md(cert.check.rigidity_note)}")
     if cert.check.rigidity is not None:
         r = cert.check.rigidity
         out.append(

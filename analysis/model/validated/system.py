@@ -289,7 +289,7 @@ class FormationSystem:
             raise ValueError("generate only for float arrays")
         C = self._ci if interval else self._cf
         B, N1, n = X.shape
-        E, F = self.E, self.F
+        E, F = self.E, self.F  # noqa: F841
         Fo = _empty_like_kind(interval, (B, N1, n))
         Q = _empty_like_kind(interval, (B, N1, E, 3))
         Bq = _empty_like_kind(interval, (B, N1, E))
