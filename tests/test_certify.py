@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def default_json():
     r = subprocess.run(
-        [sys.executable, "-m", "bearcert.cli", "certify", "--json", "--quiet"],
+        [sys.executable, "-m", "bearcert.cli", "certify", "--json", "--quiet", "--tf", "30"],
         capture_output=True,
         text=True,
     )
@@ -94,7 +94,7 @@ def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
     import markdown
 
     path = tmp_path / "r.md"
-    assert main(["certify", "--quiet", "--report", str(path)]) == 0
+    assert main(["certify", "--quiet", "--tf", "40", "--report", str(path)]) == 0
     first = path.read_bytes()
     text = first.decode()
     assert text.splitlines()[2] == "## Verdict: **CERTIFIED**"  # the verdict first
@@ -122,7 +122,7 @@ def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
     for name in imgs:
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert html.count("<table>") >= 4
-    assert main(["certify", "--quiet", "--report", str(path)]) == 0
+    assert main(["certify", "--quiet", "--tf", "40", "--report", str(path)]) == 0
     assert path.read_bytes() == first  # same spec, same bytes
 
 

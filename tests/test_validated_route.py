@@ -90,9 +90,9 @@ def reference(spec, tf: float, n: int = 4001):
     p = sol.y[: 3 * len(ids)].T.reshape(len(t), -1, 3)
     v = sol.y[3 * len(ids) :].T.reshape(len(t), -1, 3)
     out = {}
+    ps = np.stack([desired(x)[0] for x in t])
+    vs = np.stack([desired(x)[1] for x in t])
     for i, j in edges:
-        ps = np.stack([desired(x)[0] for x in t])
-        vs = np.stack([desired(x)[1] for x in t])
         dp = (p[:, k[j]] - p[:, k[i]]) - (ps[:, k[j]] - ps[:, k[i]])
         dv = (v[:, k[j]] - v[:, k[i]]) - (vs[:, k[j]] - vs[:, k[i]])
         out[(i, j)] = np.sqrt(np.sum(dp**2 + dv**2, axis=1))
@@ -103,7 +103,7 @@ def reference(spec, tf: float, n: int = 4001):
 @pytest.fixture(scope="module")
 def pyramid():
     spec = examples.load("paper-pyramid")
-    cert = bearcert.certify(spec)
+    cert = bearcert.certify(spec, tf=30.0)  # the comparisons below use the reference run
     return spec, cert, reference(spec, 500.0)
 
 

@@ -94,10 +94,13 @@ class ValidatedCertificate:
         env = next(e for f in self.followers.values() for e in f.envelopes if e.edge == edge)
         out = env.constant * np.exp(-env.rate * np.asarray(t, dtype=float))
         if self.pieces_t and edge in self.pieces_bound:
-            tp = np.asarray(self.pieces_t)
+            # the enclosure's bound of piece k holds on [t_k, t_{k+1}] only, and this edge's pieces
+            # end where its follower entered its region (later pieces bound nothing for it)
             b = np.asarray(self.pieces_bound[edge])
-            k = np.clip(np.searchsorted(tp, t, side="right") - 1, 0, len(b) - 1)
-            inside = np.asarray(t) <= tp[-1]
+            tp = np.asarray(self.pieces_t)[: len(b) + 1]
+            tt = np.asarray(t, dtype=float)
+            k = np.clip(np.searchsorted(tp, tt, side="right") - 1, 0, len(b) - 1)
+            inside = tt <= tp[-1]
             out = np.where(inside, np.minimum(out, b[k]), out)
         return out
 
