@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from . import __version__
+from .status import ROUTES
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INCONCLUSIVE, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
@@ -41,22 +42,8 @@ def _add_spec_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON for scripts instead of a table")
 
 
-def _load(args: argparse.Namespace):
-    from . import examples
-    from .errors import SpecError
-    from .spec import load_spec
-
-    if args.spec and args.example:
-        raise SpecError("SPEC/--example", "give a spec file or --example, not both")
-    if args.spec:
-        return load_spec(args.spec)
-    return examples.load(args.example or examples.DEFAULT)
-
-
-def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
-    from .output.io import to_json
-
-    print(to_json(payload) if args.json else text)
+from .output.args import emit as _emit  # noqa: E402  (argparse only)
+from .output.args import load_spec_arg as _load  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- commands
@@ -311,9 +298,6 @@ def _certify_args(p: argparse.ArgumentParser) -> None:
         + "); the Theorem 3 routes always run, leave out 'validated' to skip the validated "
         "convergence certificate",
     )
-
-
-ROUTES = ("as_printed", "tightened", "cascade", "validated")
 
 
 def _routes(args: argparse.Namespace) -> tuple[str, ...]:

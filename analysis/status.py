@@ -70,3 +70,7 @@ class SimMode(StrEnum):
 
     CLOSED_LOOP = "closed-loop"
     UNFORCED = "unforced"
+
+
+# certificate routes of ``certify --routes`` (the Theorem 3 ones always run; see certify)
+ROUTES = ("as_printed", "tightened", "cascade", "validated")

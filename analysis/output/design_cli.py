@@ -7,27 +7,9 @@ import argparse
 import sys
 from pathlib import Path
 
-# the certificate routes of cli.ROUTES (output/ may not import cli: tests/test_layout.py)
-_ROUTES = ("as_printed", "tightened", "cascade", "validated")
-
-
-def _load(args: argparse.Namespace):
-    """SPEC or --example, as cli._load."""
-    from .. import examples
-    from ..errors import SpecError
-    from ..spec import load_spec
-
-    if args.spec and args.example:
-        raise SpecError("SPEC/--example", "give a spec file or --example, not both")
-    if args.spec:
-        return load_spec(args.spec)
-    return examples.load(args.example or examples.DEFAULT)
-
-
-def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
-    from .io import to_json
-
-    print(to_json(payload) if args.json else text)
+from ..status import ROUTES as _ROUTES
+from .args import emit as _emit
+from .args import load_spec_arg as _load
 
 
 def add_tune_args(p: argparse.ArgumentParser) -> None:
