@@ -63,3 +63,8 @@ VALIDATED_TIME_BUDGET = 60.0
 # most 0.11 x (SIM_RTOL scale + SIM_ATOL) on the bundled examples and 8e-4 x on a 300-agent grid
 # (30 s); 10 leaves two orders of headroom for longer runs.  Evidence, like the cross-check itself.
 SIM_GLOBAL_ERROR_FACTOR = 10.0
+
+# Largest formation the validated route attempts: the enclosure's log-norm bound needs a dense
+# eigen-decomposition of a (6F x 6F) interval matrix per piece, and the exact cascade bounds of a
+# deep cascade grow in number of terms: beyond this the route takes minutes (bench_validated).
+VALIDATED_MAX_FOLLOWERS = 8

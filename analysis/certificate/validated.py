@@ -29,7 +29,7 @@ import numpy as np
 
 from ..model.formation import Formation
 from ..status import Evidence, Status
-from ..tolerances import VALIDATED_TIME_BUDGET
+from ..tolerances import VALIDATED_MAX_FOLLOWERS, VALIDATED_TIME_BUDGET
 
 FRACTIONS = ("0.01", "0.001")
 
@@ -118,6 +118,12 @@ def applicable(model: Formation) -> str | None:
         return "time-varying scale: the rotating-frame system is not autonomous"
     if not model.structure.leader_follower:
         return "not a leader-follower structure"
+    followers = len(model.spec.agents) - 1
+    if followers > VALIDATED_MAX_FOLLOWERS:
+        return (
+            f"{followers} followers: the enclosure of a {6 * followers}-dimensional system is "
+            f"beyond the route's size limit ({VALIDATED_MAX_FOLLOWERS} followers)"
+        )
     return None
 
 

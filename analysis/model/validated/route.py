@@ -130,6 +130,8 @@ def run(model, *, budget: float = 60.0) -> RouteResult:
         return _fail(f"could not build the rotating-frame system ({exc})")
     best = None
     for frac in LAMBDA_FRACTIONS:
+        if time.perf_counter() - start > budget:
+            break
         try:
             certs = rg.certify_formation(data.form, {i: frac for i in data.form.followers})
             reg = rg.CascadeRegion(data.form, certs)
@@ -182,13 +184,28 @@ def _attempt(data: _Data, certs, reg, frac: float, budget: float) -> RouteResult
     alpha = {i: r.max_scale({k: Fraction(1) for k in keep}) for i, (keep, r) in subs.items()}
     entered: dict[int, tuple[int, dict]] = {}  # follower -> (piece end index, betas there)
     ends = [0]
+    absP = {i: np.abs(np.array([[float(x) for x in row] for row in certs[i].P])) for i in certs}
+    alpha_f = {i: float(a) for i, a in alpha.items()}
 
     def stop(_t, box) -> bool:
         ends[0] += 1
-        betas = _betas(data, certs, np.asarray(box.lo), np.asarray(box.hi))
-        for i, (keep, _r) in subs.items():
-            if i not in entered and max(betas[k] for k in keep) <= alpha[i]:
-                entered[i] = (ends[0], betas)
+        lo, hi = np.asarray(box.lo), np.asarray(box.hi)
+        m = np.maximum(np.abs(lo), np.abs(hi))
+        # a float screen (never decisive: the exact Fraction bound below decides)
+        quick = {
+            i: float(np.sqrt(m[6 * (i - 1) : 6 * i] @ absP[i] @ m[6 * (i - 1) : 6 * i]))
+            for i in form.followers
+        }
+        ready = [
+            i
+            for i, (keep, _r) in subs.items()
+            if i not in entered and max(quick[k] for k in keep) <= 0.999 * alpha_f[i]
+        ]
+        if ready:
+            betas = _betas(data, certs, lo, hi)
+            for i in ready:
+                if max(betas[k] for k in subs[i][0]) <= alpha[i]:
+                    entered[i] = (ends[0], betas)
         return len(entered) == len(subs)
 
     W = lyapunov_weight(data.system)
