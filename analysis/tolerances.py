@@ -68,3 +68,6 @@ SIM_GLOBAL_ERROR_FACTOR = 10.0
 # eigen-decomposition of a (6F x 6F) interval matrix per piece, and the exact cascade bounds of a
 # deep cascade grow in number of terms: beyond this the route takes minutes (bench_validated).
 VALIDATED_MAX_FOLLOWERS = 8
+# ... and the largest sum over followers of their ancestor counts (itself included): paper-pyramid
+# has 6, lff-5 has 10; a deep 7-follower cascade (28) took 159 s in bench_validated.
+VALIDATED_MAX_CASCADE = 12
