@@ -100,7 +100,7 @@ def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
     assert text.splitlines()[2] == "## Verdict: **CERTIFIED**"  # the verdict first
     assert "```mermaid" in text and "a2 -->|senses| a1" in text
     assert "Slowest follower (smallest exact local rate): agent 4" in text
-    assert "lemma2.gamma2" in text and "Reproduce: `bearcert certify`" in text
+    assert "lemma2.gamma2" in text and "Reproduce: `bearcert certify --tf 40`" in text
     html = markdown.markdown(text, extensions=["tables", "fenced_code"])
     imgs = re.findall(r'<img alt="[^"]*" src="([^"]+)"', html)
     assert imgs == [

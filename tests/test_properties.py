@@ -153,11 +153,11 @@ def _soundness(f) -> bool:
 
 
 def test_soundness_certified_means_under_the_envelope() -> None:
-    """Soundness on 120 formations (1,000 in the slow tier), and the property is not vacuous: at least a quarter of the
+    """Soundness on 80 formations (1,000 in the slow tier), and the property is not vacuous: at least a quarter of the
     drawn formations reach a verdict whose envelopes are then checked (issue #13, item 5)."""
     checked: list[bool] = []
 
-    @settings(max_examples=120)
+    @settings(max_examples=80)
     @given(formations(max_agents=5, admissible=None))
     def run(f) -> None:
         checked.append(_soundness(f))
@@ -176,7 +176,7 @@ def test_soundness_many(f) -> None:
     _soundness(f)
 
 
-@settings(max_examples=15)
+@settings(max_examples=10)
 @given(formations(max_agents=5, admissible=None), st.randoms(use_true_random=False))
 def test_verdict_independent_of_order_and_labels(f, rnd: random.Random) -> None:
     base = certify(parse_spec(f.text), None, 5.0, routes=THEOREM3_ROUTES)

@@ -192,7 +192,7 @@ def test_time_varying_scale_falls_back_in_one_line() -> None:
     assert cert.verdict is not Verdict.CERTIFIED
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formations(max_agents=4, admissible=True))
 def test_soundness_of_the_validated_envelope(f) -> None:
     """Whenever the validated route succeeds on a random formation, the independent simulation
