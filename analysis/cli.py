@@ -278,7 +278,7 @@ def _certify_args(p: argparse.ArgumentParser) -> None:
         type=float,
         metavar="SECONDS",
         help="simulated time of the cross-check (default 30 s, longer when the validated route "
-        "certifies a time to 0.1%% beyond that: 1.2 x that time, at most 600 s)",
+        "certifies a time to 0.1%% beyond that: 1.2 x that time, at most 300 s)",
     )
     p.add_argument(
         "--report", metavar="PATH.md", help="write the Markdown report (figures beside it)"

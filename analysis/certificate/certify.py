@@ -660,13 +660,16 @@ def _undecided_claims(validated) -> list[RestsOn]:
     ]
 
 
+AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of simulation)
+
+
 def _default_tf(validated) -> float:
     times = [
         f.time_to_converge.get("0.001")
         for f in (validated.followers.values() if validated is not None and validated.ok else ())
     ]
     longest = max((t for t in times if t is not None), default=0.0)
-    return float(min(600.0, max(30.0, 1.2 * longest)))
+    return float(min(AUTO_TF_MAX, max(30.0, 1.2 * longest)))
 
 
 # ----------------------------------------------------------------------------- certify
@@ -689,7 +692,7 @@ def certify(
         The PE window T of Definition 1 (default: half a rotation period, see the README).
     tf : float, optional
         Length of the cross-check simulation in seconds (default: 30 s, or longer when the
-        validated route certifies a time to 0.1% beyond that: 1.2 times it, at most 600 s, so
+        validated route certifies a time to 0.1% beyond that: 1.2 times it, at most 300 s, so
         that certified and simulated times to converge can be compared).
     progress : callable, optional
         Receives one line per stage (the CLI prints them on stderr).
