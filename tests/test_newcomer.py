@@ -122,3 +122,12 @@ def test_examples_show_prints_a_bundled_spec(capsys) -> None:
     assert main(["examples", "--show", "paper-pyramid"]) == 0
     assert capsys.readouterr().out == examples.text("paper-pyramid")
     assert main(["examples", "--show", "nope"]) == 2
+
+
+def test_certify_says_when_the_run_ended_before_convergence(capsys) -> None:
+    # paper-pyramid's agents 3 and 4 are far from converged after 30 s (the paper's Fig. 3)
+    main(["certify", "--tf", "30", "--quiet", "--routes", "cascade"])
+    out = capsys.readouterr().out
+    assert "not converged by t = 30 s" in out and "agent 4" in out and "--tf" in out
+    main(["certify", "--tf", "300", "--quiet", "--routes", "cascade"])
+    assert "not converged" not in capsys.readouterr().out

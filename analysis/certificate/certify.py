@@ -663,6 +663,29 @@ def _undecided_claims(validated) -> list[RestsOn]:
 AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of simulation)
 
 
+def _not_converged(sim, tf: float) -> list[str]:
+    """Followers whose closed-loop error is still above 1% of its initial value at the end of the
+    cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
+    closed = getattr(sim, "closed", None)
+    if closed is None:
+        return []
+    slow = []
+    for i, j in closed.edges:
+        err = closed.edge_error(i, j)
+        if err[0] > 0 and err[-1] > 0.01 * err[0]:
+            slow.append((i, float(err[-1] / err[0])))
+    if not slow:
+        return []
+    worst = {}
+    for i, r in slow:
+        worst[i] = max(r, worst.get(i, 0.0))
+    who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
+    return [
+        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial error; "
+        f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
+    ]
+
+
 def _default_tf(validated) -> float:
     times = [
         f.time_to_converge.get("0.001")
@@ -779,6 +802,7 @@ def certify(
         )
     if validated is not None and not validated.ok:
         notes.append(f"validated route: {validated.summary}")
+    notes += _not_converged(sim, tf)
     return Certificate(
         spec,
         verdict,
