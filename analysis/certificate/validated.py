@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.formation import Formation
+from ..model.validated.route import EdgeResult as EdgeEnvelope
 from ..status import Evidence, Status
 from ..tolerances import VALIDATED_MAX_CASCADE, VALIDATED_MAX_FOLLOWERS, VALIDATED_TIME_BUDGET
 
@@ -41,20 +42,6 @@ STEPS = (
     ("region invariance for t >= t_entry (first exit time)", "argument in prose"),
     ("cascade comparison bounds (explicit exponential polynomials)", "exact rational / arb"),
 )
-
-
-@dataclass(frozen=True)
-class EdgeEnvelope:
-    """||x~_ij(t)|| <= constant * exp(-rate * t) for all t >= 0 (real closed loop, this spec's
-    initial condition), and certified times after which ||x~_ij|| stays below a fraction of
-    ||x~_ij(0)||."""
-
-    edge: tuple[int, int]
-    rate: float
-    constant: float
-    method: str
-    x0: float
-    time_to: dict[str, float | None]
 
 
 @dataclass(frozen=True)
@@ -201,12 +188,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
 def _certificate(result, t0: float) -> ValidatedCertificate:
     followers = {}
     for fid, f in result.followers.items():
-        envs = tuple(
-            EdgeEnvelope(
-                e.edge, e.rate, e.constant, e.method, e.x0, {k: e.time_to.get(k) for k in FRACTIONS}
-            )
-            for e in f.envelopes
-        )
+        envs = tuple(f.envelopes)
         ttc = {}
         for k in FRACTIONS:
             vals = [e.time_to[k] for e in envs]

@@ -27,6 +27,10 @@ T_MAX = 3000.0  # s: longest enclosure attempted (the time budget usually ends i
 
 @dataclass(frozen=True)
 class EdgeResult:
+    """||x~_ij(t)|| <= constant * exp(-rate * t) for all t >= 0 (real closed loop, this spec's
+    initial condition), and certified times ``time_to["0.01"]``, ``time_to["0.001"]`` after which
+    ||x~_ij|| stays below that fraction of ||x~_ij(0)|| (the certificate's ``EdgeEnvelope``)."""
+
     edge: tuple[int, int]  # spec ids (i, j): agent i senses agent j
     rate: float
     constant: float
