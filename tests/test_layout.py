@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "analysis"
 # layer of each part of the package: a module may import only from its own layer or lower ones
 LAYER = {"base": 0, "model": 1, "certificate": 2, "output": 3, "cli": 4}
-BASE = {"__init__", "errors", "status", "tolerances", "spec", "expr", "examples"}
+BASE = {"__init__", "errors", "status", "tolerances", "spec", "expr", "examples", "schema"}
 
 
 def _layer(rel: tuple[str, ...]) -> str:
@@ -212,3 +212,87 @@ def test_api_from_a_folder_with_a_decoy_analysis_package(tmp_path) -> None:
     )
     assert cli.returncode == 0, cli.stderr
     assert "leader-follower" in cli.stdout
+
+
+def test_motion_family_is_one_interface_not_kind_branches() -> None:
+    """Issue #11 item 2: the motion family is selected once (trajectory.MOTIONS); no stage
+    compares the spec's ``motion.kind`` string or reaches into one implementation's fields."""
+    import ast
+
+    from bearcert.model.trajectory import MOTIONS, ExpressionMotion, Motion, SimilarityMotion
+
+    assert MOTIONS == {"similarity": SimilarityMotion, "expression": ExpressionMotion}
+    assert all(issubclass(c, Motion) for c in MOTIONS.values())
+    root = Path(__file__).resolve().parents[1] / "analysis"
+    offenders = []
+    for path in root.rglob("*.py"):
+        rel = path.relative_to(root).as_posix()
+        if rel == "spec.py":  # the parser reads the kind it validates
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Compare):
+                consts = [
+                    c.value for c in [node.left, *node.comparators] if isinstance(c, ast.Constant)
+                ]
+                if {"similarity", "expression"} & set(consts):
+                    offenders.append(f"{rel}:{node.lineno}")
+            if isinstance(node, ast.Attribute) and node.attr in {"axis", "rate", "p0"}:
+                base = node.value
+                if isinstance(base, ast.Name) and base.id == "traj" or (
+                    isinstance(base, ast.Attribute) and base.attr == "traj"
+                ):
+                    offenders.append(f"{rel}:{node.lineno} (traj.{node.attr})")
+    assert not offenders, offenders
+
+
+def test_every_motion_implements_the_interface() -> None:
+    """Both implementations give the same answers where the families overlap: a planar circle
+    written as an expression motion equals the similarity motion of the same formation."""
+    import math
+
+    import numpy as np
+
+    import bearcert
+    from bearcert.model.trajectory import DesiredTrajectory
+
+    w = 0.4
+    sim = bearcert.Spec.from_dict(
+        {
+            "name": "circle-similarity",
+            "motion": {"kind": "similarity", "rotation": {"axis": [0, 0, 1], "rate": w}},
+            "agent": [
+                {"id": 1, "desired": [0, 0, 0]},
+                {"id": 2, "desired": [1, 0, 0], "neighbors": [1], "kp": 3, "kd": 10},
+            ],
+        }
+    )
+    # p*(t) = R(t)^T p*(0) with R(t) = exp(w t [z]x): (cos wt, -sin wt, 0)
+    expr = bearcert.Spec.from_dict(
+        {
+            "name": "circle-expression",
+            "motion": {"kind": "expression", "period": 2 * math.pi / w},
+            "agent": [
+                {"id": 1, "trajectory": ["0", "0", "0"]},
+                {
+                    "id": 2,
+                    "neighbors": [1],
+                    "kp": 3,
+                    "kd": 10,
+                    "trajectory": [f"cos({w}*t)", f"-sin({w}*t)", "0"],
+                },
+            ],
+        }
+    )
+    a, b = DesiredTrajectory(sim), DesiredTrajectory(expr)
+    assert a.rotation is not None and b.rotation is None
+    ts = np.linspace(0.0, 10.0, 23)
+    for x, y in zip(a.states(ts), b.states(ts)):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+    for x, y in zip(a.relative_states(ts, levels=3), b.relative_states(ts, levels=3)):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+    for t in (0.0, 1.3, 7.7):
+        for x, y in zip(a.states_at(t), b.states_at(t)):
+            np.testing.assert_allclose(x, y, atol=1e-12)
+    e = a.edges[0]
+    lo, hi = b.distance_range(e)
+    assert a.distance_range(e) == (1.0, 1.0) and abs(lo - 1) < 1e-12 and abs(hi - 1) < 1e-12

@@ -286,34 +286,27 @@ def structure_and_gains(chk: CheckResult) -> list[Hypothesis]:
 def assumption1_motion(model: Formation) -> list[Hypothesis]:
     """Assumption 1: bounded desired velocity/acceleration and well-defined desired bearings."""
     traj = model.traj
-    horizon = traj.horizon is not None
-    span = traj.sample_span()
-    ts = np.linspace(0.0, span, 2049)
-    vmax = float(np.max(np.linalg.norm(traj.velocities(ts), axis=-1)))
-    umax = float(np.max(np.linalg.norm(traj.accelerations(ts), axis=-1)))
-    similarity = traj.kind == "similarity"
-    if similarity:
-        ev, how = Evidence.CLOSED_FORM, "closed form (similarity family: bounded by construction)"
-    elif horizon:
-        ev, how = Evidence.FINITE_HORIZON, "finite horizon (samples)"
-    else:
-        ev, how = Evidence.NUMERIC, "numeric (2049 samples of one period)"
+    ts = np.linspace(0.0, traj.sample_span(), 2049)
+    _, v, u = traj.states(ts)
+    vmax = float(np.max(np.linalg.norm(v, axis=-1)))
+    umax = float(np.max(np.linalg.norm(u, axis=-1)))
+    ev = traj.motion.bound_evidence(vmax, umax)
     finite = np.isfinite(vmax) and np.isfinite(umax)
     return [
         Hypothesis(
             "bounded desired velocity and acceleration (Assumption 1)",
             None,
             Status.HOLDS if finite else Status.FAILS,
-            ev,
-            how,
-            f"sup ||v*|| = {vmax:.4g}, sup ||u*|| = {umax:.4g} on the sampled span",
+            ev.bounded,
+            ev.bounded_how,
+            f"sup ||v*|| = {ev.vmax:.4g}, sup ||u*|| = {ev.umax:.4g} on the sampled span",
         ),
         Hypothesis(
             "desired bearings well-defined (Assumption 1)",
             None,
             Status.HOLDS,
-            Evidence.EXACT if similarity else Evidence.NUMERIC,
-            "exact (||p_ij*(t)|| = s(t) ||p_ij*(0)||)" if similarity else "numeric (4097 samples)",
+            ev.bearings,
+            ev.bearings_how,
             "no two neighboring agents share a desired position",
         ),
     ]
@@ -359,15 +352,15 @@ def _exact_mu(model: Formation, r):
 
     from ..proofs_check.exact_pe import certify_mu_rotation
 
-    traj = model.traj
+    rate = model.traj.rotation.rate  # a closed-form level: the bearings rotate rigidly
     f = model.follower(r.agent)
     kw = {}
-    if traj.rate != 0.0:
+    if rate != 0.0:
         T = r.pe.level.window
-        if abs(T * abs(traj.rate) - math.pi) <= 1e-12 * math.pi:
+        if abs(T * abs(rate) - math.pi) <= 1e-12 * math.pi:
             kw["angle_over_pi"] = 1  # the default window pi/|w|: half a rotation
         else:
-            kw["angle"] = Fraction(traj.rate) * Fraction(T)
+            kw["angle"] = Fraction(rate) * Fraction(T)
     cert = certify_mu_rotation(
         [list(d) for d in f.desired_relative], list(model.spec.motion.axis), **kw
     )

@@ -91,7 +91,7 @@ def analyse_pe(
     T = window if window is not None else default_window(traj)
     x0 = initial_errors(spec, traj)
     followers = [a for a in spec.agents if not a.is_leader]
-    similarity = traj.kind == "similarity"
+    similarity = traj.rotation is not None  # closed forms: the spectrum is rotation invariant
     starts = sdp_starts(traj, T) if with_sdp else None
     wmap = similarity_window_map(traj, T, starts) if (with_sdp and similarity) else None
     parts = []

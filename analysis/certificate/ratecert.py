@@ -39,7 +39,7 @@ class FollowerRates:
 
 def window_candidates(traj: DesiredTrajectory, base: float) -> list[float]:
     scale = traj.period if traj.period is not None else base * 2
-    grid = list(scale * np.geomspace(0.002, 2.0, 60 if traj.kind == "similarity" else 8))
+    grid = list(scale * np.geomspace(0.002, 2.0, traj.motion.window_grid_size()))
     if traj.horizon is not None:
         grid = [t for t in grid if t < traj.horizon]
     return sorted(set(grid + [base]))
@@ -69,7 +69,7 @@ def analyse_rates(
         if mu > 0 and r.gamma.paper > 0:
             printed = theorem3_printed(lam1, lam2, r.lambda_sigma, mu, T, r.gamma.paper, r.c.lemma)
             best = None
-            if traj.kind == "similarity":  # every candidate window in one batched eigvalsh
+            if traj.rotation is not None:  # every candidate window in one batched eigvalsh
                 mus = np.minimum(closed_form_levels(traj, r.agent, candidates), 1.0)
             else:
                 mus = [pe_level(traj, r.agent, Tc).sigma_level for Tc in candidates]

@@ -254,12 +254,13 @@ def _tune_one(
     traj = model.traj
     a = model.spec.agent(agent)
     m = a.m
-    exact = traj.kind == "similarity"
+    rot = traj.rotation
+    exact = rot is not None  # constant-coefficient local system in the rotating frame
     loc = None
     if exact:
-        edges = [e for e in traj.edges if e.i == agent]
+        edges = traj.edges_of(agent)
         S0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
-        loc = _Local(S0, traj.rate * skew(traj.axis), m)
+        loc = _Local(S0, rot.skew_rate(), m)
 
     def rates(kp, kd):
         if loc is not None:
@@ -417,12 +418,12 @@ def tune(
         followers = [a for a in followers if a in agents]
     if kd_max is not None and not (0 < kd_max <= 1e4):
         raise SpecError("--kd-max", f"must be in (0, 1e4], got {kd_max!r}")
-    if objective != "rate" and weight > 0 and model.traj.kind != "similarity":
+    if objective != "rate" and weight > 0 and model.traj.rotation is None:
         raise SpecError(
             "--objective",
             "overshoot/effort weighting needs a similarity motion (constant rotating-frame linearisation)",
         )
-    if model.traj.kind == "similarity":
+    if model.traj.rotation is not None:
         model.traj.check_bearings_defined()
     rows = tuple(
         _tune_one(model, aid, objective, weight, margin, grid, kd_max, digits) for aid in followers

@@ -99,7 +99,7 @@ def _fallback(why: str, t0: float) -> tuple[list, ValidatedCertificate]:
 def applicable(model: Formation) -> str | None:
     """Why the route does not apply to this spec (None when it does)."""
     m = model.spec.motion
-    if m.kind != "similarity":
+    if model.traj.rotation is None:
         return "not a similarity motion: the error system is not autonomous in a rotating frame"
     if m.scale.amplitude != 0.0:
         return "time-varying scale: the rotating-frame system is not autonomous"

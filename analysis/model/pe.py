@@ -21,7 +21,7 @@ import numpy as np
 
 from ..tolerances import PE_EIGEN_GUARD as GUARD
 from .geometry import proj, rotation
-from .trajectory import DesiredTrajectory, Edge
+from .trajectory import DesiredTrajectory, Edge, RigidRotation
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,13 @@ class PELevel:
     def sigma_level(self) -> float:
         """PE level of Sigma_i = blkdiag(sum pi, I): min(mu, 1) (block-diagonal average)."""
         return min(self.lower, 1.0)
+
+
+def _rotation(traj: DesiredTrajectory) -> RigidRotation:
+    rot = traj.rotation
+    if rot is None:
+        raise ValueError("the closed forms need rigidly rotating bearings (a similarity motion)")
+    return rot
 
 
 def _lmin(stack: np.ndarray) -> np.ndarray:
@@ -101,17 +108,18 @@ def pe_closed_form(
     g0 = traj.bearings(np.zeros(1), edges)[0]
     m0 = proj(g0).sum(axis=0)
     guard = GUARD * max(1.0, len(edges))
-    if traj.rate == 0.0:
+    rot = _rotation(traj)
+    if rot.rate == 0.0:
         a0, coverage = m0, "constant bearings: every window is the same"
     else:
-        a0 = window_average_at_zero(m0, traj.axis, traj.rate, window)
-        period = 2 * math.pi / abs(traj.rate)
+        a0 = window_average_at_zero(m0, rot.axis, rot.rate, window)
+        period = rot.period
         coverage = (
             "all t: the window average at t is R(t)^T A(0) R(t) (same spectrum for every t; "
             f"bearings periodic, period {period:.6g} s)"
         )
     lam = float(_lmin(a0[None])[0])
-    if traj.rate == 0.0 and len(edges) == 1:
+    if rot.rate == 0.0 and len(edges) == 1:
         lam = 0.0  # exact: a single constant bearing g is in the kernel of pi_g
         coverage += "; one constant bearing: mu = 0 exactly"
     return PELevel(agent, window, lam - guard, lam, 0.0, "closed-form", coverage, guard)
@@ -179,7 +187,7 @@ def pe_level(
 ) -> PELevel:
     """The best available method: closed form for similarity motions, else quadrature.
     ``edges`` restricts the sum to some of the agent's edges (default: all of N_i)."""
-    if traj.kind == "similarity":
+    if traj.rotation is not None:
         return pe_closed_form(traj, agent, window, edges)
     return pe_quadrature(traj, agent, window, edges=edges)
 
@@ -194,13 +202,14 @@ def closed_form_levels(
     g0 = traj.bearings(np.zeros(1), edges)[0]
     m0 = proj(g0).sum(axis=0)
     guard = GUARD * max(1.0, len(edges))
-    if traj.rate == 0.0:
+    rot = _rotation(traj)
+    if rot.rate == 0.0:
         if len(edges) == 1:
             return np.full(windows.shape, -guard)
         lam = float(_lmin(m0[None])[0])
         return np.full(windows.shape, lam - guard)
-    C0, C1, S1, C2, S2 = rotation_coefficients(m0, traj.axis)
-    wT = (traj.rate * windows)[:, None, None]
+    C0, C1, S1, C2, S2 = rotation_coefficients(m0, rot.axis)
+    wT = (rot.rate * windows)[:, None, None]
     a0 = (
         C0
         + (C1 * np.sin(wT) + S1 * (1.0 - np.cos(wT))) / wT
@@ -217,7 +226,8 @@ def similarity_window_map(
     avg_s = sum_k w_k R(tau_k)^T M0 R(tau_k) = L_s vec(M0).  Returns L, shape (len(starts), 9, 9)
     (row-major vec), computed once for every follower; quadrature, not the closed form."""
     taus = starts[:, None] + np.linspace(0.0, window, n)[None, :]
-    r = rotation(traj.axis, traj.rate * taus)  # (S, n, 3, 3)
+    rot = _rotation(traj)
+    r = rotation(rot.axis, rot.rate * taus)  # (S, n, 3, 3)
     w = np.ones(n)
     w[1:-1:2], w[2:-1:2] = 4.0, 2.0
     w = w * (window / (n - 1) / 3.0) / window
@@ -229,11 +239,7 @@ def similarity_window_map(
 def default_window(traj: DesiredTrajectory) -> float:
     """pi/|w| (half the rotation period) for rotations; half the declared period; a tenth of a
     horizon; 1 s for constant bearings."""
-    if traj.kind == "similarity":
-        return math.pi / abs(traj.rate) if traj.rate != 0.0 else 1.0
-    if traj.period is not None:
-        return traj.period / 2
-    return traj.horizon / 10  # type: ignore[operator]
+    return traj.motion.default_window()
 
 
 # ----------------------------------------------------------------------------- Lemma 1
@@ -268,8 +274,7 @@ def lemma1(traj: DesiredTrajectory, agent: int, window: float) -> Lemma1:
         lvl = pe_level(traj, agent, window, [e])
         if lvl.lower > 0:
             pe_dirs.append(e.j)
-    exact = traj.kind == "similarity"
-    ts = np.zeros(1) if exact else np.linspace(0, traj.sample_span(), 2049)
+    ts, exact = traj.motion.check_times()  # pairwise angles are rotation invariant
     g = traj.bearings(ts, edges)
     best, eps = None, 0.0
     for a in range(len(edges)):

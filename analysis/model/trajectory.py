@@ -1,24 +1,31 @@
 """Desired trajectories p_i*(t), v_i*(t), u_i*(t) and desired bearings g_ij*(t), vectorised in t.
 
-Two families (spec ``motion.kind``):
+One interface, :class:`Motion`, with one implementation per spec ``motion.kind`` (the only
+place the kind string is read is :data:`MOTIONS`):
 
-* ``similarity`` -- p_i*(t) = c(t) + s(t) R(t)^T p_i*(0) with R(t) = exp(w t [a]x), exact
-  derivatives in closed form.  By the Remark after Theorem 1, g_ij*(t) = R(t)^T g_ij*(0):
-  the bearings are periodic with period 2 pi/|w| whatever s(t) and c(t) (constant if w = 0).
-* ``expression`` -- per-agent component strings in t, parsed by :mod:`bearcert.expr` (never
-  eval'd), differentiated exactly by sympy and compiled to numpy.  The motion declares a
-  period (checked on samples) or a finite horizon.
+* :class:`SimilarityMotion` -- p_i*(t) = c(t) + s(t) R(t)^T p_i*(0) with R(t) = exp(w t [a]x),
+  exact derivatives in closed form.  By the Remark after Theorem 1, g_ij*(t) = R(t)^T g_ij*(0):
+  the bearings rotate rigidly (period 2 pi/|w| whatever s(t) and c(t); constant if w = 0), which
+  is the capability :class:`RigidRotation` the closed forms (PE level, rotating-frame rates,
+  validated route) rely on.
+* :class:`ExpressionMotion` -- per-agent component strings in t, parsed by :mod:`bearcert.expr`
+  (never eval'd), differentiated exactly by sympy and compiled to numpy.  The motion declares a
+  period or a finite horizon; it has no rigid rotation (``rotation is None``).
+
+:class:`DesiredTrajectory` holds the sensing edges and delegates the motion to its ``motion``.
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import BearingUndefinedError, SpecError
 from ..spec import Spec
+from ..status import Evidence
 from ..tolerances import COINCIDENCE_RTOL
 from .geometry import bearing, rotation, skew
 
@@ -31,79 +38,124 @@ class Edge:
     j: int
 
 
-class DesiredTrajectory:
-    """The desired motion of every agent of a spec (agents in spec order)."""
+@dataclass(frozen=True)
+class RigidRotation:
+    """The desired bearings rotate rigidly: g_ij*(t) = R(t)^T g_ij*(0), R(t) = exp(w t [a]x)
+    (Remark after Theorem 1).  ``rate`` is w in rad/s (0: constant bearings), ``axis`` a unit
+    vector.  Every closed form of bearcert (PE level, rotating-frame local rate, the validated
+    route) assumes exactly this."""
+
+    axis: np.ndarray
+    rate: float
+
+    @property
+    def period(self) -> float | None:
+        return 2.0 * math.pi / abs(self.rate) if self.rate != 0.0 else None
+
+    def skew_rate(self) -> np.ndarray:
+        """w [a]x, the rotating frame's angular-velocity matrix."""
+        return self.rate * skew(self.axis)
+
+
+@dataclass(frozen=True)
+class BoundEvidence:
+    """How Assumption 1's two motion hypotheses were established for a motion."""
+
+    vmax: float  # sup ||v_i*(t)|| (a bound or a sampled value, per ``bounded``)
+    umax: float
+    bounded: Evidence
+    bounded_how: str
+    bearings: Evidence
+    bearings_how: str
+
+
+class Motion(ABC):
+    """A family of desired motions of all n agents (agents in spec order).
+
+    ``period`` (of the bearings), ``horizon`` (finite-horizon motions), ``constant_bearings``
+    and ``rotation`` (a :class:`RigidRotation` when the closed forms apply, else None)."""
+
+    period: float | None = None
+    horizon: float | None = None
+    constant_bearings: bool = False
+    rotation: RigidRotation | None = None
 
     def __init__(self, spec: Spec) -> None:
         self.spec = spec
-        self.ids = [a.id for a in spec.agents]
-        self.index = {aid: k for k, aid in enumerate(self.ids)}
-        self.edges = [Edge(a.id, j) for a in spec.agents for j in a.neighbors]
-        self._edges_of: dict[int, list[Edge]] = {}
-        for e in self.edges:
-            self._edges_of.setdefault(e.i, []).append(e)
-        self._dist0: dict[Edge, float] | None = None
+        self.n = len(spec.agents)
+
+    @abstractmethod
+    def states(self, t: np.ndarray, levels: int = 3) -> list[np.ndarray]:
+        """[p*, v*, u*][:levels] of every agent, each ``(len(t), n, 3)``."""
+
+    def states_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p*, v*, u*) at one time, each (n, 3): the simulator's hot path."""
+        p, v, u = self.states(np.array([t]))
+        return p[0], v[0], u[0]
+
+    def edge_states_at(self, t: float, diff) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D p*, D v*, u*) at one time for an edge-difference matrix D (rows p_j - p_i)."""
+        p, v, u = self.states_at(t)
+        return diff @ p, diff @ v, u
+
+    @abstractmethod
+    def relative_states(
+        self, t: np.ndarray, ii: list[int], jj: list[int], levels: int
+    ) -> list[np.ndarray]:
+        """[p_ij*, v_ij*, u_ij*][:levels] for the index pairs (ii[k], jj[k]), (T, E, 3) each."""
+
+    @abstractmethod
+    def check_times(self) -> tuple[np.ndarray, bool]:
+        """Times at which edge-geometry facts are checked, and whether they are exact for all t
+        (a rigid rotation with positive scale preserves lengths ratios and angles: t = 0 is all t)."""
+
+    @abstractmethod
+    def distance_range(self, d0: float, samples: np.ndarray) -> tuple[float, float]:
+        """(min_t, max_t) of ||p_ij*(t)|| given ||p_ij*(0)|| and (for sampled motions) the
+        sampled distances."""
+
+    @abstractmethod
+    def default_window(self) -> float:
+        """The PE window T used when the spec gives none."""
+
+    @abstractmethod
+    def bound_evidence(self, vmax: float, umax: float) -> BoundEvidence:
+        """Assumption 1's boundedness and well-defined-bearing evidence for this family."""
+
+    @staticmethod
+    @abstractmethod
+    def describe(m) -> str:
+        """One line on the spec's motion table ``m`` of this family (for reports)."""
+
+    @abstractmethod
+    def window_grid_size(self) -> int:
+        """How many candidate PE windows the tightened Theorem 3 tries (cheap closed forms: many)."""
+
+    def sample_span(self) -> float:
+        """The span of t that covers "for all t": one period of the bearings, else the horizon."""
+        if self.period is not None:
+            return self.period
+        if self.horizon is not None:
+            return self.horizon
+        return 1.0  # constant bearings: any span is representative
+
+
+class SimilarityMotion(Motion):
+    """p_i*(t) = c(t) + s(t) R(t)^T p_i*(0) (spec ``motion.kind = "similarity"``)."""
+
+    def __init__(self, spec: Spec) -> None:
+        super().__init__(spec)
         m = spec.motion
-        self.kind = m.kind
-        if m.kind == "similarity":
-            self.axis = np.asarray(m.axis, dtype=float)
-            self.rate = float(m.rate)
-            self.p0 = np.array([a.desired for a in spec.agents], dtype=float)
-            self.period = 2.0 * math.pi / abs(self.rate) if self.rate != 0.0 else None
-            self.horizon = None
-            self.constant_bearings = self.rate == 0.0
-        else:
-            self._compile_expressions()
-            self.period = m.period
-            self.horizon = m.horizon
-            self.constant_bearings = False
-        self.check_bearings_defined()
+        self.rotation = RigidRotation(np.asarray(m.axis, dtype=float), float(m.rate))
+        self.axis, self.rate = self.rotation.axis, self.rotation.rate
+        self.p0 = np.array([a.desired for a in spec.agents], dtype=float)
+        self.period = self.rotation.period
+        self.constant_bearings = self.rate == 0.0
+        k = skew(self.axis)
+        self._p0k = self.p0 @ k.T  # rows: [a]x p_i*(0)
+        self._p0k2 = self.p0 @ (k @ k).T
+        self._diff_ref = None
 
-    # ------------------------------------------------------------------ expression motions
-    def _compile_expressions(self) -> None:
-        import sympy
-
-        from ..expr import parse_expression
-
-        t = sympy.Symbol("t", real=True)
-        funcs = []
-        for a in self.spec.agents:
-            comps = [
-                parse_expression(a.trajectory[q], f"agent[{a.id}].trajectory[{q}]")
-                for q in range(3)
-            ]
-            derivs = [
-                comps,
-                [sympy.diff(c, t) for c in comps],
-                [sympy.diff(c, t, 2) for c in comps],
-            ]
-            funcs.append(
-                [[sympy.lambdify(t, c, modules="numpy") for c in level] for level in derivs]
-            )
-        self._funcs = funcs
-        if self.spec.motion.period is not None:
-            period = self.spec.motion.period
-            ts = np.linspace(0.0, period, 97)
-            gap = np.max(np.abs(self._eval_expr(ts + period, 0) - self._eval_expr(ts, 0)))
-            if not np.isfinite(gap) or gap > 1e-8 * (1.0 + np.max(np.abs(self._eval_expr(ts, 0)))):
-                raise SpecError(
-                    "motion.period",
-                    f"the trajectories are not periodic with period {period:g} (mismatch {gap:.3g} on samples)",
-                )
-
-    def _eval_expr(self, t: np.ndarray, level: int, agents: list[int] | None = None) -> np.ndarray:
-        """Level-``level`` states of the agents at indices ``agents`` (default: all), (T, k, 3)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        ks = range(len(self.ids)) if agents is None else agents
-        out = np.empty((t.size, len(ks), 3))
-        with np.errstate(all="ignore"):
-            for c, k in enumerate(ks):
-                f = self._funcs[k]
-                for q in range(3):
-                    out[:, c, q] = np.broadcast_to(f[level][q](t), t.shape)
-        return out
-
-    # ------------------------------------------------------------------ similarity motions
     def _scale(self, t: np.ndarray, level: int) -> np.ndarray:
         s = self.spec.motion.scale
         arg = s.frequency * t + s.phase
@@ -123,10 +175,10 @@ class DesiredTrajectory:
             return vel + amp * c.frequency * np.cos(arg)
         return -amp * c.frequency**2 * np.sin(arg)
 
-    def _similarity_all(self, t: np.ndarray, levels: int) -> list[np.ndarray]:
+    def states(self, t: np.ndarray, levels: int = 3) -> list[np.ndarray]:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
         rt = np.swapaxes(rotation(self.axis, self.rate * t), -1, -2)  # R(t)^T
-        q = rt @ self.p0.T  # (T, 3, n): R^T p_i*(0)
-        q = np.swapaxes(q, -1, -2)
+        q = np.swapaxes(rt @ self.p0.T, -1, -2)  # (T, n, 3): R^T p_i*(0)
         k = skew(self.axis)
         dq = -self.rate * (q @ k.T)  # d/dt R^T p0 = -w [a]x R^T p0
         ddq = -self.rate * (dq @ k.T)
@@ -140,18 +192,17 @@ class DesiredTrajectory:
             )
         return out
 
-    def _similarity(self, t: np.ndarray, level: int) -> np.ndarray:
-        return self._similarity_all(t, level + 1)[level]
+    def _scalars(self, t: float):
+        sc, tr = self.spec.motion.scale, self.spec.motion.translation
+        a = sc.frequency * t + sc.phase
+        s = (
+            sc.mean + sc.amplitude * math.sin(a),
+            sc.amplitude * sc.frequency * math.cos(a),
+            -sc.amplitude * sc.frequency**2 * math.sin(a),
+        )
+        return s, tr
 
     def states_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p*, v*, u*) at one time, each (n, 3): the simulator's hot path."""
-        if self.kind != "similarity":
-            p, v, u = self.states(np.array([t]))
-            return p[0], v[0], u[0]
-        if not hasattr(self, "_p0k"):
-            k = skew(self.axis)
-            self._p0k = self.p0 @ k.T  # rows: [a]x p_i*(0)
-            self._p0k2 = self.p0 @ (k @ k).T
         th = self.rate * t
         c, s_ = math.cos(th), math.sin(th)
         w = self.rate
@@ -159,11 +210,7 @@ class DesiredTrajectory:
         q = self.p0 - s_ * self._p0k + (1.0 - c) * self._p0k2
         dq = -w * (c * self._p0k - s_ * self._p0k2)
         ddq = w * w * (c * self._p0k2 + s_ * self._p0k)
-        sc, tr = self.spec.motion.scale, self.spec.motion.translation
-        a = sc.frequency * t + sc.phase
-        s0 = sc.mean + sc.amplitude * math.sin(a)
-        s1 = sc.amplitude * sc.frequency * math.cos(a)
-        s2 = -sc.amplitude * sc.frequency**2 * math.sin(a)
+        (s0, s1, s2), tr = self._scalars(t)
         b = tr.frequency * t + tr.phase
         amp = np.asarray(tr.amplitude)
         c0 = np.asarray(tr.value) + np.asarray(tr.velocity) * t + amp * math.sin(b)
@@ -172,82 +219,26 @@ class DesiredTrajectory:
         return c0 + s0 * q, c1 + s1 * q + s0 * dq, c2 + s2 * q + 2.0 * s1 * dq + s0 * ddq
 
     def edge_states_at(self, t: float, diff) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(D p*, D v*, u*) at one time for an edge-difference matrix D (rows p_j - p_i): the
-        translation cancels in the differences, so they are formed in edge space directly."""
-        if self.kind != "similarity":
-            p, v, u = self.states_at(t)
-            return diff @ p, diff @ v, u
-        if getattr(self, "_diff_ref", None) is not diff:
-            self.states_at(0.0)  # builds _p0k, _p0k2
+        """The translation cancels in the differences, so they are formed in edge space."""
+        if self._diff_ref is not diff:
             self._dp0, self._dp0k, self._dp0k2 = diff @ self.p0, diff @ self._p0k, diff @ self._p0k2
             self._diff_ref = diff
         th = self.rate * t
         c, s_ = math.cos(th), math.sin(th)
         w = self.rate
-        sc, tr = self.spec.motion.scale, self.spec.motion.translation
-        if sc.amplitude != 0.0 or tr.kind == "sinusoidal":
+        (s0, s1, _), tr = self._scalars(t)
+        if self.spec.motion.scale.amplitude != 0.0 or tr.kind == "sinusoidal":
             _, _, u = self.states_at(t)
         else:  # constant scale, constant or linear translation: u* = s [a]x-terms only
-            u = (sc.mean * w * w) * (c * self._p0k2 + s_ * self._p0k)
-        a = sc.frequency * t + sc.phase
-        s0 = sc.mean + sc.amplitude * math.sin(a)
-        s1 = sc.amplitude * sc.frequency * math.cos(a)
+            u = (s0 * w * w) * (c * self._p0k2 + s_ * self._p0k)
         q = self._dp0 - s_ * self._dp0k + (1.0 - c) * self._dp0k2
         dq = -w * (c * self._dp0k - s_ * self._dp0k2)
         return s0 * q, s1 * q + s0 * dq, u
 
-    def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p*, v*, u*) at once (one rotation evaluation for similarity motions)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if self.kind == "similarity":
-            p, v, u = self._similarity_all(t, 3)
-            return p, v, u
-        return self._eval_expr(t, 0), self._eval_expr(t, 1), self._eval_expr(t, 2)
-
-    # ------------------------------------------------------------------ public API
-    def state(self, t: np.ndarray, level: int = 0) -> np.ndarray:
-        """Stack ``(len(t), n, 3)``: p* (level 0), v* (level 1) or u* (level 2)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if self.kind == "similarity":
-            return self._similarity(t, level)
-        return self._eval_expr(t, level)
-
-    def positions(self, t: np.ndarray) -> np.ndarray:
-        return self.state(t, 0)
-
-    def velocities(self, t: np.ndarray) -> np.ndarray:
-        return self.state(t, 1)
-
-    def accelerations(self, t: np.ndarray) -> np.ndarray:
-        return self.state(t, 2)
-
-    def edges_of(self, agent: int) -> list[Edge]:
-        """The edges (agent, j), j in N_agent, in the spec's neighbor order (a dict lookup)."""
-        return self._edges_of.get(agent, [])
-
     def relative_states(
-        self, t: np.ndarray, edges: list[Edge] | None = None, levels: int = 1
+        self, t: np.ndarray, ii: list[int], jj: list[int], levels: int
     ) -> list[np.ndarray]:
-        """[p_ij*(t), v_ij*(t), u_ij*(t)][:levels], each ``(len(t), len(edges), 3)``.
-
-        Only the given edges are touched (cost O(len(t) len(edges)), not O(len(t) n)): for a
-        similarity motion the translation c(t) cancels in the differences and
-        p_ij*(t) = s(t) R(t)^T p_ij*(0), so only the edge vectors are rotated; for expression
-        motions only the agents of these edges are evaluated."""
-        edges = self.edges if edges is None else edges
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        ii = [self.index[e.i] for e in edges]
-        jj = [self.index[e.j] for e in edges]
-        if self.kind != "similarity":
-            used = sorted(set(ii) | set(jj))
-            pos = {k: c for c, k in enumerate(used)}
-            ci = [pos[k] for k in ii]
-            cj = [pos[k] for k in jj]
-            out = []
-            for lv in range(levels):
-                x = self._eval_expr(t, lv, used)
-                out.append(x[:, cj, :] - x[:, ci, :])
-            return out
+        """p_ij*(t) = s(t) R(t)^T p_ij*(0): only the edge vectors are rotated."""
         d0 = self.p0[jj] - self.p0[ii]  # (E, 3): p_ij*(0)
         r = rotation(self.axis, self.rate * t)  # (T, 3, 3)
         q = np.einsum("eq,tqr->ter", d0, r)  # rows (R(t)^T d0)^T = d0^T R(t)
@@ -262,6 +253,220 @@ class DesiredTrajectory:
                 out.append(s[2] * q + 2.0 * s[1] * dq + s[0] * ddq)
         return out
 
+    def check_times(self) -> tuple[np.ndarray, bool]:
+        # ||p_ij*(t)|| = s(t) ||p_ij*(0)|| with s(t) > 0, and angles are invariant
+        return np.zeros(1), True
+
+    def distance_range(self, d0: float, samples: np.ndarray) -> tuple[float, float]:
+        s = self.spec.motion.scale
+        return (s.mean - abs(s.amplitude)) * d0, (s.mean + abs(s.amplitude)) * d0
+
+    def default_window(self) -> float:
+        return math.pi / abs(self.rate) if self.rate != 0.0 else 1.0
+
+    def bound_evidence(self, vmax: float, umax: float) -> BoundEvidence:
+        return BoundEvidence(
+            vmax,
+            umax,
+            Evidence.CLOSED_FORM,
+            "closed form (similarity family: bounded by construction)",
+            Evidence.EXACT,
+            "exact (||p_ij*(t)|| = s(t) ||p_ij*(0)||)",
+        )
+
+    def window_grid_size(self) -> int:
+        return 60
+
+    @staticmethod
+    def describe(m) -> str:
+        return (
+            f"similarity: rotation about {[round(x, 4) for x in m.axis]} at {m.rate:g} rad/s, "
+            f"scale {m.scale.kind}, translation {m.translation.kind}"
+        )
+
+
+class ExpressionMotion(Motion):
+    """Per-agent expression trajectories (spec ``motion.kind = "expression"``)."""
+
+    def __init__(self, spec: Spec) -> None:
+        super().__init__(spec)
+        self.period = spec.motion.period
+        self.horizon = spec.motion.horizon
+        self._compile()
+
+    def _compile(self) -> None:
+        import sympy
+
+        from ..expr import parse_expression
+
+        t = sympy.Symbol("t", real=True)
+        self.exprs = []  # [agent][level][component]: the sympy trees (built by the parser)
+        funcs = []
+        for a in self.spec.agents:
+            comps = [
+                parse_expression(a.trajectory[q], f"agent[{a.id}].trajectory[{q}]")
+                for q in range(3)
+            ]
+            derivs = [
+                comps,
+                [sympy.diff(c, t) for c in comps],
+                [sympy.diff(c, t, 2) for c in comps],
+            ]
+            self.exprs.append(derivs)
+            funcs.append(
+                [[sympy.lambdify(t, c, modules="numpy") for c in level] for level in derivs]
+            )
+        self._funcs = funcs
+        if self.period is not None:
+            period = self.period
+            ts = np.linspace(0.0, period, 97)
+            gap = np.max(np.abs(self._eval(ts + period, 0) - self._eval(ts, 0)))
+            if not np.isfinite(gap) or gap > 1e-8 * (1.0 + np.max(np.abs(self._eval(ts, 0)))):
+                raise SpecError(
+                    "motion.period",
+                    f"the trajectories are not periodic with period {period:g} (mismatch {gap:.3g} on samples)",
+                )
+
+    def _eval(self, t: np.ndarray, level: int, agents: list[int] | None = None) -> np.ndarray:
+        """Level-``level`` states of the agents at indices ``agents`` (default: all), (T, k, 3)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        ks = range(self.n) if agents is None else agents
+        out = np.empty((t.size, len(ks), 3))
+        with np.errstate(all="ignore"):
+            for c, k in enumerate(ks):
+                f = self._funcs[k]
+                for q in range(3):
+                    out[:, c, q] = np.broadcast_to(f[level][q](t), t.shape)
+        return out
+
+    def states(self, t: np.ndarray, levels: int = 3) -> list[np.ndarray]:
+        return [self._eval(t, lv) for lv in range(levels)]
+
+    def relative_states(
+        self, t: np.ndarray, ii: list[int], jj: list[int], levels: int
+    ) -> list[np.ndarray]:
+        """Only the agents of these edges are evaluated."""
+        used = sorted(set(ii) | set(jj))
+        pos = {k: c for c, k in enumerate(used)}
+        ci = [pos[k] for k in ii]
+        cj = [pos[k] for k in jj]
+        out = []
+        for lv in range(levels):
+            x = self._eval(t, lv, used)
+            out.append(x[:, cj, :] - x[:, ci, :])
+        return out
+
+    def check_times(self) -> tuple[np.ndarray, bool]:
+        return np.linspace(0.0, self.sample_span(), 4097), False
+
+    def distance_range(self, d0: float, samples: np.ndarray) -> tuple[float, float]:
+        return float(samples.min()), float(samples.max())
+
+    def default_window(self) -> float:
+        if self.period is not None:
+            return self.period / 2
+        return self.horizon / 10  # type: ignore[operator]
+
+    def bound_evidence(self, vmax: float, umax: float) -> BoundEvidence:
+        if self.horizon is not None:
+            ev, how = Evidence.FINITE_HORIZON, "finite horizon (samples)"
+        else:
+            ev, how = Evidence.NUMERIC, "numeric (2049 samples of one period)"
+        return BoundEvidence(vmax, umax, ev, how, Evidence.NUMERIC, "numeric (4097 samples)")
+
+    def window_grid_size(self) -> int:
+        return 8
+
+    @staticmethod
+    def describe(m) -> str:
+        span = f"period {m.period:.4g}" if m.period else f"horizon {m.horizon:.4g}"
+        return f"expression trajectories, {span} s"
+
+
+#: the one place a spec's ``motion.kind`` selects an implementation
+MOTIONS: dict[str, type[Motion]] = {"similarity": SimilarityMotion, "expression": ExpressionMotion}
+
+
+class DesiredTrajectory:
+    """The desired motion of every agent of a spec (agents in spec order) on its sensing edges."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self.ids = [a.id for a in spec.agents]
+        self.index = {aid: k for k, aid in enumerate(self.ids)}
+        self.edges = [Edge(a.id, j) for a in spec.agents for j in a.neighbors]
+        self._edges_of: dict[int, list[Edge]] = {}
+        for e in self.edges:
+            self._edges_of.setdefault(e.i, []).append(e)
+        self._dist: dict[Edge, tuple[float, float]] = {}
+        self.motion: Motion = MOTIONS[spec.motion.kind](spec)
+        self.check_bearings_defined()
+
+    # the motion's facts, for the stages
+    @property
+    def period(self) -> float | None:
+        return self.motion.period
+
+    @property
+    def horizon(self) -> float | None:
+        return self.motion.horizon
+
+    @property
+    def constant_bearings(self) -> bool:
+        return self.motion.constant_bearings
+
+    @property
+    def rotation(self) -> RigidRotation | None:
+        """The rigid rotation of the bearings when the closed forms apply, else None."""
+        return self.motion.rotation
+
+    def sample_span(self) -> float:
+        return self.motion.sample_span()
+
+    # ------------------------------------------------------------------ states
+    def states_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p*, v*, u*) at one time, each (n, 3): the simulator's hot path."""
+        return self.motion.states_at(t)
+
+    def edge_states_at(self, t: float, diff) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D p*, D v*, u*) at one time for an edge-difference matrix D (rows p_j - p_i)."""
+        return self.motion.edge_states_at(t, diff)
+
+    def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p*, v*, u*) at once (one rotation evaluation for similarity motions)."""
+        p, v, u = self.motion.states(t, 3)
+        return p, v, u
+
+    def state(self, t: np.ndarray, level: int = 0) -> np.ndarray:
+        """Stack ``(len(t), n, 3)``: p* (level 0), v* (level 1) or u* (level 2)."""
+        return self.motion.states(t, level + 1)[level]
+
+    def positions(self, t: np.ndarray) -> np.ndarray:
+        return self.state(t, 0)
+
+    def velocities(self, t: np.ndarray) -> np.ndarray:
+        return self.state(t, 1)
+
+    def accelerations(self, t: np.ndarray) -> np.ndarray:
+        return self.state(t, 2)
+
+    # ------------------------------------------------------------------ edges
+    def edges_of(self, agent: int) -> list[Edge]:
+        """The edges (agent, j), j in N_agent, in the spec's neighbor order (a dict lookup)."""
+        return self._edges_of.get(agent, [])
+
+    def relative_states(
+        self, t: np.ndarray, edges: list[Edge] | None = None, levels: int = 1
+    ) -> list[np.ndarray]:
+        """[p_ij*(t), v_ij*(t), u_ij*(t)][:levels], each ``(len(t), len(edges), 3)``.
+
+        Only the given edges are touched (cost O(len(t) len(edges)), not O(len(t) n))."""
+        edges = self.edges if edges is None else edges
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        ii = [self.index[e.i] for e in edges]
+        jj = [self.index[e.j] for e in edges]
+        return self.motion.relative_states(t, ii, jj, levels)
+
     def relative(self, t: np.ndarray, edges: list[Edge] | None = None) -> np.ndarray:
         """p_ij*(t) = p_j*(t) - p_i*(t), stack ``(len(t), len(edges), 3)`` (edges' own cost)."""
         return self.relative_states(t, edges, 1)[0]
@@ -271,24 +476,13 @@ class DesiredTrajectory:
         g, _ = bearing(self.relative(t, edges))
         return g
 
-    def sample_span(self) -> float:
-        """The span of t that covers "for all t": one period of the bearings, else the horizon."""
-        if self.period is not None:
-            return self.period
-        if self.horizon is not None:
-            return self.horizon
-        return 1.0  # constant bearings: any span is representative
-
     def check_bearings_defined(self) -> None:
         """Every desired bearing is defined: exact for similarity motions
         (||p_ij*(t)|| = s(t) ||p_ij*(0)|| with s(t) > 0), on 4097 samples of the period/horizon
         for expression motions."""
         if not self.edges:
             return
-        if self.kind == "similarity":
-            ts = np.zeros(1)
-        else:
-            ts = np.linspace(0.0, self.sample_span(), 4097)
+        ts, _ = self.motion.check_times()
         dist = np.linalg.norm(self.relative(ts), axis=-1)
         # relative to the formation's own length scale, not to absolute positions (a large common
         # translation must not make a unit edge look degenerate)
@@ -299,24 +493,14 @@ class DesiredTrajectory:
             k_t, k_e = np.argwhere(bad)[0]
             e = self.edges[k_e]
             raise BearingUndefinedError(e.i, e.j, float(ts[k_t]))
+        # every edge's distance range, computed once from the same samples
+        for k, e in enumerate(self.edges):
+            self._dist[e] = self.motion.distance_range(float(dist[0, k]), dist[:, k])
 
     def distance_range(self, edge: Edge) -> tuple[float, float]:
         """(min_t ||p_ij*(t)||, max_t ||p_ij*(t)||): exact for similarity motions, sampled
         (4097 points of the period/horizon) for expression motions."""
-        if self.kind == "similarity":
-            s = self.spec.motion.scale
-            if self._dist0 is None:  # ||p_ij*(0)|| of every edge, computed once
-                d = np.linalg.norm(
-                    self.p0[[self.index[e.j] for e in self.edges]]
-                    - self.p0[[self.index[e.i] for e in self.edges]],
-                    axis=-1,
-                )
-                self._dist0 = dict(zip(self.edges, (float(x) for x in d)))
-            d0 = self._dist0[edge]
-            return (s.mean - abs(s.amplitude)) * d0, (s.mean + abs(s.amplitude)) * d0
-        ts = np.linspace(0.0, self.sample_span(), 4097)
-        d = np.linalg.norm(self.relative(ts, [edge])[:, 0, :], axis=-1)
-        return float(d.min()), float(d.max())
+        return self._dist[edge]
 
 
 def initial_states(spec: Spec, traj: DesiredTrajectory) -> tuple[np.ndarray, np.ndarray]:

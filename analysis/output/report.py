@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 from ..certificate.certify import CERTIFIED, REPLACED, SUPPORTED, Certificate
+from ..model.trajectory import MOTIONS
 from .io import write_atomic
 
 _MD_SPECIAL = re.compile(r"([\\`*_{}\[\]<>#|!~])")
@@ -100,15 +101,7 @@ def section_formation(cert: Certificate, figures: list[str]) -> list[str]:
     out = ["## Formation", "", md(spec.description or "(no description)"), ""]
     s = cert.check.structure
     kind = ", ".join(w for w, f in (("minimal", s.minimal), ("leader-first-follower", s.lff)) if f)
-    m = spec.motion
-    motion = (
-        f"similarity: rotation about {[round(x, 4) for x in m.axis]} at {m.rate:g} rad/s, "
-        f"scale {m.scale.kind}, translation {m.translation.kind}"
-        if m.kind == "similarity"
-        else "expression trajectories, "
-        + (f"period {_f(m.period)}" if m.period else f"horizon {_f(m.horizon)}")
-        + " s"
-    )
+    motion = MOTIONS[spec.motion.kind].describe(spec.motion)
     out += [
         f"- agents: {len(spec.agents)}, leader {spec.leader.id}; structure: "
         f"{'leader-follower' if s.leader_follower else 'NOT leader-follower'}"

@@ -83,7 +83,7 @@ def _build(model) -> _Data:
     parents = {num[a]: tuple(num[j] for j in model.by_id[a].neighbors) for a in ids[1:]}
     kp = {num[a]: Fraction(model.by_id[a].kp) for a in ids[1:]}
     kd = {num[a]: Fraction(model.by_id[a].kd) for a in ids[1:]}
-    omega = Fraction(float(traj.rate))
+    omega = Fraction(float(traj.rotation.rate))
     axis = tuple(Fraction(float(x)) for x in spec.motion.axis)
     followers = tuple(range(1, len(ids)))
     form = rg.Formation.from_positions(desired, parents, kp, kd, 1, omega, axis, followers)
