@@ -121,3 +121,51 @@ def test_cascade_envelopes_match_cascade_rates_and_hold_in_simulation(name: str)
             err = sim.edge_error(*e.edge)
             assert e(np.zeros(1))[0] >= err[0]  # the envelope starts above the initial error
             assert np.all(err <= e(sim.t))  # evidence for hypothesis H on this formation
+
+
+def _cascade_by_ancestor_sets(order, neighbors, leader, own, tightened):
+    """The Proposition's recursion written out with explicit ancestor sets (the reference)."""
+    from bearcert.tolerances import RATE_TIE_FACTOR, RATE_TIE_RTOL
+
+    anc, rates = {leader: set()}, {}
+    for i in order:
+        if i == leader:
+            continue
+        a = set()
+        for j in neighbors[i]:
+            if j != leader:
+                a |= {j} | anc[j]
+        anc[i] = a
+        if not a:
+            rates[i] = own[i]
+            continue
+        up = min(rates[k] for k in a)
+        if tightened:
+            r = min(own[i], up)
+            rates[i] = r if abs(own[i] - up) > RATE_TIE_RTOL * r else RATE_TIE_FACTOR * r
+        else:
+            rates[i] = 0.5 * min(own[i], up)
+    return rates
+
+
+def test_cascade_running_minimum_equals_ancestor_sets() -> None:
+    """The linear-cost cascade (running minimum) gives the ancestor-set recursion's rates on
+    random leader-follower graphs, ties included."""
+    import random
+
+    from bearcert.model.rates import cascade
+
+    rng = random.Random(7)
+    for trial in range(200):
+        n = rng.randint(2, 25)
+        order = list(range(1, n + 1))
+        neighbors = {1: ()}
+        for i in order[1:]:
+            k = rng.randint(1, min(3, i - 1))
+            neighbors[i] = tuple(rng.sample(range(1, i), k))
+        choices = [0.05, 0.1, 0.2, 0.3]
+        own = {i: rng.choice(choices) * (1 + rng.random() * (trial % 2)) for i in order[1:]}
+        for tight in (True, False):
+            assert cascade(order, neighbors, 1, own, tight) == _cascade_by_ancestor_sets(
+                order, neighbors, 1, own, tight
+            )

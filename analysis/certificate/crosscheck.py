@@ -102,8 +102,11 @@ def numerical_error_bound(
     components carry error."""
     rtol = rtol if rtol is not None else float(getattr(sim, "rtol", SIM_RTOL))
     atol = atol if atol is not None else float(getattr(sim, "atol", SIM_ATOL))
-    k = sim.ids.index(agent)
-    per_t = np.maximum(np.abs(sim.p[:, k]).max(axis=-1), np.abs(sim.v[:, k]).max(axis=-1))
+    k = sim.index_of(agent)
+    if sim.agent_scale is not None:  # kept by every run, with or without stored states
+        per_t = sim.agent_scale[:, k]
+    else:
+        per_t = np.maximum(np.abs(sim.p[:, k]).max(axis=-1), np.abs(sim.v[:, k]).max(axis=-1))
     scale = np.maximum.accumulate(per_t)
     return np.sqrt(6.0) * SIM_GLOBAL_ERROR_FACTOR * (rtol * scale + atol)
 

@@ -66,8 +66,8 @@ def run_simulation(
         spec, tf, samples=samples, estimator=estimator, control_sign=control_sign, traj=traj
     )
     # the unforced run (Theorem 3's systems) stops at a meeting instead of failing Assumption 3:
-    # only the closed loop speaks to Assumption 3.  (store_states=False would keep only the edge
-    # errors and SimResult.agent_scale; crosscheck.numerical_error_bound still reads p and v.)
+    # only the closed loop speaks to Assumption 3.  The cross-check needs only the edge errors and
+    # SimResult.agent_scale, so the unforced run keeps no (K, n, 3) states (issue #17: memory).
     unforced = simulate(
         spec,
         tf,
@@ -76,6 +76,7 @@ def run_simulation(
         control_sign=control_sign,
         traj=traj,
         on_collision="stop",
+        store_states=False,
     )
     checks = cross_check(rows, unforced, closed)
     final, rate = {}, {}

@@ -177,12 +177,13 @@ class LocalRate:
 
 
 def local_rate(traj: DesiredTrajectory, agent: int, kp: float, kd: float) -> LocalRate:
-    edges = [e for e in traj.edges if e.i == agent]
-    if traj.kind == "similarity":
+    edges = traj.edges_of(agent)
+    rot = traj.rotation
+    if rot is not None:
         S0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
-        K = skew(traj.axis)
+        K = skew(rot.axis)
         Z = np.zeros((3, 3))
-        M = -a_matrix(kp, kd, S0) + traj.rate * np.block([[K, Z], [Z, K]])
+        M = -a_matrix(kp, kd, S0) + rot.rate * np.block([[K, Z], [Z, K]])
         return LocalRate(float(-np.max(np.linalg.eigvals(M).real)), "exact (rotating frame)")
     from scipy.integrate import solve_ivp
 
@@ -213,27 +214,27 @@ def cascade(
     The perturbation of follower i comes from the errors of every follower it depends on (its
     ancestors in the sensing graph), so c_i = 1/2 min(b_i, min_k c_k) as printed, or
     min(b_i, min_k c_k) tightened (prop.cascade_tight: for b != c the variation-of-constants
-    integral decays at min(b, c); when they coincide a factor 0.99 keeps the constant finite)."""
-    ancestors: dict[int, set[int]] = {}
+    integral decays at min(b, c); when they coincide a factor 0.99 keeps the constant finite).
+
+    min over the ancestors is carried as a running minimum, low[i] = min(c_i, min_{k anc i} c_k)
+    = min(c_i, min_{j in N_i, j not leader} low[j]): linear in the number of edges (issue #17),
+    not in the sum of the ancestor-set sizes."""
+    low: dict[int, float] = {}
     rates: dict[int, float] = {}
     for i in order:
         if i == leader:
-            ancestors[i] = set()
             continue
-        anc = set()
-        for j in neighbors[i]:
-            if j != leader:
-                anc |= {j} | ancestors[j]
-        ancestors[i] = anc
-        if not anc:
-            rates[i] = own[i]
+        ups = [low[j] for j in neighbors[i] if j != leader]
+        if not ups:
+            rates[i] = low[i] = own[i]
             continue
-        up = min(rates[k] for k in anc)
+        up = min(ups)
         if tightened:
             r = min(own[i], up)
             rates[i] = r if abs(own[i] - up) > RATE_TIE_RTOL * r else RATE_TIE_FACTOR * r
         else:
             rates[i] = 0.5 * min(own[i], up)
+        low[i] = min(rates[i], up)
     return rates
 
 

@@ -72,6 +72,14 @@ class SimResult:
     rtol: float = SIM_RTOL
     atol: float = SIM_ATOL
 
+    def index_of(self, agent: int) -> int:
+        """Position of ``agent`` in ``ids`` (a dict lookup, built once)."""
+        k = self.__dict__.get("_agent_index")
+        if k is None:
+            k = {a: n for n, a in enumerate(self.ids)}
+            object.__setattr__(self, "_agent_index", k)
+        return k[agent]
+
     def edge_error(self, i: int, j: int) -> np.ndarray:
         k = self.__dict__.get("_edge_index")
         if k is None:
