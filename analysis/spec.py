@@ -69,6 +69,9 @@ class Motion:
     )
     period: float | None = None
     horizon: float | None = None
+    # the exact period as written (e.g. "2*pi"; parsed by the whitelist parser, no t), or None
+    # when the spec gives a number: ``period`` is then its float value (issue #16)
+    period_text: str | None = None
 
 
 @dataclass(frozen=True)
@@ -371,6 +374,25 @@ def _parse_translation(raw: Any, where: str) -> Translation:
     raise SpecError(f"{where}.kind", f"must be 'constant', 'linear' or 'sinusoidal', got {kind!r}")
 
 
+def _constant_expression(text: str, where: str) -> float:
+    """A positive finite constant written as an expression, e.g. "2*pi" (whitelist parser;
+    the exact value is re-parsed where it is used, e.g. by the periodicity proof)."""
+    from .expr import parse_expression
+
+    node = parse_expression(text, where)
+    if node.free_symbols:
+        raise SpecError(where, f"must be a constant (no t), got {text!r}")
+    import sympy
+
+    try:  # float evaluation of the parsed tree (sympy's evalf may run for minutes on exp(exp(..)))
+        value = float(sympy.lambdify((), node, modules="math")())
+    except (ArithmeticError, ValueError, TypeError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise SpecError(where, f"must be a positive finite constant, got {text!r}")
+    return value
+
+
 def _parse_motion(raw: Any) -> Motion:
     table = _check_keys(
         raw, "motion", {"kind", "rotation", "scale", "translation", "period", "horizon"}
@@ -412,6 +434,9 @@ def _parse_motion(raw: Any) -> Motion:
                 "motion", "an expression motion declares exactly one of 'period' or 'horizon'"
             )
         if "period" in table:
+            if isinstance(table["period"], str):
+                value = _constant_expression(table["period"], "motion.period")
+                return Motion("expression", period=value, period_text=table["period"].strip())
             return Motion("expression", period=float(_positive(table["period"], "motion.period")))
         return Motion("expression", horizon=float(_positive(table["horizon"], "motion.horizon")))
     raise SpecError("motion.kind", f"must be 'similarity' or 'expression', got {kind!r}")

@@ -71,3 +71,44 @@ VALIDATED_MAX_FOLLOWERS = 8
 # ... and the largest sum over followers of their ancestor counts (itself included): paper-pyramid
 # has 6, lff-5 has 10; a deep 7-follower cascade (28) took 159 s in bench_validated.
 VALIDATED_MAX_CASCADE = 12
+
+# ----------------------------------------------------------------------------- expression motions
+# (analysis/model/exprproof.py, issue #16: rigorous Assumption 1 / Definition 1 steps)
+# Candidates for the exact period behind a float declared period: rational multiples p/q pi and
+# rationals p/q with q <= this (periods people write: 2 pi, pi/2, 4 pi/3, 0.5, ...), accepted when
+# within EXPR_PERIOD_CANDIDATE_RTOL relative of the float (a float carries ~1e-16 relative error;
+# 1e-12 leaves room for a period typed with 13 digits and excludes unrelated rationals).
+EXPR_PERIOD_MAX_DENOMINATOR = 64
+EXPR_PERIOD_CANDIDATE_RTOL = 1e-12
+# The refutation of a period searches t over this many periods (a lie that shows only after some
+# tens of seconds is caught; 64 periods of 2 pi is 400 s), this many float samples per period (the
+# largest mismatches are then proven by ball arithmetic).
+EXPR_PERIOD_SEARCH_PERIODS = 64
+EXPR_PERIOD_SEARCH_POINTS = 256
+# A refuted period whose proven mismatch is below this, relative to 1 + |f|, is float noise (a
+# float period 6.283185307179586 for 2 pi gives ~1e-16): "write the exact period", not invalid input.
+EXPR_PERIOD_NOISE_RTOL = 1e-9
+# Wall-clock limit of one symbolic call (simplify, limit): sympy may take minutes on a hostile
+# expression; past this the step is "not proven" (never a hang).
+EXPR_SYMBOLIC_SECONDS = 3.0
+# Cover of one period for sup ||v*||, sup ||u*||, min ||p_ij*||: start with this many cells, bisect
+# a cell until its enclosure is within EXPR_BOUND_RTOL of the attained sampled extreme (a 1 %
+# overestimate of a sup bound is harmless; tighter costs cells), at most this many cells in all
+# (each cell costs one ball evaluation, ~0.1 ms per agent).
+EXPR_COVER_INITIAL_CELLS = 64
+EXPR_COVER_MAX_CELLS = 20_000
+EXPR_BOUND_RTOL = 1e-2
+# A cell narrower than this (seconds) whose enclosure is still infinite is a pole candidate
+# (decided by sympy.limit), not refined further.
+EXPR_POLE_WIDTH = 1e-9
+# Rigorous PE level: uniform grids of one period, doubled from the first to the last count until
+# the lower bound is positive (the error is ~ L h / 4 + 2 m h / T with L the proven derivative
+# bound, h = P / cells); 32768 cells cost ~10 s of ball arithmetic per follower.
+EXPR_PE_INITIAL_CELLS = 256
+EXPR_PE_MAX_CELLS = 32_768
+# Wall-clock budget of all expression-motion proofs of one certify run (period, bounds, PE of every
+# follower), seconds; past it each unfinished step is undecided and the verdict at most SUPPORTED.
+EXPR_PROOF_BUDGET = 30.0
+# ... and the grid is refined while the proven level is below (1 - EXPR_PE_RTOL) times the float
+# estimate of the same windows (the level enters the Theorem 3 rates: 5 % is the price of rigour).
+EXPR_PE_RTOL = 0.05
