@@ -11,7 +11,9 @@ th = w T, with C0, C1, C2 rational in (M0, a) and S1h = |a| S1, S2h = |a| S2 rat
 are transcendental (e.g. f2 = 2/(pi |a|) for a half-period window), so they are enclosed in
 rational intervals (mpmath interval arithmetic, outward rounded, 60 digits).  A(0) - mu I is affine
 in (f1..f4), so it is PSD on the whole box iff it is PSD at every vertex (the PSD cone is convex):
-each vertex is checked by an exact LDL^T.  Every window has the spectrum of A(0)
+each vertex is checked by an exact LDL^T.  The rationals are python-flint ``fmpq`` (exact GMP
+rationals in C; about 6x faster than ``fractions.Fraction`` on the 2^-52-denominator data of float
+specs, issue #17); the certified level is returned as a ``Fraction``.  Every window has the spectrum of A(0)
 (``pe.rotation_window``), so mu_q is a proven PE level for all t.
 """
 
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy as sp
+from flint import fmpq
 
 from .steps import ldl_psd
 
@@ -50,12 +53,20 @@ class MuCertificate:
         yield self.evidence
 
 
-def _frac(x) -> Fraction:
-    if isinstance(x, Fraction):
+def _q(x: Fraction) -> fmpq:
+    return fmpq(x.numerator, x.denominator)
+
+
+def _frac(x) -> fmpq:
+    """An exact rational: ints exactly, decimal strings as written, floats at their exact
+    binary value."""
+    if isinstance(x, fmpq):
         return x
-    if isinstance(x, str):
-        return Fraction(x)
-    return Fraction(x)  # ints exactly; floats: their exact binary value
+    return _q(Fraction(x))
+
+
+def _to_fraction(x: fmpq) -> Fraction:
+    return Fraction(int(x.p), int(x.q))
 
 
 def _iv_frac(x) -> tuple[Fraction, Fraction]:
@@ -71,11 +82,11 @@ def _iv_frac(x) -> tuple[Fraction, Fraction]:
 
 
 def _zeros() -> list:
-    return [[Fraction(0)] * 3 for _ in range(3)]
+    return [[fmpq(0)] * 3 for _ in range(3)]
 
 
 def _eye() -> list:
-    return [[Fraction(int(i == j)) for j in range(3)] for i in range(3)]
+    return [[fmpq(int(i == j)) for j in range(3)] for i in range(3)]
 
 
 def _add(A, B, c=1) -> list:
@@ -114,16 +125,27 @@ def _harmonic_boxes(key: tuple, n2: Fraction) -> tuple:
             iv.sin(2 * th) / (2 * th),
             (1 - iv.cos(2 * th)) / (2 * th * na),
         ]
-        return tuple(_iv_frac(f) for f in fs)
+        return tuple(tuple(_q(v) for v in _iv_frac(f)) for f in fs)
 
 
-def _psd_sympy(V, mu: Fraction) -> bool:
-    M = sp.Matrix(3, 3, lambda i, j: sp.Rational(V[i][j].numerator, V[i][j].denominator))
-    return ldl_psd(M - sp.Rational(mu.numerator, mu.denominator) * sp.eye(3))[0]
+def _frobenius_upper(M) -> fmpq:
+    """A rational upper bound of ||M||_F (checked exactly: s^2 >= sum of squares)."""
+    import math
+
+    f2 = sum((x * x for row in M for x in row), fmpq(0))
+    s = _q(Fraction(math.sqrt(float(f2)) * (1 + 1e-9) + 1e-300))
+    while s * s < f2:
+        s *= 2
+    return s
 
 
-def _pd_fraction(V, mu: Fraction) -> bool:
-    """V - mu I > 0, decided by an exact Cholesky-type elimination in Fractions (every pivot > 0)."""
+def _psd_sympy(V, mu: fmpq) -> bool:
+    M = sp.Matrix(3, 3, lambda i, j: sp.Rational(int(V[i][j].p), int(V[i][j].q)))
+    return ldl_psd(M - sp.Rational(int(mu.p), int(mu.q)) * sp.eye(3))[0]
+
+
+def _pd_fraction(V, mu: fmpq) -> bool:
+    """V - mu I > 0, decided by an exact Cholesky-type elimination in rationals (every pivot > 0)."""
     n = len(V)
     A = [[V[i][j] - (mu if i == j else 0) for j in range(n)] for i in range(n)]
     for k in range(n):
@@ -165,7 +187,7 @@ def certify_mu_rotation(
     )
     ds = [[_frac(v) for v in d] for d in d_list]
     a = [_frac(v) for v in axis]
-    # everything below is exact Fraction arithmetic on 3x3 matrices (sympy only as a fallback)
+    # everything below is exact rational (fmpq) arithmetic on 3x3 matrices (sympy only as a fallback)
     M0 = _zeros()
     for d in ds:
         dd = sum(x * x for x in d)
@@ -176,20 +198,23 @@ def certify_mu_rotation(
     P = [[a[i] * a[j] / n2 for j in range(3)] for i in range(3)]
     Pp = _add(_eye(), P, -1)
     Kh = [[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]]
-    Kh = [[Fraction(x) for x in row] for row in Kh]
+    Kh = [[fmpq(x) for x in row] for row in Kh]
     PMP, PpMPp, KMK = _mul3(P, M0, P), _mul3(Pp, M0, Pp), _mul3(Kh, M0, Kh)
-    C0 = _add(PMP, _scale(_add(PpMPp, KMK, -1 / n2), Fraction(1, 2)))
+    half = fmpq(1, 2)
+    C0 = _add(PMP, _scale(_add(PpMPp, KMK, -1 / n2), half))
     C1 = _add(_mul3(P, M0, Pp), _mul3(Pp, M0, P))
     S1h = _add(_mul3(P, M0, Kh), _mul3(Kh, M0, P), -1)
-    C2 = _scale(_add(PpMPp, KMK, 1 / n2), Fraction(1, 2))
-    S2h = _scale(_add(_mul3(Pp, M0, Kh), _mul3(Kh, M0, Pp), -1), Fraction(1, 2))
+    C2 = _scale(_add(PpMPp, KMK, 1 / n2), half)
+    S2h = _scale(_add(_mul3(Pp, M0, Kh), _mul3(Kh, M0, Pp), -1), half)
     if angle is None and angle_over_pi is None:
-        terms: list[tuple[list, Fraction, Fraction]] = []
+        terms: list[tuple[list, fmpq, fmpq]] = []
         base = M0
     else:
         base = C0
-        key = ("pi", _frac(angle_over_pi)) if angle_over_pi is not None else ("rad", _frac(angle))
-        fs = _harmonic_boxes(key, n2)
+        key = (
+            ("pi", Fraction(angle_over_pi)) if angle_over_pi is not None else ("rad", Fraction(angle))
+        )
+        fs = _harmonic_boxes(key, _to_fraction(n2))
         terms = [
             (Mk, lo, hi)
             for Mk, (lo, hi) in zip((C1, S1h, C2, S2h), fs)
@@ -211,9 +236,21 @@ def certify_mu_rotation(
                 V = _add(V, Mk, f)
             yield V
 
-    def ok(mu: Fraction) -> bool:
-        # strictly positive definite (exact Fraction pivots) implies PSD; only when that fails is
+    # Weyl: V(f) = centre + sum_k (f_k - c_k) M_k with |f_k - c_k| <= r_k, so
+    # V(f) - mu I >= centre - (mu + delta) I with delta = sum_k r_k ||M_k||_F (>= sum r_k ||M_k||_2);
+    # one exact check at the centre then covers the whole box (the vertices are the fallback)
+    delta = fmpq(0)
+    for Mk, lo, hi in terms:
+        delta += (hi - lo) / 2 * _frobenius_upper(Mk)
+    how = []
+
+    def ok(mu: fmpq) -> bool:
+        # strictly positive definite (exact rational pivots) implies PSD; only when that fails is
         # the general LDL^T with diagonal pivoting (which also decides semi-definiteness) run
+        if terms and _pd_fraction(centre, mu + delta):
+            how[:] = ["centre"]
+            return True
+        how[:] = ["vertices"]
         return all(_pd_fraction(V, mu) or _psd_sympy(V, mu) for V in vertices())
 
     label = "exact + interval" if terms else "exact"
@@ -230,13 +267,19 @@ def certify_mu_rotation(
             mu = Fraction(target - margin).limit_denominator(10**15)
             if mu > Fraction(target - margin):  # keep below the float value
                 mu = Fraction(target - margin)
-        if ok(mu):
+        if ok(_q(mu)):
             return MuCertificate(
                 mu,
                 label,
-                f"A(0) - mu_q I >= 0 by exact LDL^T at {nvert} vertex(es)"
+                (
+                    "A(0) - mu_q I >= 0 on the whole coefficient box: exact LDL^T of its centre "
+                    f"minus (mu_q + {float(delta):.2g}) I (Weyl bound of the box radius)"
+                    if how == ["centre"]
+                    else f"A(0) - mu_q I >= 0 by exact LDL^T at {nvert} vertex(es)"
+                    + (" of the coefficient box" if terms else "")
+                )
                 + (
-                    f" of the coefficient box ({DIGITS}-digit interval enclosures of the harmonic averages)"
+                    f" ({DIGITS}-digit interval enclosures of the harmonic averages)"
                     if terms
                     else ""
                 )

@@ -359,3 +359,62 @@ def test_exact_mu_rotation_rejects_a_level_above_lambda_min() -> None:
     A = sp.diag(sp.Rational(1, 2), sp.Rational(1, 2), 1)
     assert ldl_psd(A - sp.Rational(1, 2) * sp.eye(3))[0]
     assert not ldl_psd(A - (sp.Rational(1, 2) + sp.Rational(1, 10**12)) * sp.eye(3))[0]
+
+
+def test_exact_mu_rotation_random_float_data_against_mpmath(monkeypatch) -> None:
+    """Issue #17 made exact_pe use flint rationals and one Weyl-bounded check at the box centre.
+    On random float data (exact binary values) mu_q must stay below lambda_min(A(0)) computed
+    independently at 40 digits (mpmath quadrature of R(t)^T M0 R(t)), within 1e-7 of it; with the
+    centre check disabled the vertex fallback certifies the same level."""
+    from fractions import Fraction
+
+    import mpmath
+
+    from bearcert.proofs_check import exact_pe
+
+    rng = np.random.default_rng(11)
+    axis = [0.2, 0.1, 1.0]
+    for _ in range(4):
+        ds = [list(rng.normal(size=3)) for _ in range(int(rng.integers(1, 4)))]
+        cert = exact_pe.certify_mu_rotation(ds, axis, angle_over_pi=1)
+        with mpmath.workdps(40):
+            a = mpmath.matrix(axis) / mpmath.norm(mpmath.matrix(axis))
+            K = mpmath.matrix([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+            M0 = mpmath.zeros(3, 3)
+            for d in ds:
+                d = mpmath.matrix([mpmath.mpf(x) for x in d])
+                M0 += mpmath.eye(3) - d * d.T / (d.T * d)[0]
+
+            def entry(i, j):
+                def f(th):
+                    R = mpmath.eye(3) + mpmath.sin(th) * K + (1 - mpmath.cos(th)) * K * K
+                    return (R.T * M0 * R)[i, j]
+
+                return mpmath.quad(f, [0, mpmath.pi]) / mpmath.pi
+
+            A = mpmath.matrix(3, 3)
+            for i in range(3):
+                for j in range(3):
+                    A[i, j] = entry(i, j)
+            lam = min(mpmath.eigsy(A)[0])
+        assert cert.proven
+        assert Fraction(cert.mu_q) <= Fraction(str(mpmath.nstr(lam, 30)))
+        assert float(lam) - float(cert.mu_q) < 1e-7
+        assert "centre" in cert.detail
+        monkeypatch.setattr(exact_pe, "_frobenius_upper", lambda M: exact_pe.fmpq(10**90))
+        fallback = exact_pe.certify_mu_rotation(ds, axis, angle_over_pi=1)
+        monkeypatch.undo()
+        assert fallback.proven and fallback.mu_q == cert.mu_q and "vertex" in fallback.detail
+
+
+def test_frobenius_upper_bound_is_an_upper_bound() -> None:
+    from flint import fmpq
+
+    from bearcert.proofs_check.exact_pe import _frobenius_upper
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        M = [[fmpq(*np.float64(x).as_integer_ratio()) for x in row] for row in rng.normal(size=(3, 3))]
+        s = _frobenius_upper(M)
+        f2 = sum((x * x for row in M for x in row), fmpq(0))
+        assert s * s >= f2 and float(s) <= 1.01 * float(f2) ** 0.5 + 1e-12
