@@ -110,9 +110,9 @@ class Motion(ABC):
         (a rigid rotation with positive scale preserves lengths ratios and angles: t = 0 is all t)."""
 
     @abstractmethod
-    def distance_range(self, d0: float, samples: np.ndarray) -> tuple[float, float]:
-        """(min_t, max_t) of ||p_ij*(t)|| given ||p_ij*(0)|| and (for sampled motions) the
-        sampled distances."""
+    def distance_range(self, i: int, j: int, samples: np.ndarray) -> tuple[float, float]:
+        """(min_t, max_t) of ||p_ij*(t)|| for the agents at indices i, j, given the distances
+        sampled at :meth:`check_times`."""
 
     @abstractmethod
     def default_window(self) -> float:
@@ -257,8 +257,10 @@ class SimilarityMotion(Motion):
         # ||p_ij*(t)|| = s(t) ||p_ij*(0)|| with s(t) > 0, and angles are invariant
         return np.zeros(1), True
 
-    def distance_range(self, d0: float, samples: np.ndarray) -> tuple[float, float]:
+    def distance_range(self, i: int, j: int, samples: np.ndarray) -> tuple[float, float]:
+        # ||p_ij*(t)|| = s(t) ||R(t)^T (p_j*(0) - p_i*(0))|| = s(t) d0, s in [mean -+ |amplitude|]
         s = self.spec.motion.scale
+        d0 = float(np.linalg.norm(self.p0[j] - self.p0[i]))
         return (s.mean - abs(s.amplitude)) * d0, (s.mean + abs(s.amplitude)) * d0
 
     def default_window(self) -> float:
@@ -317,15 +319,122 @@ class ExpressionMotion(Motion):
                 [[sympy.lambdify(t, c, modules="numpy") for c in level] for level in derivs]
             )
         self._funcs = funcs
+        self.period_proof = None  # exprproof.PeriodResult (periodic motions)
+        self.exact_period = None  # the proven exact period (sympy), else None
+        self._proofs: dict = {}
+        self._budget_end: float | None = None
         if self.period is not None:
-            period = self.period
-            ts = np.linspace(0.0, period, 97)
-            gap = np.max(np.abs(self._eval(ts + period, 0) - self._eval(ts, 0)))
-            if not np.isfinite(gap) or gap > 1e-8 * (1.0 + np.max(np.abs(self._eval(ts, 0)))):
-                raise SpecError(
-                    "motion.period",
-                    f"the trajectories are not periodic with period {period:g} (mismatch {gap:.3g} on samples)",
+            self._check_period()
+
+    # ------------------------------------------------------------------ proofs (issue #16)
+    @property
+    def components(self) -> list:
+        """The parsed components p_i*(t) (sympy), per agent in spec order."""
+        return [lv[0] for lv in self.exprs]
+
+    def _deadline(self, seconds: float | None = None) -> float:
+        """One wall-clock budget (EXPR_PROOF_BUDGET) for all proofs of this motion."""
+        import time
+
+        from ..tolerances import EXPR_PROOF_BUDGET
+
+        now = time.monotonic()
+        if self._budget_end is None:
+            self._budget_end = now + EXPR_PROOF_BUDGET
+        return self._budget_end if seconds is None else min(self._budget_end, now + seconds)
+
+    def _check_period(self) -> None:
+        """Periodicity with the declared period (the reduction of "for all t" to one period):
+        proven symbolically, or refuted by ball arithmetic (invalid input naming agent, component
+        and t), else checked on samples as before (numeric evidence)."""
+        from ..expr import parse_expression
+        from ..status import Status
+        from ..tolerances import EXPR_SYMBOLIC_SECONDS
+        from .exprproof import prove_period
+
+        m = self.spec.motion
+        declared = (
+            parse_expression(m.period_text, "motion.period")
+            if getattr(m, "period_text", None)
+            else m.period
+        )
+        ids = [a.id for a in self.spec.agents]
+        res = prove_period(
+            self.components, declared, deadline=self._deadline(4 * EXPR_SYMBOLIC_SECONDS),
+            agents=ids,
+        )  # fmt: skip
+        self.period_proof = res
+        if res.status is Status.HOLDS:
+            self.exact_period = res.period
+            self.period = float(res.period)
+            return
+        if res.status is Status.FAILS:
+            raise SpecError(
+                "motion.period",
+                f"the trajectories are not periodic with period {m.period:g}: agent {res.agent} "
+                f"trajectory[{res.component}] differs by {res.mismatch:.3g} between t = "
+                f"{res.t:.6g} and t + {m.period:g} (ball arithmetic)",
+            )
+        period = self.period
+        ts = np.linspace(0.0, period, 97)
+        gap = np.max(np.abs(self._eval(ts + period, 0) - self._eval(ts, 0)))
+        if not np.isfinite(gap) or gap > 1e-8 * (1.0 + np.max(np.abs(self._eval(ts, 0)))):
+            raise SpecError(
+                "motion.period",
+                f"the trajectories are not periodic with period {period:g} (mismatch {gap:.3g} on samples)",
+            )
+
+    def _span_exact(self):
+        """The exact span the covers use: the proven period, else a finite horizon (exact
+        rational of the float), else None (an unproven period covers nothing for all t)."""
+        import sympy
+
+        if self.exact_period is not None:
+            return self.exact_period
+        if self.horizon is not None:
+            return sympy.Rational(*float(self.horizon).as_integer_ratio())
+        return None
+
+    def bounds_proof(self):
+        """Assumption 1 over the proven period (or the horizon): exprproof.BoundsResult, once per
+        motion (lazily), or None when there is no exact span."""
+        if "bounds" not in self._proofs:
+            from .exprproof import prove_bounds
+
+            span = self._span_exact()
+            edges = [(a.id, j) for a in self.spec.agents for j in a.neighbors]
+            self._proofs["bounds"] = (
+                None
+                if span is None
+                else prove_bounds(
+                    self.components, edges, span, deadline=self._deadline(),
+                    agents=[a.id for a in self.spec.agents],
+                )  # fmt: skip
+            )
+        return self._proofs["bounds"]
+
+    def pe_proof(self, agent: int, neighbors: tuple[int, ...], window: float):
+        """Rigorous PE level (exprproof.PEProof) of ``agent`` over its edges to ``neighbors``,
+        once per (agent, neighbours, window); None without a proven period."""
+        from ..tolerances import EXPR_PE_SECONDS
+
+        key = ("pe", agent, tuple(neighbors), float(window))
+        if key not in self._proofs:
+            from .exprproof import prove_pe_level
+
+            if self.exact_period is None:
+                self._proofs[key] = None
+            else:
+                idx = {a.id: k for k, a in enumerate(self.spec.agents)}
+                comps = self.components
+                edge_exprs = [
+                    tuple(comps[idx[j]][q] - comps[idx[agent]][q] for q in range(3))
+                    for j in neighbors
+                ]
+                self._proofs[key] = prove_pe_level(
+                    edge_exprs, self.exact_period, window, deadline=self._deadline(EXPR_PE_SECONDS)
                 )
+        return self._proofs[key]
 
     def _eval(self, t: np.ndarray, level: int, agents: list[int] | None = None) -> np.ndarray:
         """Level-``level`` states of the agents at indices ``agents`` (default: all), (T, k, 3)."""
@@ -359,7 +468,7 @@ class ExpressionMotion(Motion):
     def check_times(self) -> tuple[np.ndarray, bool]:
         return np.linspace(0.0, self.sample_span(), 4097), False
 
-    def distance_range(self, d0: float, samples: np.ndarray) -> tuple[float, float]:
+    def distance_range(self, i: int, j: int, samples: np.ndarray) -> tuple[float, float]:
         return float(samples.min()), float(samples.max())
 
     def default_window(self) -> float:
@@ -368,6 +477,7 @@ class ExpressionMotion(Motion):
         return self.horizon / 10  # type: ignore[operator]
 
     def bound_evidence(self, vmax: float, umax: float) -> BoundEvidence:
+        """Sampled evidence (the fallback of :meth:`bounds_proof`, see certify's Assumption 1)."""
         if self.horizon is not None:
             ev, how = Evidence.FINITE_HORIZON, "finite horizon (samples)"
         else:
@@ -495,7 +605,8 @@ class DesiredTrajectory:
             raise BearingUndefinedError(e.i, e.j, float(ts[k_t]))
         # every edge's distance range, computed once from the same samples
         for k, e in enumerate(self.edges):
-            self._dist[e] = self.motion.distance_range(float(dist[0, k]), dist[:, k])
+            i, j = self.index[e.i], self.index[e.j]
+            self._dist[e] = self.motion.distance_range(i, j, dist[:, k])
 
     def distance_range(self, edge: Edge) -> tuple[float, float]:
         """(min_t ||p_ij*(t)||, max_t ||p_ij*(t)||): exact for similarity motions, sampled
