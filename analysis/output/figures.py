@@ -28,54 +28,167 @@ def _save(fig, path: Path) -> None:
     write_atomic(path, buf.getvalue())
 
 
+# legends: one entry per agent (colour) and one per line style, placed outside the axes so that
+# they never cover the data; past this many agents the per-agent entries would not fit and the
+# lines share one entry
+MAX_LEGEND_AGENTS = 20
+_STYLE_TEXT = {
+    "simulated": ("-", "simulated ||x~(i,j)(t)||"),
+    "as printed": (":", "Theorem 3 envelope, as printed"),
+    "tightened": ("--", "Theorem 3 envelope, tightened"),
+}
+
+
+def _edge_label(i: int, j: int) -> str:
+    """``x~(i,j)``: unambiguous past agent 9 (never ``x~1110``)."""
+    return f"x~({i},{j})"
+
+
+def _agent_colours(plt, ids: list[int]) -> dict[int, object]:
+    """A distinct colour per agent: tab10 up to 10 agents; tab20 up to 20, its ten dark shades
+    first so that neighbouring ids do not get two shades of one hue; then cycling."""
+    if len(ids) <= 10:
+        cmap, order = plt.get_cmap("tab10"), list(range(10))
+    else:
+        cmap, order = plt.get_cmap("tab20"), list(range(0, 20, 2)) + list(range(1, 20, 2))
+    return {a: cmap(order[k % len(order)]) for k, a in enumerate(ids)}
+
+
+def _agent_entry(i: int, js: list[int]) -> str:
+    edges = [_edge_label(i, j) for j in js]
+    if len(edges) > 3:
+        edges = [edges[0], "...", edges[-1], f"({len(js)} edges)"]
+    return f"agent {i}: " + ", ".join(edges)
+
+
+def _outside_legend(ax, handles, fontsize: float = 7) -> None:
+    """The legend to the right of the axes (never over the data), one or two columns."""
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        borderaxespad=0.0,
+        fontsize=fontsize,
+        ncol=1 if len(handles) <= 16 else 2,
+        framealpha=0.9,
+    )
+
+
+def build_error_figure(
+    sim, envelopes: dict[int, list[tuple[str, float, float, float]]], title: str
+):
+    """The error-norm figure as a matplotlib Figure (not saved): colour = follower, line style =
+    simulated error / Theorem 3 envelope as printed / tightened, each style explained once.
+
+    ``envelopes[i]`` lists (label, overshoot, rate, x0) per certificate of follower i, label
+    ``"as printed"`` or ``"tightened"``: the envelope is overshoot * x0 * exp(-rate t).
+    """
+    from matplotlib.lines import Line2D
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9.0, 4.4), layout="constrained")
+    followers: dict[int, list[int]] = {}
+    for i, j in sim.edges:
+        followers.setdefault(i, []).append(j)
+    order = sorted(followers)
+    many = len(order) > MAX_LEGEND_AGENTS
+    colour = {i: "tab:blue" for i in order} if many else _agent_colours(plt, order)
+    styles: list[str] = ["simulated"]
+    for k, (i, _j) in enumerate(sim.edges):
+        err = np.maximum(sim.edge_errors[:, k], 1e-16)
+        ax.semilogy(sim.t, err, color=colour[i], lw=0.8 if many else 1.4, alpha=0.6 if many else 1)
+    for i in order:
+        for label, over, rate, x0 in envelopes.get(i, []):
+            if label not in _STYLE_TEXT:
+                continue
+            ls = _STYLE_TEXT[label][0]
+            ax.semilogy(sim.t, over * x0 * np.exp(-rate * sim.t), color=colour[i], lw=0.9, ls=ls)
+            if label not in styles:
+                styles.append(label)
+    if many:
+        handles = [Line2D([], [], color="tab:blue", lw=1.4, label=f"{len(order)} followers")]
+    else:
+        handles = [
+            Line2D([], [], color=colour[i], lw=2.0, label=_agent_entry(i, followers[i]))
+            for i in order
+        ]
+    handles += [
+        Line2D([], [], color="0.3", lw=1.2, ls=_STYLE_TEXT[s][0], label=_STYLE_TEXT[s][1])
+        for s in ("simulated", "as printed", "tightened")
+        if s in styles
+    ]
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("||x~(i,j)(t)|| (log scale)")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    _outside_legend(ax, handles)
+    return fig
+
+
 def error_figure(
     sim, envelopes: dict[int, list[tuple[str, float, float, float]]], path: Path, title: str
 ) -> None:
     """``envelopes[i]`` lists (label, overshoot, rate, x0) per certificate of follower i."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for k, (i, j) in enumerate(sim.edges):
-        c = colors[k % len(colors)]
-        err = np.maximum(sim.edge_errors[:, k], 1e-16)
-        ax.semilogy(sim.t, err, color=c, lw=1.4, label=f"||x~_{i}{j}||")
-        for label, over, rate, x0 in envelopes.get(i, []):
-            ax.semilogy(
-                sim.t,
-                over * x0 * np.exp(-rate * sim.t),
-                color=c,
-                lw=0.9,
-                ls="--" if label == "tightened" else ":",
-                label=f"agent {i} {label} envelope",
-            )
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("error norm")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="lower left")
-    fig.tight_layout()
+    fig = build_error_figure(sim, envelopes, title)
     _save(fig, path)
     plt.close(fig)
 
 
-def trajectory_figure(sim, desired: np.ndarray, path: Path, title: str) -> None:
-    """3D trajectories (solid), desired trajectories (dashed red), final sensing edges (black)."""
+def build_trajectory_figure(sim, desired: np.ndarray, title: str):
+    """3D trajectories (solid, colour = agent), desired trajectories (dashed, the agent's colour),
+    sensing edges at the final time (black); the legend, beside the axes, names all three."""
+    from matplotlib.lines import Line2D
+
     plt = _plt()
-    fig = plt.figure(figsize=(6.0, 5.0))
-    ax = fig.add_subplot(111, projection="3d")
+    fig = plt.figure(figsize=(8.4, 5.4))
+    ax = fig.add_axes((0.0, 0.02, 0.64, 0.9), projection="3d")
     idx = {a: k for k, a in enumerate(sim.ids)}
+    leaders = set(sim.ids) - {i for i, _ in sim.edges}
+    many = len(sim.ids) > MAX_LEGEND_AGENTS
+    colour = {a: "tab:blue" for a in sim.ids} if many else _agent_colours(plt, list(sim.ids))
     for k, aid in enumerate(sim.ids):
-        ax.plot(sim.p[:, k, 0], sim.p[:, k, 1], sim.p[:, k, 2], lw=1.2, label=f"agent {aid}")
-        ax.plot(desired[:, k, 0], desired[:, k, 1], desired[:, k, 2], "r--", lw=0.7)
+        ax.plot(sim.p[:, k, 0], sim.p[:, k, 1], sim.p[:, k, 2], color=colour[aid], lw=1.2)
+        ax.plot(
+            desired[:, k, 0], desired[:, k, 1], desired[:, k, 2],
+            color=colour[aid], ls="--", lw=0.7, alpha=0.9,
+        )  # fmt: skip
     for i, j in sim.edges:
         a, b = sim.p[-1, idx[i]], sim.p[-1, idx[j]]
-        ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], "k-", lw=1.0)
+        ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="k", ls="-", lw=1.0)
+    if many:
+        handles = [Line2D([], [], color="tab:blue", lw=1.2, label=f"{len(sim.ids)} agents")]
+    else:
+        handles = [
+            Line2D(
+                [], [], color=colour[a], lw=2.0, label=f"agent {a}" + " (leader)" * (a in leaders)
+            )
+            for a in sim.ids
+        ]
+    handles += [
+        Line2D([], [], color="0.3", lw=1.2, ls="-", label="trajectory p_i(t)"),
+        Line2D([], [], color="0.3", lw=0.9, ls="--", label="desired trajectory p_i*(t)"),
+        Line2D([], [], color="k", lw=1.0, label=f"sensing edges at t = {sim.t[-1]:.4g} s"),
+    ]
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
     ax.set_title(title)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    fig.legend(
+        handles=handles,
+        loc="center left",
+        bbox_to_anchor=(0.66, 0.5),
+        fontsize=7,
+        ncol=1 if len(handles) <= 24 else 2,
+        framealpha=0.9,
+    )
+    return fig
+
+
+def trajectory_figure(sim, desired: np.ndarray, path: Path, title: str) -> None:
+    """3D trajectories (solid), desired trajectories (dashed), final sensing edges (black)."""
+    plt = _plt()
+    fig = build_trajectory_figure(sim, desired, title)
     _save(fig, path)
     plt.close(fig)
 
@@ -106,10 +219,6 @@ def write_figures(rep, folder: str | Path, stem: str) -> list[Path]:
     desired = rep.traj.positions(rep.closed.t)
     trajectory_figure(rep.closed, desired, t_path, f"{rep.spec.name}: trajectories")
     return [e_path, u_path, t_path]
-
-
-def _edge_label(i: int, j: int) -> str:
-    return f"x~({i},{j})"
 
 
 def graph_figure(spec, folder: str | Path, stem: str) -> Path:
