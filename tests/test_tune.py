@@ -41,7 +41,8 @@ def pyramid():
 
 @pytest.fixture(scope="module")
 def tuned(pyramid):
-    return tune(pyramid)
+    """The optimiser alone (no validated check): what the optimiser tests look at."""
+    return tune(pyramid, budget=0)
 
 
 def test_reference_rate_is_the_papers():
@@ -67,16 +68,25 @@ def test_every_follower_inside_with_margin_and_not_slower(tuned):
 
 
 def test_margin_is_respected_on_both_sides(pyramid):
-    res = tune(pyramid, margin=0.3, agents=[2], grid=15)
+    res = tune(pyramid, margin=0.3, agents=[2], grid=15, budget=0)
     f = res.follower(2)
     assert f.kd >= Fraction(13, 10)
     assert f.kp <= Fraction(7, 10) * (4 - Fraction(4) / f.kd**2)
     assert res.tuned.agent(3).kp == pyramid.agent(3).kp  # untouched follower
 
 
-def test_tuned_spec_is_certified_or_supported(tuned):
-    cert = bearcert.certify(tuned.tuned)
-    assert cert.verdict.value in ("CERTIFIED", "SUPPORTED"), cert.reasons
+@pytest.mark.slow
+def test_done_when_tuned_spec_is_certified(pyramid):
+    """#14's done-criterion end to end (~40 s of tune, ~45 s of certify): agent 2's exact local
+    rate at least twice the paper's and the tuned spec CERTIFIED by the whole certificate."""
+    res = tune(pyramid)
+    assert res.certified, res.check
+    f = res.tuned.agent(2)
+    assert inside(f.kp, f.kd, 1)
+    assert reference_rate(float(f.kp), float(f.kd)) >= 2 * reference_rate(3.0, 10.0)
+    cert = bearcert.certify(res.tuned)
+    assert cert.verdict.value == "CERTIFIED", cert.reasons
+    assert cert.exit_code == 0
 
 
 def test_tuned_toml_round_trips(pyramid, tuned):
@@ -90,7 +100,7 @@ def test_tuned_toml_round_trips(pyramid, tuned):
 
 
 def test_effort_weight_lowers_the_effort(pyramid):
-    res = tune(pyramid, objective="effort", weight=1.0, agents=[2], grid=11)
+    res = tune(pyramid, objective="effort", weight=1.0, agents=[2], grid=11, budget=0)
     f = res.follower(2)
     # the sup over t is at least the t = 0 value ||[kp S, kd m I]||_2 = sqrt(kp^2 + kd^2) (m = 1,
     # S a projector of rank 2)
@@ -109,21 +119,24 @@ def test_text_and_json(tuned):
 @pytest.mark.parametrize(
     "kw,field",
     [({"objective": "fast"}, "--objective"), ({"margin": 0.7}, "--margin"),
-     ({"weight": -1}, "--weight"), ({"agents": [1]}, "--agent"), ({"grid": 2}, "--grid")],
+     ({"weight": -1}, "--weight"), ({"agents": [1]}, "--agent"), ({"grid": 2}, "--grid"),
+     ({"budget": -1}, "--budget")],
 )  # fmt: skip
 def test_bad_options_name_the_field(pyramid, kw, field):
     with pytest.raises(SpecError) as exc:
-        tune(pyramid, **kw)
+        tune(pyramid, **{"budget": 0, **kw})
     assert exc.value.field == field
 
 
-def test_cli_writes_the_tuned_file(tmp_path, capsys):
+def test_cli_writes_the_tuned_file(tmp_path, capsys, monkeypatch):
+    import bearcert.certificate.tune as tune_mod
     from bearcert.cli import _add_spec_args
     from bearcert.output.design_cli import add_tune_args, cmd_tune
 
     p = argparse.ArgumentParser()
     _add_spec_args(p)
     add_tune_args(p)
+    monkeypatch.setattr(tune_mod, "DEFAULT_BUDGET", 0.0)  # the optimiser only (checks: below)
     out = tmp_path / "tuned.toml"
     args = p.parse_args(["--example", "paper-pyramid", "-o", str(out), "--agent", "2",
                          "--grid", "21", "--plot", str(tmp_path)])  # fmt: skip
@@ -132,3 +145,126 @@ def test_cli_writes_the_tuned_file(tmp_path, capsys):
     assert reference_rate(float(spec.agent(2).kp), float(spec.agent(2).kd)) >= 2 * 0.1548
     assert (tmp_path / "tune-agent2.png").stat().st_size > 1000
     assert "kp*" in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------------------- certified back-off
+TWO = """
+name = "two"
+[motion]
+rotation = { axis = [0, 0, 1], rate = 0.4 }
+scale = { kind = "constant", value = 1.0 }
+translation = { kind = "constant", value = [0, 0, 0] }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3
+kd = 10
+desired = [0, 1, 0]
+position = [-0.2, 1.3, 0.1]
+velocity = [0, 0.1, 0]
+"""
+
+
+def test_tuned_two_agent_spec_is_certified_by_certify():
+    """A cheap real case (one follower, validated route ~1.5 s): the optimum is certified and the
+    whole certificate agrees."""
+    res = tune(parse_spec(TWO), grid=15)
+    assert res.certified and res.chosen == 0, res.check
+    assert res.candidates[0].certified and res.candidates[0].time_to_converge > 0
+    f = res.tuned.agent(2)
+    assert reference_rate(float(f.kp), float(f.kd)) > 2 * reference_rate(3.0, 10.0)
+    cert = bearcert.certify(res.tuned)
+    assert cert.verdict.value == "CERTIFIED", cert.reasons
+
+
+def _fake_route(certifies):
+    """A stand-in for the validated route: certifies a proposal when ``certifies(gains)`` holds
+    (gains: agent -> (kp, kd)); records the budgets it was given."""
+    calls = []
+
+    def check(spec, proposal, seconds):
+        gains = {f.agent: (f.kp, f.kd) for f in proposal.followers}
+        calls.append((gains, seconds))
+        ok = certifies(gains)
+        return ok, ("ok" if ok else f"rejected {sorted(gains)}"), (1.0 if ok else None)
+
+    return check, calls
+
+
+def _overshoot(kp: float, kd: float) -> float:
+    """sup_t ||exp(M t)||_2 of agent 2's linearisation (module docstring), sampled here."""
+    from scipy.linalg import expm
+
+    g = np.array([0.0, -1.0, 0.0])
+    S = np.eye(3) - np.outer(g, g)
+    K = 0.4 * np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    M = np.block([[K, np.eye(3)], [-kp * S, K - kd * np.eye(3)]])
+    return max(np.linalg.norm(expm(M * t), 2) for t in np.linspace(0.0, 40.0, 801))
+
+
+def test_backoff_keeps_the_boundary_follower_and_smooths_the_transient(pyramid, monkeypatch):
+    """The optimum has kd_4 = 1.05 = (1 + 0.05)/m_4, on the margin boundary: the back-off
+    candidate weighs the overshoot and keeps follower 4 at the paper's gains."""
+    import bearcert.certificate.tune as tune_mod
+
+    check, calls = _fake_route(lambda g: g[4] == (Fraction(3), Fraction(10)))
+    monkeypatch.setattr(tune_mod, "_validated_check", check)
+    res = tune(pyramid, budget=1000)
+    assert len(calls) == 2 and res.chosen == 1 and res.certified
+    first, second = res.candidates
+    assert not first.certified and first.reason == "rejected [2, 3, 4]"
+    assert first.followers[2].kd == Fraction(105, 100)  # (1 + delta)/m with m = 1
+    assert second.kept == (4,) and "[4]" in second.label and second.certified
+    assert (res.tuned.agent(4).kp, res.tuned.agent(4).kd) == (3, 10)
+    assert res.follower(4).rate == res.follower(4).rate_before
+    f, o = res.tuned.agent(2), first.followers[0]
+    assert inside(f.kp, f.kd, 1)
+    assert reference_rate(float(f.kp), float(f.kd)) >= 2 * reference_rate(3.0, 10.0)
+    assert _overshoot(float(f.kp), float(f.kd)) < _overshoot(float(o.kp), float(o.kd))
+
+
+def test_backoff_reverts_deepest_first_and_writes_the_optimum_when_nothing_certifies(
+    pyramid, monkeypatch
+):
+    import bearcert.certificate.tune as tune_mod
+
+    check, calls = _fake_route(lambda g: False)
+    monkeypatch.setattr(tune_mod, "_validated_check", check)
+    res = tune(pyramid, budget=1000)
+    # optimum; smooth with 4 kept; smooth with 4 and 3 kept (follower 2 always stays tuned)
+    assert [c.kept for c in res.candidates] == [(), (4,), (4, 3)]
+    assert not res.certified and res.chosen is None and "no candidate certified" in res.check
+    assert res.tuned.agent(2).kd == res.candidates[0].followers[0].kd  # the optimum is written
+    assert [sec for _g, sec in calls] == [tune_mod.CANDIDATE_BUDGET] * 3
+
+
+def test_select_certified_budget_accounting():
+    from bearcert.certificate.tune import CANDIDATE_BUDGET, select_certified
+
+    now = [0.0]
+    given = []
+
+    def check(p, seconds):
+        given.append(seconds)
+        now[0] += 8.0  # each check takes 8 s of the fake clock
+        return p == "c", f"reason {p}", None
+
+    def proposals():
+        for label in "abcd":
+            yield type("P", (), {"label": label, "followers": (), "kept": ()})()
+
+    out, chosen = select_certified(
+        proposals(), lambda p, s: check(p.label, s), 20.0, clock=lambda: now[0]
+    )
+    # a: 20 s left -> min(CANDIDATE_BUDGET, 20); b: 12 s left; c: 4 s left, and certified
+    assert given == [min(CANDIDATE_BUDGET, 20.0), 12.0, 4.0]
+    assert chosen == 2 and [c.reason for c in out] == ["reason a", "reason b", "reason c"]
+    assert [c.seconds for c in out] == [8.0, 8.0, 8.0]
+    now[0], given[:] = 0.0, []
+    out, chosen = select_certified(
+        proposals(), lambda p, s: check(p.label, s), 18.0, clock=lambda: now[0]
+    )
+    assert chosen is None and len(out) == 2  # 2 s left after two checks: the third not started

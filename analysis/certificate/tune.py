@@ -18,12 +18,34 @@ alone.  Other motions use the model's Floquet / finite-horizon rate (numeric, sl
 Search: a coarse grid over (kp, kd), then a Nelder-Mead refinement (scipy.optimize) from the best
 admissible grid point, then rounding to a few significant digits, an exact admissibility check and a
 re-evaluation of the rate at the rounded gains with :func:`bearcert.model.rates.local_rate`.
+
+Certified back-off.  The exact local rate is a linearisation: the whole certificate (``certify``)
+needs the validated route (:mod:`bearcert.certificate.validated`: enclosure of the real nonlinear
+loop until every follower is inside its certified region), and that route fails on gains that
+are fast but poorly damped or that sit on the margin-shrunk boundary of the admissible region
+(there the local Lyapunov caps of Section 4 shrink and the enclosure's tube widens before the
+slowest follower gets inside: measured on paper-pyramid, the rate optimum kd_4 = 1.05 = (1 +
+delta)/m).  So, when a time budget is given, :func:`tune` checks candidates in this order with
+the validated route (a pure function of the spec, run exactly as ``certify`` runs it) and keeps
+the first one it certifies:
+
+1. the optimum of the requested objective;
+2. the smooth-transient optimum, rate / overshoot^3 (overshoot = sup_t ||exp(M t)||), with every
+   follower whose gains lie on the margin-shrunk boundary (relative slack below
+   ``BOUNDARY_SLACK``) kept at its original gains;
+3. the same with one more tuned follower kept at its original gains, deepest in the cascade first
+   (at least one follower stays tuned).
+
+Each candidate gets at most ``CANDIDATE_BUDGET`` seconds and all of them ``budget`` seconds; a
+candidate that is not certified is reported with the route's one-line reason.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
 from decimal import Decimal
 from fractions import Fraction
 
@@ -32,7 +54,7 @@ import numpy as np
 from ..errors import SpecError
 from ..model.formation import Formation, as_formation
 from ..model.gains import check_gains, kp_bound
-from ..model.geometry import proj, skew
+from ..model.geometry import proj
 from ..model.rates import local_rate
 from ..spec import Spec
 
@@ -42,6 +64,13 @@ DEFAULT_DIGITS = 4
 _PENALTY_STEPS = 80  # samples of sup_t (a weighting, not a bound: sampling is enough)
 _STARTS = 6  # Nelder-Mead starts (the best grid points)
 _PENALTY_GRID = 21  # coarse grid per axis when the penalty is on (each point costs ~80 SVDs)
+DEFAULT_BUDGET = 60.0  # s: all validated checks of the candidates together (0: no check)
+CANDIDATE_BUDGET = 20.0  # s: one candidate's validated route (paper-pyramid certifies in ~8-15 s)
+BACKOFF_WEIGHT = 3.0  # overshoot exponent of the back-off candidates (rate / overshoot^3)
+# relative slack under which tuned gains count as "on the margin boundary" (a heuristic that only
+# orders the candidates; soundness rests on the validated check of the candidate that is kept)
+BOUNDARY_SLACK = 0.01
+_MIN_CHECK = 3.0  # s: a candidate is not started with less budget left than this
 
 
 @dataclass(frozen=True)
@@ -85,8 +114,35 @@ class TunedFollower:
 
 
 @dataclass(frozen=True)
+class Candidate:
+    """One gain set checked with the validated route (see the module docstring for the order).
+
+    ``certified`` is True when the validated route proved convergence and Assumption 3 for this
+    spec, False when it did not (``reason`` is the route's one-line summary); ``kept`` are the
+    followers left at their original gains; ``time_to_converge`` the certified time after which
+    every follower's edge errors stay below 0.1% of their initial values (None unless
+    certified)."""
+
+    label: str
+    followers: tuple[TunedFollower, ...]
+    kept: tuple[int, ...]
+    certified: bool
+    reason: str
+    seconds: float
+    time_to_converge: float | None = None
+
+    @property
+    def rate_after(self) -> float:
+        return min(f.rate for f in self.followers)
+
+
+@dataclass(frozen=True)
 class TuneResult:
-    """The result of :func:`tune`: the original and the tuned spec and one row per follower."""
+    """The result of :func:`tune`: the original and the tuned spec and one row per follower.
+
+    ``candidates`` are the gain sets checked with the validated route, in order; ``chosen`` the
+    index of the certified one that ``tuned`` holds (None when none was certified or no check was
+    run: ``tuned`` is then the optimum and ``check`` says why)."""
 
     spec: Spec
     tuned: Spec
@@ -94,6 +150,15 @@ class TuneResult:
     objective: str
     weight: float
     margin: float
+    candidates: tuple[Candidate, ...] = ()
+    chosen: int | None = None
+    check: str = "not checked"
+    budget: float = 0.0
+
+    @property
+    def certified(self) -> bool:
+        """True when the validated route certified the tuned spec."""
+        return self.chosen is not None
 
     @property
     def rate_before(self) -> float:
@@ -371,8 +436,10 @@ def tune(
     grid: int = 41,
     kd_max: float | None = None,
     digits: int = DEFAULT_DIGITS,
+    budget: float | None = None,
 ) -> TuneResult:
-    """Per follower, admissible gains (with a margin) that maximise the exact local rate.
+    """Per follower, admissible gains (with a margin) that maximise the exact local rate, backed
+    off until the validated route certifies them (module docstring).
 
     Parameters
     ----------
@@ -392,12 +459,19 @@ def tune(
         Upper end of the kd search (default max(2 kd_current, 20/m)).
     digits : int
         Significant digits of the written gains (2..12).
+    budget : float, optional
+        Wall-clock seconds for the validated checks of the candidates (default
+        ``DEFAULT_BUDGET``; 0: no check, ``tuned`` is the optimum).
 
     Returns
     -------
     TuneResult
-        ``tuned`` is the spec with the new gains (built with :meth:`Spec.with_gains`).
+        ``tuned`` is the spec with the new gains (built with :meth:`Spec.with_gains`): the first
+        certified candidate, or the optimum when none was certified (``certified`` False).
     """
+    budget = DEFAULT_BUDGET if budget is None else budget
+    if not (isinstance(budget, (int, float)) and 0.0 <= budget <= 3600.0):
+        raise SpecError("--budget", f"must be a number of seconds in [0, 3600], got {budget!r}")
     if objective not in OBJECTIVES:
         raise SpecError("--objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if not (isinstance(weight, (int, float)) and 0.0 <= weight <= 100.0):
@@ -428,6 +502,41 @@ def tune(
     rows = tuple(
         _tune_one(model, aid, objective, weight, margin, grid, kd_max, digits) for aid in followers
     )
+    tuned = _spec_with(spec, rows)
+    args = (objective, float(weight), float(margin))
+    if budget <= 0:
+        return TuneResult(spec, tuned, rows, *args, check="not checked (budget 0)")
+    from .validated import applicable
+
+    why = applicable(model)
+    if why is not None:
+        return TuneResult(spec, tuned, rows, *args, check=f"validated route does not apply: {why}",
+                          budget=float(budget))  # fmt: skip
+
+    def backoff() -> tuple[TunedFollower, ...]:
+        if objective == "overshoot" and weight >= BACKOFF_WEIGHT:
+            return rows
+        return tuple(
+            _tune_one(model, aid, "overshoot", BACKOFF_WEIGHT, margin, grid, kd_max, digits)
+            for aid in followers
+        )
+
+    order = [a for a in reversed(model.order) if a in followers]  # deepest in the cascade first
+    cands = _candidates(rows, backoff, order, float(margin), f"{objective} optimum")
+    checked, chosen = select_certified(
+        cands, lambda p, sec: _validated_check(spec, p, sec), float(budget)
+    )
+    if chosen is None:
+        why = checked[-1].reason if checked else "no candidate could be checked"
+        return TuneResult(spec, tuned, rows, *args, tuple(checked), None,
+                          f"no candidate certified within {budget:g} s (last: {why})",
+                          float(budget))  # fmt: skip
+    best = checked[chosen]
+    return TuneResult(spec, _spec_with(spec, best.followers), best.followers, *args,
+                      tuple(checked), chosen, f"certified: {best.label}", float(budget))  # fmt: skip
+
+
+def _spec_with(spec: Spec, rows: tuple[TunedFollower, ...]) -> Spec:
     tuned = spec.with_gains(
         kp={r.agent: Decimal(decimal_text(r.kp)) for r in rows},
         kd={r.agent: Decimal(decimal_text(r.kd)) for r in rows},
@@ -436,7 +545,123 @@ def tune(
         a = tuned.agent(r.agent)
         if (a.kp, a.kd) != (r.kp, r.kd):
             raise ArithmeticError(f"agent {r.agent}: tuned gains changed when the spec was built")
-    return TuneResult(spec, tuned, rows, objective, float(weight), float(margin))
+    return tuned
+
+
+# ----------------------------------------------------------------------------- certified back-off
+def on_boundary(row: TunedFollower, margin: float) -> bool:
+    """True when the tuned gains lie within ``BOUNDARY_SLACK`` (relative) of the margin-shrunk
+    boundary kd = (1 + delta)/m or kp = (1 - delta) (4/m - 4/(kd^2 m^3)) (exact arithmetic)."""
+    delta = Fraction(Decimal(str(margin)))
+    slack = Fraction(Decimal(str(BOUNDARY_SLACK)))
+    kd_lo = (1 + delta) / row.m
+    kp_hi = (1 - delta) * kp_bound(row.kd, row.m)
+    return row.kd - kd_lo < slack * kd_lo or kp_hi - row.kp < slack * kp_hi
+
+
+def _kept(row: TunedFollower) -> TunedFollower:
+    """The row of a follower left at its original gains."""
+    chk = check_gains(row.agent, row.m, row.kp_before, row.kd_before)
+    return replace(
+        row, kp=row.kp_before, kd=row.kd_before, rate=row.rate_before, penalty=row.penalty_before,
+        kd_margin=chk.kd_condition.margin, kp_margin=chk.kp_condition.margin,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class _Proposal:
+    label: str
+    followers: tuple[TunedFollower, ...]
+    kept: tuple[int, ...]
+
+
+def _candidates(
+    rows: tuple[TunedFollower, ...],
+    backoff: Callable[[], tuple[TunedFollower, ...]],
+    order: list[int],
+    margin: float,
+    first: str,
+) -> Iterator[_Proposal]:
+    """The candidates in the order of the module docstring (lazily: the back-off optimum is only
+    computed when the optimum is rejected); duplicates and the all-original gain set skipped."""
+    seen: set[tuple] = set()
+
+    def make(label, base, kept):
+        fs = tuple(_kept(r) if r.agent in kept else r for r in base)
+        key = tuple((f.agent, f.kp, f.kd) for f in fs)
+        tuned_any = any(f.agent not in kept for f in fs)
+        if key in seen or not tuned_any:
+            return None
+        seen.add(key)
+        return _Proposal(label, fs, tuple(a for a in order if a in kept))
+
+    p = make(first, rows, ())
+    if p is not None:
+        yield p
+    smooth = backoff()
+    kept = tuple(r.agent for r in smooth if on_boundary(r, margin))
+    label = f"smooth-transient optimum (rate / overshoot^{BACKOFF_WEIGHT:g})"
+    if kept:
+        label += f", followers {list(kept)} on the margin boundary kept at their gains"
+    p = make(label, smooth, kept)
+    if p is not None:
+        yield p
+    rest = [a for a in order if a not in kept]
+    for k in range(1, len(rest)):
+        more = kept + tuple(rest[:k])
+        p = make(
+            f"smooth-transient optimum, followers {[a for a in order if a in more]} kept at their "
+            "gains (deepest first)",
+            smooth,
+            more,
+        )
+        if p is not None:
+            yield p
+
+
+def select_certified(
+    proposals, check: Callable, budget: float, clock: Callable[[], float] = time.perf_counter
+) -> tuple[list[Candidate], int | None]:
+    """Check the proposals in order until one is certified or the budget is spent.
+
+    ``check(proposal, seconds)`` returns (certified, reason, time_to_converge); it is given at
+    most ``CANDIDATE_BUDGET`` seconds and never more than what is left of ``budget``.  Returns the
+    checked candidates and the index of the certified one (None if none)."""
+    start = clock()
+    out: list[Candidate] = []
+    for p in proposals:
+        left = budget - (clock() - start)
+        if left < _MIN_CHECK:
+            break
+        t0 = clock()
+        ok, reason, ttc = check(p, min(CANDIDATE_BUDGET, left))
+        out.append(Candidate(p.label, p.followers, p.kept, bool(ok), reason, clock() - t0, ttc))
+        if ok:
+            return out, len(out) - 1
+    return out, None
+
+
+@dataclass(frozen=True)
+class _RateRow:  # what validated_group reads of certify's rate rows: the exact local rate
+    local: object
+
+
+def _validated_check(spec: Spec, proposal: _Proposal, seconds: float):
+    """The validated route on the spec with the proposal's gains, exactly as ``certify`` runs it
+    (:func:`bearcert.certificate.validated.validated_group`), with a wall-clock budget."""
+    from .validated import validated_group
+
+    model = as_formation(_spec_with(spec, proposal.followers))
+    rows = [
+        _RateRow(local_rate(model.traj, a.id, float(a.kp), float(a.kd)))
+        for a in model.spec.followers
+    ]
+    _hyps, cert = validated_group(model, rows, budget=seconds)
+    if not cert.ok:
+        return False, cert.summary, None
+    times = [f.time_to_converge.get("0.001") for f in cert.followers.values()]
+    ttc = None if any(t is None for t in times) else max(times)
+    return True, cert.summary, ttc
 
 
 def decimal_text(x: Fraction) -> str:
