@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy as sp
-from flint import fmpq
+from flint import fmpq, fmpq_mat
 
 from .steps import ldl_psd
 
@@ -97,12 +97,14 @@ def _scale(A, c) -> list:
     return [[c * x for x in row] for row in A]
 
 
-def _mul(A, B) -> list:
-    return [[sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+def _mat(A) -> fmpq_mat:
+    return fmpq_mat(3, 3, [x for row in A for x in row])
 
 
 def _mul3(A, B, C) -> list:
-    return _mul(_mul(A, B), C)
+    """A B C exactly (flint's fmpq_mat product, in C), as a list of rows."""
+    M = _mat(A) * _mat(B) * _mat(C)
+    return [[M[i, j] for j in range(3)] for i in range(3)]
 
 
 @functools.lru_cache(maxsize=64)
@@ -126,6 +128,38 @@ def _harmonic_boxes(key: tuple, n2: Fraction) -> tuple:
             (1 - iv.cos(2 * th)) / (2 * th * na),
         ]
         return tuple(tuple(_q(v) for v in _iv_frac(f)) for f in fs)
+
+
+@functools.lru_cache(maxsize=16)
+def _coefficient_map(axis: tuple) -> fmpq_mat:
+    """The exact linear map vec(M0) -> (C0, C1, S1h, C2, S2h) of the rotation average for this axis
+    (rows 9k + 3i + j: entry (i, j) of the k-th matrix), built from the formulas on the 9 basis
+    matrices: C0 = P M P + (Pp M Pp - K M K/|a|^2)/2, C1 = P M Pp + Pp M P,
+    S1h = P M K - K M P, C2 = (Pp M Pp + K M K/|a|^2)/2, S2h = (Pp M K - K M Pp)/2 with
+    P = a a^T/|a|^2, Pp = I - P, K = [a]x (not normalised)."""
+    a = [_q(x) for x in axis]
+    n2 = sum(x * x for x in a)
+    P = [[a[i] * a[j] / n2 for j in range(3)] for i in range(3)]
+    Pp = _add(_eye(), P, -1)
+    Kh = [[fmpq(0), -a[2], a[1]], [a[2], fmpq(0), -a[0]], [-a[1], a[0], fmpq(0)]]
+    half = fmpq(1, 2)
+    L = fmpq_mat(45, 9)
+    for b in range(9):
+        E = _zeros()
+        E[b // 3][b % 3] = fmpq(1)
+        PMP, PpMPp, KMK = _mul3(P, E, P), _mul3(Pp, E, Pp), _mul3(Kh, E, Kh)
+        mats = (
+            _add(PMP, _scale(_add(PpMPp, KMK, -1 / n2), half)),
+            _add(_mul3(P, E, Pp), _mul3(Pp, E, P)),
+            _add(_mul3(P, E, Kh), _mul3(Kh, E, P), -1),
+            _scale(_add(PpMPp, KMK, 1 / n2), half),
+            _scale(_add(_mul3(Pp, E, Kh), _mul3(Kh, E, Pp), -1), half),
+        )
+        for k, Mk in enumerate(mats):
+            for i in range(3):
+                for j in range(3):
+                    L[9 * k + 3 * i + j, b] = Mk[i][j]
+    return L
 
 
 def _frobenius_upper(M) -> fmpq:
@@ -195,17 +229,13 @@ def certify_mu_rotation(
             M0, [[(1 if i == j else 0) - d[i] * d[j] / dd for j in range(3)] for i in range(3)]
         )
     n2 = sum(x * x for x in a)
-    P = [[a[i] * a[j] / n2 for j in range(3)] for i in range(3)]
-    Pp = _add(_eye(), P, -1)
-    Kh = [[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]]
-    Kh = [[fmpq(x) for x in row] for row in Kh]
-    PMP, PpMPp, KMK = _mul3(P, M0, P), _mul3(Pp, M0, Pp), _mul3(Kh, M0, Kh)
-    half = fmpq(1, 2)
-    C0 = _add(PMP, _scale(_add(PpMPp, KMK, -1 / n2), half))
-    C1 = _add(_mul3(P, M0, Pp), _mul3(Pp, M0, P))
-    S1h = _add(_mul3(P, M0, Kh), _mul3(Kh, M0, P), -1)
-    C2 = _scale(_add(PpMPp, KMK, 1 / n2), half)
-    S2h = _scale(_add(_mul3(Pp, M0, Kh), _mul3(Kh, M0, Pp), -1), half)
+    # (C0, C1, S1h, C2, S2h) are linear in M0 with a map fixed by the axis: computed once per axis
+    # and applied as one exact fmpq_mat product (45 x 9 times 9 x 1)
+    L = _coefficient_map(tuple(_to_fraction(x) for x in a))
+    out = L * fmpq_mat(9, 1, [x for row in M0 for x in row])
+    C0, C1, S1h, C2, S2h = (
+        [[out[9 * k + 3 * i + j, 0] for j in range(3)] for i in range(3)] for k in range(5)
+    )
     if angle is None and angle_over_pi is None:
         terms: list[tuple[list, fmpq, fmpq]] = []
         base = M0
