@@ -207,3 +207,32 @@ def test_up_to_the_limit_every_agent_has_its_own_entry_and_colour() -> None:
     colours = {to_rgba(h.get_color()) for h in legend.legend_handles[:n]}
     assert len(colours) == n
     _no_overlap(fig, legend, fig.axes[0])
+
+
+def test_follower_figure_one_entry_per_edge_and_per_style(rep) -> None:
+    """The per-follower figure of the report: agent 12 senses 10 and 11."""
+    sim = rep.closed
+    a = SimpleNamespace(
+        id=12,
+        neighbors=NEIGHBORS[12],
+        overshoot_tightened=2.0,
+        overshoot_as_printed=3.0,
+        rate=SimpleNamespace(tightened=0.01, as_printed=0.001),
+    )
+    v = SimpleNamespace(followers={12}, envelope=lambda e, t: 5.0 * np.exp(-0.1 * t))
+    fig = figures.build_follower_figure(sim, a, v, "twelve")
+    ax = fig.axes[0]
+    texts = _texts(ax.get_legend())
+    assert texts == [
+        "x~(12,10)",
+        "x~(12,11)",
+        "simulated (closed loop)",
+        "validated envelope",
+        "Theorem 3 tightened (unforced system)",
+        "Theorem 3 as printed (unforced system)",
+    ]
+    assert {line.get_linestyle() for line in ax.lines} == {"-", "-.", "--", ":"}
+    assert "x~(i,j)" in ax.get_ylabel() and not AMBIGUOUS.search(" ".join(texts))
+    _no_overlap(fig, ax.get_legend(), ax)
+    v_none = figures.build_follower_figure(sim, a, None, "twelve")
+    assert "validated envelope" not in _texts(v_none.axes[0].get_legend())

@@ -269,9 +269,53 @@ def graph_figure(spec, folder: str | Path, stem: str) -> Path:
     return path
 
 
+def build_follower_figure(sim, a, v, name: str):
+    """Follower ``a``'s figure (not saved): its simulated closed-loop edge errors, the validated
+    envelope (when ``v`` covers it) and the Theorem 3 envelopes (unforced system, grey) on a log
+    scale.  Colour = edge (one legend entry each), line style = kind (explained once)."""
+    from matplotlib.lines import Line2D
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.4, 3.8), layout="constrained")
+    colour = _agent_colours(plt, list(a.neighbors))
+    kinds = {"simulated"}
+    for k, j in enumerate(a.neighbors):
+        err = np.maximum(sim.edge_error(a.id, j), 1e-16)
+        ax.semilogy(sim.t, err, color=colour[j], lw=1.5)
+        if v is not None and a.id in v.followers:
+            ax.semilogy(sim.t, v.envelope((a.id, j), sim.t), color=colour[j], lw=1.1, ls="-.")
+            kinds.add("validated")
+        x0 = float(err[0])
+        for kind, over, rate, ls in (
+            ("tightened", a.overshoot_tightened, a.rate.tightened, "--"),
+            ("as printed", a.overshoot_as_printed, a.rate.as_printed, ":"),
+        ):
+            if over is not None and rate is not None and k == 0:
+                ax.semilogy(sim.t, over * x0 * np.exp(-rate * sim.t), color="0.4", lw=0.9, ls=ls)
+                kinds.add(kind)
+    handles = [
+        Line2D([], [], color=colour[j], lw=2.0, label=_edge_label(a.id, j)) for j in a.neighbors
+    ]
+    handles += [
+        Line2D([], [], color="0.3", lw=1.2, ls=ls, label=text)
+        for kind, ls, text in (
+            ("simulated", "-", "simulated (closed loop)"),
+            ("validated", "-.", "validated envelope"),
+            ("tightened", "--", "Theorem 3 tightened (unforced system)"),
+            ("as printed", ":", "Theorem 3 as printed (unforced system)"),
+        )
+        if kind in kinds
+    ]
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("||x~(i,j)(t)|| (log scale)")
+    ax.set_title(f"{name}: follower {a.id}")
+    ax.grid(True, which="both", alpha=0.3)
+    _outside_legend(ax, handles)
+    return fig
+
+
 def validated_figures(cert, folder: str | Path, stem: str) -> list[Path]:
-    """One figure per follower: its simulated closed-loop edge errors, the validated envelope and
-    the Theorem 3 envelopes (unforced system) on a log scale.  Colour = edge, line style = kind."""
+    """One figure per follower (the first 12): see :func:`build_follower_figure`."""
     sim = getattr(cert.sim, "closed", None)
     if sim is None or not cert.agents:
         return []
@@ -279,33 +323,7 @@ def validated_figures(cert, folder: str | Path, stem: str) -> list[Path]:
     v = cert.validated if cert.validated is not None and cert.validated.ok else None
     paths = []
     for a in cert.agents[:12]:
-        fig, ax = plt.subplots(figsize=(6.4, 3.8))
-        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        for k, j in enumerate(a.neighbors):
-            c = colors[k % len(colors)]
-            err = np.maximum(sim.edge_error(a.id, j), 1e-16)
-            ax.semilogy(sim.t, err, color=c, lw=1.5, label=f"{_edge_label(a.id, j)} simulated")
-            if v is not None and a.id in v.followers:
-                ax.semilogy(
-                    sim.t, v.envelope((a.id, j), sim.t), color=c, lw=1.1, ls="-.",
-                    label=f"{_edge_label(a.id, j)} validated envelope",
-                )  # fmt: skip
-            x0 = float(err[0])
-            for label, over, rate, ls in (
-                ("Thm 3 tightened", a.overshoot_tightened, a.rate.tightened, "--"),
-                ("Thm 3 as printed", a.overshoot_as_printed, a.rate.as_printed, ":"),
-            ):
-                if over is not None and rate is not None and k == 0:
-                    ax.semilogy(
-                        sim.t, over * x0 * np.exp(-rate * sim.t), color="0.4", lw=0.9, ls=ls,
-                        label=f"{label} (unforced system)",
-                    )  # fmt: skip
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("||x~_ij(t)||")
-        ax.set_title(f"{cert.spec.name}: follower {a.id}")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
-        fig.tight_layout()
+        fig = build_follower_figure(sim, a, v, cert.spec.name)
         path = Path(folder) / f"{stem}-follower-{a.id}.png"
         _save(fig, path)
         plt.close(fig)
