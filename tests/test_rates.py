@@ -169,3 +169,31 @@ def test_cascade_running_minimum_equals_ancestor_sets() -> None:
             assert cascade(order, neighbors, 1, own, tight) == _cascade_by_ancestor_sets(
                 order, neighbors, 1, own, tight
             )
+
+
+def test_best_tightened_is_the_scalar_loop_choice() -> None:
+    """The vectorised window choice equals the per-window loop (first strictly best candidate)
+    on random constants, including non-PE windows, ties and near-underflow rates."""
+    import random
+
+    from bearcert.model.rates import best_tightened, theorem3_tightened
+
+    rng = random.Random(5)
+    for trial in range(300):
+        lam1, lam2 = rng.uniform(0.1, 2), rng.uniform(2, 50)
+        lam_sigma = rng.uniform(1, 3)
+        gamma, c = 10 ** rng.uniform(-6, 0), 10 ** rng.uniform(-2, 3)
+        windows = sorted(rng.uniform(0.01, 30) for _ in range(rng.randint(1, 40)))
+        mus = [rng.choice([0.0, -1e-9, rng.uniform(1e-6, 1)]) for _ in windows]
+        if trial % 7 == 0 and len(windows) > 1:
+            windows[1], mus[1] = windows[0], mus[0]  # a tie
+        if trial % 11 == 0:
+            gamma = 1e-200  # rates near or below float resolution
+        want = None
+        for T, mu in zip(windows, mus):
+            if mu <= 0:
+                continue
+            cand = theorem3_tightened(lam1, lam2, lam_sigma, mu, T, gamma, c)
+            if want is None or cand.rate > want.rate:
+                want = cand
+        assert best_tightened(lam1, lam2, lam_sigma, mus, windows, gamma, c) == want

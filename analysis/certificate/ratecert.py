@@ -14,11 +14,11 @@ from ..model.rates import (
     CascadeEnvelope,
     LocalRate,
     Theorem3,
+    best_tightened,
     cascade,
     cascade_envelopes,
     local_rate,
     theorem3_printed,
-    theorem3_tightened,
 )
 from ..model.trajectory import DesiredTrajectory
 from ..spec import Spec
@@ -73,15 +73,9 @@ def analyse_rates(
                 mus = np.minimum(closed_form_levels(traj, r.agent, candidates), 1.0)
             else:
                 mus = [pe_level(traj, r.agent, Tc).sigma_level for Tc in candidates]
-            for Tc, mu_c in zip(candidates, mus):
-                mu_c = float(mu_c)
-                if mu_c <= 0:
-                    continue
-                cand = theorem3_tightened(
-                    lam1, lam2, r.lambda_sigma, mu_c, Tc, r.gamma.tight, r.c.tight
-                )
-                if best is None or cand.rate > best.rate:
-                    best = cand
+            best = best_tightened(
+                lam1, lam2, r.lambda_sigma, mus, candidates, r.gamma.tight, r.c.tight
+            )
             tightened = best
         own_p[r.agent] = printed.rate if printed else 0.0
         own_t[r.agent] = tightened.rate if tightened else 0.0

@@ -148,6 +148,55 @@ def theorem3_tightened(
     return _finish("tightened", T, -0.5 * log_beta, log_sigma, lam1, lam2, half=True)
 
 
+def best_tightened(
+    lam1: float,
+    lam2: float,
+    lam_sigma: float,
+    mus,
+    windows,
+    gamma: float,
+    c: float,
+) -> Theorem3 | None:
+    """The candidate window with the largest tightened Theorem 3 rate, the same choice as calling
+    :func:`theorem3_tightened` for every (mu_k, T_k) with mu_k > 0 in order and keeping the first
+    strictly best one (issue #17: one vectorised pass instead of a Python call per window).
+
+    The rates of all candidates are computed in numpy from the same logarithmic formulas; only the
+    candidates within 1e-6 (relative) of the numpy maximum -- the float evaluations differ by a few
+    ulps at most -- are re-evaluated by :func:`theorem3_tightened`, in the original order, so the
+    result is the scalar loop's.  Any inconsistent candidate (sigma outside (0, 1)) falls back to
+    the scalar loop, which raises as before."""
+    mus = np.asarray(mus, dtype=float)
+    windows = np.asarray(windows, dtype=float)
+    ok = mus > 0
+    if not ok.any():
+        return None
+    idx = np.nonzero(ok)[0]
+
+    def scalar(ks):
+        best = None
+        for k in ks:
+            cand = theorem3_tightened(lam1, lam2, lam_sigma, float(mus[k]), float(windows[k]), gamma, c)
+            if best is None or cand.rate > best.rate:
+                best = cand
+        return best
+
+    if not all(v > 0 and math.isfinite(v) for v in (lam1, lam2, lam_sigma, gamma, c)):
+        return scalar(idx)
+    with np.errstate(all="ignore"):
+        T, mu = windows[idx], mus[idx]
+        log_beta = math.log(c) + 2.0 * np.log(T) + math.log(gamma) + math.log(lam_sigma) - math.log(2.0)
+        log_K = np.log(mu) + np.log(T) + math.log(gamma) - math.log(lam2)
+        log_sigma = log_K - 2.0 * np.logaddexp(0.0, 0.5 * log_beta)
+        if not np.all(np.isfinite(log_sigma)) or np.any(log_sigma >= 0.0):
+            return scalar(idx)
+        rate = -np.log1p(-np.exp(log_sigma)) / T / 2.0
+    if not np.all(np.isfinite(rate)) or np.max(rate) < 1e-290:  # near underflow: the scalar loop
+        return scalar(idx)
+    top = idx[rate >= np.max(rate) * (1.0 - 1e-6)]
+    return scalar(top)
+
+
 def rate_order(
     printed: Theorem3 | None, tightened: Theorem3 | None, exact_local: float | None
 ) -> str | None:
