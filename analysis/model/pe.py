@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -65,15 +66,24 @@ def _lmin(stack: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- closed form
+@lru_cache(maxsize=64)
+def _axis_matrices(axis: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, Pp, K) = (a a^T, I - a a^T, [a]x) of a unit axis, once per axis (every follower of a
+    formation shares it; issue #17)."""
+    from .geometry import skew
+
+    a = np.asarray(axis)
+    P = np.outer(a, a)
+    out = (P, np.eye(3) - P, skew(a))
+    for m in out:
+        m.setflags(write=False)
+    return out
+
+
 def rotation_coefficients(m0: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, ...]:
     """(C0, C1, S1, C2, S2) with R(th)^T M0 R(th) = C0 + C1 cos th + S1 sin th + C2 cos 2th + S2 sin 2th,
     R(th) = exp(th [a]x) = P + cos th Pp + sin th K (P = a a^T, Pp = I - P, K = [a]x)."""
-    a = np.asarray(axis, dtype=float)
-    P = np.outer(a, a)
-    Pp = np.eye(3) - P
-    from .geometry import skew
-
-    K = skew(a)
+    P, Pp, K = _axis_matrices(tuple(float(x) for x in np.asarray(axis, dtype=float)))
     C0 = P @ m0 @ P + 0.5 * (Pp @ m0 @ Pp - K @ m0 @ K)
     C1 = P @ m0 @ Pp + Pp @ m0 @ P
     S1 = P @ m0 @ K - K @ m0 @ P

@@ -240,8 +240,11 @@ class SimilarityMotion(Motion):
     ) -> list[np.ndarray]:
         """p_ij*(t) = s(t) R(t)^T p_ij*(0): only the edge vectors are rotated."""
         d0 = self.p0[jj] - self.p0[ii]  # (E, 3): p_ij*(0)
-        r = rotation(self.axis, self.rate * t)  # (T, 3, 3)
-        q = np.einsum("eq,tqr->ter", d0, r)  # rows (R(t)^T d0)^T = d0^T R(t)
+        if t.size == 1 and t[0] == 0.0:  # R(0) = I: the per-follower hot path at t = 0
+            q = d0[None]
+        else:
+            r = rotation(self.axis, self.rate * t)  # (T, 3, 3)
+            q = np.einsum("eq,tqr->ter", d0, r)  # rows (R(t)^T d0)^T = d0^T R(t)
         s = [self._scale(t, lv)[:, None, None] for lv in range(levels)]
         out = [s[0] * q]
         if levels > 1:
