@@ -56,6 +56,16 @@ def test_print_schema_writes_the_shipped_json() -> None:
     assert json.loads(out.getvalue()) == spec_schema()
 
 
+def test_bearcert_schema_command_prints_it(capsys) -> None:
+    """``bearcert schema`` (wired in cli.py by the lead; skipped until then)."""
+    from bearcert import cli
+
+    if "schema" not in cli.COMMANDS:
+        pytest.skip("the `bearcert schema` command is not wired into cli.py yet")
+    assert main(["schema"]) == 0
+    assert json.loads(capsys.readouterr().out) == spec_schema()
+
+
 def test_schema_closes_every_table_spec_py_closes() -> None:
     """additionalProperties: false at the top, in each motion kind, rotation and agent."""
     s = spec_schema()
