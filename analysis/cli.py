@@ -151,13 +151,23 @@ def _window_arg(p: argparse.ArgumentParser) -> None:
 
 def cmd_rates(args: argparse.Namespace) -> int:
     from .certificate.ratecert import analyse_rates
+    from .certificate.times import cascade_times, convergence_times
     from .output.jsonout import rates_json
     from .output.text import rates_text
 
     spec = _load(args)
     T, rows = analyse_rates(spec, _window(args, spec))
-    _emit(args, rates_json(spec, T, rows), rates_text(spec, T, rows))
+    times = convergence_times(
+        cascade_times(spec, rows), None, [r.agent for r in rows], CASCADE_TIMES_FROM
+    )
+    _emit(args, rates_json(spec, T, rows, times), rates_text(spec, T, rows, times))
     return EXIT_OK if all(r.printed is not None for r in rows) else EXIT_FAIL
+
+
+CASCADE_TIMES_FROM = (
+    "cascade envelope (Theorem 3 + Proposition), conditional on hypothesis H; "
+    "'bearcert certify' gives the validated route's unconditional times"
+)
 
 
 def _tf(args: argparse.Namespace) -> float | None:
@@ -171,6 +181,7 @@ def _tf(args: argparse.Namespace) -> float | None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from .certificate.simcert import run_simulation
+    from .certificate.times import cascade_times, convergence_times, simulated_times
     from .output.figures import write_figures
     from .output.jsonout import simulation_json
     from .output.text import not_decaying, simulation_text
@@ -179,7 +190,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     rep = run_simulation(spec, _tf(args), _window(args, spec))
     if args.plot:
         write_figures(rep, args.plot, spec.name)
-    _emit(args, simulation_json(rep), simulation_text(rep))
+    times = convergence_times(
+        cascade_times(spec, rep.rates, rep.traj),
+        simulated_times(rep.closed, spec.followers),
+        [c.agent for c in rep.checks],
+        CASCADE_TIMES_FROM,
+        rep.tf,
+    )
+    _emit(args, simulation_json(rep, times), simulation_text(rep, times))
     return EXIT_OK if not not_decaying(rep) else EXIT_FAIL
 
 

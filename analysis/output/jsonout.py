@@ -177,12 +177,29 @@ def _t3(x: Theorem3 | None) -> dict | None:
     }
 
 
-def rates_json(spec: Spec, T: float, rows: list[FollowerRates]) -> dict:
+def times_json(t) -> dict | None:
+    """A :class:`bearcert.certificate.times.ConvergenceTimes` (seconds; null: not certified, or
+    not reached by tf), followers slowest first."""
+    if t is None:
+        return None
+    return {
+        "fractions": {"0.01": "1%", "0.001": "0.1%"},
+        "certified_from": t.certified_from,
+        "tf": t.tf,
+        "formation": {"certified": t.formation_certified, "simulated": t.formation_simulated},
+        "followers": [
+            {"id": f.agent, "certified": f.certified, "simulated": f.simulated} for f in t.followers
+        ],
+    }
+
+
+def rates_json(spec: Spec, T: float, rows: list[FollowerRates], times=None) -> dict:
     return document(
         "rates",
         {
             "spec": spec.name,
             "window": T,
+            "time_to_converge": times_json(times),
             "followers": [
                 {
                     "id": r.agent,
@@ -212,12 +229,13 @@ def rates_json(spec: Spec, T: float, rows: list[FollowerRates]) -> dict:
     )
 
 
-def simulation_json(rep: SimulationReport) -> dict:
+def simulation_json(rep: SimulationReport, times=None) -> dict:
     return document(
         "simulation",
         {
             "spec": rep.spec.name,
             "tf": rep.tf,
+            "time_to_converge": times_json(times),
             "samples": int(rep.closed.t.size),
             "followers": [
                 {

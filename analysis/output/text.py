@@ -9,6 +9,7 @@ if TYPE_CHECKING:
     from ..certificate.pecert import FollowerPE
     from ..certificate.ratecert import FollowerRates
     from ..certificate.simcert import SimulationReport
+    from ..certificate.times import ConvergenceTimes
     from ..spec import Spec
 
 
@@ -74,7 +75,9 @@ def pe_text(spec: Spec, T: float, rows: list[FollowerPE]) -> str:
     return "\n".join(lines)
 
 
-def rates_text(spec: Spec, T: float, rows: list[FollowerRates]) -> str:
+def rates_text(
+    spec: Spec, T: float, rows: list[FollowerRates], times: ConvergenceTimes | None = None
+) -> str:
     lines = [
         f"bearcert rates: {spec.name}   (as printed at T = {T:.6g} s; rates of ||x~|| in 1/s)",
         "",
@@ -106,10 +109,41 @@ def rates_text(spec: Spec, T: float, rows: list[FollowerRates]) -> str:
                 else f"gamma = {_g(r.pe.gamma.paper)} is not positive"
             )
             lines.append(f"agent {r.agent}: no Theorem 3 rate: {why}")
+    if times is not None:
+        lines += [""] + times_text(times)
     return "\n".join(lines)
 
 
-def simulation_text(rep: SimulationReport) -> str:
+def _t(x: float | None, missing: str) -> str:
+    return missing if x is None else f"{x:.4g}"
+
+
+def times_text(t: ConvergenceTimes) -> list[str]:
+    """The time-to-converge table of ``rates`` / ``simulate`` (slowest follower first)."""
+    sim = t.formation_simulated is not None
+    not_reached = "not reached by tf" if t.tf is None else f"not reached by {t.tf:g} s"
+    head = f"{'agent':>9} {'certified 1%':>13} {'certified 0.1%':>15}"
+    if sim:
+        head += f" {'simulated 1%':>20} {'simulated 0.1%':>20}"
+    lines = [
+        "time to converge (s): every edge error of the follower below 1% / 0.1% of its initial "
+        "value from then on; slowest follower first",
+        head,
+    ]
+    rows = [(str(f.agent), f.certified, f.simulated) for f in t.followers]
+    rows.append(("formation", t.formation_certified, t.formation_simulated))
+    for name, c, s in rows:
+        line = f"{name:>9} {_t(c.get('0.01'), '-'):>13} {_t(c.get('0.001'), '-'):>15}"
+        if sim and s is not None:
+            line += f" {_t(s.get('0.01'), not_reached):>20} {_t(s.get('0.001'), not_reached):>20}"
+        lines.append(line)
+    lines.append(f"certified: {t.certified_from} ('-': none)")
+    if sim:
+        lines.append("simulated: the closed-loop run (simulation evidence)")
+    return lines
+
+
+def simulation_text(rep: SimulationReport, times: ConvergenceTimes | None = None) -> str:
     def f(x):
         return f"{x:.4g}" if x is not None else "-"
 
@@ -142,6 +176,8 @@ def simulation_text(rep: SimulationReport) -> str:
                 f"{ratio:.3g} x its initial value (fitted rate {_g(rate)} 1/s); 'holds' above "
                 "refers only to the certified envelopes of the unforced run"
             )
+    if times is not None:
+        lines += [""] + times_text(times)
     return "\n".join(lines)
 
 
