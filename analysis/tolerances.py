@@ -94,9 +94,9 @@ EXPR_SYMBOLIC_SECONDS = 3.0
 # Cover of one period for sup ||v*||, sup ||u*||, min ||p_ij*||: start with this many cells, bisect
 # a cell until its enclosure is within EXPR_BOUND_RTOL of the attained sampled extreme (a 1 %
 # overestimate of a sup bound is harmless; tighter costs cells), at most this many cells in all
-# (each cell costs one ball evaluation, ~0.1 ms per agent).
+# (each cell costs one ball evaluation of every agent, ~1 ms for three agents: <= 10 s).
 EXPR_COVER_INITIAL_CELLS = 64
-EXPR_COVER_MAX_CELLS = 20_000
+EXPR_COVER_MAX_CELLS = 8_192
 EXPR_BOUND_RTOL = 1e-2
 # A cell narrower than this (seconds) whose enclosure is still infinite is a pole candidate
 # (decided by sympy.limit), not refined further.
@@ -112,3 +112,7 @@ EXPR_PROOF_BUDGET = 30.0
 # ... and the grid is refined while the proven level is below (1 - EXPR_PE_RTOL) times the float
 # estimate of the same windows (the level enters the Theorem 3 rates: 5 % is the price of rigour).
 EXPR_PE_RTOL = 0.05
+# ... of which one follower's rigorous PE level may take at most this long (the others keep theirs),
+# and the cover for the bounds at most EXPR_BOUNDS_SECONDS.
+EXPR_PE_SECONDS = 10.0
+EXPR_BOUNDS_SECONDS = 10.0

@@ -19,6 +19,8 @@ One builder per hypothesis group; :func:`certify` only strings them together.
 
 from __future__ import annotations
 
+import dataclasses
+
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -284,32 +286,80 @@ def structure_and_gains(chk: CheckResult) -> list[Hypothesis]:
 
 
 def assumption1_motion(model: Formation) -> list[Hypothesis]:
-    """Assumption 1: bounded desired velocity/acceleration and well-defined desired bearings."""
+    """Assumption 1: bounded desired velocity/acceleration and well-defined desired bearings.
+
+    Expression motions (issue #16): the declared period is proven symbolically (so "for all t"
+    is one period), then sup ||v*||, sup ||u*|| and min ||p_ij*|| are proven by ball arithmetic
+    on a cover of that period (exprproof); a pole or a vanishing p_ij* fails with its time.  A
+    step that cannot be proven falls back to the samples (numeric evidence, named)."""
     traj = model.traj
+    motion = traj.motion
     ts = np.linspace(0.0, traj.sample_span(), 2049)
     _, v, u = traj.states(ts)
     vmax = float(np.max(np.linalg.norm(v, axis=-1)))
     umax = float(np.max(np.linalg.norm(u, axis=-1)))
-    ev = traj.motion.bound_evidence(vmax, umax)
+    ev = motion.bound_evidence(vmax, umax)
     finite = np.isfinite(vmax) and np.isfinite(umax)
-    return [
-        Hypothesis(
-            "bounded desired velocity and acceleration (Assumption 1)",
-            None,
-            Status.HOLDS if finite else Status.FAILS,
-            ev.bounded,
-            ev.bounded_how,
-            f"sup ||v*|| = {ev.vmax:.4g}, sup ||u*|| = {ev.umax:.4g} on the sampled span",
-        ),
-        Hypothesis(
-            "desired bearings well-defined (Assumption 1)",
-            None,
-            Status.HOLDS,
-            ev.bearings,
-            ev.bearings_how,
-            "no two neighboring agents share a desired position",
-        ),
+    bounded = Hypothesis(
+        "bounded desired velocity and acceleration (Assumption 1)",
+        None,
+        Status.HOLDS if finite else Status.FAILS,
+        ev.bounded,
+        ev.bounded_how,
+        f"sup ||v*|| = {ev.vmax:.4g}, sup ||u*|| = {ev.umax:.4g} on the sampled span",
+    )
+    bearings = Hypothesis(
+        "desired bearings well-defined (Assumption 1)",
+        None,
+        Status.HOLDS,
+        ev.bearings,
+        ev.bearings_how,
+        "no two neighboring agents share a desired position",
+    )
+    hyps = []
+    period = getattr(motion, "period_proof", None)
+    if period is not None:
+        hyps.append(_periodicity_hypothesis(period))
+    proof = getattr(motion, "bounds_proof", None)
+    res = proof() if proof is not None else None
+    if res is None:
+        if period is not None:  # an unproven period: the samples of one period cover nothing
+            note = "; periodicity not proven"
+            bounded = dataclasses.replace(bounded, how=bounded.how + note)
+            bearings = dataclasses.replace(bearings, how=bearings.how + note)
+        return hyps + [bounded, bearings]
+    on_horizon = traj.horizon is not None
+    return hyps + [
+        _proof_hypothesis(bounded, res.bounded, on_horizon),
+        _proof_hypothesis(bearings, res.bearings, on_horizon),
     ]
+
+
+def _periodicity_hypothesis(res) -> Hypothesis:
+    """The declared period of an expression motion (what reduces "for all t" to one period)."""
+    name = "desired motion periodic with the declared period (Assumption 1: for all t)"
+    if res.status is Status.HOLDS:
+        return Hypothesis(name, None, Status.HOLDS, Evidence.EXACT, "exact (sympy)", res.detail)
+    # a refutation is invalid input before certify runs; here: not decided, samples passed
+    return Hypothesis(
+        name, None, Status.HOLDS, Evidence.NUMERIC,
+        "numeric (97 samples of one period); not proven", res.detail,
+    )  # fmt: skip
+
+
+def _proof_hypothesis(sampled: Hypothesis, step, on_horizon: bool) -> Hypothesis:
+    """A proof step of exprproof as a hypothesis; an undecided step keeps the sampled one."""
+    if step.status is Status.UNDECIDED:
+        return dataclasses.replace(
+            sampled, how=f"{sampled.how}; not proven: {step.detail}"[:300]
+        )
+    ev = Evidence.FINITE_HORIZON if on_horizon and step.status is Status.HOLDS else step.evidence
+    how = {
+        Evidence.EXACT: "exact (sympy)",
+        Evidence.VALIDATED: "validated (ball arithmetic on a cover of one proven period)",
+        Evidence.FINITE_HORIZON: "validated on the finite horizon only (ball arithmetic)",
+    }.get(ev, ev.value)
+    return Hypothesis(sampled.name, None, step.status, ev, how, step.detail)
 
 
 def pe_and_theorem3(rows, model: Formation) -> list[Hypothesis]:
@@ -317,7 +367,7 @@ def pe_and_theorem3(rows, model: Formation) -> list[Hypothesis]:
     hyps = []
     horizon = model.traj.horizon is not None
     for r in rows:
-        hyps.append(_pe_hypothesis(r, horizon, _exact_mu(model, r)))
+        hyps.append(_pe_hypothesis(r, horizon, _exact_mu(model, r), model))
         hyps.append(
             Hypothesis(
                 "gamma > 0 (Lemma A1, corrected)",
@@ -398,8 +448,19 @@ def sanity(rows) -> list[Hypothesis]:
     return out
 
 
-def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
+def _pe_hypothesis(r, horizon: bool, exact=None, model: Formation | None = None) -> Hypothesis:
     lvl = r.pe.level
+    proven = _pe_validated(model, r) if model is not None else None
+    if proven is not None and proven.status is Status.HOLDS:
+        return Hypothesis(
+            "bearing PE of the desired formation (Assumption 1, Definition 1)",
+            r.agent,
+            Status.HOLDS,
+            Evidence.VALIDATED,
+            "validated (interval Riemann sums on a cover of one proven period, exact LDL^T)",
+            f"{proven.detail}; Lemma 1: {r.pe.lemma1.describe()}",
+            proven.value,
+        )
     if lvl.method == "closed-form":
         if exact is None:
             ev = Evidence.NUMERIC
@@ -413,9 +474,12 @@ def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
         )
     else:
         ev = Evidence.FINITE_HORIZON if horizon else Evidence.NUMERIC
-        how = "numeric (quadrature; derivative bound sampled)" + (
+        bound = "proven" if "derivative bound" in lvl.coverage and "proven" in lvl.coverage else "sampled"
+        how = f"numeric (quadrature; derivative bound {bound})" + (
             ", finite horizon" if horizon else ""
         )
+        if proven is not None:
+            how += f"; validated cover undecided: {proven.detail}"
     if lvl.lower > 0:
         st = Status.HOLDS
     elif lvl.upper <= 0:
@@ -451,6 +515,14 @@ def _pe_hypothesis(r, horizon: bool, exact=None) -> Hypothesis:
         detail,
         lvl.lower,
     )
+
+
+def _pe_validated(model: Formation, r):
+    """The rigorous PE level of an expression motion with a proven period (model.pe.pe_validated)
+    at the certificate's window, or None for the other motions."""
+    from ..model.pe import pe_validated
+
+    return pe_validated(model.traj, r.agent, r.pe.level.window)
 
 
 def collision_lyapunov(model: Formation, rows) -> list[Hypothesis]:

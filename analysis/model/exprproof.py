@@ -339,6 +339,18 @@ class BoundsResult:
     umax: dict
     dmin: dict
     cells: int
+    evmax: dict = field(default_factory=dict)  # edge (i, j) -> sup ||v_ij*|| (rigorous)
+
+    def derivative_bound(self, edges: Sequence[tuple[int, int]]) -> float:
+        """Proven sup_t ||d/dt sum_j pi_{g_ij*(t)}||_2 over these edges: ||d/dt pi_g|| = ||g'||
+        <= ||v_ij*|| / ||p_ij*|| (g' is orthogonal to g), summed (inf when not bounded)."""
+        total = 0.0
+        for e in edges:
+            d, v = self.dmin.get(e, 0.0), self.evmax.get(e, math.inf)
+            if not (d > 0 and math.isfinite(v)):
+                return math.inf
+            total += v / d
+        return math.nextafter(total * (1 + 1e-12), math.inf)
 
 
 def prove_bounds(
@@ -365,8 +377,11 @@ def prove_bounds(
         exprs += [sympy.diff(c, t, 2) for c in comps]
     for i, j in edges:
         exprs += [sympy.expand(components[pos[j]][q] - components[pos[i]][q]) for q in range(3)]
+    ne = len(edges)
+    exprs += [sympy.diff(c, t) for c in exprs[6 * n : 6 * n + 3 * ne]]  # v_ij*
     comp = compile_exprs(exprs)
-    n_obj = 2 * n + len(edges)
+    n_obj = 2 * n + 2 * ne
+    is_max = [True] * (2 * n) + [False] * ne + [True] * ne
     p_ball = _const_ball(period)
     cover = _Cover(period, p_ball)
 
@@ -375,9 +390,12 @@ def prove_bounds(
         out = []
         for k in range(2 * n):
             out.append(upper(_norm_ball(vals[3 * k : 3 * k + 3])))
-        for e in range(len(edges)):
+        for e in range(ne):
             off = 6 * n + 3 * e
             out.append(lower(_norm_ball(vals[off : off + 3])))
+        for e in range(ne):
+            off = 6 * n + 3 * ne + 3 * e
+            out.append(upper(_norm_ball(vals[off : off + 3])))
         return out
 
     # targets: attained values (floats on samples) that the cover must approach
@@ -386,18 +404,21 @@ def prove_bounds(
     target = []
     for k in range(2 * n):
         target.append(float(np.nanmax(np.linalg.norm(np.array(fv[3 * k : 3 * k + 3]), axis=0))))
-    for e in range(len(edges)):
+    for e in range(ne):
         off = 6 * n + 3 * e
         target.append(float(np.nanmin(np.linalg.norm(np.array(fv[off : off + 3]), axis=0))))
+    for e in range(ne):
+        off = 6 * n + 3 * ne + 3 * e
+        target.append(float(np.nanmax(np.linalg.norm(np.array(fv[off : off + 3]), axis=0))))
 
     def fine(vals) -> bool:
         for k in range(n_obj):
             v, g = vals[k], target[k]
             if not math.isfinite(v):
                 return False
-            if k < 2 * n and v > g * (1 + EXPR_BOUND_RTOL) + EXPR_BOUND_RTOL * 1e-3:
+            if is_max[k] and v > g * (1 + EXPR_BOUND_RTOL) + EXPR_BOUND_RTOL * 1e-3:
                 return False
-            if k >= 2 * n and v < g * (1 - EXPR_BOUND_RTOL):
+            if not is_max[k] and v < g * (1 - EXPR_BOUND_RTOL):
                 return False
         return True
 
@@ -425,6 +446,7 @@ def prove_bounds(
     vmax = {a: max(v[k] for v in allv) for k, a in enumerate(agents)}
     umax = {a: max(v[n + k] for v in allv) for k, a in enumerate(agents)}
     dmin = {e: min(v[2 * n + q] for v in allv) for q, e in enumerate(edges)}
+    evmax = {e: max(v[2 * n + ne + q] for v in allv) for q, e in enumerate(edges)}
     p_txt = _describe_period(period)
     unbounded = [c for c in stuck if not all(math.isfinite(v) for v in c[2][: 2 * n])]
     if unbounded:
@@ -447,7 +469,7 @@ def prove_bounds(
         )  # fmt: skip
     else:
         bearings = _vanish(bad[0], edges, components, pos, cover, done + stuck, n, deadline)
-    return BoundsResult(bounded, bearings, vmax, umax, dmin, cells)
+    return BoundsResult(bounded, bearings, vmax, umax, dmin, cells, evmax)
 
 
 def _exact_time(t_float: float, width: float):
@@ -590,8 +612,10 @@ def _lmin_lower_box(B) -> tuple[float, float]:
         for b in range(3):
             rad = rad + _ipow(B[a][b] - arb(float(Mf[a, b])), 2)
     r = upper(arb(rad.upper()).sqrt()) if rad.is_finite() else math.inf  # sum of squares >= 0
+    if not (math.isfinite(r) and np.all(np.isfinite(Mf))):
+        return -math.inf, math.nan
     lam = float(np.linalg.eigvalsh(Mf)[0])
-    if not math.isfinite(r) or not math.isfinite(lam):
+    if not math.isfinite(lam):
         return -math.inf, lam
     M = [[_fraction(Mf[a, b]) for b in range(3)] for a in range(3)]
     ell = _fraction(lam) - Fraction(1, 10**12) * (1 + abs(_fraction(lam)))
@@ -641,12 +665,15 @@ def prove_pe_level(
     while N <= cap:
         h = p_ball / N
         W = int(math.floor(window / (float(period) / N) * (1 - 1e-12)))
+        while W >= 2 and not (h * W <= t_ball):  # W cells must fit in the window, proven
+            W -= 1
         if W < 2:
             N *= 2
             continue
         cells = []
         lsup = 0.0
         timed_out = False
+        started = time.monotonic()
         with precision(64):
             for k in range(N):
                 if time.monotonic() > deadline:
@@ -710,12 +737,21 @@ def prove_pe_level(
             last_positive = best
         if est_min <= 0 and lsup * float(period) / N < 1e-6:
             break  # the level itself is ~0: refining cannot make it positive
+        # the error is ~ (3/4) L h (radius, Frobenius) + 2 m h / T (cells left out): a grid
+        # that could reach the float estimate needs h below est / (that rate); beyond the cap
+        # refining is hopeless, so stop now rather than spend the budget
+        if est_min > 0:
+            need = float(period) * (0.75 * lsup + 2 * m / window) / est_min
+            per_cell = (time.monotonic() - started) / N
+            if need > cap or 2 * need * per_cell > deadline - time.monotonic():
+                N = min(2 * cap, max(2 * N, int(need)))
+                break
         N *= 2
     if last_positive is not None:
         return last_positive
     why = (
         f"the motion varies too fast for the cover (derivative bound L = {dbound:.3g}) within "
-        f"the budget ({min(N, cap)} cells of one period {p_txt})"
+        f"the budget (~{N} cells of one period {p_txt} needed, cap {cap}, or out of time)"
     )
     if best is not None and best.value is not None and best.value > -math.inf:
         why = f"mu >= {best.value:.3g} only (not > 0): " + why

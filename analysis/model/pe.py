@@ -167,15 +167,21 @@ def pe_quadrature(
     avg = (cum[per_window : per_window + n_starts + 1] - cum[: n_starts + 1]) / window
     vals = _lmin(avg)
     k = int(np.argmin(vals))
-    # bound on ||F''|| <= sum_j (2||g''|| + 2||g'||^2), ||g'|| <= ||p'||/r, ||g''|| <= ||p''||/r + 3||p'||^2/r^2
-    pr, vr, ar = traj.relative_states(ts, edges, 3)  # this follower's edges only
-    dp = np.linalg.norm(vr, axis=-1)
-    ddp = np.linalg.norm(ar, axis=-1)
-    r = np.linalg.norm(pr, axis=-1)
-    g1 = dp / r
-    g2 = ddp / r + 3 * g1**2
-    f2 = 1.1 * float(np.max(np.sum(2 * g2 + 2 * g1**2, axis=1)))
-    quad_err = h * h * f2 / 12.0
+    lip = _proven_derivative_bound(traj, agent, edges)
+    if lip is not None:
+        # trapezoid error of a function with ||F'|| <= L: <= L h^2 / 4 per step, L h / 4 for the
+        # window average (operator norm, so for its eigenvalues too); L proven by ball arithmetic
+        quad_err, how = lip * h / 4.0, f"derivative bound {lip:.3g} proven"
+    else:
+        # bound on ||F''|| <= sum_j (2||g''|| + 2||g'||^2), ||g'|| <= ||p'||/r, ||g''|| <= ||p''||/r + 3||p'||^2/r^2
+        pr, vr, ar = traj.relative_states(ts, edges, 3)  # this follower's edges only
+        dp = np.linalg.norm(vr, axis=-1)
+        ddp = np.linalg.norm(ar, axis=-1)
+        r = np.linalg.norm(pr, axis=-1)
+        g1 = dp / r
+        g2 = ddp / r + 3 * g1**2
+        f2 = 1.1 * float(np.max(np.sum(2 * g2 + 2 * g1**2, axis=1)))
+        quad_err, how = h * h * f2 / 12.0, "derivative bound sampled"
     lip_err = (m / window) * (h / 2)  # ||A(t) - A(s)|| <= m |t - s| / T since 0 <= F <= m I
     guard = GUARD * max(1, m)
     lower = float(vals[k]) - quad_err - lip_err - guard
@@ -186,10 +192,46 @@ def pe_quadrature(
         float(vals[k]) + quad_err,
         float(ts[k]),
         "quadrature",
-        coverage
-        + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} (derivative bound sampled)",
+        coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} ({how})",
         guard,
     )
+
+
+def _proven_derivative_bound(traj: DesiredTrajectory, agent: int, edges: list[Edge]):
+    """sup ||d/dt sum_j pi_{g_ij*}|| proven over the motion's exact span (expression motions
+    with a proven period or a horizon: exprproof's cover), else None."""
+    proof = getattr(traj.motion, "bounds_proof", None)
+    res = proof() if proof is not None else None
+    if res is None:
+        return None
+    lip = res.derivative_bound([(e.i, e.j) for e in edges])
+    return lip if math.isfinite(lip) else None
+
+
+def pe_validated(
+    traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
+):
+    """The rigorous PE level of an expression motion with a proven period (exprproof.PEProof:
+    interval Riemann sums over a cover of one period, Definition 1), or None for other motions.
+    Cached by the motion; :func:`pe_level` returns it (validated) once it is proven."""
+    proof = getattr(traj.motion, "pe_proof", None)
+    if proof is None:
+        return None
+    edges = edges if edges is not None else traj.edges_of(agent)
+    return proof(agent, tuple(e.j for e in edges), window)
+
+
+def _validated_level(traj: DesiredTrajectory, agent: int, window: float, edges, quad) -> PELevel:
+    """``quad`` with its lower bound replaced by the proven one when pe_validated holds."""
+    from ..status import Status
+
+    res = pe_validated(traj, agent, window, edges)
+    if res is None or res.status is not Status.HOLDS:
+        return quad
+    return PELevel(
+        agent, window, res.value, max(quad.upper, res.value), res.argmin_t or 0.0,
+        "validated cover", "all t (proven period): " + res.detail, 0.0, validated=True,
+    )  # fmt: skip
 
 
 def pe_level(
@@ -199,7 +241,13 @@ def pe_level(
     ``edges`` restricts the sum to some of the agent's edges (default: all of N_i)."""
     if traj.rotation is not None:
         return pe_closed_form(traj, agent, window, edges)
-    return pe_quadrature(traj, agent, window, edges=edges)
+    quad = pe_quadrature(traj, agent, window, edges=edges)
+    cached = getattr(traj.motion, "_proofs", None)
+    edges_ = edges if edges is not None else traj.edges_of(agent)
+    key = ("pe", agent, tuple(e.j for e in edges_), float(window))
+    if cached is not None and cached.get(key) is not None:  # proven before: the proof stands
+        return _validated_level(traj, agent, window, edges_, quad)
+    return quad
 
 
 def closed_form_levels(

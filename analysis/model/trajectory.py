@@ -402,6 +402,7 @@ class ExpressionMotion(Motion):
         """Assumption 1 over the proven period (or the horizon): exprproof.BoundsResult, once per
         motion (lazily), or None when there is no exact span."""
         if "bounds" not in self._proofs:
+            from ..tolerances import EXPR_BOUNDS_SECONDS
             from .exprproof import prove_bounds
 
             span = self._span_exact()
@@ -410,7 +411,7 @@ class ExpressionMotion(Motion):
                 None
                 if span is None
                 else prove_bounds(
-                    self.components, edges, span, deadline=self._deadline(),
+                    self.components, edges, span, deadline=self._deadline(EXPR_BOUNDS_SECONDS),
                     agents=[a.id for a in self.spec.agents],
                 )  # fmt: skip
             )
@@ -599,7 +600,12 @@ class DesiredTrajectory:
         dist = np.linalg.norm(self.relative(ts), axis=-1)
         # relative to the formation's own length scale, not to absolute positions (a large common
         # translation must not make a unit edge look degenerate)
-        finite = dist[np.isfinite(dist)]
+        # (per edge the median over the samples, then the largest edge: a pole of an expression
+        # motion, a few huge samples, must not make every other distance look like a coincidence;
+        # one sample per edge for similarity motions: the largest edge length, as before)
+        with np.errstate(all="ignore"):
+            med = np.nanmedian(np.where(np.isfinite(dist), dist, np.nan), axis=0)
+        finite = med[np.isfinite(med)]
         scale = float(np.max(finite)) if finite.size else 0.0
         bad = ~np.isfinite(dist) | (dist <= COINCIDENCE_RTOL * scale)
         if bad.any():
