@@ -382,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
         elif name == "init":
             p.add_argument("path", help="where to write the starter spec (.toml)")
             p.add_argument("--force", action="store_true", help="overwrite an existing file")
+        elif name == "schema":
+            pass  # no options: prints analysis/spec.schema.json
         elif name == "proofs":
             _proofs_args(p)
         elif name == "report":
@@ -439,6 +441,15 @@ def cmd_init(args: argparse.Namespace) -> int:
 
 
 COMMANDS["init"] = (cmd_init, "write a commented starter spec")
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from .schema import print_schema
+
+    return print_schema()
+
+
+COMMANDS["schema"] = (cmd_schema, "print the JSON Schema (draft 2020-12) of the spec format")
 COMMANDS["tune"] = (
     design_cli.cmd_tune,
     "gains inside the admissible region that maximise the exact local rate",

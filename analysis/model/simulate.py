@@ -172,16 +172,17 @@ class ClosedLoop:
                 f"the simulation needed more than {MAX_RHS_EVALUATIONS} right-hand-side evaluations (stopped at t = {t:.4g} s)"
             )
         p, v, ph = self.split(y)
-        ei, ej = self.ei, self.ej
+        # per-edge differences by sparse products (selection matrices), not fancy indexing: the
+        # gathers dominate at large n (issue #17: 6.9 ms vs 0.75 ms at E = 40,000)
         if self.mode == "unforced":
             ps, vs, us = self.traj.states_at(t)
-            pstar = ps[ej] - ps[ei]
-            prel = ps[ej] - p[ei]
-            vtil = vs[ei] - v[ei]
+            pstar = self.diff @ ps
+            prel = self.sel_j @ ps - self.sel_i @ p
+            vtil = self.sel_i @ (vs - v)
         else:
             pstar, dvs, us = self.traj.edge_states_at(t, self.diff)
-            prel = p[ej] - p[ei]
-            vtil = v[ej] - v[ei] - dvs
+            prel = self.diff @ p
+            vtil = self.diff @ v - dvs
         dist = np.sqrt(np.einsum("ij,ij->i", prel, prel))
         g = prel / dist[:, None]
         term = (
@@ -192,7 +193,7 @@ class ClosedLoop:
         out = [v.ravel(), u.ravel()]
         if self.estimator:
             # eq. [eq:observer]: p^_i' = v_i - K sum_j pi_ij (p^_i - p^_j), p^_1 = p_1 (exact)
-            diff = ph[ei] - (ph if self.mode != "unforced" else p)[ej]
+            diff = self.sel_i @ ph - self.sel_j @ (ph if self.mode != "unforced" else p)
             corr = self._gather(diff - g * np.einsum("ij,ij->i", g, diff)[:, None])
             dph = v - self.k_obs * corr
             dph[self.leader] = v[self.leader]
@@ -296,7 +297,36 @@ def simulate(
 
     Memory: only the samples are stored (a uniform grid of ``samples`` points, or the solver's
     steps when ``samples`` is None), never the solver's own history; ``store_states=False`` keeps
-    only the per-edge error norms (K, E), not the (K, n, 3) states."""
+    only the per-edge error norms (K, E), not the (K, n, 3) states.
+
+    BLAS runs single-threaded inside: the stepper's products are (3n x 12) matrix-vector products,
+    memory-bound, and OpenBLAS's threads only contend for the cores (4x slower at n = 20,000 on
+    this 2-core machine; issue #17)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate(
+            spec, tf, samples=samples, mode=mode, estimator=estimator,
+            control_sign=control_sign, collision_distance=collision_distance, traj=traj,
+            rtol=rtol, atol=atol, on_collision=on_collision, store_states=store_states,
+        )  # fmt: skip
+
+
+def _simulate(
+    spec: Spec,
+    tf: float,
+    *,
+    samples: int | None,
+    mode: str,
+    estimator: bool,
+    control_sign: float,
+    collision_distance: float | None,
+    traj: DesiredTrajectory | None,
+    rtol: float,
+    atol: float,
+    on_collision: str,
+    store_states: bool,
+) -> SimResult:
     from scipy.integrate import DOP853
 
     if on_collision not in ("raise", "stop"):
