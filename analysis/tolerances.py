@@ -22,6 +22,10 @@ SDP_AGREEMENT_RTOL = 1e-5
 # so that no agent's error hides under the RMS norm of the others.
 SIM_RTOL = 1e-8
 SIM_ATOL = 1e-10
+# certify keeps the closed loop's (K, n, 3) states (for the 3-D trajectory figure) only up to this
+# many agents: beyond it the figure is unreadable and the states are the run's main memory cost
+# (3,001 samples x 20,000 agents x 9 floats = 4.3 GB); edge and estimator errors are always kept
+SIM_STORE_STATES_MAX_AGENTS = 1000
 
 # Cross-check of a certified envelope against a simulation: the simulated error may exceed the
 # envelope only by the integrator's own error, bounded by this relative slack plus an absolute

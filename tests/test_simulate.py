@@ -133,3 +133,20 @@ def test_edge_space_desired_states_match_agent_space(name: str) -> None:
         np.testing.assert_allclose(a, cl.diff @ ps, atol=1e-12)
         np.testing.assert_allclose(b, cl.diff @ vs, atol=1e-12)
         np.testing.assert_allclose(c, us, atol=1e-12)
+
+
+def test_estimator_error_recorded_without_states() -> None:
+    """The per-agent estimator error kept during the run (certify's source when the states are not
+    stored, issue #17) equals ||p^_i - p_i|| computed from the stored states."""
+    from bearcert import examples
+    from bearcert.model.simulate import simulate
+
+    spec = examples.load("paper-pyramid")
+    full = simulate(spec, 5.0, samples=201, estimator=True)
+    lean = simulate(spec, 5.0, samples=201, estimator=True, store_states=False)
+    ref = np.linalg.norm(full.p_hat - full.p, axis=-1)
+    np.testing.assert_allclose(full.estimator_error, ref, rtol=1e-12, atol=1e-15)
+    assert lean.p is None and lean.p_hat is None
+    np.testing.assert_array_equal(lean.estimator_error, full.estimator_error)
+    np.testing.assert_array_equal(lean.edge_errors, full.edge_errors)
+    assert ref[0, 1:].max() > 0.1 and ref[-1, 1:].max() < ref[0, 1:].max()  # it does decay

@@ -9,6 +9,7 @@ import numpy as np
 from ..model.formation import Formation
 from ..model.simulate import SimResult, measure_decay, simulate
 from ..spec import Spec
+from ..tolerances import SIM_STORE_STATES_MAX_AGENTS
 from .crosscheck import FollowerCheck, cross_check
 from .ratecert import FollowerRates, analyse_rates
 
@@ -62,8 +63,16 @@ def run_simulation(
         _, rows = analyse_rates(spec, window, model=model)
     tf = tf if tf is not None else default_tf(rows)
     traj = model.traj
+    # the closed loop's states are kept only up to a size where a 3-D figure of them is readable;
+    # the estimator errors and edge errors are recorded either way (issue #17: memory)
     closed = simulate(
-        spec, tf, samples=samples, estimator=estimator, control_sign=control_sign, traj=traj
+        spec,
+        tf,
+        samples=samples,
+        estimator=estimator,
+        control_sign=control_sign,
+        traj=traj,
+        store_states=len(spec.agents) <= SIM_STORE_STATES_MAX_AGENTS,
     )
     # the unforced run (Theorem 3's systems) stops at a meeting instead of failing Assumption 3:
     # only the closed loop speaks to Assumption 3.  The cross-check needs only the edge errors and
@@ -81,11 +90,7 @@ def run_simulation(
     checks = cross_check(rows, unforced, closed)
     final, rate = {}, {}
     if estimator:
-        # ||p^_i - p_i|| (K, n), in blocks of samples (no (K, n, 3) temporary)
-        est_err = np.empty(closed.p.shape[:2])
-        for k0 in range(0, closed.t.size, 128):
-            d = closed.p_hat[k0 : k0 + 128] - closed.p[k0 : k0 + 128]
-            est_err[k0 : k0 + 128] = np.sqrt(np.einsum("kij,kij->ki", d, d))
+        est_err = closed.estimator_error  # ||p^_i - p_i|| (K, n), recorded during the run
         leader = spec.leader.id
         for k, aid in enumerate(closed.ids):
             if aid == leader:

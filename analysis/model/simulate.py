@@ -71,6 +71,7 @@ class SimResult:
     agent_scale: np.ndarray | None = None  # (K, n): max(|p_i|_inf, |v_i|_inf), kept without states
     rtol: float = SIM_RTOL
     atol: float = SIM_ATOL
+    estimator_error: np.ndarray | None = None  # (K, n): ||p^_i - p_i|| when the estimator runs
 
     def index_of(self, agent: int) -> int:
         """Position of ``agent`` in ``ids`` (a dict lookup, built once)."""
@@ -367,6 +368,7 @@ def _simulate(
         "err": np.empty((cap, n_edges)),
         "scale": np.empty((cap, sys_.n)),
         "y": np.empty((cap, keep)) if store_states else None,
+        "est": np.empty((cap, sys_.n)) if estimator else None,
     }
     count = [0]
 
@@ -384,6 +386,9 @@ def _simulate(
         )
         if store_states:
             buf["y"][k] = y[:keep]
+        if estimator:  # ||p^_i - p_i|| per agent: what certify reports, without the states
+            d = (y[2 * n3 : 3 * n3] - y[:n3]).reshape(sys_.n, 3)
+            buf["est"][k] = np.sqrt(np.einsum("ij,ij->i", d, d))
         count[0] = k + 1
 
     grid = np.linspace(0.0, tf, samples) if samples is not None else None
@@ -471,6 +476,7 @@ def _simulate(
         buf["scale"][:K],
         rtol,
         atol,
+        buf["est"][:K] if estimator else None,
     )
 
 

@@ -216,6 +216,8 @@ def write_figures(rep, folder: str | Path, stem: str) -> list[Path]:
         u_path,
         f"{rep.spec.name}: unforced errors vs certified envelopes",
     )
+    if rep.closed.p is None:  # states not kept (large formation): no 3-D figure
+        return [e_path, u_path]
     desired = rep.traj.positions(rep.closed.t)
     trajectory_figure(rep.closed, desired, t_path, f"{rep.spec.name}: trajectories")
     return [e_path, u_path, t_path]
