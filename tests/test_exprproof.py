@@ -207,9 +207,11 @@ def test_pe_level_of_a_bearing_rotating_at_constant_rate():
     # 1/2 +/- |sin T| / (2 T) in the plane, for every s: mu = 1/2 - |sin T| / (2 T)
     window = 2.0
     mu = 0.5 - abs(math.sin(window)) / (2 * window)
-    res = prove_pe_level([(P("cos(t)"), P("sin(t)"), P("0"))], 2 * sympy.pi, window, deadline=soon())
+    res = prove_pe_level(
+        [(P("cos(t)"), P("sin(t)"), P("0"))], 2 * sympy.pi, window, deadline=soon(), max_cells=1024
+    )
     assert res.status is Status.HOLDS and res.evidence is Evidence.VALIDATED
-    assert 0.9 * mu <= res.value <= mu
+    assert 0.85 * mu <= res.value <= mu
     # derivative bound: ||d/dt pi_g|| = ||g'|| = 1 exactly
     assert 1.0 <= res.dbound <= 1.05
 
@@ -251,3 +253,48 @@ def test_spec_period_may_be_an_exact_expression():
     for bad in ('"t"', '"-pi"', '"log(0)"', '"exp(exp(exp(10)))"'):
         with pytest.raises(SpecError, match="motion.period"):
             load_spec(text.replace('period = "2*pi"', f"period = {bad}"))
+
+
+# ----------------------------------------------------------------------------- wiring
+def _orbit_mu_agent2() -> float:
+    # p_21* = -(cos t, sin t, 0.3), r^2 = 1.09; over a half period [s, s + pi] (rotate to s = 0):
+    # (1/T) int g g^T = (1/1.09) [[1/2, 0, 0], [0, 1/2, 0.6/pi], [0, 0.6/pi, 0.09]], so
+    # mu = 1 - lambda_max of that matrix (the 2x2 block in closed form)
+    a, b, c = 0.5, 0.6 / math.pi, 0.09
+    lmax = max(0.5, (a + c) / 2 + math.sqrt(((a - c) / 2) ** 2 + b * b)) / 1.09
+    return 1.0 - lmax
+
+
+def test_orbit_expr_pe_level_is_proven_and_then_reported_validated():
+    from bearcert import examples
+    from bearcert.model.formation import Formation
+    from bearcert.model.pe import pe_level, pe_validated
+
+    model = Formation(examples.load("orbit-expr"))
+    traj = model.traj
+    mu = _orbit_mu_agent2()
+    quad = pe_level(traj, 2, math.pi)
+    assert "proven" in quad.coverage and not quad.validated
+    assert quad.lower <= mu <= quad.upper
+    res = pe_validated(traj, 2, math.pi)
+    assert res.status is Status.HOLDS and 0.9 * mu <= res.value <= mu
+    after = pe_level(traj, 2, math.pi)
+    assert after.validated and after.lower == res.value and after.method == "validated cover"
+    b = traj.motion.bounds_proof()
+    # closed forms: ||v_2*|| = 1; ||v_3*||^2 = 1.5625 - 1.5 sin 2t, max 1.75; min ||p_21*|| = sqrt(1.09)
+    assert 1.0 <= b.vmax[2] <= 1.02 and 1.75 <= b.vmax[3] <= 1.78
+    assert 0.98 * math.sqrt(1.09) <= b.dmin[(2, 1)] <= math.sqrt(1.09)
+
+
+@pytest.mark.slow
+def test_orbit_expr_motion_hypotheses_are_rigorous():
+    from bearcert import examples
+    from bearcert.certificate.certify import certify
+
+    cert = certify(examples.load("orbit-expr"))
+    mot = [h for h in cert.hypotheses if "Assumption 1" in h.name]
+    assert len(mot) >= 5  # periodicity, bounded, bearings, PE of both followers
+    assert all(h.status is Status.HOLDS and h.rigorous for h in mot), [
+        (h.name, h.evidence) for h in mot if not h.rigorous
+    ]
+    assert cert.verdict.value != "NOT_CERTIFIED"

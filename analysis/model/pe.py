@@ -185,11 +185,16 @@ def pe_quadrature(
     lip_err = (m / window) * (h / 2)  # ||A(t) - A(s)|| <= m |t - s| / T since 0 <= F <= m I
     guard = GUARD * max(1, m)
     lower = float(vals[k]) - quad_err - lip_err - guard
+    # an upper bound of the inf: the attained value plus the quadrature error, but never above m
+    # (0 <= sum of m projectors <= m I) unless the value itself is impossible (kept for sanity)
+    upper = float(vals[k]) + quad_err
+    if float(vals[k]) <= m < upper:
+        upper = float(m)
     return PELevel(
         agent,
         window,
         lower,
-        float(vals[k]) + quad_err,
+        upper,
         float(ts[k]),
         "quadrature",
         coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} ({how})",

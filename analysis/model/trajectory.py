@@ -493,7 +493,11 @@ class ExpressionMotion(Motion):
 
     @staticmethod
     def describe(m) -> str:
-        span = f"period {m.period:.4g}" if m.period else f"horizon {m.horizon:.4g}"
+        text = getattr(m, "period_text", None)
+        if m.period:
+            span = f"period {text} = {m.period:.4g}" if text else f"period {m.period:.4g}"
+        else:
+            span = f"horizon {m.horizon:.4g}"
         return f"expression trajectories, {span} s"
 
 
