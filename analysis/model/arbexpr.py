@@ -147,8 +147,9 @@ class _Builder:
                 return lambda env: arb.pi()
             elif node is sympy.E:
                 return lambda env: arb(1).exp()
-            elif isinstance(node, sympy.Float):
-                v = arb(str(node))  # decimal text -> enclosing ball
+            elif isinstance(node, sympy.Float):  # its exact binary value, as a rational
+                q = sympy.Rational(node)
+                v = arb(fmpq(int(q.p), int(q.q)))
             elif node in (sympy.zoo, sympy.oo, -sympy.oo, sympy.nan):
                 return lambda env: _nan()
             else:

@@ -621,8 +621,11 @@ def _lmin_lower_box(B) -> tuple[float, float]:
     ell = _fraction(lam) - Fraction(1, 10**12) * (1 + abs(_fraction(lam)))
     for _ in range(8):
         if _pd_exact(M, ell):
-            lo = float(ell) - r
-            return (math.nextafter(lo, -math.inf) if lo != 0 else lo), lam
+            exact = ell - _fraction(r)  # r is a float upper bound of the radius: exact difference
+            lo = float(exact)
+            if Fraction(*lo.as_integer_ratio()) > exact:  # round down, not to nearest
+                lo = math.nextafter(lo, -math.inf)
+            return lo, lam
         ell -= Fraction(1, 10**9) * (1 + abs(ell)) * 10
     return -math.inf, lam
 
