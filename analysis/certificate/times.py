@@ -72,7 +72,10 @@ def envelope_time(log_terms, x0: float, frac: str) -> float | None:
     if not terms:
         return 0.0
     target = Fraction(frac) * Fraction(x0)
-    return float(ExpPoly(terms).first_time_below(target, 0, _TOL))
+    try:
+        return float(ExpPoly(terms).first_time_below(target, 0, _TOL))
+    except (ValueError, ArithmeticError, RuntimeError, OverflowError):  # no horizon found
+        return None
 
 
 def cascade_times(spec, rows, traj=None) -> dict[int, dict[str, float | None]]:
