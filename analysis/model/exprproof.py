@@ -15,7 +15,7 @@ The parsed components (sympy trees from :mod:`bearcert.expr`) are decided, not s
   mu_i(T) = inf_s lambda_min((1/T) int_s^{s+T} sum_j pi_{g_ij*}) by interval Riemann sums over the
   cover (mean-value form with the proven bound ||d/dt pi_g|| = ||g'|| <= ||v_ij*|| / ||p_ij*||),
   window starts on the cell grid and the exact check of lambda_min of each window's midpoint matrix
-  (Fraction LDL^T, Weyl's inequality for the radius).
+  (LDL^T in ball arithmetic, Weyl's inequality for the radius).
 
 Every function takes a ``deadline`` (``time.monotonic()`` seconds) and returns a small frozen
 result with a three-valued :class:`~bearcert.status.Status`; nothing here ever hangs: the
@@ -594,17 +594,31 @@ def _fraction(x: float) -> Fraction:
     return Fraction(*float(x).as_integer_ratio())
 
 
-def _pd_exact(M, ell: Fraction) -> bool:
-    """M - ell I positive definite, exactly (Fraction LDL^T; Sylvester)."""
+def _pd_ball(M, ell: float) -> bool:
+    """M - ell I positive definite, proven: LDL^T (Sylvester) of the float matrix M in ball
+    arithmetic (the entries and ell are exact floats; every pivot ball certainly > 0)."""
     from .validated.lyapunov import is_positive_definite
 
     n = len(M)
-    return bool(is_positive_definite([[M[i][j] - (ell if i == j else 0) for j in range(n)] for i in range(n)]))
+    A = [[arb(float(M[i][j])) - (arb(ell) if i == j else 0) for j in range(n)] for i in range(n)]
+    with precision(128):
+        return bool(is_positive_definite(A))
+
+
+def _lmin_float(B) -> tuple[float, float]:
+    """(lambda_min of the midpoint, Frobenius norm of the radii) in floats: only to choose the
+    grid; the proof is :func:`_lmin_lower_box`."""
+    Mf = np.array([[_mid_float(B[a][b]) for b in range(3)] for a in range(3)])
+    Rf = np.array([[float(B[a][b].rad()) for b in range(3)] for a in range(3)])
+    if not (np.all(np.isfinite(Mf)) and np.all(np.isfinite(Rf))):
+        return -math.inf, math.inf
+    return float(np.linalg.eigvalsh(0.5 * (Mf + Mf.T))[0]), float(np.linalg.norm(Rf))
 
 
 def _lmin_lower_box(B) -> tuple[float, float]:
     """(proven lower bound, float estimate) of lambda_min over the symmetric 3x3 ball matrix B:
-    lambda_min(M) - ||B - M||_F with M the float midpoint (Weyl), lambda_min(M) by exact LDL^T."""
+    lambda_min(M) - ||B - M||_F with M the float midpoint (Weyl), lambda_min(M) >= ell proven by
+    the LDL^T of M - ell I in ball arithmetic."""
     Mf = np.array([[_mid_float(B[a][b]) for b in range(3)] for a in range(3)])
     Mf = 0.5 * (Mf + Mf.T)
     rad = arb(0)
@@ -617,16 +631,11 @@ def _lmin_lower_box(B) -> tuple[float, float]:
     lam = float(np.linalg.eigvalsh(Mf)[0])
     if not math.isfinite(lam):
         return -math.inf, lam
-    M = [[_fraction(Mf[a, b]) for b in range(3)] for a in range(3)]
-    ell = _fraction(lam) - Fraction(1, 10**12) * (1 + abs(_fraction(lam)))
+    ell = lam - 1e-12 * (1 + abs(lam))
     for _ in range(8):
-        if _pd_exact(M, ell):
-            exact = ell - _fraction(r)  # r is a float upper bound of the radius: exact difference
-            lo = float(exact)
-            if Fraction(*lo.as_integer_ratio()) > exact:  # round down, not to nearest
-                lo = math.nextafter(lo, -math.inf)
-            return lo, lam
-        ell -= Fraction(1, 10**9) * (1 + abs(ell)) * 10
+        if _pd_ball(Mf, ell):
+            return lower(arb(ell) - arb(r)), lam  # rounded down
+        ell -= 1e-8 * (1 + abs(ell))
     return -math.inf, lam
 
 
@@ -711,21 +720,27 @@ def prove_pe_level(
             c = cells[k % N]
             last = pre[-1]
             pre.append([[last[a][b] + c[a][b] for b in range(3)] for a in range(3)])
-        worst = (math.inf, 0.0, 0)
-        est_min = math.inf
+        mats, fl = [], []
         for k in range(N):
-            if time.monotonic() > deadline:
-                timed_out = True
-                break
             lo_, hi_ = pre[k + 1], pre[k + W]
             B = [[(hi_[a][b] - lo_[a][b]) / t_ball for b in range(3)] for a in range(3)]
-            B = [[B[max(a, b)][min(a, b)] for b in range(3)] for a in range(3)]
-            lo, est = _lmin_lower_box(B)
-            est_min = min(est_min, est)
-            if lo < worst[0]:
-                worst = (lo, est, k)
-        if timed_out:
-            break
+            mats.append([[B[max(a, b)][min(a, b)] for b in range(3)] for a in range(3)])
+            fl.append(_lmin_float(mats[-1]))
+        est_min = min(e for e, _ in fl)
+        mu_float = min(e - r for e, r in fl)
+        accept = mu_float > 0 and (mu_float >= (1 - EXPR_PE_RTOL) * est_min or 2 * N > cap)
+        worst = (-math.inf, 0.0, int(np.argmin([e - r for e, r in fl])))
+        if accept or (mu_float > 0 and last_positive is None):
+            worst = (math.inf, 0.0, 0)  # the proof: every window start, in ball arithmetic
+            for k in range(N):
+                if time.monotonic() > deadline:
+                    timed_out = True
+                    break
+                lo, est = _lmin_lower_box(mats[k])
+                if lo < worst[0]:
+                    worst = (lo, est, k)
+            if timed_out:
+                break
         mu, _, k = worst
         s_k = float(period) * k / N
         best = PEProof(
