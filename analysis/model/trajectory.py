@@ -362,8 +362,10 @@ class ExpressionMotion(Motion):
             else m.period
         )
         ids = [a.id for a in self.spec.agents]
-        res = prove_period(
-            self.components, declared, deadline=self._deadline(4 * EXPR_SYMBOLIC_SECONDS),
+        import time
+
+        res = prove_period(  # its own budget: the shared one starts with the first cover
+            self.components, declared, deadline=time.monotonic() + 4 * EXPR_SYMBOLIC_SECONDS,
             agents=ids,
         )  # fmt: skip
         self.period_proof = res
