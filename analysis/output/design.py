@@ -48,7 +48,22 @@ def tune_text(res: TuneResult) -> str:
         f"slowest follower: {res.rate_before:.4g} -> {res.rate_after:.4g} 1/s "
         f"(rates: {res.followers[0].method}; * = tuned)"
     )
+    lines += tune_check_lines(res)
     return "\n".join(lines)
+
+
+def tune_check_lines(res: TuneResult) -> list[str]:
+    """Which candidate the validated route certified and why the others were rejected."""
+    out = [f"validated check ({res.budget:g} s budget): {res.check}"]
+    for k, c in enumerate(res.candidates):
+        mark = "certified" if c.certified else "rejected"
+        ttc = f"; certified 0.1% in {c.time_to_converge:.4g} s" if c.time_to_converge else ""
+        gains = ", ".join(
+            f"{f.agent}: {decimal_text(f.kp)}/{decimal_text(f.kd)}" for f in c.followers
+        )
+        out.append(f"  {k + 1}. {mark} ({c.seconds:.1f} s) {c.label} [kp/kd {gains}]")
+        out.append(f"     {c.reason}{ttc}")
+    return out
 
 
 def tune_json(res: TuneResult) -> dict:
@@ -80,6 +95,25 @@ def tune_json(res: TuneResult) -> dict:
                 "kp_margin": float(f.kp_margin),
             }  # fmt: skip
             for f in res.followers
+        ],
+        "certified": res.certified,
+        "check": res.check,
+        "budget": res.budget,
+        "chosen": res.chosen,
+        "candidates": [
+            {
+                "label": c.label,
+                "certified": c.certified,
+                "reason": c.reason,
+                "seconds": c.seconds,
+                "kept": list(c.kept),
+                "time_to_converge_0.1%": c.time_to_converge,
+                "gains": {
+                    str(f.agent): {"kp": decimal_text(f.kp), "kd": decimal_text(f.kd)}
+                    for f in c.followers
+                },
+            }
+            for c in res.candidates
         ],
     }
 

@@ -26,6 +26,9 @@ def add_tune_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--plot", metavar="DIR", help="write the rate maps over (kp, kd) as PNG into DIR"
     )
+    p.add_argument("--budget", type=float, default=None, metavar="SECONDS",
+                   help="seconds for the validated checks that back the gains off until they "
+                   "are certified (default 60; 0: no check)")  # fmt: skip
     p.add_argument("--certify", action="store_true",
                    help="certify the tuned spec; the exit code is then its verdict's")  # fmt: skip
 
@@ -39,7 +42,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     spec = _load(args)
     weight = args.weight if args.weight is not None else (0.0 if args.objective == "rate" else 1.0)
     res = tune(spec, objective=args.objective, weight=weight, margin=args.margin,
-               agents=args.agent, grid=args.grid)  # fmt: skip
+               agents=args.agent, grid=args.grid, budget=args.budget)  # fmt: skip
     if args.output:
         original = (
             Path(args.spec).read_text("utf-8")

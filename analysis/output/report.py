@@ -297,19 +297,10 @@ def section_errata() -> list[str]:
 
 def simulated_times(cert: Certificate) -> dict[int, dict[str, float | None]]:
     """Per follower, the simulated times to 1% / 0.1% from the closed-loop cross-check run."""
-    from ..certificate.validated import FRACTIONS, fraction_time
+    from ..certificate.times import simulated_times as _simulated_times
 
     sim = getattr(cert.sim, "closed", None)
-    if sim is None:
-        return {}
-    out: dict[int, dict[str, float | None]] = {}
-    for a in cert.agents:
-        times: dict[str, float | None] = {}
-        for frac in FRACTIONS:
-            vals = [fraction_time(sim.t, sim.edge_error(a.id, j), float(frac)) for j in a.neighbors]
-            times[frac] = None if any(x is None for x in vals) else max(vals)
-        out[a.id] = times
-    return out
+    return {} if sim is None else _simulated_times(sim, cert.agents)
 
 
 def certificate_markdown(cert: Certificate, command: str, figures: list[str]) -> str:
