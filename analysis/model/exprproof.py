@@ -712,6 +712,8 @@ def prove_pe_level(
             break
         dbound = min(dbound, lsup)
         if not math.isfinite(lsup):
+            if N >= 4 * EXPR_PE_INITIAL_CELLS:  # a pole or a vanishing p_ij*: no grid helps
+                break
             N *= 2
             continue
         # prefix sums (ball matrices) over two periods, then the W - 1 cells after each start

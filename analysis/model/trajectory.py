@@ -428,8 +428,11 @@ class ExpressionMotion(Motion):
         if key not in self._proofs:
             from .exprproof import prove_pe_level
 
-            if self.exact_period is None:
-                self._proofs[key] = None
+            from ..status import Status
+
+            b = self.bounds_proof() if self.exact_period is not None else None
+            if b is None or Status.FAILS in (b.bounded.status, b.bearings.status):
+                self._proofs[key] = None  # no period, or Assumption 1 already fails
             else:
                 idx = {a.id: k for k, a in enumerate(self.spec.agents)}
                 comps = self.components
