@@ -26,6 +26,10 @@ SIM_ATOL = 1e-10
 # many agents: beyond it the figure is unreadable and the states are the run's main memory cost
 # (3,001 samples x 20,000 agents x 9 floats = 4.3 GB); edge and estimator errors are always kept
 SIM_STORE_STATES_MAX_AGENTS = 1000
+# the simulator applies its edge operators as dense arrays up to this many edges (a scipy sparse
+# product costs ~15 us of dispatch, a dense one on a tiny formation ~4 us; at 100 edges they are
+# even), as scipy sparse matrices above
+DENSE_EDGE_LIMIT = 64
 
 # Cross-check of a certified envelope against a simulation: the simulated error may exceed the
 # envelope only by the integrator's own error, bounded by this relative slack plus an absolute

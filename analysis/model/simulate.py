@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import BearcertError, CollisionError, SimulationBudgetError
 from ..spec import Spec
 from ..status import SimMode
-from ..tolerances import MAX_RHS_EVALUATIONS, SIM_ATOL, SIM_RTOL
+from ..tolerances import DENSE_EDGE_LIMIT, MAX_RHS_EVALUATIONS, SIM_ATOL, SIM_RTOL
 from .trajectory import DesiredTrajectory, initial_states
 
 
@@ -125,6 +125,15 @@ class ClosedLoop:
         self.sel_i = self.gather.T.tocsr()  # (E, n): row k picks agent i of edge k
         self.sel_j = csr_matrix((np.ones(ne), (np.arange(ne), self.ej)), shape=(ne, self.n))
         self.diff = (self.sel_j - self.sel_i).tocsr()  # p_j - p_i per edge
+        # the operators the right-hand side applies: dense below DENSE_EDGE_LIMIT edges (a scipy
+        # sparse product costs ~15 us of dispatch, a tiny dense one ~4 us), sparse above (issue
+        # #17: at E = 40,000 a sparse product is 9x faster than fancy indexing)
+        if ne <= DENSE_EDGE_LIMIT:
+            self._D, self._Si, self._Sj, self._G = (
+                m.toarray() for m in (self.diff, self.sel_i, self.sel_j, self.gather)
+            )
+        else:
+            self._D, self._Si, self._Sj, self._G = self.diff, self.sel_i, self.sel_j, self.gather
 
     def initial_state(self) -> np.ndarray:
         t0 = np.zeros(1)
@@ -160,11 +169,8 @@ class ClosedLoop:
         return p, v, ph
 
     def _gather(self, term: np.ndarray) -> np.ndarray:
-        """sum over the edges (i, j) of agent i of the per-edge rows (bincount, no sparse dispatch)."""
-        n = self.n
-        return np.stack(
-            [np.bincount(self.ei, weights=term[:, q], minlength=n) for q in range(3)], axis=1
-        )
+        """sum over the edges (i, j) of agent i of the per-edge rows (one incidence product)."""
+        return self._G @ term
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         self.calls = getattr(self, "calls", 0) + 1
@@ -177,13 +183,13 @@ class ClosedLoop:
         # gathers dominate at large n (issue #17: 6.9 ms vs 0.75 ms at E = 40,000)
         if self.mode == "unforced":
             ps, vs, us = self.traj.states_at(t)
-            pstar = self.diff @ ps
-            prel = self.sel_j @ ps - self.sel_i @ p
-            vtil = self.sel_i @ (vs - v)
+            pstar = self._D @ ps
+            prel = self._Sj @ ps - self._Si @ p
+            vtil = self._Si @ (vs - v)
         else:
             pstar, dvs, us = self.traj.edge_states_at(t, self.diff)
-            prel = self.diff @ p
-            vtil = self.diff @ v - dvs
+            prel = self._D @ p
+            vtil = self._D @ v - dvs
         dist = np.sqrt(np.einsum("ij,ij->i", prel, prel))
         g = prel / dist[:, None]
         term = (
@@ -194,7 +200,7 @@ class ClosedLoop:
         out = [v.ravel(), u.ravel()]
         if self.estimator:
             # eq. [eq:observer]: p^_i' = v_i - K sum_j pi_ij (p^_i - p^_j), p^_1 = p_1 (exact)
-            diff = self.sel_i @ ph - self.sel_j @ (ph if self.mode != "unforced" else p)
+            diff = self._Si @ ph - self._Sj @ (ph if self.mode != "unforced" else p)
             corr = self._gather(diff - g * np.einsum("ij,ij->i", g, diff)[:, None])
             dph = v - self.k_obs * corr
             dph[self.leader] = v[self.leader]
