@@ -203,3 +203,25 @@ def parse_expression(text: object, field: str) -> sympy.Expr:
     if parser.peek() is not None:
         raise SpecError(field, f"unexpected {parser.peek()[1]!r} after a complete expression")
     return node
+
+
+def max_frequency(expr: sympy.Expr) -> tuple[float, sympy.Expr | None]:
+    """The largest angular frequency |a| of a term sin(a t + b), cos(a t + b) or tan(a t + b) in a
+    parsed expression, and that term (0 and None when there is none).
+
+    Only arguments affine in t have a frequency; another argument (sin(t^2), sin(exp(t))) is not
+    periodic and is left to the periodicity check.  This is the expression motions' counterpart of
+    the 100 rad/s limit on similarity motions (issue #16: a fast term can alias a fixed grid)."""
+    import sympy
+
+    t = sympy.Symbol("t", real=True)
+    best, where = 0.0, None
+    for node in sympy.preorder_traversal(expr):
+        if isinstance(node, (sympy.sin, sympy.cos, sympy.tan)):
+            arg = node.args[0]
+            poly = arg.as_poly(t) if arg.has(t) else None
+            if poly is not None and poly.degree() == 1:
+                a = abs(float(poly.coeff_monomial(t)))
+                if a > best:
+                    best, where = a, node
+    return best, where

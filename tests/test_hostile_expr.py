@@ -148,13 +148,9 @@ def test_lie_beyond_the_searched_span_is_at_most_supported(tmp_path, capsys):
     assert "periodic with the declared period" in text
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="rates.local_rate integrates the monodromy of a 2000 rad/s motion without a budget "
-    "(lead: give it a time/evaluation budget)",
-)
 def test_aliasing_certify_finishes_within_60_s(tmp_path):
+    """A 2000 rad/s term is beyond the 100 rad/s frequency limit (as for similarity motions):
+    a clear input error naming the field and the term, at once (it used to run > 200 s)."""
     p = tmp_path / "alias.toml"
     p.write_text(spec_text(("cos(t)", "sin(t)", "0.3 + 0.5*sin(2000*t)^3")))
     t0 = time.monotonic()
@@ -166,4 +162,31 @@ def test_aliasing_certify_finishes_within_60_s(tmp_path):
     except subprocess.TimeoutExpired:
         pytest.fail("certify of the aliasing case ran for more than 60 s")
     assert time.monotonic() - t0 < 60
-    assert done.returncode in (1, 3, 5)  # a clear verdict, never CERTIFIED
+    assert done.returncode == 2, done.stdout + done.stderr
+    err = done.stderr + done.stdout
+    assert "trajectory[2]" in err and "2000 rad/s" in err and "Traceback" not in err
+
+
+def test_fast_term_within_the_limit_is_not_rejected_and_max_frequency_reads_the_argument():
+    from bearcert.expr import max_frequency
+
+    for text, want in (
+        ("0.3 + 0.5*sin(2000*t)^3", 2000.0),
+        ("cos(3*t/2 + 1)", 1.5),
+        ("sin(t)*cos(-50*t)", 50.0),
+        ("sin(t^2)", 0.0),  # not affine in t: left to the periodicity check
+        ("exp(t)", 0.0),
+    ):
+        assert max_frequency(parse_expression(text, "t"))[0] == pytest.approx(want)
+    p_ok = spec_text(("cos(t)", "sin(t)", "0.3 + 0.01*sin(99*t)"))
+    from bearcert.model.trajectory import DesiredTrajectory
+    from bearcert.spec import parse_spec
+
+    DesiredTrajectory(parse_spec(p_ok))  # 99 rad/s: accepted
+
+
+def test_expression_outside_its_domain_is_named_not_a_coincidence(tmp_path, capsys):
+    # log(cos(t)) is undefined where cos(t) <= 0 (half of every period): not "agents coincide"
+    code, text = run(tmp_path, capsys, spec_text(("cos(t)", "sin(t)", "0.3 + 0.1*log(cos(t))")))
+    assert code == 2
+    assert "not finite" in text and "coincide" not in text

@@ -141,7 +141,9 @@ def test_bad_window_is_input_error(capsys) -> None:
 def test_expression_motion_labelled_quadrature() -> None:
     T, rows = analyse_pe(examples.load("orbit-expr"), with_sdp=False)
     assert all(
-        r.level.method == "quadrature" and "derivative bound sampled" in r.level.coverage
+        r.level.method == "quadrature"
+        and "derivative bound" in r.level.coverage
+        and "proven" in r.level.coverage
         for r in rows
     )
 

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..tolerances import RATE_TIE_FACTOR, RATE_TIE_RTOL
+from ..errors import SimulationBudgetError
+from ..tolerances import MAX_RHS_EVALUATIONS, RATE_TIE_FACTOR, RATE_TIE_RTOL
 from .gains import a_matrix
 from .geometry import proj, skew
 from .trajectory import DesiredTrajectory
@@ -237,8 +238,15 @@ def local_rate(traj: DesiredTrajectory, agent: int, kp: float, kd: float) -> Loc
     from scipy.integrate import solve_ivp
 
     span = traj.period if traj.period is not None else traj.horizon
+    calls = [0]
 
     def rhs(t, y):
+        calls[0] += 1
+        if calls[0] > MAX_RHS_EVALUATIONS:  # a time budget: never a hang (issue #16)
+            raise SimulationBudgetError(
+                f"the monodromy of follower {agent} (exact local rate) needed more than "
+                f"{MAX_RHS_EVALUATIONS} evaluations (stopped at t = {t:.4g} s of {span:.4g} s)"
+            )
         S = proj(traj.bearings(np.array([t]), edges)[0]).sum(axis=0)
         return (-a_matrix(kp, kd, S) @ y.reshape(6, 6)).ravel()
 

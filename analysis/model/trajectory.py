@@ -231,6 +231,7 @@ class SimilarityMotion(Motion):
             _, _, u = self.states_at(t)
         else:  # constant scale, constant or linear translation: u* = s [a]x-terms only
             u = (s0 * w * w) * (c * self._p0k2 + s_ * self._p0k)
+        # elementwise passes (a (3E, 3) @ (3, 2) product is 10x slower through BLAS here)
         q = self._dp0 - s_ * self._dp0k + (1.0 - c) * self._dp0k2
         dq = -w * (c * self._dp0k - s_ * self._dp0k2)
         return s0 * q, s1 * q + s0 * dq, u
@@ -302,7 +303,8 @@ class ExpressionMotion(Motion):
     def _compile(self) -> None:
         import sympy
 
-        from ..expr import parse_expression
+        from ..expr import max_frequency, parse_expression
+        from ..spec import MAX_RATE
 
         t = sympy.Symbol("t", real=True)
         self.exprs = []  # [agent][level][component]: the sympy trees (built by the parser)
@@ -312,6 +314,15 @@ class ExpressionMotion(Motion):
                 parse_expression(a.trajectory[q], f"agent[{a.id}].trajectory[{q}]")
                 for q in range(3)
             ]
+            for q, c in enumerate(comps):
+                freq, term = max_frequency(c)
+                if freq > MAX_RATE:
+                    raise SpecError(
+                        f"agent[{a.id}].trajectory[{q}]",
+                        f"the term {term} oscillates at {freq:g} rad/s; frequencies are limited to "
+                        f"{MAX_RATE:g} rad/s, as for similarity motions (a faster term cannot be "
+                        "simulated in reasonable time and can alias a sampling grid)",
+                    )
             derivs = [
                 comps,
                 [sympy.diff(c, t) for c in comps],
@@ -616,7 +627,16 @@ class DesiredTrajectory:
             med = np.nanmedian(np.where(np.isfinite(dist), dist, np.nan), axis=0)
         finite = med[np.isfinite(med)]
         scale = float(np.max(finite)) if finite.size else 0.0
-        bad = ~np.isfinite(dist) | (dist <= COINCIDENCE_RTOL * scale)
+        nonfinite = ~np.isfinite(dist)
+        if nonfinite.any():  # not a coincidence: the expression is undefined there
+            k_t, k_e = np.argwhere(nonfinite)[0]
+            e = self.edges[k_e]
+            raise SpecError(
+                f"agent[{e.i}].trajectory",
+                f"p_{e.i}{e.j}*(t) is not finite at t = {float(ts[k_t]):.6g} (a pole, or log/sqrt "
+                "outside its domain): the desired trajectory must be defined for all t",
+            )
+        bad = dist <= COINCIDENCE_RTOL * scale
         if bad.any():
             k_t, k_e = np.argwhere(bad)[0]
             e = self.edges[k_e]
