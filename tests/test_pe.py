@@ -139,13 +139,21 @@ def test_bad_window_is_input_error(capsys) -> None:
 
 
 def test_expression_motion_labelled_quadrature() -> None:
-    T, rows = analyse_pe(examples.load("orbit-expr"), with_sdp=False)
-    assert all(
-        r.level.method == "quadrature"
-        and "derivative bound" in r.level.coverage
-        and "proven" in r.level.coverage
-        for r in rows
-    )
+    """Expression motions: analyse_pe reports the level proven on a cover of the proven period
+    (validated), below the quadrature's attained value; the quadrature itself names its proven
+    derivative bound."""
+    from bearcert.model.pe import pe_quadrature
+    from bearcert.model.trajectory import DesiredTrajectory
+
+    spec = examples.load("orbit-expr")
+    T, rows = analyse_pe(spec, with_sdp=False)
+    traj = DesiredTrajectory(spec)
+    for r in rows:
+        quad = pe_quadrature(traj, r.agent, T)
+        assert quad.method == "quadrature" and "derivative bound" in quad.coverage
+        assert "proven" in quad.coverage
+        assert r.level.method == "validated cover" and r.level.validated
+        assert 0 < r.level.lower <= quad.upper
 
 
 def test_coincident_desired_positions_is_input_error(tmp_path, capsys) -> None:

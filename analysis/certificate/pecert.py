@@ -11,7 +11,15 @@ import numpy as np
 
 from ..model.bounds import CBound, Gamma, _pencil, c_bound, gamma_bound
 from ..model.geometry import proj
-from ..model.pe import Lemma1, PELevel, default_window, lemma1, pe_level, similarity_window_map
+from ..model.pe import (
+    Lemma1,
+    PELevel,
+    default_window,
+    lemma1,
+    pe_level,
+    proven_level,
+    similarity_window_map,
+)
 from ..model.progress import bar
 from ..model.sdp import SDPResult
 from ..model.sdp_batch import c_sdp_batch, pe_sdp_batch
@@ -98,7 +106,9 @@ def analyse_pe(
     averages = []
     for a in bar(followers, "PE levels"):
         edges = traj.edges_of(a.id)
-        level = pe_level(traj, a.id, T, edges)
+        # an expression motion's level is proven first (within its budget), so that every later
+        # use (Theorem 3, the hypothesis, the tables) reads the same, proven number (issue #16)
+        level = proven_level(traj, a.id, T, edges) or pe_level(traj, a.id, T, edges)
         if similarity:
             s0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
             lam_sigma = max(

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..model.formation import Formation
 from ..model.gains import p_eigenvalues
-from ..model.pe import closed_form_levels, default_window, pe_level
+from ..model.pe import closed_form_levels, default_window, pe_level, proven_level
 from ..model.progress import bar
 from ..model.rates import (
     CascadeEnvelope,
@@ -19,6 +19,7 @@ from ..model.rates import (
     cascade_envelopes,
     local_rate,
     theorem3_printed,
+    theorem3_tightened,
 )
 from ..model.trajectory import DesiredTrajectory
 from ..spec import Spec
@@ -76,6 +77,15 @@ def analyse_rates(
             best = best_tightened(
                 lam1, lam2, r.lambda_sigma, mus, candidates, r.gamma.tight, r.c.tight
             )
+            if best is not None and traj.rotation is None:
+                # the window was chosen on quadrature levels: the rate is computed with the level
+                # proven at that window when the proof holds (issue #16), else it stays numeric
+                lvl = proven_level(traj, r.agent, best.window)
+                if lvl is not None and lvl.sigma_level > 0:
+                    best = theorem3_tightened(
+                        lam1, lam2, r.lambda_sigma, lvl.sigma_level, best.window,
+                        r.gamma.tight, r.c.tight,
+                    )  # fmt: skip
             tightened = best
         own_p[r.agent] = printed.rate if printed else 0.0
         own_t[r.agent] = tightened.rate if tightened else 0.0

@@ -239,6 +239,21 @@ def _validated_level(traj: DesiredTrajectory, agent: int, window: float, edges, 
     )  # fmt: skip
 
 
+def proven_level(
+    traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
+) -> PELevel | None:
+    """For an expression motion, prove the PE level at ``window`` (within the motion's budget) and
+    return it as a validated level; None when there is no proof (or for closed-form motions)."""
+    if traj.rotation is not None:
+        return None
+    edges = edges if edges is not None else traj.edges_of(agent)
+    res = pe_validated(traj, agent, window, edges)
+    if res is None:
+        return None
+    lvl = pe_level(traj, agent, window, edges)
+    return lvl if lvl.validated else None
+
+
 def pe_level(
     traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
 ) -> PELevel:
