@@ -1,0 +1,183 @@
+"""Red-team regression tests for the rigorous steps of expression motions (issue #16).
+
+Each test is a confirmed finding: a false claim of proof, a crash (exit 4) instead of a clear
+input error or verdict, or a misleading message.  Reference values are closed forms derived in
+the test or mpmath quadratures, never numbers from the code under test.  A test marked
+``xfail(strict=True)`` fails today; the fix removes the marker."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import mpmath
+import pytest
+import sympy
+
+from bearcert.cli import main
+from bearcert.expr import parse_expression
+from bearcert.model.exprproof import prove_bounds, prove_pe_level, prove_period
+from bearcert.status import Status
+
+pytest.importorskip("flint")
+
+
+def P(text):
+    return parse_expression(text, "test")
+
+
+def soon(seconds=20.0):
+    return time.monotonic() + seconds
+
+
+def _spec(tmp_path, follower_z: str, name: str = "rt") -> str:
+    """Leader at the origin, one follower on a circle with the given z component (period 2*pi)."""
+    text = f"""name = "{name}"
+
+[motion]
+kind = "expression"
+period = "2*pi"
+
+[[agent]]
+id = 1
+trajectory = ["0", "0", "0"]
+
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+trajectory = ["cos(t)", "sin(t)", "{follower_z}"]
+position = [1.3, 0.2, 0.5]
+velocity = [0, 0, 0]
+"""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return str(path)
+
+
+# ----------------------------------------------------------------------------- false proof
+@pytest.mark.xfail(
+    strict=True,
+    reason="atan(tan(t)) jumps by -pi at t = pi/2 (+ k pi) but sympy simplifies its derivative "
+    "to 1: the cover encloses only v*, u* (and p_ij*, where the jump cancels), so a "
+    "discontinuous trajectory gets 'bounded v*, u*' HOLDS (validated)",
+)
+def test_discontinuous_trajectory_is_not_proven_bounded():
+    # p_1*(t) = atan(tan(t)) = t - pi*round(t/pi) is a sawtooth: p_1*(pi/2 - e) -> pi/2,
+    # p_1*(pi/2 + e) -> -pi/2 (closed form), so p_1* is not differentiable and Assumption 1
+    # (bounded desired velocity of a C^2 trajectory) fails.  Both agents carry the same jump,
+    # so p_21* = (cos 2t, sin 2t, 1) is smooth and the bearings are fine.
+    f = P("atan(tan(t))")
+    assert abs(float(f.subs(sympy.Symbol("t", real=True), sympy.pi / 2 - sympy.Rational(1, 10**6)))
+               - math.pi / 2) < 1e-5  # fmt: skip
+    assert abs(float(f.subs(sympy.Symbol("t", real=True), sympy.pi / 2 + sympy.Rational(1, 10**6)))
+               + math.pi / 2) < 1e-5  # fmt: skip
+    comps = [
+        [P("atan(tan(t))"), P("0"), P("0")],
+        [P("atan(tan(t)) + cos(2*t)"), P("sin(2*t)"), P("1")],
+    ]
+    res = prove_bounds(comps, [(2, 1)], sympy.pi, deadline=soon(10), agents=[1, 2])
+    assert res.bounded.status is not Status.HOLDS, res.bounded.detail
+
+
+# ----------------------------------------------------------------------------- crashes
+@pytest.mark.xfail(
+    strict=True,
+    reason="prove_pe_level indexes prefix sums over two periods only: a window T longer than "
+    "the period (certify --window 7 on a 2*pi motion) raises IndexError (exit 4)",
+)
+def test_pe_proof_window_longer_than_period():
+    # p_21* = p_1* - p_2* = -(cos t, sin t, 0.3); reference: the window average at s = 0 by
+    # mpmath quadrature (an upper bound of the infimum over s)
+    T = 7.0
+    c = mpmath.mpf("0.3")
+
+    def entry(a, b):
+        def f(t):
+            p = [-mpmath.cos(t), -mpmath.sin(t), -c]
+            r2 = sum(x * x for x in p)
+            return (1 if a == b else 0) - p[a] * p[b] / r2
+
+        return mpmath.quad(f, [0, 2, 4, 6, T]) / T
+
+    A = mpmath.matrix(3, 3)
+    for a in range(3):
+        for b in range(3):
+            A[a, b] = entry(a, b)
+    ref = min(float(x) for x in mpmath.eigsy(A)[0])
+    edge = [tuple(-P(x) for x in ("cos(t)", "sin(t)", "0.3"))]
+    res = prove_pe_level(edge, 2 * sympy.pi, T, deadline=soon(20))
+    assert res.status in (Status.HOLDS, Status.UNDECIDED)
+    if res.status is Status.HOLDS:
+        assert 0 < res.value <= ref
+
+
+_COMPLEX_OR_UNDEFINED = [
+    "1 + (-1)^0.5*sin(t)",  # sympy: 1 + I*sin(t), complex
+    "1 + sqrt(-1)",  # I
+    "1 + log(-2)",  # log(2) + I*pi
+    "1 + 1/0",  # zoo
+    "1 + log(0)",  # zoo
+    "1 + tan(pi/2)",  # zoo
+    "1 + 0^(-1)",  # zoo
+    "1 + atan(1/0)",  # AccumBounds
+]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a trajectory that sympy evaluates to a complex (I) or undefined (zoo, AccumBounds) "
+    "constant is an internal error (exit 4: NotImplementedError ImaginaryUnit, KeyError "
+    "ComplexInfinity, PrintMethodNotImplementedError), not an input error naming the field",
+)
+@pytest.mark.parametrize("z", _COMPLEX_OR_UNDEFINED)
+def test_complex_or_undefined_constant_is_input_error(tmp_path, z, capsys):
+    rc = main(["check", _spec(tmp_path, z)])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "agent[2].trajectory[2]" in err
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="sqrt(x^2) and (x^4)^(1/4) become sympy Abs (t is real), which the ball compiler "
+    "does not support: NotImplementedError escapes prove_period (exit 4)",
+)
+@pytest.mark.parametrize("z", ["1 + sqrt(sin(t)^2)", "1 + (sin(t)^4)^0.25"])
+def test_abs_from_even_root_is_not_a_crash(tmp_path, z, capsys):
+    # |sin t| is a real, bounded, 2*pi-periodic (kinked) function: either supported or a
+    # clear input error, never an internal error
+    rc = main(["check", _spec(tmp_path, z)])
+    err = capsys.readouterr().err
+    assert rc in (0, 2), err
+    assert "internal error" not in err
+
+
+# ----------------------------------------------------------------------------- frequency limit
+@pytest.mark.xfail(
+    strict=True,
+    reason="max_frequency checks only affine arguments: sin(1e6*sin(t)) oscillates at up to "
+    "1e6 rad/s but is accepted, and certify then runs the monodromy budget (about 1 min; "
+    "longer with heavier expressions) instead of the README's input error",
+)
+def test_nested_fast_oscillation_is_input_error(tmp_path, capsys):
+    # d/dt sin(1e6 sin t) = 1e6 cos(t) cos(1e6 sin t): instantaneous frequency 1e6 |cos t| rad/s
+    rc = main(["check", _spec(tmp_path, "1 + 0.01*sin(1e6*sin(t))")])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "agent[2].trajectory[2]" in err
+
+
+# ----------------------------------------------------------------------------- messages
+@pytest.mark.xfail(
+    strict=True,
+    reason="an exact declared period ('2*pi') with a tiny drift (1e-12*t) is reported as "
+    "'period 2*pi is a float ... write the exact period', which it already is",
+)
+def test_noise_message_for_exact_period():
+    comps = [[P("1e-12*t"), P("0"), P("0")], [P("cos(t)"), P("sin(t)"), P("1")]]
+    res = prove_period(comps, P("2*pi"), deadline=soon(12))
+    # f(t + 2 pi) - f(t) = 2 pi 1e-12 != 0 for the leader's x: not periodic, never proven
+    assert res.status is not Status.HOLDS
+    assert "is a float" not in res.detail
