@@ -192,11 +192,23 @@ def test_time_varying_scale_falls_back_in_one_line() -> None:
     assert cert.verdict is not Verdict.CERTIFIED
 
 
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formations(max_agents=4, admissible=True))
 def test_soundness_of_the_validated_envelope(f) -> None:
     """Whenever the validated route succeeds on a random formation, the independent simulation
-    stays under its envelopes and never gets closer than its distance bound."""
+    stays under its envelopes and never gets closer than its distance bound (3 formations here,
+    30 in the slow tier: the default tier stays near 10 minutes)."""
+    _validated_envelope_is_sound(f)
+
+
+@pytest.mark.slow
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(formations(max_agents=4, admissible=True))
+def test_soundness_of_the_validated_envelope_many(f) -> None:
+    _validated_envelope_is_sound(f)
+
+
+def _validated_envelope_is_sound(f) -> None:
     spec = bearcert.parse_spec(f.text)
     m = spec.motion
     if m.scale.amplitude != 0 or m.translation.kind != "constant":
