@@ -237,3 +237,20 @@ def test_pe_command_tiny_horizon_is_not_refuted(tmp_path, capsys):
     rc = main(["pe", _circle(tmp_path, "horizon = 1e-12", "tiny-horizon")])
     out = capsys.readouterr().out
     assert rc != 1 and "NOT PE" not in out, out
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="p_21* vanishes at the irrational time acos(0.3): _vanish tries only rational "
+    "multiples of pi and rationals, so the step is undecided and certify falls back to "
+    "'bearings well-defined: holds (numeric)' and an impossible mu = -1033.8 reported as "
+    "undecided (issue #16 item 4), instead of Assumption 1 failing at t = acos(0.3)",
+)
+def test_bearing_vanishing_at_irrational_time_fails():
+    # p_21* = -(cos t - 0.3, sin t - sqrt(0.91), 0) = 0 exactly at t0 = acos(0.3) (cos t0 = 0.3,
+    # sin t0 = sqrt(1 - 0.09)); exactly decidable: sympy gives sin(acos(3/10)) = sqrt(91)/10
+    t0 = math.acos(0.3)
+    comps = [[P("0"), P("0"), P("0")], [P("cos(t) - 0.3"), P("sin(t) - sqrt(0.91)"), P("0")]]
+    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon(10), agents=[1, 2])
+    assert res.bearings.status is Status.FAILS, res.bearings.detail
+    assert res.bearings.t is not None and abs(res.bearings.t - t0) < 1e-6
