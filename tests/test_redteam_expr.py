@@ -254,3 +254,33 @@ def test_bearing_vanishing_at_irrational_time_fails():
     res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon(10), agents=[1, 2])
     assert res.bearings.status is Status.FAILS, res.bearings.detail
     assert res.bearings.t is not None and abs(res.bearings.t - t0) < 1e-6
+
+
+# ----------------------------------------------------------------------------- hangs
+@pytest.mark.xfail(
+    strict=True,
+    raises=TimeoutError,
+    reason="prove_bounds (and prove_pe_level) call sympy.expand on p_j* - p_i* outside any time "
+    "limit: a power of a sum, (8 trig terms)^16, expands multinomially (~245,000 terms) and "
+    "certify runs for minutes (> 100 s CPU seen) despite its deadline",
+)
+def test_bounds_proof_respects_deadline_on_multinomial_power():
+    import signal
+
+    big = P("0.01*(cos(t) + sin(t) + cos(2*t) + sin(2*t) + cos(3*t) + sin(3*t) + cos(4*t) "
+            "+ sin(4*t))^16")  # fmt: skip
+    comps = [[P("0"), P("0"), P("0")], [P("cos(t)"), P("sin(t)"), 1 + big]]
+
+    def alarm(signum, frame):
+        raise TimeoutError("prove_bounds ignored its 3 s deadline")
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, 6.0)
+    start = time.monotonic()
+    try:
+        res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon(3), agents=[1, 2])
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert time.monotonic() - start < 10
+    assert res.bounded.status in (Status.HOLDS, Status.UNDECIDED)
