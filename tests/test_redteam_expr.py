@@ -13,7 +13,6 @@ import time
 import mpmath
 import pytest
 import sympy
-
 from bearcert.cli import main
 from bearcert.expr import parse_expression
 from bearcert.model.exprproof import prove_bounds, prove_pe_level, prove_period
