@@ -135,7 +135,11 @@ def cmd_pe(args: argparse.Namespace) -> int:
     spec = _load(args)
     T, rows = analyse_pe(spec, _window(args, spec))
     _emit(args, pe_json(spec, T, rows), pe_text(spec, T, rows))
-    return EXIT_OK if all(r.level.pe for r in rows) else EXIT_FAIL
+    if all(r.level.pe for r in rows):
+        return EXIT_OK
+    # a refutation needs a follower whose level is <= 0 for the windows attained; a lower bound
+    # that only fails to separate a positive level from 0 is INCONCLUSIVE
+    return EXIT_FAIL if any(r.level.upper <= 0 for r in rows) else EXIT_INCONCLUSIVE
 
 
 def _window_arg(p: argparse.ArgumentParser) -> None:

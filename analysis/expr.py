@@ -202,16 +202,34 @@ def parse_expression(text: object, field: str) -> sympy.Expr:
     node = parser.expr()
     if parser.peek() is not None:
         raise SpecError(field, f"unexpected {parser.peek()[1]!r} after a complete expression")
+    _check_real_and_defined(node, field)
     return node
 
 
-def max_frequency(expr: sympy.Expr) -> tuple[float, sympy.Expr | None]:
-    """The largest angular frequency |a| of a term sin(a t + b), cos(a t + b) or tan(a t + b) in a
-    parsed expression, and that term (0 and None when there is none).
+def _check_real_and_defined(node, field: str) -> None:
+    """sympy folds constant subexpressions as it builds the tree: sqrt(-1), log(-2), (-1)^0.5 fold
+    to complex numbers, 1/0, log(0), tan(pi/2) to complex infinity, atan(1/0) to an interval.
+    Each is an input error here (a trajectory is real and defined), never a crash later."""
+    import sympy
 
-    Only arguments affine in t have a frequency; another argument (sin(t^2), sin(exp(t))) is not
-    periodic and is left to the periodicity check.  This is the expression motions' counterpart of
-    the 100 rad/s limit on similarity motions (issue #16: a fast term can alias a fixed grid)."""
+    bad = (sympy.I, sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
+    if node.has(*bad) or node.atoms(sympy.AccumBounds):
+        raise SpecError(
+            field, "the expression is not real and finite (e.g. sqrt of a negative number, 1/0, log(0))"
+        )
+    for sub in sympy.preorder_traversal(node):
+        if sub.is_number and sub.is_real is False:
+            raise SpecError(field, f"the constant {sub} is not a real number")
+
+
+def max_frequency(expr: sympy.Expr, ts=None) -> tuple[float, sympy.Expr | None]:
+    """The largest angular frequency of a term sin(x(t)), cos(x(t)) or tan(x(t)) in a parsed
+    expression, and that term (0 and None when there is none): |a| for an affine argument
+    x = a t + b; for any other argument, when sample times ``ts`` are given, the largest sampled
+    |x'(t)| (a lower bound of its sup, so a rejection on it is sound: sin(1e6 sin t) oscillates at
+    up to 1e6 rad/s).  This is the expression motions' counterpart of the 100 rad/s limit on
+    similarity motions (issue #16: a fast term can alias a fixed grid and hang the integrators)."""
+    import numpy as np
     import sympy
 
     t = sympy.Symbol("t", real=True)
@@ -219,9 +237,19 @@ def max_frequency(expr: sympy.Expr) -> tuple[float, sympy.Expr | None]:
     for node in sympy.preorder_traversal(expr):
         if isinstance(node, (sympy.sin, sympy.cos, sympy.tan)):
             arg = node.args[0]
-            poly = arg.as_poly(t) if arg.has(t) else None
+            if not arg.has(t):
+                continue
+            poly = arg.as_poly(t)
             if poly is not None and poly.degree() == 1:
                 a = abs(float(poly.coeff_monomial(t)))
-                if a > best:
-                    best, where = a, node
+            elif ts is not None:  # the parsed tree (never spec text) compiled to numpy
+                rate = sympy.lambdify(t, sympy.diff(arg, t), modules="numpy")
+                with np.errstate(all="ignore"):
+                    vals = np.abs(np.broadcast_to(rate(ts), np.shape(ts)))
+                finite = vals[np.isfinite(vals)]
+                a = float(finite.max()) if finite.size else 0.0
+            else:
+                continue
+            if a > best:
+                best, where = a, node
     return best, where

@@ -30,6 +30,12 @@ SIM_STORE_STATES_MAX_AGENTS = 1000
 # product costs ~15 us of dispatch, a dense one on a tiny formation ~4 us; at 100 edges they are
 # even), as scipy sparse matrices above
 DENSE_EDGE_LIMIT = 64
+# the PE quadrature of a non-rotating motion samples (span/h + window/h) points, h = T/2000: at
+# most this many (about 150 MB of 3x3 matrices); a shorter window is INCONCLUSIVE, never a hang
+PE_QUADRATURE_MAX_SAMPLES = 2_000_000
+# wall-clock budget of the exact local rate's Floquet monodromy (one period of a 6x6 matrix ODE):
+# beyond it the rate is INCONCLUSIVE (SimulationBudgetError), never a hang (red team, issue #16)
+LOCAL_RATE_SECONDS = 30.0
 
 # Cross-check of a certified envelope against a simulation: the simulated error may exceed the
 # envelope only by the integrator's own error, bounded by this relative slack plus an absolute

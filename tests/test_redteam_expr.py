@@ -56,12 +56,6 @@ velocity = [0, 0, 0]
 
 
 # ----------------------------------------------------------------------------- false proof
-@pytest.mark.xfail(
-    strict=True,
-    reason="atan(tan(t)) jumps by -pi at t = pi/2 (+ k pi) but sympy simplifies its derivative "
-    "to 1: the cover encloses only v*, u* (and p_ij*, where the jump cancels), so a "
-    "discontinuous trajectory gets 'bounded v*, u*' HOLDS (validated)",
-)
 def test_discontinuous_trajectory_is_not_proven_bounded():
     # p_1*(t) = atan(tan(t)) = t - pi*round(t/pi) is a sawtooth: p_1*(pi/2 - e) -> pi/2,
     # p_1*(pi/2 + e) -> -pi/2 (closed form), so p_1* is not differentiable and Assumption 1
@@ -81,11 +75,6 @@ def test_discontinuous_trajectory_is_not_proven_bounded():
 
 
 # ----------------------------------------------------------------------------- crashes
-@pytest.mark.xfail(
-    strict=True,
-    reason="prove_pe_level indexes prefix sums over two periods only: a window T longer than "
-    "the period (certify --window 7 on a 2*pi motion) raises IndexError (exit 4)",
-)
 def test_pe_proof_window_longer_than_period():
     # p_21* = p_1* - p_2* = -(cos t, sin t, 0.3); reference: the window average at s = 0 by
     # mpmath quadrature (an upper bound of the infimum over s)
@@ -124,12 +113,6 @@ _COMPLEX_OR_UNDEFINED = [
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a trajectory that sympy evaluates to a complex (I) or undefined (zoo, AccumBounds) "
-    "constant is an internal error (exit 4: NotImplementedError ImaginaryUnit, KeyError "
-    "ComplexInfinity, PrintMethodNotImplementedError), not an input error naming the field",
-)
 @pytest.mark.parametrize("z", _COMPLEX_OR_UNDEFINED)
 def test_complex_or_undefined_constant_is_input_error(tmp_path, z, capsys):
     rc = main(["check", _spec(tmp_path, z)])
@@ -138,11 +121,6 @@ def test_complex_or_undefined_constant_is_input_error(tmp_path, z, capsys):
     assert "agent[2].trajectory[2]" in err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="sqrt(x^2) and (x^4)^(1/4) become sympy Abs (t is real), which the ball compiler "
-    "does not support: NotImplementedError escapes prove_period (exit 4)",
-)
 @pytest.mark.parametrize("z", ["1 + sqrt(sin(t)^2)", "1 + (sin(t)^4)^0.25"])
 def test_abs_from_even_root_is_not_a_crash(tmp_path, z, capsys):
     # |sin t| is a real, bounded, 2*pi-periodic (kinked) function: either supported or a
@@ -154,12 +132,6 @@ def test_abs_from_even_root_is_not_a_crash(tmp_path, z, capsys):
 
 
 # ----------------------------------------------------------------------------- frequency limit
-@pytest.mark.xfail(
-    strict=True,
-    reason="max_frequency checks only affine arguments: sin(1e6*sin(t)) oscillates at up to "
-    "1e6 rad/s but is accepted, and certify then runs the monodromy budget (about 1 min; "
-    "longer with heavier expressions) instead of the README's input error",
-)
 def test_nested_fast_oscillation_is_input_error(tmp_path, capsys):
     # d/dt sin(1e6 sin t) = 1e6 cos(t) cos(1e6 sin t): instantaneous frequency 1e6 |cos t| rad/s
     rc = main(["check", _spec(tmp_path, "1 + 0.01*sin(1e6*sin(t))")])
@@ -210,12 +182,6 @@ def _circle_mu(T: float) -> float:
         return float(min(mpmath.eigsy(A)[0]))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bearcert pe reports 'NOT PE' (exit 1) from the quadrature LOWER bound (mu - error "
-    "0.00025 < 0) although the level is positive (its own attained value and the SDP agree "
-    "with the closed form); certify correctly says undecided",
-)
 def test_pe_command_small_window_is_not_refuted(tmp_path, capsys):
     # g(t) is not constant on any interval, so mu(T) > 0 for every T > 0 (mu(T) = 0 would need
     # a unit x with (g . x)^2 = 1 on the whole window); here mu(0.05) ~ 1.9e-4
@@ -256,13 +222,6 @@ def test_bearing_vanishing_at_irrational_time_fails():
 
 
 # ----------------------------------------------------------------------------- hangs
-@pytest.mark.xfail(
-    strict=True,
-    raises=TimeoutError,
-    reason="prove_bounds (and prove_pe_level) call sympy.expand on p_j* - p_i* outside any time "
-    "limit: a power of a sum, (8 trig terms)^16, expands multinomially (~245,000 terms) and "
-    "certify runs for minutes (> 100 s CPU seen) despite its deadline",
-)
 def test_bounds_proof_respects_deadline_on_multinomial_power():
     import signal
 

@@ -348,7 +348,14 @@ def _periodicity_hypothesis(res) -> Hypothesis:
 
 
 def _proof_hypothesis(sampled: Hypothesis, step, on_horizon: bool) -> Hypothesis:
-    """A proof step of exprproof as a hypothesis; an undecided step keeps the sampled one."""
+    """A proof step of exprproof as a hypothesis; an undecided step keeps the sampled one,
+    unless the proof located a suspect time (a pole or a zero it could neither refute nor exclude):
+    then samples that missed it prove nothing and the hypothesis is undecided (red team, #16)."""
+    if step.status is Status.UNDECIDED and step.t is not None:
+        return Hypothesis(
+            sampled.name, None, Status.UNDECIDED, Evidence.NUMERIC,
+            "not proven (suspect time located)", step.detail,
+        )  # fmt: skip
     if step.status is Status.UNDECIDED:
         return dataclasses.replace(
             sampled, how=f"{sampled.how}; not proven: {step.detail}"[:300]

@@ -240,7 +240,10 @@ def prove_period(
     flat = [f for comps in components for f in comps]
     where = [(agents[k], q) for k, comps in enumerate(components) for q in range(len(comps))]
     cands = period_candidates(declared)
-    comp = compile_exprs(flat)
+    try:
+        comp = compile_exprs(flat)
+    except NotImplementedError:  # e.g. Abs from an even root: no ball refutation, proofs still run
+        comp = None
     dec = f"{float(declared):.6g}" if not hasattr(declared, "free_symbols") else str(declared)
     refuted = {}
     for P in cands:
@@ -248,7 +251,11 @@ def prove_period(
         pending = [k for k, f in enumerate(flat) if not _shift_is_zero_quick(f, P)]
         if not pending:
             return _period_holds(P, declared, dec)
-        ref = _refute_shift(_sub(comp, flat, pending), P, p_float, deadline)
+        ref = (
+            _refute_shift(_sub(comp, flat, pending), P, p_float, deadline)
+            if comp is not None
+            else None
+        )
         if ref is not None:
             k, tt, mis, size = ref
             refuted[P] = (pending[k], tt, mis, size)
@@ -353,6 +360,15 @@ class BoundsResult:
         return math.nextafter(total * (1 + 1e-12), math.inf)
 
 
+def _undecided_bounds(why: str, edges) -> BoundsResult:
+    """Both Assumption-1 steps undecided (named), no bounds: the callers fall back to samples."""
+    return BoundsResult(
+        StepResult("bounded v*, u*", Status.UNDECIDED, Evidence.NUMERIC, why),
+        StepResult("bearings defined", Status.UNDECIDED, Evidence.NUMERIC, why),
+        {}, {}, {e: 0.0 for e in edges}, 0,
+    )  # fmt: skip
+
+
 def prove_bounds(
     components: Sequence[Sequence],
     edges: Sequence[tuple[int, int]],
@@ -375,13 +391,20 @@ def prove_bounds(
         exprs += [sympy.diff(c, t) for c in comps]
     for comps in components:
         exprs += [sympy.diff(c, t, 2) for c in comps]
-    for i, j in edges:
-        exprs += [sympy.expand(components[pos[j]][q] - components[pos[i]][q]) for q in range(3)]
+    for i, j in edges:  # not expanded: a multinomial power would expand without a time limit
+        exprs += [components[pos[j]][q] - components[pos[i]][q] for q in range(3)]
     ne = len(edges)
     exprs += [sympy.diff(c, t) for c in exprs[6 * n : 6 * n + 3 * ne]]  # v_ij*
-    comp = compile_exprs(exprs)
-    n_obj = 2 * n + 2 * ne
-    is_max = [True] * (2 * n) + [False] * ne + [True] * ne
+    # p_i* itself must be enclosed finitely on every cell too: a jump (atan(tan t)) can cancel in
+    # every p_ij* and vanish from v* after sympy's simplification (red team, issue #16)
+    exprs += [c for comps in components for c in comps]
+    try:
+        comp = compile_exprs(exprs)
+    except NotImplementedError as exc:  # a node outside the ball evaluator's language
+        why = f"undecided: no ball evaluator for {exc}"
+        return _undecided_bounds(why, edges)
+    n_obj = 3 * n + 2 * ne
+    is_max = [True] * (2 * n) + [False] * ne + [True] * ne + [True] * n
     p_ball = _const_ball(period)
     cover = _Cover(period, p_ball)
 
@@ -396,6 +419,9 @@ def prove_bounds(
         for e in range(ne):
             off = 6 * n + 3 * ne + 3 * e
             out.append(upper(_norm_ball(vals[off : off + 3])))
+        for k in range(n):
+            off = 6 * n + 6 * ne + 3 * k
+            out.append(upper(_norm_ball(vals[off : off + 3])))
         return out
 
     # targets: attained values (floats on samples) that the cover must approach
@@ -409,6 +435,9 @@ def prove_bounds(
         target.append(float(np.nanmin(np.linalg.norm(np.array(fv[off : off + 3]), axis=0))))
     for e in range(ne):
         off = 6 * n + 3 * ne + 3 * e
+        target.append(float(np.nanmax(np.linalg.norm(np.array(fv[off : off + 3]), axis=0))))
+    for k in range(n):
+        off = 6 * n + 6 * ne + 3 * k
         target.append(float(np.nanmax(np.linalg.norm(np.array(fv[off : off + 3]), axis=0))))
 
     def fine(vals) -> bool:
@@ -448,7 +477,11 @@ def prove_bounds(
     dmin = {e: min(v[2 * n + q] for v in allv) for q, e in enumerate(edges)}
     evmax = {e: max(v[2 * n + ne + q] for v in allv) for q, e in enumerate(edges)}
     p_txt = _describe_period(period)
-    unbounded = [c for c in stuck if not all(math.isfinite(v) for v in c[2][: 2 * n])]
+    unbounded = [
+        c
+        for c in stuck
+        if not all(math.isfinite(v) for v in c[2][: 2 * n] + c[2][2 * n + 2 * ne :])
+    ]
     if unbounded:
         bounded = _pole(unbounded, components, agents, cover, deadline, p_txt)
     else:
@@ -661,11 +694,16 @@ def prove_pe_level(
 
     t = _t()
     m = len(edge_exprs)
-    exprs = [sympy.expand(c) for e in edge_exprs for c in e]
+    exprs = [c for e in edge_exprs for c in e]  # not expanded (a multinomial power would hang)
     exprs += [sympy.diff(c, t) for c in exprs[:]]
-    comp = compile_exprs(exprs)
-    p_ball = _const_ball(period)
     p_txt = _describe_period(period)
+    try:
+        comp = compile_exprs(exprs)
+    except NotImplementedError as exc:
+        return PEProof(
+            "PE level", Status.UNDECIDED, Evidence.NUMERIC, f"undecided: no ball evaluator for {exc}"
+        )
+    p_ball = _const_ball(period)
     T = _fraction(window)
     t_ball = arb(fmpq(T.numerator, T.denominator))
     cap = max_cells or EXPR_PE_MAX_CELLS
@@ -716,9 +754,10 @@ def prove_pe_level(
                 break
             N *= 2
             continue
-        # prefix sums (ball matrices) over two periods, then the W - 1 cells after each start
+        # prefix sums (ball matrices) over N + W cells (the integrand is P-periodic: a window
+        # longer than the period wraps around), then the W - 1 cells after each start
         pre = [[[arb(0)] * 3 for _ in range(3)]]
-        for k in range(2 * N):
+        for k in range(N + W):
             c = cells[k % N]
             last = pre[-1]
             pre.append([[last[a][b] + c[a][b] for b in range(3)] for a in range(3)])

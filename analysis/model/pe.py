@@ -21,6 +21,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..tolerances import PE_EIGEN_GUARD as GUARD
+from ..tolerances import PE_QUADRATURE_MAX_SAMPLES
 from .geometry import proj, rotation
 from .trajectory import DesiredTrajectory, Edge, RigidRotation
 
@@ -161,6 +162,14 @@ def pe_quadrature(
         span, coverage = window, "constant bearings"
     h = window / per_window
     n_starts = max(1, int(math.ceil(span / h)))
+    if n_starts + per_window > PE_QUADRATURE_MAX_SAMPLES:  # a tiny window over a long span
+        from ..errors import NumericResolutionError
+
+        raise NumericResolutionError(
+            f"PE window T = {window:.3g} s is too short for a span of {span:.4g} s: the quadrature "
+            f"would need {n_starts + per_window:.3g} samples (limit {PE_QUADRATURE_MAX_SAMPLES:.3g}); "
+            "use a longer --window"
+        )
     ts = np.arange(n_starts + per_window + 1) * h
     F = proj(traj.bearings(ts, edges)).sum(axis=1)  # (N, 3, 3)
     cum = np.concatenate([np.zeros((1, 3, 3)), np.cumsum(0.5 * h * (F[1:] + F[:-1]), axis=0)])

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SimulationBudgetError
-from ..tolerances import MAX_RHS_EVALUATIONS, RATE_TIE_FACTOR, RATE_TIE_RTOL
+from ..tolerances import LOCAL_RATE_SECONDS, MAX_RHS_EVALUATIONS, RATE_TIE_FACTOR, RATE_TIE_RTOL
 from .gains import a_matrix
 from .geometry import proj, skew
 from .trajectory import DesiredTrajectory
@@ -239,13 +239,18 @@ def local_rate(traj: DesiredTrajectory, agent: int, kp: float, kd: float) -> Loc
 
     span = traj.period if traj.period is not None else traj.horizon
     calls = [0]
+    import time
+
+    stop = time.monotonic() + LOCAL_RATE_SECONDS
 
     def rhs(t, y):
         calls[0] += 1
-        if calls[0] > MAX_RHS_EVALUATIONS:  # a time budget: never a hang (issue #16)
+        # an evaluation and a wall-clock budget: never a hang (issue #16)
+        if calls[0] > MAX_RHS_EVALUATIONS or (calls[0] % 64 == 0 and time.monotonic() > stop):
             raise SimulationBudgetError(
-                f"the monodromy of follower {agent} (exact local rate) needed more than "
-                f"{MAX_RHS_EVALUATIONS} evaluations (stopped at t = {t:.4g} s of {span:.4g} s)"
+                f"the monodromy of follower {agent} (exact local rate) exceeded its budget "
+                f"({MAX_RHS_EVALUATIONS} evaluations or {LOCAL_RATE_SECONDS:g} s; stopped at "
+                f"t = {t:.4g} s of {span:.4g} s)"
             )
         S = proj(traj.bearings(np.array([t]), edges)[0]).sum(axis=0)
         return (-a_matrix(kp, kd, S) @ y.reshape(6, 6)).ravel()

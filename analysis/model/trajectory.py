@@ -307,6 +307,8 @@ class ExpressionMotion(Motion):
         from ..spec import MAX_RATE
 
         t = sympy.Symbol("t", real=True)
+        # where a non-affine trig argument's rate is sampled (the first 100 s at most)
+        check_ts = np.linspace(0.0, min(self.sample_span(), 100.0), 4097)
         self.exprs = []  # [agent][level][component]: the sympy trees (built by the parser)
         funcs = []
         for a in self.spec.agents:
@@ -315,7 +317,7 @@ class ExpressionMotion(Motion):
                 for q in range(3)
             ]
             for q, c in enumerate(comps):
-                freq, term = max_frequency(c)
+                freq, term = max_frequency(c, check_ts)
                 if freq > MAX_RATE:
                     raise SpecError(
                         f"agent[{a.id}].trajectory[{q}]",

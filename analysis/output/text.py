@@ -68,7 +68,9 @@ def pe_text(spec: Spec, T: float, rows: list[FollowerPE]) -> str:
         )
     lines.append("")
     for r in rows:
-        verdict = "PE" if r.level.pe else "NOT PE"
+        # "NOT PE" only when no window reaches a positive level (upper <= 0); a positive level
+        # that the lower bound cannot separate from 0 is undecided, not a refutation
+        verdict = "PE" if r.level.pe else ("NOT PE" if r.level.upper <= 0 else "PE undecided")
         lines.append(
             f"agent {r.agent}: {verdict}; Lemma 1: {r.lemma1.describe()}; {r.level.coverage}"
         )
