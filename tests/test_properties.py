@@ -153,11 +153,11 @@ def _soundness(f) -> bool:
 
 
 def test_soundness_certified_means_under_the_envelope() -> None:
-    """Soundness on 50 formations (1,000 in the slow tier), and the property is not vacuous: at least a quarter of the
+    """Soundness on 80 formations (1,000 in the slow tier), and the property is not vacuous: at least a quarter of the
     drawn formations reach a verdict whose envelopes are then checked (issue #13, item 5)."""
     checked: list[bool] = []
 
-    @settings(max_examples=50)
+    @settings(max_examples=80)  # 50 checked only 22% under CI's derandomised draw
     @given(formations(max_agents=5, admissible=None))
     def run(f) -> None:
         checked.append(_soundness(f))
