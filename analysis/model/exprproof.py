@@ -580,14 +580,29 @@ def _vanish(edge, edges, components, pos, cover, cells, n, deadline) -> StepResu
     tm = float(cover.point((a + b) / 2).mid())
     width = float(cover.P) * float(b - a)
     diff = [components[pos[j]][q] - components[pos[i]][q] for q in range(3)]
-    comp = compile_exprs(diff)
+    try:
+        comp = compile_exprs(diff)
+    except NotImplementedError:
+        return StepResult(
+            "bearings defined", Status.UNDECIDED, Evidence.NUMERIC,
+            f"||p_{i}{j}*(t)|| not bounded away from 0 near t = {tm:.6g}", tm,
+        )  # fmt: skip
     lo0 = float(cover.point(a).mid())
     lo, hi = _narrow(
         lambda x: np.linalg.norm(np.array(comp.floats(x)), axis=0), lo0, lo0 + width, deadline
     )
     tm = float((lo + hi) / 2)
     width = max(hi - lo, 1e-6 * (1 + abs(tm)))  # floats resolve a double zero to ~1e-8 only
-    for cand in _exact_time(tm, width):
+    def roots():  # exact zeros of one nonzero component near tm (e.g. t = acos(3/10))
+        d0 = next((d for d in diff if d != 0), None)
+        if d0 is None:
+            return []
+        near = sympy.Interval(sympy.Rational(lo) - 1, sympy.Rational(hi) + 1)
+        sol = sympy.solveset(d0, t, near)
+        return list(sol) if isinstance(sol, sympy.FiniteSet) else []
+
+    found = _symbolic(roots, deadline) or []
+    for cand in [*_exact_time(tm, width), *found]:
         zero = _symbolic(
             lambda: all(sympy.simplify(d.subs(t, cand)) == 0 for d in diff), deadline
         )
