@@ -141,6 +141,69 @@ def test_nested_fast_oscillation_is_input_error(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- messages
+@pytest.mark.xfail(
+    strict=True,
+    reason="an exact declared period ('2*pi') with a tiny drift (1e-12*t) is reported as "
+    "'period 2*pi is a float ... write the exact period', which it already is",
+)
+def test_noise_message_for_exact_period():
+    comps = [[P("1e-12*t"), P("0"), P("0")], [P("cos(t)"), P("sin(t)"), P("1")]]
+    res = prove_period(comps, P("2*pi"), deadline=soon(12))
+    # f(t + 2 pi) - f(t) = 2 pi 1e-12 != 0 for the leader's x: not periodic, never proven
+    assert res.status is not Status.HOLDS
+    assert "is a float" not in res.detail
+
+
+# ----------------------------------------------------------------------------- wrong refutations
+def _circle(tmp_path, motion: str, name: str) -> str:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        f'name = "{name}"\n\n[motion]\nkind = "expression"\n{motion}\n\n'
+        '[[agent]]\nid = 1\ntrajectory = ["0", "0", "0"]\n\n'
+        '[[agent]]\nid = 2\nneighbors = [1]\nkp = 3.0\nkd = 10.0\n'
+        'trajectory = ["cos(t)", "sin(t)", "0.3"]\nposition = [1.3, 0.2, 0.5]\n'
+        "velocity = [0, 1, 0]\n"
+    )
+    return str(path)
+
+
+def _circle_mu(T: float) -> float:
+    """mu(T) of g = -(cos t, sin t, 0.3)/|.|: the motion is a rigid rotation about z, so every
+    window start has the spectrum of the start s = 0 (A(s) = R(s) A(0) R(s)^T); mpmath."""
+    with mpmath.workdps(40):
+        def entry(a, b):
+            def f(t):
+                p = [-mpmath.cos(t), -mpmath.sin(t), -mpmath.mpf("0.3")]
+                return (1 if a == b else 0) - p[a] * p[b] / sum(x * x for x in p)
+
+            return mpmath.quad(f, [0, T]) / T
+
+        A = mpmath.matrix([[entry(a, b) for b in range(3)] for a in range(3)])
+        return float(min(mpmath.eigsy(A)[0]))
+
+
+def test_pe_command_small_window_is_not_refuted(tmp_path, capsys):
+    # g(t) is not constant on any interval, so mu(T) > 0 for every T > 0 (mu(T) = 0 would need
+    # a unit x with (g . x)^2 = 1 on the whole window); here mu(0.05) ~ 1.9e-4
+    ref = _circle_mu(0.05)
+    assert 1.5e-4 < ref < 2.5e-4
+    rc = main(["pe", _circle(tmp_path, 'period = "2*pi"', "small-window"), "--window", "0.05"])
+    out = capsys.readouterr().out
+    assert rc != 1 and "NOT PE" not in out, out
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a tiny finite horizon (1e-12 s, default window 1e-13 s) is reported NOT PE (exit 1) "
+    "with mu = -0.00025 and an SDP level of -3.5e-10, both impossible for a window average of "
+    "projectors (issue #16 item 4), while mu(T) > 0 for every T > 0",
+)
+def test_pe_command_tiny_horizon_is_not_refuted(tmp_path, capsys):
+    rc = main(["pe", _circle(tmp_path, "horizon = 1e-12", "tiny-horizon")])
+    out = capsys.readouterr().out
+    assert rc != 1 and "NOT PE" not in out, out
+
+
 def test_bearing_vanishing_at_irrational_time_fails():
     # p_21* = -(cos t - 0.3, sin t - sqrt(0.91), 0) = 0 exactly at t0 = acos(0.3) (cos t0 = 0.3,
     # sin t0 = sqrt(1 - 0.09)); exactly decidable: sympy gives sin(acos(3/10)) = sqrt(91)/10
