@@ -57,11 +57,10 @@ def test_print_schema_writes_the_shipped_json() -> None:
 
 
 def test_bearcert_schema_command_prints_it(capsys) -> None:
-    """``bearcert schema`` (wired in cli.py by the lead; skipped until then)."""
+    """``bearcert schema`` prints the shipped schema."""
     from bearcert import cli
 
-    if "schema" not in cli.COMMANDS:
-        pytest.skip("the `bearcert schema` command is not wired into cli.py yet")
+    assert "schema" in cli.COMMANDS
     assert main(["schema"]) == 0
     assert json.loads(capsys.readouterr().out) == spec_schema()
 

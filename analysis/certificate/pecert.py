@@ -108,7 +108,7 @@ def analyse_pe(
         edges = traj.edges_of(a.id)
         # an expression motion's level is proven first (within its budget), so that every later
         # use (Theorem 3, the hypothesis, the tables) reads the same, proven number (issue #16)
-        level = proven_level(traj, a.id, T, edges) or pe_level(traj, a.id, T, edges)
+        level = proven_level(traj, a.id, T, edges)
         if similarity:
             s0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
             lam_sigma = max(

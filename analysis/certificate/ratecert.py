@@ -81,7 +81,7 @@ def analyse_rates(
                 # the window was chosen on quadrature levels: the rate is computed with the level
                 # proven at that window when the proof holds (issue #16), else it stays numeric
                 lvl = proven_level(traj, r.agent, best.window)
-                if lvl is not None and lvl.sigma_level > 0:
+                if lvl.validated and lvl.sigma_level > 0:
                     best = theorem3_tightened(
                         lam1, lam2, r.lambda_sigma, lvl.sigma_level, best.window,
                         r.gamma.tight, r.c.tight,

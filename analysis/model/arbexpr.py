@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 
@@ -251,6 +252,21 @@ class Compiled:
             return [np.broadcast_to(np.asarray(f(env), dtype=float), t.shape) for f in self._np_outs]
 
 
+def _as_sympy(e):
+    """A sympy tree as given, or a plain number converted exactly; never text (nothing here is
+    parsed: the trees come from bearcert.expr's whitelist parser)."""
+    import sympy
+
+    if isinstance(e, sympy.Basic):
+        return e
+    if isinstance(e, bool) or not isinstance(e, (int, float, Fraction)):
+        raise TypeError(f"compile_exprs takes sympy trees or numbers, got {type(e).__name__}")
+    if isinstance(e, float):
+        return sympy.Float(e)
+    f = Fraction(e)
+    return sympy.Rational(f.numerator, f.denominator)
+
+
 def compile_exprs(exprs: Sequence, t=None) -> Compiled:
     """Compile sympy expressions in the real symbol ``t`` (default: the parser's ``t``).
 
@@ -261,7 +277,7 @@ def compile_exprs(exprs: Sequence, t=None) -> Compiled:
     if arb is None:
         raise NotImplementedError("python-flint is not installed")
     t = t if t is not None else sympy.Symbol("t", real=True)
-    exprs = [sympy.sympify(e) if not isinstance(e, sympy.Basic) else e for e in exprs]
+    exprs = [_as_sympy(e) for e in exprs]
     for e in exprs:
         extra = e.free_symbols - {t}
         if extra:

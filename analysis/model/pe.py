@@ -250,17 +250,14 @@ def _validated_level(traj: DesiredTrajectory, agent: int, window: float, edges, 
 
 def proven_level(
     traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
-) -> PELevel | None:
-    """For an expression motion, prove the PE level at ``window`` (within the motion's budget) and
-    return it as a validated level; None when there is no proof (or for closed-form motions)."""
-    if traj.rotation is not None:
-        return None
+) -> PELevel:
+    """:func:`pe_level` after trying to prove the level of an expression motion at ``window``
+    (within the motion's budget): validated when the proof holds, else the quadrature (one
+    evaluation either way); the closed form for rotations."""
     edges = edges if edges is not None else traj.edges_of(agent)
-    res = pe_validated(traj, agent, window, edges)
-    if res is None:
-        return None
-    lvl = pe_level(traj, agent, window, edges)
-    return lvl if lvl.validated else None
+    if traj.rotation is None:
+        pe_validated(traj, agent, window, edges)  # proves and caches; pe_level then reads it
+    return pe_level(traj, agent, window, edges)
 
 
 def pe_level(
