@@ -34,6 +34,36 @@ class BearingUndefinedError(BearcertError):
         )
 
 
+class CannotProveError(BearcertError):
+    """A rigorous step did not find a certificate: not a bug and not a failed hypothesis.
+
+    The one "could not prove" error of bearcert (issue #23): every path where a certificate is
+    searched for and not found (a local Lyapunov certificate, a cap, a rate snap, an enclosure that
+    does not reach its region, a work budget reached) raises this, and the caller maps it to a
+    named reason (the route is not applied, the step is INCONCLUSIVE or numeric evidence stands).
+    Any other exception raised inside a proof is a bug and must propagate.
+
+    Parameters
+    ----------
+    step : str
+        The step that could not be proven, e.g. ``local certificate`` or ``enclosure``.
+    detail : str
+        Why, in one short phrase.
+    agent : int or None
+        The follower concerned (spec id), when there is one.
+    budget_reached : bool
+        True when the step stopped because its work budget ran out (it might succeed with more).
+    """
+
+    def __init__(
+        self, step: str, detail: str, agent: int | None = None, *, budget_reached: bool = False
+    ) -> None:
+        self.step, self.detail, self.agent = step, detail, agent
+        self.budget_reached = budget_reached
+        who = f"agent {agent}: " if agent is not None else ""
+        super().__init__(f"{who}{step}: {detail}")
+
+
 class SimulationBudgetError(BearcertError):
     """The integration needed more right-hand-side evaluations than the budget (a stiff or
     pathological formation): the cross-check could not be run."""
