@@ -66,9 +66,15 @@ MAX_RHS_EVALUATIONS = 200_000
 # that the float it reports is on the right side of the exact quantity.
 FLOAT_ROUNDING_GUARD = 1e-13
 
-# Wall-clock budget of the validated route (enclosure + region), seconds: past it the route
-# reports that it could not reach the region and the other routes stand.
-VALIDATED_TIME_BUDGET = 60.0
+# Work budget of the validated route (issue #22, deterministic): enclosure pieces evaluated
+# (accepted or rejected), summed over the lambda fractions tried.  Past it the route reports that
+# it could not reach the region and the other routes stand; the same spec gets the same verdict
+# on any machine and at any load.  Set so that paper-pyramid and the bundled examples keep
+# their verdicts with room to spare (see the measured counts in tests/test_validated_soundness.py).
+VALIDATED_MAX_PIECES = 20000
+# Wall-clock safety net of the validated route, seconds: never reached on a spec the work budget
+# admits (paper-pyramid: ~10 s); its expiry is a named CannotProveError (budget_reached=True).
+VALIDATED_WALL_SAFETY = 900.0
 
 # Cross-check slack for the simulation's own global error: per component the integrator keeps its
 # local error below SIM_RTOL |y| + SIM_ATOL; the global error of an edge error (6 components) is

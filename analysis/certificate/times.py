@@ -1,5 +1,14 @@
-"""Time to converge (#14): per follower and for the formation, the time after which every edge
-error ||x~_ij(t)|| of the follower stays below 1% / 0.1% of its initial value ||x~_ij(0)||.
+"""Time to converge (#14, #22.4, #29.2): per follower and for the formation, the time after which
+every edge error ||x~_ij(t)|| of follower i stays below 1% / 0.1% of
+
+    E_i = max { ||x~_kl(0)|| : (k, l) an edge, k = i or k an ancestor of i },
+
+the follower's and its ancestors' whole initial edge error (:func:`reference_levels`).  Relative
+to the edge's own ||x~_ij(0)|| the measure was false or meaningless for an edge that starts on
+its desired value while an ancestor does not (its error rises from 0 and then decays: "time to
+1%: 1126 s" claimed ||x~_43(t)|| <= 0.01 x 0).  E_i = 0 means follower i and its ancestors start
+on the desired motion: the error stays 0 for all t (the ancestors' subsystem is autonomous with
+equilibrium 0), time 0, said as "starts on the desired motion".
 
 * *Certified* from an envelope ||x~_ij(t)|| <= f(t) valid for all t >= 0: the first time after
   which f stays below the target, found by the same rigorous search the validated route uses
@@ -12,7 +21,8 @@ error ||x~_ij(t)|| of the follower stays below 1% / 0.1% of its initial value ||
   :func:`bearcert.certificate.validated.fraction_time` (None: not reached by the end of the run).
 
 A follower's time is the largest over its edges; the formation's the largest over its followers;
-tables list the slowest follower first.
+tables list the slowest follower first.  The validated route (model/validated/route.py) applies
+the same definition with an exact lower bound of E_i (a smaller target: the time is never early).
 """
 
 from __future__ import annotations
@@ -22,6 +32,12 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from .validated import FRACTIONS
+
+DEFINITION = (
+    "time after which every edge error ||x~_ij(t)|| of follower i stays below the fraction of E_i, "
+    "the largest initial edge error ||x~_kl(0)|| of follower i and its ancestors"
+)
+ON_DESIRED = "starts on the desired motion (E_i = 0: the error stays 0)"
 
 _TOL = Fraction(1, 100)  # s: resolution of the certified-time search (the time is rounded up)
 
@@ -51,10 +67,30 @@ def _slowest(values: list[float | None]) -> float | None:
     return None if not values or any(v is None for v in values) else max(values)
 
 
+def reference_levels(x0: dict, neighbors: dict) -> dict:
+    """E_i per follower i: the largest ||x~_kl(0)|| over the edges (k, l) of i and of every
+    ancestor k of i.  ``x0``: edge (i, j) -> ||x~_ij(0)|| (floats or Fractions);
+    ``neighbors``: follower -> its neighbours (the leader is absent or has none)."""
+    memo: dict = {}
+
+    def anc(i) -> set:
+        if i not in memo:
+            memo[i] = {i}
+            for j in neighbors.get(i, ()):
+                if neighbors.get(j):
+                    memo[i] = memo[i] | anc(j)
+        return memo[i]
+
+    return {
+        i: max(x0[(k, j)] for k in anc(i) for j in neighbors[k]) for i in neighbors if neighbors[i]
+    }
+
+
 def envelope_time(log_terms, x0: float, frac: str) -> float | None:
     """Certified time after which sum_k exp(lc_k - r_k t) <= frac * x0 for all later t (the
-    cascade envelope's (rate, ln coefficient) terms); None when it cannot be decided (a
-    coefficient beyond the float range, a rate that is not positive, x0 = 0 gives 0)."""
+    cascade envelope's (rate, ln coefficient) terms; x0 the reference level E_i); None when it
+    cannot be decided (a coefficient beyond the float range, a rate that is not positive);
+    x0 = 0 gives 0 (the follower starts on the desired motion)."""
     from ..model.validated.region import ExpPoly
 
     if x0 <= 0:
@@ -90,24 +126,44 @@ def cascade_times(spec, rows, traj=None) -> dict[int, dict[str, float | None]]:
         return {}
     traj = traj or DesiredTrajectory(spec)
     x0 = {e: float(np.linalg.norm(v)) for e, v in initial_errors(spec, traj).items()}
+    level = reference_levels(x0, {a.id: tuple(a.neighbors) for a in spec.agents})
     return {
         r.agent: {
-            k: _slowest([envelope_time(e.log_terms, x0[e.edge], k) for e in r.envelopes])
+            k: _slowest([envelope_time(e.log_terms, level[r.agent], k) for e in r.envelopes])
             for k in FRACTIONS
         }
         for r in rows
     }
 
 
+def fraction_time(t, err, frac: float, level: float) -> float | None:
+    """First sampled time after which err stays below frac * level (None if never by the end of
+    the run); level = E_i (0: starts on the desired motion, time 0)."""
+    import numpy as np
+
+    if level <= 0:
+        return 0.0
+    above = np.nonzero(np.asarray(err) > frac * level)[0]
+    if above.size == 0:
+        return 0.0
+    k = int(above[-1])
+    return None if k + 1 >= len(t) else float(t[k + 1])
+
+
 def simulated_times(closed, followers) -> dict[int, dict[str, float | None]]:
     """Per follower (``followers``: objects with ``id`` and ``neighbors``), the simulated times
-    to 1% / 0.1% of a closed-loop run (a :class:`bearcert.model.simulate.SimulationResult`)."""
-    from .validated import fraction_time
-
+    to 1% / 0.1% of E_i in a closed-loop run (a :class:`bearcert.model.simulate.SimulationResult`);
+    the ancestors are found through ``followers``' neighbours."""
+    nbrs = {a.id: tuple(a.neighbors) for a in followers}
+    errs = {(i, j): closed.edge_error(i, j) for i, js in nbrs.items() for j in js}
+    level = reference_levels({e: float(v[0]) for e, v in errs.items()}, nbrs)
     return {
         a.id: {
             k: _slowest(
-                [fraction_time(closed.t, closed.edge_error(a.id, j), float(k)) for j in a.neighbors]
+                [
+                    fraction_time(closed.t, errs[(a.id, j)], float(k), level[a.id])
+                    for j in a.neighbors
+                ]
             )
             for k in FRACTIONS
         }

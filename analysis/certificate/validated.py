@@ -13,7 +13,10 @@ route chains four rigorous steps (see :data:`STEPS` for each step's evidence):
    bound and a logarithmic-norm Gronwall estimate) of the true solution from Z(0) until it
    enters the certified region, bounding every distance away from 0 on the way;
 4. the region's invariance (first-exit-time argument, prose) and the cascade comparison, which
-   give per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0.
+   give per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0;
+5. Assumption 3 between EVERY pair of agents, not only along sensing edges (issue #22.1):
+   ||p_a - p_b|| >= s||p^0_a - p^0_b|| - |y_a| - |y_b| from the per-agent bounds of steps 3-4
+   (model/validated/pairs.py).  Occlusion (line of sight) is NOT checked, and every output says so.
 
 Where a step cannot be completed (time-varying scale, expression motion, no positive local rate,
 the enclosure does not reach the region within its budget) the route says so in one line and
@@ -30,7 +33,7 @@ import numpy as np
 from ..model.formation import Formation
 from ..model.validated.route import EdgeResult as EdgeEnvelope
 from ..status import Evidence, Status
-from ..tolerances import VALIDATED_MAX_CASCADE, VALIDATED_MAX_FOLLOWERS, VALIDATED_TIME_BUDGET
+from ..tolerances import VALIDATED_MAX_CASCADE, VALIDATED_MAX_FOLLOWERS
 
 FRACTIONS = ("0.01", "0.001")
 
@@ -41,6 +44,13 @@ STEPS = (
     ("enclosure of the true solution on [0, t_entry]", "validated numerics (interval arithmetic)"),
     ("region invariance for t >= t_entry (first exit time)", "argument in prose"),
     ("cascade comparison bounds (explicit exponential polynomials)", "exact rational / arb"),
+    ("no collision between any two agents (every pair, k-d tree screen)", "validated numerics"),
+    ("occlusion (line of sight of each sensing edge)", "not checked"),
+)
+
+ASSUMPTION3 = (
+    "Assumption 3 for all t >= 0, collisions (every pair of agents apart; every bearing defined; "
+    "occlusion not checked) on the real closed loop"
 )
 
 
@@ -61,10 +71,14 @@ class ValidatedCertificate:
     summary: str
     followers: dict[int, ValidatedFollower] = field(default_factory=dict)
     t_entry: float | None = None
-    min_distance: float | None = None  # rigorous lower bound of every edge length, all t >= 0
+    # rigorous lower bound (rounded down) of the distance between EVERY pair of agents, all t >= 0
+    min_distance: float | None = None
     seconds: float = 0.0
     pieces_t: tuple[float, ...] = ()  # enclosure pieces (for the figures)
     pieces_bound: dict[tuple[int, int], tuple[float, ...]] = field(default_factory=dict)
+    closest_pair: tuple[int, int] | None = None  # spec ids of the pair attaining min_distance
+    pairs_checked: int = 0  # pairs given a time-resolved check (the others are farther)
+    work: int = 0  # enclosure pieces evaluated (the deterministic work budget's unit)
 
     def to_json(self) -> dict:
         return {
@@ -72,6 +86,15 @@ class ValidatedCertificate:
             "summary": self.summary,
             "t_entry": self.t_entry,
             "min_distance": self.min_distance,
+            "min_distance_pair": list(self.closest_pair) if self.closest_pair else None,
+            "assumption3": {
+                "collisions": "certified for every pair of agents, all t >= 0"
+                if self.ok
+                else "not certified",
+                "occlusion": "not checked",
+            },
+            "pairs_checked": self.pairs_checked,
+            "work": self.work,
             "steps": [{"step": s, "evidence": e} for s, e in STEPS],
         }
 
@@ -136,9 +159,17 @@ def _cascade_size(model: Formation) -> int:
     return sum(len(s) for s in anc.values())
 
 
-def validated_group(model: Formation, rows, *, budget: float | None = None):
-    """Run the validated route; returns (hypotheses, ValidatedCertificate)."""
+def validated_group(model: Formation, rows, *, budget: int | None = None):
+    """Run the validated route; returns (hypotheses, ValidatedCertificate).  ``budget``: the
+    route's work budget in enclosure pieces (default ``tolerances.VALIDATED_MAX_PIECES``)."""
     t0 = time.perf_counter()
+    same = coincident_desired_agents(model)
+    if same is not None:
+        return [_coincident_hypothesis(same)], ValidatedCertificate(
+            False,
+            f"agents {same[0]} and {same[1]} have the same desired point p^0",
+            seconds=time.perf_counter() - t0,
+        )
     why = applicable(model)
     if why is not None:
         return _fallback(f"does not apply: {why}", t0)
@@ -148,7 +179,7 @@ def validated_group(model: Formation, rows, *, budget: float | None = None):
         from ..model.validated import route
     except ImportError as exc:  # pragma: no cover - shipped with the package
         return _fallback(f"unavailable ({exc})", t0)
-    result = route.run(model, budget=budget or VALIDATED_TIME_BUDGET)
+    result = route.run(model, budget=budget)
     if not result.ok:
         return _fallback(result.summary, t0)
     cert = _certificate(result, t0)
@@ -158,15 +189,18 @@ def validated_group(model: Formation, rows, *, budget: float | None = None):
 def _hypotheses(result: ValidatedCertificate) -> list:
     from .certify import Hypothesis
 
+    a, b = result.closest_pair or (None, None)
     hyps = [
         Hypothesis(
-            "Assumption 3 for all t >= 0 (no collision; every bearing defined) on the real closed loop",
+            ASSUMPTION3,
             None,
             Status.HOLDS,
             Evidence.VALIDATED,
-            "validated enclosure on [0, t_entry], certified invariant region afterwards",
-            f"every edge length >= {result.min_distance:.4g} for all t >= 0 "
-            f"(region entered at t = {result.t_entry:.4g} s)",
+            "validated enclosure on [0, t_entry], certified invariant region afterwards; every "
+            "pair of agents from the per-agent error bounds (k-d tree screen)",
+            f"no collision between any two agents: min distance >= {result.min_distance:.6g} "
+            f"for all t >= 0 (closest: agents {a} and {b}; region entered at "
+            f"t = {result.t_entry:.4g} s); occlusion not checked",
             result.min_distance,
         )
     ]
@@ -203,15 +237,39 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         time.perf_counter() - t0,
         tuple(result.pieces_t),
         {k: tuple(v) for k, v in result.pieces_bound.items()},
+        result.closest_pair,
+        result.pairs_checked,
+        result.work,
     )
 
 
-def fraction_time(t: np.ndarray, err: np.ndarray, frac: float) -> float | None:
-    """First sampled time after which err stays below frac * err[0] (None if never)."""
-    if err[0] <= 0:
-        return 0.0
-    above = np.nonzero(err > frac * err[0])[0]
-    if above.size == 0:
-        return 0.0
-    k = int(above[-1])
-    return None if k + 1 >= len(t) else float(t[k + 1])
+def coincident_desired_agents(model: Formation) -> tuple[int, int] | None:
+    """Two agents (spec ids) with the same desired point p^0 of a similarity motion, exactly:
+    then p_a*(t) = p_b*(t) for every t and Assumption 3 fails in the limit t -> inf."""
+    if model.spec.motion.kind != "similarity":
+        return None
+    from fractions import Fraction
+
+    seen: dict[tuple, int] = {}
+    for ag in model.spec.agents:
+        key = tuple(Fraction(float(x)) for x in ag.desired)
+        if key in seen:
+            return seen[key], ag.id
+        seen[key] = ag.id
+    return None
+
+
+def _coincident_hypothesis(pair: tuple[int, int]):
+    from .certify import Hypothesis
+
+    a, b = pair
+    return Hypothesis(
+        "Assumption 3 for the desired formation (no two agents share a desired point)",
+        b,
+        Status.FAILS,
+        Evidence.EXACT,
+        "exact comparison of the desired points p^0",
+        f"agents {a} and {b} have the same desired point p^0 = p*(0)/s: p*_{a}(t) = p*_{b}(t) "
+        f"for every t >= 0, so they meet as the errors converge",
+        0.0,
+    )

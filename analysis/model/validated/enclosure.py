@@ -186,6 +186,7 @@ class Enclosure:
     elapsed: float
     order: int
     system: object = field(repr=False, compare=False, default=None)
+    work: int = 0  # pieces evaluated, accepted or rejected (the unit of ``max_work``)
 
     @property
     def ok(self) -> bool:
@@ -431,6 +432,7 @@ def enclose(
     stop: Callable | None = None,
     max_pieces: int = 100000,
     time_budget: float = 120.0,
+    max_work: int | None = None,
     order: int = 16,
     tol: float = 1e-16,
     chunk: int = 96,
@@ -465,8 +467,14 @@ def enclose(
     this ends the run with status "failed: near collision ..." (default
     1e-6 * min_ij s|d_ij|); the pieces before it are returned.
 
-    Never raises on a valid system; failures are reported in ``status`` with
-    the pieces validated so far.  ``_defect_scale``, ``_drop_jacobian_radius``,
+    max_work: a deterministic work budget, the number of pieces evaluated
+    (accepted or rejected); reaching it ends the run with status
+    "failed: work budget reached".  ``time_budget`` (wall clock) is a safety
+    net only: a verdict should rest on ``max_work``.
+
+    Could-not-prove conditions are reported in ``status`` ("failed: ...") with
+    the pieces validated so far; any other exception (a bug, or a broken
+    ``stop`` predicate) propagates (issue #22).  ``_defect_scale``, ``_drop_jacobian_radius``,
     ``_mu_override`` are deliberate-breakage hooks for mutation tests only.
     """
     t_start_clock = time.perf_counter()
@@ -504,11 +512,15 @@ def enclose(
     chunk_cur = min(8, chunk)
     if min_distance is None:
         min_distance = 1e-6 * float(np.min(np.linalg.norm(S._cf.sd, axis=-1)))
+    work = 0
 
     try:
         while t < t_end and status is None:
             if time.perf_counter() - t_start_clock > time_budget:
                 status = "failed: time budget exceeded"
+                break
+            if max_work is not None and work >= max_work:
+                status = "failed: work budget reached"
                 break
             if len(ts) - 1 >= max_pieces:
                 status = "failed: max_pieces reached"
@@ -517,6 +529,8 @@ def enclose(
             As, t0s, t1s, xn, hq = [], [], [], [], []
             xs, tc = x, t
             cap = min(chunk_cur, max_pieces - (len(ts) - 1))
+            if max_work is not None:
+                cap = min(cap, max_work - work)
             for _ in range(cap):
                 A = S.taylor_fast(xs, order)
                 if not np.all(np.isfinite(A)):
@@ -559,6 +573,7 @@ def enclose(
             t0a, t1a, xna = np.array(t0s), np.array(t1s), np.array(xn)
             ev = eng.evaluate(A, t0a, t1a, xna)
             Kc = len(As)
+            work += Kc
             fin = ev["finite"]
             # ---- 2. bootstrap + Gronwall recursion (rigorous, upward rounding)
             base = float(np.sum(ev["D"][fin] + ev["jump"][fin])) if np.any(fin) else 0.0
@@ -661,11 +676,7 @@ def enclose(
                     )
                     break
                 if stop is not None:
-                    try:
-                        want = bool(stop(t, eb))
-                    except Exception as exc:  # a broken predicate must not invalidate the enclosure
-                        status = f"failed: stop predicate raised {exc!r}"
-                        break
+                    want = bool(stop(t, eb))  # a broken predicate is a bug: it propagates
                     if want:
                         status = "stopped"
                         break
@@ -681,8 +692,8 @@ def enclose(
             else:
                 step_factor = min(1.0, step_factor * 1.25)
                 chunk_cur = min(chunk, 2 * chunk_cur)
-    except Exception as exc:  # never raise on a valid system: report instead
-        status = f"failed: internal error {exc!r}"
+    except (OverflowError, FloatingPointError) as exc:  # numbers beyond the float range
+        status = f"failed: floating-point range exceeded ({exc})"
     K = min(
         len(ts) - 1,
         len(plo),
@@ -718,4 +729,5 @@ def enclose(
         elapsed=time.perf_counter() - t_start_clock,
         order=order,
         system=S,
+        work=work,
     )

@@ -159,6 +159,22 @@ def round_down_short(x: Fraction, den: int = 10**6) -> Fraction:
     return Fraction(math.floor(x * den), den)
 
 
+def round_down_significant(x: Fraction, digits: int = 6) -> Fraction:
+    """A short Fraction <= x with ``digits`` significant decimal digits (x > 0): relative to x,
+    so a small rate keeps its digits (rounding to a multiple of 1e-6 made every exact local rate
+    below ~1.25e-6 uncertifiable, issue #22.4)."""
+    x = F(x)
+    if x <= 0:
+        return Fraction(0)
+    e = 0  # the decimal exponent of x: 10^e <= x < 10^(e+1)
+    while Fraction(10) ** (e + 1) <= x:
+        e += 1
+    while Fraction(10) ** e > x:
+        e -= 1
+    den = Fraction(10) ** (digits - 1 - e)  # x * den in [10^(digits-1), 10^digits)
+    return Fraction(math.floor(x * den)) / den
+
+
 def round_up_short(x: Fraction, den: int = 10**6) -> Fraction:
     x = F(x)
     return Fraction(math.ceil(x * den), den)
@@ -702,10 +718,15 @@ def certify_local(
     if rate <= 0:
         raise ValueError(f"B_i not Hurwitz (rate {rate})")
     if lam is None:
-        lam = round_down_short(Fraction(rate) * F(lam_frac), 10**6)
+        lam = round_down_significant(Fraction(rate) * F(lam_frac))
     lam = F(lam)
     if not (0 < lam < rate):
-        raise ValueError("need 0 < lambda < exact rate")
+        from ...errors import CannotProveError
+
+        raise CannotProveError(
+            "local certificate",
+            f"no rational rate 0 < lambda < exact local rate {rate:.6g} (lambda = {float(lam):.6g})",
+        )
     B, exact = build_B(kp, kd, ds, omega, axis)
     notes = []
     tried = [method] if method != "sdp" else ["sdp", "lyapunov"]
@@ -806,7 +827,7 @@ def _finish(B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, 
 
 def lambda_candidates(exact_rate: float, fracs=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95)):
     """Short rational candidate rates lambda = frac * exact rate (rounded down)."""
-    return [round_down_short(Fraction(exact_rate) * Fraction(fr), 10**6) for fr in fracs]
+    return [round_down_significant(Fraction(exact_rate) * Fraction(fr)) for fr in fracs]
 
 
 def perturbed_B_float(cert_or_data, gs) -> np.ndarray:

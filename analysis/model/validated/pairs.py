@@ -1,0 +1,179 @@
+"""Assumption 3 between EVERY pair of agents, not only along sensing edges (issue #22.1).
+
+The paper's Assumption 3 is "no inter-agent collisions and occlusions occur".  The validated
+route bounds every follower's error y_a(t) in the frame rotating with R(t) (region.py, MATH.md):
+p_a(t) - p_b(t) = R(t)^T (s (b_a - b_b) + y_a(t) - y_b(t)) with b the desired shape p^0 and the
+leader's y_0 = 0 (the errors are relative to the leader, so its own motion cancels).  R(t) is a
+rotation, hence for every pair (a, b) and every t
+
+    ||p_a(t) - p_b(t)|| = ||s (b_a - b_b) + y_a(t) - y_b(t)||
+                        >= s ||b_a - b_b|| - |y_a(t)| - |y_b(t)|.
+
+This module turns the route's rigorous per-agent bounds into a rigorous lower bound of
+min_{t >= 0} ||p_a(t) - p_b(t)|| for every pair:
+
+* on [0, t_end] (the validated enclosure, interval boxes of Z per piece): the distance of the
+  pair's box, ||s (b_b - b_a) + [y_b] - [y_a]|| bounded below by the magnitude of its
+  componentwise mignitude (exact on each piece up to the enclosure's width);
+* for t >= t_end: s ||b_a - b_b|| - S_a - S_b with S_a >= sup_{t >= t_end} |y_a(t)| (the cascade
+  comparison bounds of region.py, evaluated by ``ExpPoly.sup_upper``).
+
+No O(n^2) work at scale: a k-d tree of the desired shape (scipy.spatial.cKDTree) gives the only
+pairs that need the time-resolved check, those whose desired distance is at most
+d_nn + 2 max_a E_a (d_nn: the smallest desired distance, E_a >= sup_t |y_a(t)|).  Every other
+pair is farther than d_nn + 2 max E - E_a - E_b >= d_nn >= the closest checked pair's bound, so
+the minimum over the checked pairs is the minimum over all pairs (the floor of the unchecked
+pairs is also returned and taken into the minimum, so no convergence argument is needed).
+
+Line of sight (no third agent close to a segment p_i p_j) is NOT checked here; the route says
+"occlusion not checked" wherever it states Assumption 3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from .interval import Interval
+from .lyapunov import sqrt_down
+
+__all__ = ["PairsBound", "coincident_desired", "min_pair_distance", "position_error_bounds"]
+
+Point = tuple[Fraction, Fraction, Fraction]
+# relative guard of the float k-d tree screen: it only selects pairs, and a selected pair's bound
+# is rigorous; the guard makes sure no pair within the radius is missed by float rounding
+_SCREEN_GUARD = 1e-9
+
+
+@dataclass(frozen=True)
+class PairsBound:
+    """Rigorous lower bound ``distance`` of min over t >= 0 and over every pair of agents of
+    ||p_a(t) - p_b(t)||, attained (as a bound) by ``pair`` (internal numbers, 0 = leader)."""
+
+    distance: Fraction
+    pair: tuple[int, int]
+    checked: int  # pairs given the time-resolved check (the rest are farther, see module doc)
+    agents: int
+
+
+def coincident_desired(points: Sequence[Point]) -> tuple[int, int] | None:
+    """Two agents with the same desired point (exact comparison), or None.  For a similarity
+    motion p_a*(t) - p_b*(t) = s(t) R(t)^T (p^0_a - p^0_b): they coincide at every t."""
+    seen: dict[Point, int] = {}
+    for a, p in enumerate(points):
+        key = tuple(Fraction(x) for x in p)
+        if key in seen:
+            return seen[key], a
+        seen[key] = a  # type: ignore[index]
+    return None
+
+
+def position_error_bounds(piece_lo: np.ndarray, piece_hi: np.ndarray) -> np.ndarray:
+    """(K, F + 1) rigorous upper bounds of |y_a(t)| on each enclosure piece (column 0: the
+    leader, 0); ``piece_lo/hi`` are the (K, 6F) piece boxes of Z = (y_1, u_1, ...)."""
+    Y = _positions(piece_lo, piece_hi)
+    return Interval.point(Y.mag()).sqr().sum(-1).sqrt().hi
+
+
+def _positions(piece_lo: np.ndarray, piece_hi: np.ndarray) -> Interval:
+    """(K, F + 1, 3) boxes of y_a (leader first, exactly 0)."""
+    K = piece_lo.shape[0]
+    lo = np.asarray(piece_lo, float).reshape(K, -1, 2, 3)[:, :, 0, :]
+    hi = np.asarray(piece_hi, float).reshape(K, -1, 2, 3)[:, :, 0, :]
+    zero = np.zeros((K, 1, 3))
+    return Interval(np.concatenate([zero, lo], axis=1), np.concatenate([zero, hi], axis=1))
+
+
+def _float_up(x: Fraction) -> float:
+    f = float(x)
+    return f if Fraction(f) >= x else float(np.nextafter(f, np.inf))
+
+
+def min_pair_distance(
+    desired: Sequence[Point],
+    piece_lo: np.ndarray,
+    piece_hi: np.ndarray,
+    after: Sequence[Fraction],
+    known: Mapping[tuple[int, int], Fraction] | None = None,
+) -> PairsBound:
+    """Rigorous lower bound of min_{t >= 0} ||p_a(t) - p_b(t)|| over every pair of agents.
+
+    Parameters
+    ----------
+    desired : the desired shape s p^0_a (exact, agent 0 = the leader, then followers 1..F in
+        the route's numbering); only differences matter.
+    piece_lo, piece_hi : (K, 6F) validated enclosure boxes of Z on the pieces covering
+        [0, t_end].
+    after : per agent (0 = leader: 0) an upper bound of sup_{t >= t_end} |y_a(t)|.
+    known : optional further rigorous lower bounds per pair (a < b), e.g. the region's edge
+        bounds; a pair's bound is the largest of its valid bounds.
+
+    Raises ValueError when two agents share a desired point (the caller names the pair first).
+    """
+    A = len(desired)
+    if A < 2:
+        raise ValueError("need at least two agents")
+    same = coincident_desired(desired)
+    if same is not None:
+        raise ValueError(f"agents {same} share a desired point")
+    after_f = [Fraction(x) for x in after]
+    K = int(piece_lo.shape[0])
+    err = position_error_bounds(piece_lo, piece_hi) if K else np.zeros((0, A))
+    E = np.array(
+        [max(float(err[:, a].max()) if K else 0.0, _float_up(after_f[a])) for a in range(A)]
+    )
+    pts = np.array([[float(x) for x in p] for p in desired])
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(pts)
+    dd, _ = tree.query(pts, k=2)
+    d_nn = float(dd[:, 1].min())
+    radius = d_nn + 2.0 * float(E.max())
+    scale = float(np.abs(pts).max()) + radius
+    cand = tree.query_pairs(
+        radius * (1 + _SCREEN_GUARD) + _SCREEN_GUARD * scale, output_type="ndarray"
+    )
+    cand = np.sort(np.asarray(cand, dtype=int).reshape(-1, 2), axis=1)
+    bounds = _pair_bounds(desired, piece_lo, piece_hi, after_f, cand, known or {})
+    k = int(np.argmin([float(b) for b in bounds])) if len(bounds) else -1
+    best = bounds[k] if k >= 0 else None
+    # pairs not screened in: desired distance > radius, so distance >= radius - 2 max E
+    floor = Fraction(radius) - 2 * Fraction(float(E.max()))
+    if best is None or floor < best:
+        # no checked pair below the floor of the others: report the floor (attained by no
+        # particular pair; name the closest desired pair)
+        a = int(np.argmin(dd[:, 1]))
+        b = int(tree.query(pts[a], k=2)[1][1])
+        pair = (min(a, b), max(a, b))
+        return PairsBound(floor if best is None else min(floor, best), pair, len(cand), A)
+    return PairsBound(best, (int(cand[k, 0]), int(cand[k, 1])), len(cand), A)
+
+
+def _pair_bounds(desired, piece_lo, piece_hi, after, cand: np.ndarray, known) -> list[Fraction]:
+    """Per candidate pair (a, b) the best rigorous lower bound of min_t ||p_a - p_b||."""
+    if len(cand) == 0:
+        return []
+    K = int(piece_lo.shape[0])
+    a, b = cand[:, 0], cand[:, 1]
+    diff = [[Fraction(desired[j][c]) - Fraction(desired[i][c]) for c in range(3)] for i, j in cand]
+    out = []
+    for n, (i, j) in enumerate(cand):
+        d_exact = sqrt_down(sum(x * x for x in diff[n]))  # s ||b_j - b_i||, rounded down
+        out.append(d_exact - after[i] - after[j])  # t >= t_end
+    if K:
+        Y = _positions(piece_lo, piece_hi)
+        step = max(1, 200000 // max(K, 1))  # pairs per batch (memory ~ K * step * 3 floats)
+        for s0 in range(0, len(cand), step):
+            sl = slice(s0, s0 + step)
+            q = Y[:, b[sl]] - Y[:, a[sl]] + Interval.from_fraction(diff[sl])
+            low = Interval.point(q.mig()).sqr().sum(-1).sqrt().lo.min(axis=0)  # (P,) on [0, t_end]
+            for m, v in enumerate(low):
+                out[s0 + m] = min(out[s0 + m], Fraction(float(v)))
+    for n, (i, j) in enumerate(cand):
+        extra = known.get((int(i), int(j)))
+        if extra is not None:
+            out[n] = max(out[n], Fraction(extra))
+    return out
