@@ -30,29 +30,35 @@ def _rot_T(axis, w, t):
     return R.T, K
 
 
-def reference(spec, tf: float, n: int = 4001):
-    """Independent closed-loop simulation; returns t and {edge: ||x~_ij(t)||}."""
+def reference(spec, tf: float, n: int = 4001, *, pairs: bool = False):
+    """Independent closed-loop simulation; returns t, {edge: ||x~_ij(t)||} and the distances
+    {(i, j): ||p_j(t) - p_i(t)||} of every edge (``pairs``: of every pair of agents).  The
+    constant translation c is subtracted exactly (Fractions) before integrating: the dynamics
+    are invariant under it, and a translation of 1e6 would otherwise cost 1e-10 of resolution."""
+    from fractions import Fraction
+
     m = spec.motion
     assert m.kind == "similarity" and m.scale.amplitude == 0 and m.translation.kind == "constant"
     s0 = m.scale.mean
     ids = [a.id for a in spec.agents]
     k = {aid: q for q, aid in enumerate(ids)}
-    P0 = (
-        np.array(m.translation.value, float)
-        + np.array([a.desired for a in spec.agents], float) * s0
-    )
+    P0 = np.array([a.desired for a in spec.agents], float) * s0  # relative to c
+    c = [Fraction(x) for x in m.translation.value]
     pos = np.array(
-        [a.position if a.position is not None else P0[k[a.id]] for a in spec.agents], float
+        [
+            [float(Fraction(x) - c[q]) for q, x in enumerate(a.position)]
+            if a.position is not None
+            else P0[k[a.id]]
+            for a in spec.agents
+        ],
+        float,
     )
     _, K = _rot_T(m.axis, m.rate, 0.0)
     w = m.rate
 
     def desired(t):
         RT, _ = _rot_T(m.axis, w, t)
-        p = (
-            np.array(m.translation.value, float)
-            + (P0 - np.array(m.translation.value, float)) @ RT.T
-        )
+        p = P0 @ RT.T
         v = -w * (p @ K.T)  # d/dt R^T p0 = -w K R^T p0
         a = -w * (v @ K.T)
         return p, v, a
@@ -96,7 +102,8 @@ def reference(spec, tf: float, n: int = 4001):
         dp = (p[:, k[j]] - p[:, k[i]]) - (ps[:, k[j]] - ps[:, k[i]])
         dv = (v[:, k[j]] - v[:, k[i]]) - (vs[:, k[j]] - vs[:, k[i]])
         out[(i, j)] = np.sqrt(np.sum(dp**2 + dv**2, axis=1))
-    dist = {(i, j): np.linalg.norm(p[:, k[j]] - p[:, k[i]], axis=1) for i, j in edges}
+    which = [(a, b) for q, a in enumerate(ids) for b in ids[q + 1 :]] if pairs else edges
+    dist = {(i, j): np.linalg.norm(p[:, k[j]] - p[:, k[i]], axis=1) for i, j in which}
     return t, out, dist
 
 
