@@ -234,7 +234,7 @@ def _validated_envelope_is_sound(f) -> None:
     if not model.structure.leader_follower:
         return
     _, rows = analyse_rates(spec, model=model)
-    _hyps, v = validated_group(model, rows, budget=20.0)
+    _hyps, v = validated_group(model, rows)
     if not v.ok:
         return
     tf = min(

@@ -741,11 +741,19 @@ def _not_converged(sim, tf: float) -> list[str]:
     closed = getattr(sim, "closed", None)
     if closed is None:
         return []
-    slow = []
+    from .times import reference_levels
+
+    nbrs: dict = {}
     for i, j in closed.edges:
+        nbrs.setdefault(i, []).append(j)
+    level = reference_levels(
+        {(i, j): float(closed.edge_error(i, j)[0]) for i, j in closed.edges}, nbrs
+    )
+    slow = []
+    for i, j in closed.edges:  # relative to E_i, as every time to converge (times.py, #29.2)
         err = closed.edge_error(i, j)
-        if err[0] > 0 and err[-1] > 0.01 * err[0]:
-            slow.append((i, float(err[-1] / err[0])))
+        if level[i] > 0 and err[-1] > 0.01 * level[i]:
+            slow.append((i, float(err[-1] / level[i])))
     if not slow:
         return []
     worst = {}
@@ -753,7 +761,8 @@ def _not_converged(sim, tf: float) -> list[str]:
         worst[i] = max(r, worst.get(i, 0.0))
     who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
     return [
-        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial error; "
+        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of E_i (the largest "
+        f"initial edge error of the agent and its ancestors); "
         f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
     ]
 

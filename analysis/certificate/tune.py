@@ -656,7 +656,7 @@ def _validated_check(spec: Spec, proposal: _Proposal, seconds: float):
         _RateRow(local_rate(model.traj, a.id, float(a.kp), float(a.kd)))
         for a in model.spec.followers
     ]
-    _hyps, cert = validated_group(model, rows, budget=seconds)
+    _hyps, cert = validated_group(model, rows, wall=seconds)
     if not cert.ok:
         return False, cert.summary, None
     times = [f.time_to_converge.get("0.001") for f in cert.followers.values()]

@@ -159,9 +159,13 @@ def _cascade_size(model: Formation) -> int:
     return sum(len(s) for s in anc.values())
 
 
-def validated_group(model: Formation, rows, *, budget: int | None = None):
+def validated_group(
+    model: Formation, rows, *, budget: int | None = None, wall: float | None = None
+):
     """Run the validated route; returns (hypotheses, ValidatedCertificate).  ``budget``: the
-    route's work budget in enclosure pieces (default ``tolerances.VALIDATED_MAX_PIECES``)."""
+    route's work budget in enclosure pieces (default ``tolerances.VALIDATED_MAX_PIECES``; the
+    verdict rests on it); ``wall``: the wall-clock safety net in seconds (default
+    ``tolerances.VALIDATED_WALL_SAFETY``; ``tune`` uses it to bound each candidate)."""
     t0 = time.perf_counter()
     same = coincident_desired_agents(model)
     if same is not None:
@@ -179,7 +183,7 @@ def validated_group(model: Formation, rows, *, budget: int | None = None):
         from ..model.validated import route
     except ImportError as exc:  # pragma: no cover - shipped with the package
         return _fallback(f"unavailable ({exc})", t0)
-    result = route.run(model, budget=budget)
+    result = route.run(model, budget=budget, wall=wall)
     if not result.ok:
         return _fallback(result.summary, t0)
     cert = _certificate(result, t0)

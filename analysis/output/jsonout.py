@@ -177,6 +177,13 @@ def _t3(x: Theorem3 | None) -> dict | None:
     }
 
 
+_TIME_DEFINITION = (
+    "seconds after which every edge error ||x~_ij(t)|| of the follower stays below the fraction "
+    "of E_i, the largest initial edge error ||x~_kl(0)|| of the follower and its ancestors "
+    "(0 when E_i = 0: the follower starts on the desired motion)"
+)
+
+
 def times_json(t) -> dict | None:
     """A :class:`bearcert.certificate.times.ConvergenceTimes` (seconds; null: not certified, or
     not reached by tf), followers slowest first."""
@@ -184,6 +191,7 @@ def times_json(t) -> dict | None:
         return None
     return {
         "fractions": {"0.01": "1%", "0.001": "0.1%"},
+        "definition": _TIME_DEFINITION,
         "certified_from": t.certified_from,
         "tf": t.tf,
         "formation": {"certified": t.formation_certified, "simulated": t.formation_simulated},
@@ -300,6 +308,7 @@ def _follower_json(a) -> dict:
             for e in v.envelopes
         ]
         out["time_to_converge"] = {
+            "definition": _TIME_DEFINITION,
             "certified": {k: val for k, val in v.time_to_converge.items()},
         }
     return out

@@ -228,8 +228,10 @@ def section_validated(cert: Certificate) -> list[str]:
         return out + [f"Fell back to the Theorem 3 routes: {md(v.summary)}.", ""]
     out += [
         f"The real closed loop, from this spec's initial condition, enters a certified invariant "
-        f"region at t = {v.t_entry:.4g} s (validated enclosure up to then); every edge length stays "
-        f">= {v.min_distance:.4g} for all t >= 0 (Assumption 3 for all t). Envelopes "
+        f"region at t = {v.t_entry:.4g} s (validated enclosure up to then); no two agents collide: "
+        f"the distance between every pair of agents stays >= {v.min_distance:.4g} for all t >= 0 "
+        f"(closest: agents {md(str(v.closest_pair))}; Assumption 3 for all t, collisions only: "
+        "occlusion is not checked). Envelopes "
         "`||x~_ij(t)|| <= constant * exp(-rate * t)` hold for all t >= 0:",
         "",
     ]
@@ -253,8 +255,10 @@ def section_time_to_converge(cert: Certificate, simulated: dict) -> list[str]:
     out = [
         "## Time to converge",
         "",
-        "Time after which every edge error of the follower stays below 1% / 0.1% of its initial "
-        "value: certified (validated route) and simulated (closed loop, the cross-check run). "
+        "Time after which every edge error of the follower stays below 1% / 0.1% of E_i, the "
+        "largest initial edge error of the follower and its ancestors (0 s when E_i = 0: the "
+        "follower starts on the desired motion): certified (validated route) and simulated "
+        "(closed loop, the cross-check run). "
         "Slowest follower first.",
         "",
     ]

@@ -128,8 +128,9 @@ def times_text(t: ConvergenceTimes) -> list[str]:
     if sim:
         head += f" {'simulated 1%':>20} {'simulated 0.1%':>20}"
     lines = [
-        "time to converge (s): every edge error of the follower below 1% / 0.1% of its initial "
-        "value from then on; slowest follower first",
+        "time to converge (s): every edge error of the follower below 1% / 0.1% of E_i from then "
+        "on (E_i: the largest initial edge error of the follower and its ancestors; 0 s when E_i = 0, "
+        "the follower starts on the desired motion); slowest follower first",
         head,
     ]
     rows = [(str(f.agent), f.certified, f.simulated) for f in t.followers]

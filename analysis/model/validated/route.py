@@ -245,18 +245,18 @@ def _betas(data: _Data, certs, lo, hi) -> dict:
     }
 
 
-def run(model, *, budget: int | None = None) -> RouteResult:
+def run(model, *, budget: int | None = None, wall: float | None = None) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
     counted over every lambda fraction tried (default ``VALIDATED_MAX_PIECES``), so the same
     spec gets the same verdict on a quiet and on a loaded machine.  Wall-clock time is only a
-    safety net (``VALIDATED_WALL_SAFETY`` s); its expiry is a named reason too.  Every step that
+    safety net (``wall`` s, default ``VALIDATED_WALL_SAFETY``); its expiry is a named reason too.  Every step that
     could not be proven raises CannotProveError inside and becomes the route's one-line reason;
     any other exception is a bug and propagates."""
     from ...tolerances import VALIDATED_MAX_PIECES, VALIDATED_WALL_SAFETY
 
     budget = VALIDATED_MAX_PIECES if budget is None else int(budget)
-    deadline = time.perf_counter() + VALIDATED_WALL_SAFETY
+    deadline = time.perf_counter() + (VALIDATED_WALL_SAFETY if wall is None else float(wall))
     try:
         data = _build(model)
     except ValueError as exc:  # FormationSystem's data checks (e.g. a zero desired edge)
