@@ -398,7 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-from .output import design_cli  # noqa: E402  (argparse only; the stages load lazily)
+from .output import design_cli, region_cli  # noqa: E402  (argparse only; the stages load lazily)
 
 STARTER = """# A bearcert formation spec (see the README's "Formation spec" section).
 name = "my-formation"
@@ -462,10 +462,15 @@ COMMANDS["sweep"] = (
     design_cli.cmd_sweep,
     "certify over a gain grid and/or sampled initial conditions on dask.distributed",
 )
+COMMANDS["region"] = (
+    region_cli.cmd_region,
+    "how far off may the formation start: a certified and a falsified radius of initial states",
+)
 
 _EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "tune": design_cli.add_tune_args,
     "sweep": design_cli.add_sweep_args,
+    "region": region_cli.add_region_args,
     "pe": _window_arg,
     "rates": _window_arg,
     "simulate": _sim_args,

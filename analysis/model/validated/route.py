@@ -245,7 +245,9 @@ def _betas(data: _Data, certs, lo, hi) -> dict:
     }
 
 
-def run(model, *, budget: int | None = None, wall: float | None = None) -> RouteResult:
+def run(
+    model, *, budget: int | None = None, wall: float | None = None, data: _Data | None = None
+) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
     counted over every lambda fraction tried (default ``VALIDATED_MAX_PIECES``), so the same
@@ -258,7 +260,8 @@ def run(model, *, budget: int | None = None, wall: float | None = None) -> Route
     budget = VALIDATED_MAX_PIECES if budget is None else int(budget)
     deadline = time.perf_counter() + (VALIDATED_WALL_SAFETY if wall is None else float(wall))
     try:
-        data = _build(model)
+        # ``data``: a prebuilt problem, e.g. with a box of initial states (certificate/region.py)
+        data = _build(model) if data is None else data
     except ValueError as exc:  # FormationSystem's data checks (e.g. a zero desired edge)
         return _fail(f"could not build the rotating-frame system ({exc})")
     same = pairs.coincident_desired(data.desired)
