@@ -110,6 +110,25 @@ def sqrt_hi(x: Fraction, bits: int = 80) -> Fraction:
     return r
 
 
+class prec:
+    """Context manager: python-flint working precision of at least ``bits`` bits."""
+
+    def __init__(self, bits: int = 200) -> None:
+        self.bits = bits
+
+    def __enter__(self) -> prec:
+        from flint import ctx
+
+        self.old = ctx.prec
+        ctx.prec = max(self.bits, self.old)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        from flint import ctx
+
+        ctx.prec = self.old
+
+
 def arb_of(x: Fraction):
     from flint import arb, fmpq
 

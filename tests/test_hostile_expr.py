@@ -122,10 +122,16 @@ def run(tmp_path, capsys, text, *extra):
 
 @pytest.mark.parametrize(
     "a2,a3,agent",
-    [(LATE_SINGULARITY, ORBIT3, 2), (("cos(t)", "sin(t)", "0.3"), LATE_GROWTH, 3), (FROZEN, ORBIT3, 2)],
+    [
+        (LATE_SINGULARITY, ORBIT3, 2),
+        (("cos(t)", "sin(t)", "0.3"), LATE_GROWTH, 3),
+        (FROZEN, ORBIT3, 2),
+    ],
     ids=["late-singularity", "late-growth", "frozen-rotation"],
 )
-def test_lying_period_is_invalid_input_naming_period_agent_and_time(tmp_path, capsys, a2, a3, agent):
+def test_lying_period_is_invalid_input_naming_period_agent_and_time(
+    tmp_path, capsys, a2, a3, agent
+):
     code, text = run(tmp_path, capsys, spec_text(a2, a3, period="6.283185307179586"))
     assert code == 2
     assert "motion.period" in text and f"agent {agent}" in text and "t = " in text

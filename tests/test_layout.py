@@ -238,8 +238,10 @@ def test_motion_family_is_one_interface_not_kind_branches() -> None:
                     offenders.append(f"{rel}:{node.lineno}")
             if isinstance(node, ast.Attribute) and node.attr in {"axis", "rate", "p0"}:
                 base = node.value
-                if isinstance(base, ast.Name) and base.id == "traj" or (
-                    isinstance(base, ast.Attribute) and base.attr == "traj"
+                if (
+                    isinstance(base, ast.Name)
+                    and base.id == "traj"
+                    or (isinstance(base, ast.Attribute) and base.attr == "traj")
                 ):
                     offenders.append(f"{rel}:{node.lineno} (traj.{node.attr})")
     assert not offenders, offenders

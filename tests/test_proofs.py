@@ -414,7 +414,10 @@ def test_frobenius_upper_bound_is_an_upper_bound() -> None:
 
     rng = np.random.default_rng(3)
     for _ in range(50):
-        M = [[fmpq(*np.float64(x).as_integer_ratio()) for x in row] for row in rng.normal(size=(3, 3))]
+        M = [
+            [fmpq(*np.float64(x).as_integer_ratio()) for x in row]
+            for row in rng.normal(size=(3, 3))
+        ]
         s = _frobenius_upper(M)
         f2 = sum((x * x for row in M for x in row), fmpq(0))
         assert s * s >= f2 and float(s) <= 1.01 * float(f2) ** 0.5 + 1e-12

@@ -160,7 +160,7 @@ def _circle(tmp_path, motion: str, name: str) -> str:
     path.write_text(
         f'name = "{name}"\n\n[motion]\nkind = "expression"\n{motion}\n\n'
         '[[agent]]\nid = 1\ntrajectory = ["0", "0", "0"]\n\n'
-        '[[agent]]\nid = 2\nneighbors = [1]\nkp = 3.0\nkd = 10.0\n'
+        "[[agent]]\nid = 2\nneighbors = [1]\nkp = 3.0\nkd = 10.0\n"
         'trajectory = ["cos(t)", "sin(t)", "0.3"]\nposition = [1.3, 0.2, 0.5]\n'
         "velocity = [0, 1, 0]\n"
     )
@@ -171,6 +171,7 @@ def _circle_mu(T: float) -> float:
     """mu(T) of g = -(cos t, sin t, 0.3)/|.|: the motion is a rigid rotation about z, so every
     window start has the spectrum of the start s = 0 (A(s) = R(s) A(0) R(s)^T); mpmath."""
     with mpmath.workdps(40):
+
         def entry(a, b):
             def f(t):
                 p = [-mpmath.cos(t), -mpmath.sin(t), -mpmath.mpf("0.3")]

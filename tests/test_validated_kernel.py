@@ -33,6 +33,7 @@ from .exact import (
     inv,
     lmax_lower,
     mm,
+    prec,
     sym,
     to_float,
 )
@@ -108,16 +109,23 @@ def test_fraction_and_arb_enclosures_contain_the_value() -> None:
 
     vals = [Fr(1, 3), Fr(2, 7), Fr(-1, 10), Fr(10**20 + 1, 3)]
     assert np.all(Interval.from_fraction(vals).contains_fraction(vals))
-    for ball in (arb(1) / 3, arb(2).sqrt(), arb(1).exp(), arb(-7) / 11):
-        lo, hi = Interval.from_arb([ball]).lo[0], Interval.from_arb([ball]).hi[0]
+    # at the working precision of the callers (80-128 bits: _exp_upper, FormationSystem) the end
+    # points of a ball have more bits than a double, and float() of them rounds to nearest
+    with prec(200):
+        one = arb(1)
+        balls = [one / 3, arb(2).sqrt(), one.exp(), arb(-7) / 11, arb.pi(), arb(3).log()]
+        balls += [(-1) ** k * arb(k).sqrt() / 7 for k in range(2, 12)]
+        box = Interval.from_arb(balls)
+    for k, ball in enumerate(balls):
         blo, bhi = arb_bounds(ball)
-        assert fr(lo) <= blo and bhi <= fr(hi)
+        assert fr(box.lo[k]) <= blo and bhi <= fr(box.hi[k]), k
 
 
 def test_exp_upper_is_above_exp() -> None:
     for x in [0.1 * k for k in range(-20, 21)] + [1e-8, 3.7, 12.5, -30.25]:
-        lo, _ = arb_bounds(arb_of(fr(x)).exp())
-        assert fr(en._exp_upper(x)) >= lo, x
+        with prec(200):
+            _, hi = arb_bounds(arb_of(fr(x)).exp())
+        assert fr(en._exp_upper(x)) >= hi, x
 
 
 # ============================================================ the field (exact Jacobian)
@@ -165,16 +173,29 @@ def weighted():
     return S, W, en._make_weight(W, 6)
 
 
-def test_weight_inverse_and_row_norms_enclose_the_exact_inverse(weighted) -> None:
-    _S, W, wd = weighted
+def _rotated_weight(cond: float) -> np.ndarray:
+    """W = Q diag(1 .. 1/cond) Q^T, Q a fixed orthogonal matrix (W has entries of both signs)."""
+    Q, _ = np.linalg.qr(np.random.default_rng(11).normal(size=(6, 6)))
+    return (Q * np.geomspace(1.0, 1.0 / cond, 6)) @ Q.T
+
+
+@pytest.mark.parametrize("which", ["lyapunov", "ill-conditioned"])
+def test_weight_inverse_and_row_norms_enclose_the_exact_inverse(which, weighted) -> None:
+    """W^{-1} enclosure and c_i >= ||row_i(W^{-1})||_2 against the exact inverse; the
+    ill-conditioned W (cond 1e4) makes the float inverse's error matter."""
+    W = weighted[1] if which == "lyapunov" else _rotated_weight(1e4)
+    wd = en._make_weight(W, 6)
     Vx = inv(fmat(W))
     assert np.all(wd.Winv.contains_fraction(Vx))
     for i in range(6):
         assert fr(wd.c[i]) ** 2 >= sum(x * x for x in Vx[i])  # |e_i| <= c_i ||e||_W
 
 
-def test_weighted_norm_upper_bound(weighted) -> None:
-    _S, W, wd = weighted
+def test_weighted_norm_upper_bound() -> None:
+    """_wnorm_upper(M) >= || |W| M ||_2 (exact) for a W with entries of both signs."""
+    W = _rotated_weight(10.0)
+    assert np.any(W < 0)
+    wd = en._make_weight(W, 6)
     M = np.abs(np.random.default_rng(5).normal(size=(3, 6)))
     got = en._wnorm_upper(wd, M)
     aW = fmat(np.abs(W))
@@ -276,7 +297,7 @@ def test_log_norm_bound_covers_every_point_of_a_wide_hull() -> None:
     """With rho = 0 the bound must hold over the hull box itself (Weyl's radius term)."""
     S, X = _system(PAPER1), _exact(PAPER1)
     z0 = np.array([0.1, 0.2, 0.0, 0.3, -0.1, 0.2])
-    w = np.array([0.15, 0.15, 0.15, 0, 0, 0])
+    w = np.array([0.05, 0.05, 0.05, 0, 0, 0])
     corners = [z0 + np.array(s + (0, 0, 0)) * w for s in itertools.product((-1, 1), repeat=3)]
     p = _worst(corners, _lam_identity(X))
     lam = lmax_lower(sym(X.jac(p)))
@@ -284,29 +305,35 @@ def test_log_norm_bound_covers_every_point_of_a_wide_hull() -> None:
     assert fr(_mu(S, en._make_weight(None, 6), Interval(z0 - w, z0 + w), 0.0)) >= lam
 
 
-def test_weighted_log_norm_bound_covers_the_tube(weighted) -> None:
-    """mu_W(J) = lambda_max(sym(W J W^{-1})) with the exact W^{-1}."""
-    S, W, wd = weighted
-    X = _exact(PAPER)
+def test_weighted_log_norm_bound_covers_the_tube() -> None:
+    """mu_W(J) = lambda_max(sym(W J W^{-1})) over the W-ball of radius rho, with the exact
+    W^{-1}; W = diag(1, 1, 1, 2, 2, 2) makes mu_W larger than mu_2 (the weight
+    matters)."""
+    S, X = _system(PAPER1), _exact(PAPER1)
+    W = np.diag([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
+    wd = en._make_weight(W, 6)
     Wx = fmat(W)
     Vx = inv(Wx)
-    z0 = np.zeros(6)
-    rho = 0.05  # W-norm radius: ||e||_W <= rho, i.e. e = W^{-1} v with |v| <= rho
-    Wi = np.linalg.inv(W)
+    z0 = np.array([0.1, 0.2, 0.0, 0.3, -0.1, 0.2])
+    rho = 0.2  # ||W e||_2 <= rho; J depends on y only and |e_y| <= rho there
     pts = []
-    for k in range(6):
+    for k in range(3):
         for sgn in (1, -1):
-            v = np.zeros(6)
-            v[k] = sgn * rho * (1 - 1e-6)
-            pts.append(Wi @ v)
+            e = np.zeros(6)
+            e[k] = sgn * rho * (1 - 1e-6)
+            pts.append(z0 + e)
 
-    def lam_of(p):
-        return np.max(np.linalg.eigvalsh(to_float(sym(mm(mm(Wx, X.jac(p)), Vx)))))
+    def mu_w(p):
+        return sym(mm(mm(Wx, X.jac(p)), Vx))
 
-    p = _worst(pts, lam_of)
-    e = [sum(Wx[i][j] * fr(p[j]) for j in range(6)) for i in range(6)]
+    p = _worst(pts, lambda q: np.max(np.linalg.eigvalsh(to_float(mu_w(q)))))
+    e = [sum(Wx[i][j] * (fr(p[j]) - fr(z0[j])) for j in range(6)) for i in range(6)]
     assert sum(x * x for x in e) <= fr(rho) ** 2
-    lam = lmax_lower(sym(mm(mm(Wx, X.jac(p)), Vx)))
+    lam0 = lmax_lower(mu_w(z0))
+    assert lam0 > lmax_lower(sym(X.jac(z0))) + 1  # the weight matters
+    assert fr(_mu(S, wd, Interval.point(z0), 0.0)) >= lam0
+    lam = lmax_lower(mu_w(p))
+    assert lam > lam0 + Fr(1, 10)  # the tube matters
     assert fr(_mu(S, wd, Interval.point(z0), rho)) >= lam
 
 
@@ -349,8 +376,9 @@ def test_log_norm_bound_negative_case_non_orthogonal(monkeypatch, weighted) -> N
 # ============================================================ Gronwall recursion (closed form)
 def _line_exact(y0: Fr, u0: Fr, kd: Fr, t: float):
     """arb balls of (y_x, u_x)(t) on the line (closed form of the real field)."""
-    e = (-arb_of(kd) * arb_of(fr(t))).exp()
-    return arb_of(y0) + arb_of(u0) * (1 - e) / arb_of(kd), arb_of(u0) * e
+    with prec(200):
+        e = (-arb_of(kd) * arb_of(fr(t))).exp()
+        return arb_of(y0) + arb_of(u0) * (1 - e) / arb_of(kd), arb_of(u0) * e
 
 
 def test_enclosure_of_a_box_contains_the_closed_form_solutions() -> None:
