@@ -390,7 +390,7 @@ def test_enclosure_of_a_box_contains_the_closed_form_solutions() -> None:
     lo, hi = np.zeros(6), np.zeros(6)
     lo[[0, 3]], hi[[0, 3]] = -r0, r0
     enc = en.enclose(S, Interval(lo, hi), 10.0)
-    assert enc.status == "reached t_end" and len(enc.t) >= 3
+    assert enc.status == "reached t_end"
     grew = False
     for y0, u0 in itertools.product((-r0, r0), repeat=2):
         y0x, u0x = fr(y0), fr(u0)

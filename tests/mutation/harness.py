@@ -114,3 +114,44 @@ def run_baseline(files: list[str]) -> tuple[RunResult, str]:
         tmp = Path(d)
         copy_package(tmp)
         return run_tests(tmp, files), imported_from(tmp)
+
+
+def first_failure(output: str) -> str:
+    """The first 'FAILED node - message' / 'ERROR node' line of a pytest run, shortened."""
+    for line in output.splitlines():
+        if line.startswith(("FAILED ", "ERROR ")):
+            kind, rest = line.split(" ", 1)
+            return f"{kind} {rest.split('::', 1)[-1]}"[:160]
+    return "(no failure line)"
+
+
+def main() -> int:
+    """``python -m tests.mutation.harness``: run every mutant and print which test caught it."""
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .mutants import KNOWN_SURVIVORS, MUTANTS
+    from .test_mutation_kernel import _test_files, _workers
+
+    todo = MUTANTS + ([m for m, _ in KNOWN_SURVIVORS] if "--all" in sys.argv else [])
+    files = _test_files()
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=_workers()) as pool:
+        results = list(pool.map(lambda m: (m, run_mutant(m, files)), todo))
+    survived = 0
+    for m, r in results:
+        caught = r.returncode == 1 and not r.timed_out
+        survived += not caught
+        verdict = first_failure(r.output) if caught else f"SURVIVED (exit {r.returncode})"
+        print(f"{m.name:45s} {verdict}")
+        if "-v" in sys.argv:
+            errs = [ln for ln in r.output.splitlines() if ln.startswith("E ")][:2]
+            print("    " + "\n    ".join(e[:150] for e in errs))
+    print(
+        f"{len(results) - survived} caught, {survived} survived, {time.perf_counter() - t0:.0f} s"
+    )
+    return 1 if survived else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

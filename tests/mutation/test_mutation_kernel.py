@@ -16,7 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 from . import harness
-from .mutants import MUTANTS, REDTEAM
+from .mutants import KNOWN_SURVIVORS, MUTANTS, REDTEAM
 
 KERNEL_TESTS = ["tests/test_validated_kernel.py", "tests/test_validated_kernel_region.py"]
 
@@ -69,7 +69,7 @@ def test_the_list_is_well_formed() -> None:
 
 
 def test_every_snippet_is_found_exactly_once() -> None:
-    for m in MUTANTS:
+    for m in MUTANTS + [m for m, _why in KNOWN_SURVIVORS]:
         src = (harness.PACKAGE / m.file).read_text()
         n = src.count(m.old)
         if n != 1:
