@@ -3,10 +3,13 @@
 An identity ``expr == 0`` on a variety (unit vectors: y^T y = 1, ...) is decided by reducing
 the numerator of ``expr`` modulo a Groebner basis of the constraint ideal (``sympy.reduced``),
 not by substituting y3**2 -> 1 - y1**2 - y2**2 (which leaves odd powers such as y3**3 and
-wrongly reports true identities as false).  A zero remainder is a proof.  A nonzero remainder
-is *not* a refutation on its own: the claim is refuted only when a concrete point of the
-variety is found where the expression is numerically nonzero; that point is returned as the
-counterexample.  Otherwise the answer is ``undecided``.
+wrongly reports true identities as false).  Non-polynomial atoms (sin, cos, roots, exp(50)) are
+replaced by fresh symbols with the relations they satisfy (sin^2 + cos^2 = 1, r^2 = x), so
+``(sin(t)^2 + cos(t)^2 - 1) exp(50)`` is proven.  A zero remainder is a proof.  A nonzero
+remainder is *not* a refutation on its own: the claim is refuted only at an exact rational point
+of the domain where the expression is proven nonzero, exactly (rational) or by an arb ball that
+excludes 0 (:mod:`.arbeval`); that point and value, as exact text, are the counterexample.
+Otherwise the answer is ``undecided``.  No floating-point tolerance and no ``simplify`` decide.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Any
 
 import sympy as sp
@@ -66,7 +70,7 @@ class Step:
     status: str
     evidence: str
     detail: str
-    counterexample: dict[str, float] | None = None
+    counterexample: dict[str, str] | None = None
     role: str = "claim"
 
     def __post_init__(self) -> None:
@@ -76,6 +80,8 @@ class Step:
             raise ValueError(f"unknown evidence {self.evidence!r}")
         if self.status == REFUTED and not self.counterexample:
             raise ValueError("a refuted step needs the counterexample evaluated in this run")
+        if self.counterexample is not None:
+            object.__setattr__(self, "counterexample", exact_point(self.counterexample))
         if self.evidence == EV_OPEN and self.status != UNDECIDED:
             raise ValueError("an open step is undecided")
         if self.evidence == EV_ARGUMENT and self.status != PROVEN:
@@ -97,7 +103,7 @@ class Step:
         return d
 
 
-def combine(steps: Sequence[Step]) -> tuple[str, dict[str, float] | None]:
+def combine(steps: Sequence[Step]) -> tuple[str, dict[str, str] | None]:
     """The status of a list of steps: refuted (with that step's counterexample) beats undecided
     beats numeric beats argued beats proven.  An empty list is undecided, never proven."""
     if not steps:
@@ -131,7 +137,7 @@ class Outcome:
 
     status: str
     detail: str
-    counterexample: dict[str, float] | None = None
+    counterexample: dict[str, str] | None = None
     correction: str | None = None
     correction_status: str | None = None
     data: dict[str, Any] = field(default_factory=dict)
@@ -157,105 +163,240 @@ class Outcome:
 
 @dataclass(frozen=True)
 class Domain:
-    """Where the symbols live: unit vectors (triples of symbols with y^T y = 1), positive
-    symbols, and a sampler predicate for extra assumptions (e.g. kd*m > 1)."""
+    """Where the symbols live: unit vectors (tuples of symbols with y^T y = 1, any length),
+    positive and real symbols with ``ranges``, integers, and a predicate ``accept`` for extra
+    assumptions (e.g. kd*m > 1) evaluated on the exact rational sample point.
+
+    A symbol the domain does not declare is given the range of its sympy assumptions (positive:
+    (1/20, 5), otherwise real: (-3, 3)); :func:`decide_zero` says so in its detail."""
 
     unit_vectors: Sequence[Sequence[sp.Symbol]] = ()
     positive: Sequence[sp.Symbol] = ()
     real: Sequence[sp.Symbol] = ()
     integers: dict[sp.Symbol, tuple[int, int]] = field(default_factory=dict)
-    accept: Callable[[dict[sp.Symbol, float]], bool] | None = None
+    accept: Callable[[dict[sp.Symbol, sp.Rational]], bool] | None = None
     ranges: dict[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
 
     def constraints(self) -> list[sp.Expr]:
         return [sum(c**2 for c in y) - 1 for y in self.unit_vectors]
 
-    def sample(self, rng: random.Random) -> dict[sp.Symbol, float]:
+    def declared(self) -> set[sp.Symbol]:
+        return (
+            {s for y in self.unit_vectors for s in y}
+            | set(self.positive)
+            | set(self.real)
+            | set(self.integers)
+        )
+
+    def sample(
+        self, rng: random.Random, extra: Sequence[sp.Symbol] = ()
+    ) -> dict[sp.Symbol, sp.Rational]:
+        """An exact rational point of the domain: unit vectors by inverse stereographic
+        projection of a rational point (so |y| = 1 exactly), rationals in the open ranges;
+        ``extra`` (undeclared) symbols by their sympy assumptions."""
+        pos = list(self.positive) + [s for s in extra if s.is_positive]
+        real = list(self.real) + [s for s in extra if not s.is_positive]
         for _ in range(1000):
-            point: dict[sp.Symbol, float] = {}
+            point: dict[sp.Symbol, sp.Rational] = {}
             for y in self.unit_vectors:
-                v = [rng.gauss(0.0, 1.0) for _ in y]
-                n = sum(x * x for x in v) ** 0.5
-                point.update({s: x / n for s, x in zip(y, v)})
-            for s in self.positive:
+                u = [_rat(rng.gauss(0.0, 1.0), 40) for _ in range(len(y) - 1)]
+                n2 = sum(x * x for x in u)
+                v = [2 * x / (n2 + 1) for x in u] + [(n2 - 1) / (n2 + 1)]
+                k = rng.randrange(len(y))  # which coordinate gets the pole
+                v[k], v[-1] = v[-1], v[k]
+                point.update(dict(zip(y, v)))
+            for s in pos:
                 lo, hi = self.ranges.get(s, (0.05, 5.0))
-                point[s] = rng.uniform(lo, hi)
-            for s in self.real:
+                point[s] = _rat_in(rng, lo, hi)
+            for s in real:
                 lo, hi = self.ranges.get(s, (-3.0, 3.0))
-                point[s] = rng.uniform(lo, hi)
+                point[s] = _rat_in(rng, lo, hi)
             for s, (lo, hi) in self.integers.items():
-                point[s] = float(rng.randint(lo, hi))
-            if self.accept is None or self.accept(point):
+                point[s] = sp.Integer(rng.randint(lo, hi))
+            if self.accept is None or bool(self.accept(point)):
                 return point
         raise RuntimeError("domain sampler could not satisfy the assumptions")
 
 
+def _rat(x: float, den: int) -> sp.Rational:
+    return sp.Rational(round(x * den), den)
+
+
+def _rat_in(rng: random.Random, lo: float, hi: float) -> sp.Rational:
+    """A rational strictly inside (lo, hi)."""
+    a, b = sp.Rational(str(lo)), sp.Rational(str(hi))
+    return a + (b - a) * sp.Rational(rng.randint(1, 999), 1000)
+
+
+def exact_str(x: Any) -> str:
+    """An exact number as text ("-3/5"); floats are refused (a counterexample is exact)."""
+    if isinstance(x, bool | float):
+        raise TypeError(f"a counterexample holds exact numbers, not {x!r}")
+    if isinstance(x, str):
+        return x
+    if isinstance(x, int | Fraction):
+        return str(x)
+    e = sp.sympify(x)
+    if isinstance(e, sp.Float) or e.has(sp.Float):
+        raise TypeError(f"a counterexample holds exact numbers, not {x!r}")
+    return str(e)
+
+
+def exact_point(values: dict[str, Any]) -> dict[str, str]:
+    """A counterexample dict with every value as exact text."""
+    return {k: exact_str(v) for k, v in values.items()}
+
+
+# --------------------------------------------------------------------------- proofs
+_TRIG = (sp.sin, sp.cos)
+
+
+def atomize(expr: sp.Expr) -> tuple[sp.Expr, list[sp.Expr], list[sp.Symbol], str]:
+    """Replace the non-polynomial atoms of ``expr`` by fresh symbols with the relations they
+    satisfy: sin(u), cos(u) -> s, c with s^2 + c^2 = 1 (after ``expand_trig``, so sin(2u) is
+    2 s c), sqrt(x) -> r with r^2 = x, any other function value (exp(50), log(k)) -> a free
+    symbol.  An identity proven for the fresh symbols under these relations holds for the atoms.
+    Returns (expr', relations, fresh symbols, note)."""
+    e = sp.expand_trig(expr) if expr.has(*_TRIG) else expr
+    fresh: dict[sp.Expr, sp.Symbol] = {}
+    rels: list[sp.Expr] = []
+    notes: set[str] = set()
+
+    def sym(atom: sp.Expr, tag: str) -> sp.Symbol:
+        if atom not in fresh:
+            fresh[atom] = sp.Dummy(f"{tag}{len(fresh)}", real=True)
+        return fresh[atom]
+
+    funcs = sorted(e.atoms(sp.Function), key=sp.default_sort_key)
+    for f in funcs:
+        if isinstance(f, _TRIG):
+            arg = f.args[0]
+            s, c = sym(sp.sin(arg), "s"), sym(sp.cos(arg), "c")
+            rel = s**2 + c**2 - 1
+            if rel not in rels:
+                rels.append(rel)
+            notes.add("sin^2 + cos^2 = 1")
+        else:
+            sym(f, "f")
+            notes.add("other function values as free symbols")
+    for p in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
+        ex = p.exp
+        if ex.is_Rational and not ex.is_Integer:
+            r = sym(p, "r")
+            rels.append(r ** int(ex.q) - p.base ** int(ex.p))
+            notes.add("(x^(p/q))^q = x^p")
+    if not fresh:
+        return e, [], [], ""
+    # replace the largest atoms first (sqrt(x) before x, sin(u) whole)
+    out = e.xreplace(fresh)
+    # relations may mention other atoms (the base of a root): replace those too
+    rels = [sp.expand(r.xreplace(fresh)) for r in rels]
+    if out.atoms(sp.Function) or any(
+        p.exp.is_Rational and not p.exp.is_Integer for p in out.atoms(sp.Pow)
+    ):
+        return expr, [], [], ""  # nested atoms: leave to the counterexample search
+    return out, rels, list(fresh.values()), "atoms replaced: " + ", ".join(sorted(notes))
+
+
 def reduce_modulo(expr: sp.Expr, domain: Domain) -> sp.Expr:
-    """Numerator of ``expr`` reduced modulo the Groebner basis of the unit-vector ideal."""
-    num, _den = sp.fraction(sp.together(sp.expand(expr)))
+    """Numerator of ``expr`` reduced modulo the Groebner basis of the unit-vector ideal and the
+    relations of its non-polynomial atoms (:func:`atomize`)."""
+    return _reduce(expr, domain)[0]
+
+
+def _reduce(expr: sp.Expr, domain: Domain) -> tuple[sp.Expr, str]:
+    e, rels, atoms, note = atomize(sp.sympify(expr))
+    num, _den = sp.fraction(sp.together(sp.expand(e)))
     num = sp.expand(num)
-    cons = domain.constraints()
+    cons = domain.constraints() + rels
     if not cons or num == 0:
-        return num
-    gens = sorted({s for y in domain.unit_vectors for s in y}, key=lambda s: s.name)
-    others = sorted(num.free_symbols - set(gens), key=lambda s: s.name)
+        return num, note
+    gens = sorted({s for y in domain.unit_vectors for s in y}, key=lambda s: s.name) + atoms
+    gens += sorted({s for r in rels for s in r.free_symbols} - set(gens), key=sp.default_sort_key)
+    others = sorted(num.free_symbols - set(gens), key=sp.default_sort_key)
     basis = sp.groebner(cons, *gens, order="grevlex")
     _, rem = sp.reduced(num, list(basis.exprs), *gens, *others, order="grevlex")
-    return sp.expand(rem)
+    return sp.expand(rem), note
 
 
+# --------------------------------------------------------------------------- refutations
 def find_counterexample(
-    exprs: Sequence[sp.Expr], domain: Domain, *, tries: int = 200, seed: int = 1, tol: float = 1e-7
-) -> dict[str, float] | None:
-    """A point of the domain where some expression is numerically nonzero (> tol), or None."""
+    exprs: Sequence[sp.Expr], domain: Domain, *, tries: int = 60, seed: int = 1
+) -> dict[str, str] | None:
+    """An exact rational point of the domain where some expression is proven nonzero, or None.
+
+    Candidate points are screened in floating point (a filter only); a point is returned only
+    when the expression's value there is an exact nonzero rational or an arb ball excluding 0
+    (:func:`.arbeval.exact_sign`).  The returned dict holds the point and the value as exact
+    text (``value``), never a float."""
+    from .arbeval import exact_sign
+
     rng = random.Random(seed)
     syms = sorted(set().union(*(e.free_symbols for e in exprs)), key=lambda s: s.name)
+    extra = [s for s in syms if s not in domain.declared()]
     funcs = [sp.lambdify(syms, e, modules="math") for e in exprs]
     for _ in range(tries):
-        point = domain.sample(rng)
-        args = [point.get(s, 0.0) for s in syms]
-        for f in funcs:
+        point = domain.sample(rng, extra)
+        args = [float(point[s]) for s in syms]
+        for f, e in zip(funcs, exprs):
             try:
                 value = float(f(*args))
-            except (ZeroDivisionError, ValueError, OverflowError):
+            except (ZeroDivisionError, ValueError, OverflowError, TypeError):
+                value = 1.0  # let the exact evaluation decide
+            if value == 0.0:
                 continue
-            if abs(value) > tol:
-                return {s.name: point[s] for s in point}
+            exact = e.xreplace({s: point[s] for s in syms})
+            if exact.has(sp.nan, sp.zoo) or exact.has(sp.oo):
+                continue
+            sign, text = exact_sign(exact)
+            if sign:
+                out = {s.name: str(point[s]) for s in sorted(point, key=lambda s: s.name)}
+                out["value"] = text
+                return out
     return None
 
 
 def decide_zero(
     exprs: Sequence[sp.Expr] | sp.Expr, domain: Domain = Domain()
 ) -> tuple[str, dict | None, str]:
-    """Decide ``e == 0`` for every e on the domain: (status, counterexample, detail)."""
+    """Decide ``e == 0`` for every e on the domain: (status, counterexample, detail).
+
+    proven: every numerator is in the ideal of the constraints (Groebner remainder 0);
+    refuted: an exact point where an entry is proven nonzero (exact rational or arb ball);
+    undecided otherwise.  No floating-point tolerance decides anything."""
     if isinstance(exprs, sp.Basic):
         exprs = [exprs]
     if isinstance(exprs, sp.MatrixBase):
         exprs = list(exprs)
-    exprs = list(exprs)
-    remainders = [reduce_modulo(e, domain) for e in exprs]
-    if all(r == 0 for r in remainders):
+    exprs = [sp.sympify(e) for e in exprs]
+    red = [_reduce(e, domain) for e in exprs]
+    notes = sorted({n for _, n in red if n})
+    undeclared = sorted(
+        {s.name for e in exprs for s in e.free_symbols} - {s.name for s in domain.declared()}
+    )
+    dom_note = (
+        f"; undeclared symbols {', '.join(undeclared)} ranged by their sympy assumptions"
+        if undeclared
+        else ""
+    )
+    if all(r == 0 for r, _ in red):
         note = " modulo y^T y = 1" if domain.unit_vectors else ""
-        return PROVEN, None, f"all {len(exprs)} entries reduce to 0{note}"
-    bad = [e for e, r in zip(exprs, remainders) if r != 0]
+        extra = f" ({'; '.join(notes)})" if notes else ""
+        return PROVEN, None, f"all {len(exprs)} entries reduce to 0{note}{extra}"
+    bad = [e for e, (r, _) in zip(exprs, red) if r != 0]
     cex = find_counterexample(bad, domain)
     if cex is not None:
         return (
             REFUTED,
             cex,
-            f"{len(bad)} of {len(exprs)} entries do not vanish; counterexample found",
-        )
-    simplified = [sp.simplify(e) for e in bad]
-    if all(s == 0 for s in simplified):
-        return (
-            PROVEN,
-            None,
-            f"all entries vanish (sympy.simplify on {len(bad)} non-polynomial entries)",
+            f"{len(bad)} of {len(exprs)} entries do not vanish; exact counterexample "
+            f"(value {cex['value']}){dom_note}",
         )
     return (
         UNDECIDED,
         None,
-        f"{len(bad)} entries have a nonzero remainder but no counterexample was found",
+        f"{len(bad)} entries have a nonzero remainder but no exact counterexample was found"
+        + dom_note,
     )
 
 
@@ -264,7 +405,8 @@ def matrix_identity(
 ) -> tuple[str, dict | None, str]:
     """Decide ``lhs == rhs`` entrywise on the domain."""
     if lhs.shape != rhs.shape:
-        return REFUTED, {"shape_mismatch": 1.0}, f"shapes differ: {lhs.shape} vs {rhs.shape}"
+        shapes = f"{lhs.shape} vs {rhs.shape}"
+        return REFUTED, {"shape_mismatch": shapes}, f"shapes differ: {shapes}"
     return decide_zero(list(lhs - rhs), domain)
 
 

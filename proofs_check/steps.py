@@ -155,7 +155,7 @@ def psd_rational(name: str, M, *, role: str = "claim", what: str = "M") -> Step:
     xv = sp.Matrix(x)
     val = (xv.T * A * xv)[0]
     assert val < 0  # the witness is evaluated here, exactly
-    cex = {f"x{k + 1}": float(v) for k, v in enumerate(x)} | {"xMx": float(val)}
+    cex = {f"x{k + 1}": str(v) for k, v in enumerate(x)} | {"xMx": str(val)}
     return Step(name, REFUTED, EV_LDL, f"{what} is not PSD: x^T {what} x = {val} < 0", cex, role)
 
 
@@ -232,7 +232,7 @@ def positive_on_interval(
                 REFUTED,
                 EV_ROOTS,
                 f"p({q}) = {P.eval(q)} < 0",
-                {str(x): float(q), "p": float(P.eval(q))},
+                {str(x): q, "p": P.eval(q)},
                 role,
             )
     return Step(

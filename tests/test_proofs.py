@@ -70,6 +70,19 @@ REQUIRED = [
 ]
 
 
+def _num(cex: dict[str, str]) -> dict[str, float]:
+    """The exact rational entries of a counterexample, as floats for numpy (parsed here)."""
+    from fractions import Fraction
+
+    out = {}
+    for k, v in cex.items():
+        try:
+            out[k] = float(Fraction(v))
+        except ValueError:
+            continue  # an arb ball of the value (checked where it matters)
+    return out
+
+
 @pytest.fixture(scope="module")
 def results():
     return {r.check.id: r for r in run_checks()}
@@ -128,7 +141,7 @@ def test_refutations_come_from_a_refuted_step(results) -> None:
 
 # ---- every refutation's counterexample, re-evaluated numerically with numpy only ----
 def test_gamma2_counterexample_numeric(results) -> None:
-    cex = results["lemma2.gamma2"].outcome.counterexample
+    cex = _num(results["lemma2.gamma2"].outcome.counterexample)
     kp, kd = cex["kp"], cex["kd"]
     paper = kp * (kd - kp * kd**2 / 4 - 1) / (kd * (kp + kd - 1))
     # lambda_M from the matrix M of Lemma A1 built numerically: its smallest eigenvalue bounds it
@@ -142,7 +155,7 @@ def test_gamma2_counterexample_numeric(results) -> None:
 
 
 def test_lemmaA1_gamma_counterexample_numeric(results) -> None:
-    c = results["lemmaA1.gamma"].outcome.counterexample
+    c = _num(results["lemmaA1.gamma"].outcome.counterexample)
     e1, e2 = np.eye(3)[0], np.eye(3)[1]
     pi = np.eye(3) - np.outer(e1, e1)
     Gamma = np.block([[c["c3"] * pi, c["c2"] * pi], [c["c2"] * pi, c["c1"] * np.eye(3)]])
@@ -153,7 +166,7 @@ def test_lemmaA1_gamma_counterexample_numeric(results) -> None:
 
 
 def test_lemmaA2_factorisation_counterexample_numeric(results) -> None:
-    c = results["lemmaA2.factorisations"].outcome.counterexample
+    c = _num(results["lemmaA2.factorisations"].outcome.counterexample)
     y1 = np.array([c["y1_1"], c["y1_2"], c["y1_3"]])
     y2 = np.array([c["y2_1"], c["y2_2"], c["y2_3"]])
     S = 2 * np.eye(3) - np.outer(y1, y1) - np.outer(y2, y2)
@@ -167,7 +180,7 @@ def test_lemmaA2_factorisation_counterexample_numeric(results) -> None:
 
 
 def test_lemmaA2_hypothesis_counterexample_numeric(results) -> None:
-    c = results["lemmaA2.hypothesis"].outcome.counterexample
+    c = _num(results["lemmaA2.hypothesis"].outcome.counterexample)
     assert c["c3"] * c["c5"] > c["c4"] ** 2  # the lemma's hypothesis holds
     pi = np.diag([1.0, 1.0, 0.0])
     Q = np.block([[c["c3"] * pi, c["c2"] * pi], [c["c2"] * pi, c["m"] * c["c1"] * np.eye(3)]])
@@ -198,9 +211,11 @@ def test_sign_flipped_Q_is_refuted() -> None:
     wrong[0:3, 3:6] = -wrong[0:3, 3:6]  # flip the sign of the kp/2 pi block
     status, cex, _ = lyapunov_identity(wrong, A, P, Domain(unit_vectors=[y], positive=[kp, kd]))
     assert status == REFUTED and cex is not None
-    # the counterexample is real: evaluate numerically without sympy's decider
-    g = np.array([cex["y1"], cex["y2"], cex["y3"]])
-    assert abs(np.linalg.norm(g) - 1) < 1e-12
+    # the counterexample is exact: a rational point of the sphere, checked here in Fractions
+    from fractions import Fraction
+
+    g = [Fraction(cex[f"y{k}"]) for k in (1, 2, 3)]
+    assert sum(x * x for x in g) == 1
     status_true, _, _ = lyapunov_identity(Q, A, P, Domain(unit_vectors=[y], positive=[kp, kd]))
     assert status_true == PROVEN
 

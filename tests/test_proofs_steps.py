@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from fractions import Fraction
 
 import sympy as sp
 from bearcert.proofs_check.core import ARGUED, PROVEN, REFUTED, UNDECIDED, Step
@@ -46,7 +47,7 @@ def test_positive_on_interval_and_monotone() -> None:
     x = sp.Symbol("x")
     assert positive_on_interval("p", x**2 - 2 * x + 2, x, 0, 3).status == PROVEN
     st = positive_on_interval("p", x**2 - 2, x, 0, 3)
-    assert st.status == REFUTED and st.counterexample["p"] < 0
+    assert st.status == REFUTED and Fraction(st.counterexample["p"]) < 0
     assert positive_on_interval("p", x * (1 - x), x, 0, 1, closed=False).status == PROVEN
     s = sp.Symbol("s", positive=True)
     assert monotone("m", -sp.log(1 - s) - s, s, interval=(0, 1)).status == PROVEN
@@ -109,7 +110,7 @@ def test_lemmaA2_factorisations_refutation_is_evaluated() -> None:
 
     assert lemmaA2._round_cex_residual() != 0
     out = lemmaA2._a2_fact()
-    assert out.status == REFUTED and out.counterexample["m"] == 2.0
+    assert out.status == REFUTED and out.counterexample["m"] == "2"
 
 
 def test_tight_c_mutation() -> None:

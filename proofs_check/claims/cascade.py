@@ -89,7 +89,7 @@ def _prop():
             PROVEN if bad is None else REFUTED,
             EV_EXACT,
             "c_i = b/2^(i-2) exactly" if bad is None else f"mismatch at i = {bad}",
-            None if bad is None else {"i": float(bad), "b": float(b)},
+            None if bad is None else {"i": bad, "b": b},
         ),
         identity(
             "induction step: (b/2^k)/2 = b/2^(k+1), with b/2^k <= b",

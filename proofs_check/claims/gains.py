@@ -54,7 +54,7 @@ def _gains():
             PROVEN if det_w < 0 else REFUTED,
             EV_EXACT,
             f"m = 1, kd = 10, kp = bound + 1/100 = {kpv}: block det at s = m is {det_w} < 0",
-            None if det_w < 0 else {"kp": float(kpv), "det": float(det_w)},
+            None if det_w < 0 else {"kp": kpv, "det": det_w},
         ),
     ]
     return finish(

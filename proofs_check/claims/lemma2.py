@@ -37,7 +37,7 @@ def _lemma2():
             REFUTED if wrong else UNDECIDED,
             EV_COUNTEREXAMPLE,
             f"printed factor = {at_paper} = {float(at_paper):.6g} < 0, lambda_M = {at_true} = {float(at_true):.6g}",
-            {"kp": 3.0, "kd": 10.0, "paper_value": float(at_paper), "lambda_M": float(at_true)}
+            {"kp": 3, "kd": 10, "paper_value": at_paper, "lambda_M": at_true}
             if wrong
             else None,
         ),

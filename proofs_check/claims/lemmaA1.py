@@ -173,14 +173,14 @@ def _a1_gamma():
             EV_COUNTEREXAMPLE,
             f"x^T Gamma x = {lhs} < gamma x^T Sigma x = {rhs}",
             {
-                "c1": float(c1),
-                "c2": float(c2),
-                "c3": float(c3),
-                "alpha": float(alpha),
-                "x1_tilde": -0.5,
-                "x2_tilde": 1.0,
-                "lhs_xGammax": float(lhs),
-                "rhs_gamma_xSigmax": float(rhs),
+                "c1": c1,
+                "c2": c2,
+                "c3": c3,
+                "alpha": alpha,
+                "x1_tilde": Fraction(-1, 2),
+                "x2_tilde": 1,
+                "lhs_xGammax": lhs,
+                "rhs_gamma_xSigmax": rhs,
             }
             if wrong
             else None,

@@ -100,7 +100,7 @@ def _a2_fact():
                     st.evidence,
                     st.detail
                     + f"; at y1 = e1, y2 = e2, c = 1: max |A^T A - H D H| = {res} (exact)",
-                    {k: float(v) for k, v in ROUND_CEX.items()},
+                    dict(ROUND_CEX),
                     st.role,
                 )
         steps.append(st)
@@ -149,10 +149,10 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
             f"c1 = c3 = 1, c2 = 10, c4 = 1, c5 = 2, m = 1, y = e3: c3 c5 = 2 > c4^2 = 1, x^T Q x = {xQx} < 0 for "
             f"x = {list(x)}, so x^T (c Q - A^T A) x <= c x^T Q x < 0 for every c > 0",
             {
-                **{k: float(v) for k, v in cv.items()},
-                "m": 1.0,
-                **{f"x{k + 1}": float(v) for k, v in enumerate(x)},
-                "xQx": float(xQx),
+                **cv,
+                "m": 1,
+                **{f"x{k + 1}": v for k, v in enumerate(x)},
+                "xQx": xQx,
             },
         )
     else:

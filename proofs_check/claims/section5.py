@@ -37,7 +37,7 @@ def _sec5():
         PROVEN if ok else REFUTED,
         EV_EXACT,
         f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} > 0",
-        None if ok else {"kp": 3.0, "kd": 10.0, "bound": float(bound)},
+        None if ok else {"kp": 3, "kd": 10, "bound": bound},
     )
     return finish(
         [step],
@@ -72,7 +72,7 @@ def _sec5_rigid():
         PROVEN if rank < need else REFUTED,
         EV_EXACT,
         f"rank R_B = {rank} < {need} (the 1/||p_ij|| scaling does not change the rank)",
-        None if rank < need else {"rank": float(rank)},
+        None if rank < need else {"rank": rank},
     )
     return finish(
         [step],
