@@ -9,7 +9,9 @@ rational (pi(d) = I - d d^T/|d|^2, no square roots).  The window average over [0
 
 th = w T, with C0, C1, C2 rational in (M0, a) and S1h = |a| S1, S2h = |a| S2 rational too.  The f_k
 are transcendental (e.g. f2 = 2/(pi |a|) for a half-period window), so they are enclosed in
-rational intervals (mpmath interval arithmetic, outward rounded, 60 digits).  A(0) - mu I is affine
+rational intervals: Arb balls (python-flint, proven error bounds), endpoints taken exactly.  The
+sign of the rate matters: f2 and f4 are odd in th, so a negative w T is passed as a negative
+angle (``angle_over_pi=-1`` for the default window of a negative rate).  A(0) - mu I is affine
 in (f1..f4), so it is PSD on the whole box iff it is PSD at every vertex (the PSD cone is convex):
 each vertex is checked by an exact LDL^T.  The rationals are python-flint ``fmpq`` (exact GMP
 rationals in C; about 6x faster than ``fractions.Fraction`` on the 2^-52-denominator data of float
@@ -30,7 +32,7 @@ from flint import fmpq, fmpq_mat
 
 from .steps import ldl_psd
 
-DIGITS = 60
+PREC = 200  # bits of the Arb balls enclosing the harmonic averages
 
 
 @dataclass(frozen=True)
@@ -69,18 +71,6 @@ def _to_fraction(x: fmpq) -> Fraction:
     return Fraction(int(x.p), int(x.q))
 
 
-def _iv_frac(x) -> tuple[Fraction, Fraction]:
-    """Rational endpoints of an mpmath interval (its raw mpf tuples: sign, mantissa, exponent)."""
-
-    def f(t) -> Fraction:
-        sign, man, exp, _bc = t
-        v = Fraction(man) * (Fraction(2) ** exp)
-        return -v if sign else v
-
-    lo, hi = x._mpi_
-    return f(lo), f(hi)
-
-
 def _zeros() -> list:
     return [[fmpq(0)] * 3 for _ in range(3)]
 
@@ -110,24 +100,40 @@ def _mul3(A, B, C) -> list:
 @functools.lru_cache(maxsize=64)
 def _harmonic_boxes(key: tuple, n2: Fraction) -> tuple:
     """Rational enclosures (lo, hi) of sin(th)/th, (1 - cos th)/(th |a|), sin(2th)/(2th),
-    (1 - cos 2th)/(2 th |a|): mpmath interval arithmetic at DIGITS digits, outward rounded."""
-    import mpmath
+    (1 - cos 2th)/(2 th |a|) for th = w T (either sign): Arb ball arithmetic (python-flint, proven
+    error bounds) at PREC bits, the ball endpoints taken exactly.  A ball that is infinite or NaN
+    (th = 0 is the constant-bearing case) is an error, never a zero."""
+    from flint import arb, ctx
 
-    with mpmath.workdps(DIGITS):
-        iv = mpmath.iv
-        iv.dps = DIGITS
-        kind, x = key
-        th = iv.mpf(x.numerator) / x.denominator
+    from .arbeval import fraction_of_arb
+
+    kind, x = key
+    if x == 0:
+        raise ValueError(
+            "rotation angle w T = 0: constant bearings have no harmonic terms; call "
+            "certify_mu_rotation without angle/angle_over_pi (A(0) = M0)"
+        )
+    old = ctx.prec
+    try:
+        ctx.prec = PREC
+        th = arb(_q(x))
         if kind == "pi":
-            th = th * iv.pi
-        na = iv.sqrt(iv.mpf(n2.numerator) / n2.denominator)
+            th = th * arb.pi()
+        na = arb(_q(n2)).sqrt()
         fs = [
-            iv.sin(th) / th,
-            (1 - iv.cos(th)) / (th * na),
-            iv.sin(2 * th) / (2 * th),
-            (1 - iv.cos(2 * th)) / (2 * th * na),
+            th.sin() / th,
+            (1 - th.cos()) / (th * na),
+            (2 * th).sin() / (2 * th),
+            (1 - (2 * th).cos()) / (2 * th * na),
         ]
-        return tuple(tuple(_q(v) for v in _iv_frac(f)) for f in fs)
+        out = []
+        for f in fs:
+            if not f.is_finite():
+                raise ValueError(f"harmonic average enclosure {f} is not finite (angle {x})")
+            out.append((_q(fraction_of_arb(f.lower())), _q(fraction_of_arb(f.upper()))))
+        return tuple(out)
+    finally:
+        ctx.prec = old
 
 
 @functools.lru_cache(maxsize=16)
@@ -209,9 +215,11 @@ def certify_mu_rotation(
         Fraction, int, or decimal strings as written in the spec; floats are taken at their exact
         binary value and the evidence says so).
     axis : the rotation axis a (any nonzero rational vector; it need not be unit).
-    angle : w T, the rotation angle over one window, as a rational (radians), or
-    angle_over_pi : w T / pi as a rational (the default window pi/|w| is ``angle_over_pi=1``;
-        a full period is 2).  Neither given: constant bearings (w = 0), A(0) = M0.
+    angle : w T, the rotation angle over one window with the sign of the rate w, as a rational
+        (radians), or
+    angle_over_pi : w T / pi as a rational (the default window pi/|w| is ``angle_over_pi=1`` for
+        w > 0 and ``-1`` for w < 0; a full period is +-2).  Neither given: constant bearings
+        (w = 0), A(0) = M0; an angle of 0 is rejected (ValueError).
     mu_float : the floating-point level to certify just below (default: computed here).
     """
     import numpy as np
@@ -309,7 +317,7 @@ def certify_mu_rotation(
                     + (" of the coefficient box" if terms else "")
                 )
                 + (
-                    f" ({DIGITS}-digit interval enclosures of the harmonic averages)"
+                    f" (Arb ball enclosures of the harmonic averages at {PREC} bits)"
                     if terms
                     else ""
                 )

@@ -384,7 +384,6 @@ def test_exact_mu_rotation_random_float_data_against_mpmath(monkeypatch) -> None
     from fractions import Fraction
 
     import mpmath
-
     from bearcert.proofs_check import exact_pe
 
     rng = np.random.default_rng(11)
@@ -423,9 +422,8 @@ def test_exact_mu_rotation_random_float_data_against_mpmath(monkeypatch) -> None
 
 
 def test_frobenius_upper_bound_is_an_upper_bound() -> None:
-    from flint import fmpq
-
     from bearcert.proofs_check.exact_pe import _frobenius_upper
+    from flint import fmpq
 
     rng = np.random.default_rng(3)
     for _ in range(50):

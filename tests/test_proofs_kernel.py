@@ -100,3 +100,59 @@ def test_no_refutation_in_proofs_json_carries_float_evidence(capsys) -> None:
                 bad = {k: v for k, v in cex.items() if not (isinstance(v, str) and _is_exact(v))}
                 assert not bad, (c["id"], bad)
     assert seen >= 8  # every erratum, at claim and step level
+
+
+# ---- exact_pe: Arb enclosures, no zero for an infinite endpoint, the sign of the rate
+def test_constant_bearing_angle_zero_is_rejected() -> None:
+    from bearcert.proofs_check.exact_pe import certify_mu_rotation
+
+    with pytest.raises(ValueError, match="angle"):
+        certify_mu_rotation([[1, 0, 0]], [0, 0, 1], angle=Fraction(0))
+    with pytest.raises(ValueError, match="angle"):
+        certify_mu_rotation([[1, 0, 0]], [0, 0, 1], angle_over_pi=0)
+    # the constant-bearing case itself: A(0) = M0 = pi_e1, level 0, nothing certified above 0
+    cert = certify_mu_rotation([[1, 0, 0]], [0, 0, 1])
+    assert cert.mu_q == 0
+
+
+def _lambda_min_quadrature(d_list, axis, w_sign: int) -> float:
+    """lambda_min of (1/pi) int_0^pi R(s)^T M0 R(s) ds, R(s) = exp(w_sign s [a]x), by mpmath
+    quadrature at 40 digits (independent of the closed form)."""
+    import mpmath
+
+    with mpmath.workdps(40):
+        a = mpmath.matrix(axis) / mpmath.norm(mpmath.matrix(axis))
+        K = mpmath.matrix([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        M0 = mpmath.zeros(3, 3)
+        for d in d_list:
+            d = mpmath.matrix(d)
+            M0 += mpmath.eye(3) - d * d.T / (d.T * d)[0]
+
+        def entry(i: int, j: int):
+            def f(s):
+                th = w_sign * s
+                R = mpmath.eye(3) + mpmath.sin(th) * K + (1 - mpmath.cos(th)) * K * K
+                return (R.T * M0 * R)[i, j]
+
+            return mpmath.quad(f, [0, mpmath.pi]) / mpmath.pi
+
+        A = mpmath.matrix(3, 3)
+        for i in range(3):
+            for j in range(3):
+                A[i, j] = entry(i, j)
+        return float(min(mpmath.eigsy(A)[0]))
+
+
+def test_both_signs_of_the_rate_are_certified_against_quadrature() -> None:
+    from bearcert.proofs_check.exact_pe import certify_mu_rotation
+
+    d_list, axis = [[1, 0, 1], [0, 1, 2]], [1, 2, 2]  # off-axis: the odd harmonics S1, S2 != 0
+    for sign in (1, -1):
+        cert = certify_mu_rotation(d_list, axis, angle_over_pi=sign)
+        lam = _lambda_min_quadrature(d_list, axis, sign)
+        assert cert.proven and "Arb" in cert.detail
+        assert float(cert.mu_q) <= lam and lam - float(cert.mu_q) < 1e-8, (sign, cert.mu_q, lam)
+    # the averages differ with the sign (f2, f4 are odd) but the spectra agree (time reversal)
+    pos = certify_mu_rotation(d_list, axis, angle=Fraction(1, 2))
+    neg = certify_mu_rotation(d_list, axis, angle=Fraction(-1, 2))
+    assert abs(float(pos.mu_q) - float(neg.mu_q)) < 1e-9 and pos.proven and neg.proven

@@ -415,7 +415,7 @@ def _exact_mu(model: Formation, r):
     if rate != 0.0:
         T = r.pe.level.window
         if abs(T * abs(rate) - math.pi) <= 1e-12 * math.pi:
-            kw["angle_over_pi"] = 1  # the default window pi/|w|: half a rotation
+            kw["angle_over_pi"] = 1 if rate > 0 else -1  # window pi/|w|, signed like the rate
         else:
             kw["angle"] = Fraction(rate) * Fraction(T)
     cert = certify_mu_rotation(
