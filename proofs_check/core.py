@@ -40,7 +40,8 @@ EV_BERNSTEIN = (
 )
 EV_DERIVATIVE = "derivative sign"  # monotonicity from the exact sign of the derivative
 EV_EXACT = "exact arithmetic"  # rational numbers, no rounding
-EV_INTERVAL = "interval arithmetic"  # outward-rounded enclosures (mpmath.iv)
+EV_SIGN = "sign inference"  # sympy's sign of an expression in symbols declared positive
+EV_INTERVAL = "interval arithmetic"  # proven enclosures (Arb balls, python-flint)
 EV_COUNTEREXAMPLE = "counterexample"  # a point evaluated in this run where the claim fails
 EV_NUMERIC = "numeric"  # floating point: evidence, never proof
 EV_ARGUMENT = "argument"  # a written step, not machine-checked
@@ -54,6 +55,7 @@ EVIDENCE = (
     EV_BERNSTEIN,
     EV_DERIVATIVE,
     EV_EXACT,
+    EV_SIGN,
     EV_INTERVAL,
     EV_COUNTEREXAMPLE,
     EV_NUMERIC,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import EV_COUNTEREXAMPLE, PROVEN, REFUTED, UNDECIDED, Domain, Step
+from ..core import EV_COUNTEREXAMPLE, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Domain, Step
 from ..registry import claim
 from ..steps import argument, identity, monotone
 from ._symbols import finish, kd, kp, lambda_M, m
@@ -30,25 +30,47 @@ def _lemma2():
     )
     at = {kp: 3, kd: 10}
     at_paper, at_true = paper.subs(at), lam.subs(at)  # exact rationals
-    wrong = at_paper != at_true
+    # the claim says gamma_2 > 0: it is refuted by the printed factor's sign, not by its
+    # differing from lambda_M (a smaller positive value would be a valid, conservative bound)
+    wrong = at_paper <= 0
+    rel = "<=" if wrong else ">"
+    e = sp.Symbol("e", positive=True)  # kd = 1 + e
+    gap = kp**2 * (kd - 1) * (4 + kd**2) / (4 * (kp + kd**2 - 1) * (kp + kd - 1))
+    gap_pos = sp.factor(gap.subs(kd, 1 + e)).is_positive is True
     steps = [
         Step(
-            "printed factor at the paper's own gains kp = 3, kd = 10 (exact)",
+            "printed factor at the paper's own gains kp = 3, kd = 10 (exact): its sign",
             REFUTED if wrong else UNDECIDED,
             EV_COUNTEREXAMPLE,
-            f"printed factor = {at_paper} = {float(at_paper):.6g} < 0, lambda_M = {at_true} = {float(at_true):.6g}",
-            {"kp": 3, "kd": 10, "paper_value": at_paper, "lambda_M": at_true}
-            if wrong
-            else None,
+            f"printed factor = {at_paper} = {float(at_paper):.6g} {rel} 0 (gamma_2 > 0 claimed), "
+            f"lambda_M = {at_true} = {float(at_true):.6g}",
+            {"kp": 3, "kd": 10, "paper_value": at_paper, "lambda_M": at_true} if wrong else None,
         ),
         identity(
             "lambda_M(c1, c2, c3) = corrected closed form", lam - corrected, d, role="correction"
         ),
+        identity(
+            "lambda_M - printed = kp^2 (kd - 1)(4 + kd^2) / (4 (kp + kd^2 - 1)(kp + kd - 1))",
+            lam - paper - gap,
+            d,
+            role="correction",
+        ),
+        Step(
+            "the printed formula is a valid (smaller) bound wherever it is positive: "
+            "lambda_M - printed > 0 for kd > 1, kp > 0",
+            PROVEN if gap_pos else UNDECIDED,
+            EV_SIGN,
+            f"with kd = 1 + e: {sp.factor(gap.subs(kd, 1 + e))}, e, kp > 0: "
+            + ("positive" if gap_pos else "sign not inferred"),
+            role="correction",
+        ),
     ]
     return finish(
         steps,
-        f"At the paper's own gains kp = 3, kd = 10 the printed factor is {float(at_paper):.6g} < 0 "
-        f"(contradicting gamma_2 > 0) while lambda_M = {float(at_true):.6g}",
+        f"At the paper's own gains kp = 3, kd = 10 the printed factor is {at_paper} "
+        f"{rel} 0 (contradicting gamma_2 > 0) while lambda_M = {at_true} = {float(at_true):.6g}; "
+        "the printed formula is below lambda_M for every kd > 1, so it is a valid (conservative) "
+        "bound wherever it is positive, and the erratum is its sign at the paper's own gains",
         correction="gamma_2 = kp (kd^2 - 1 - kp kd^2/4) / (kd (kp + kd^2 - 1)) * min(1, min alpha_2^2) "
         "(= lambda_M(c1, c2, c3) min(1, min alpha^2); see lemmaA1.gamma for the min(1, .))",
     )

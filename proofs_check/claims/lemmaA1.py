@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import sympy as sp
 
 from ..core import (
     EV_COUNTEREXAMPLE,
+    EV_LDL,
     EV_MINORS,
+    EV_SIGN,
     PROVEN,
     REFUTED,
     UNDECIDED,
@@ -20,7 +20,7 @@ from ..core import (
     unit_vector,
 )
 from ..registry import claim
-from ..steps import argument, identity, matrix_eq, psd_rational
+from ..steps import identity, matrix_eq, psd_rational
 from ._symbols import I3, Z3, finish, lambda_M
 
 
@@ -111,6 +111,9 @@ def _a1_lambda():
     ok = all(e.is_positive for e in minors)
     tight = ((c1 + c3) - sp.sqrt((c1 - c3) ** 2 + 4 * c2**2)) / 2
     big = ((c1 + c3) + sp.sqrt((c1 - c3) ** 2 + 4 * c2**2)) / 2
+    rr = sp.sqrt((c1 - c3) ** 2 + 4 * c2**2)
+    gap = sp.expand(rr**2 - (c1 - c3) ** 2 - 4 * c2**2)
+    sign_ok = gap == 0 and rr.is_nonnegative is True
     steps = [
         identity(
             "det([[c3 - l, c2],[c2, c1 - l]]) at l = lambda_M equals lambda_M^2",
@@ -133,9 +136,22 @@ def _a1_lambda():
         ),
         identity("l_min l_max = c1 c3 - c2^2", sp.expand(tight * big - (c1 * c3 - c2**2))),
         identity("l_min + l_max = c1 + c3", sp.expand(tight + big - (c1 + c3))),
+        # lambda_M is the claim's own (c1 c3 - c2^2)/(c1 + c3), not l_min l_max/(l_min + l_max)
         identity(
-            "l_min - lambda_M = l_min^2/(l_min + l_max) >= 0",
-            sp.expand(sp.together(tight - tight * big / (tight + big) - tight**2 / (tight + big))),
+            "l_min - lambda_M = l_min^2/(c1 + c3) >= 0 (lambda_M = (c1 c3 - c2^2)/(c1 + c3))",
+            tight - lm - tight**2 / (c1 + c3),
+        ),
+        # the tight value bounds.Gamma.tight uses: at l = l_min the Schur complement above is
+        # (c1 - l_min) y y^T (det = 0), with pivot c3 - l_min > 0: M - l_min I >= 0 and singular
+        identity("l_min is a root: (l_min - c1)(l_min - c3) = c2^2", (tight - c1) * (tight - c3) - c2**2),
+        Step(
+            "l_min <= min(c1, c3): c1 - l_min, c3 - l_min = (r +- (c1 - c3))/2 with "
+            "r^2 - (c1 - c3)^2 = 4 c2^2 >= 0, r = sqrt((c1 - c3)^2 + 4 c2^2)",
+            PROVEN if sign_ok else UNDECIDED,
+            EV_SIGN,
+            f"r^2 - (c1 - c3)^2 - 4 c2^2 = {gap} and r >= 0, so r > |c1 - c3| (c2 > 0): the "
+            "pivot c3 - l_min > 0 and the Schur complement at l_min is (c1 - l_min) y y^T >= 0, "
+            "singular: lambda_min(M) = l_min (the tight value)",
         ),
     ]
     return finish(
@@ -143,6 +159,34 @@ def _a1_lambda():
         "M - lambda_M I >= 0 by the Schur complement with positive pivot c3 - lambda_M; the exact lambda_min(M) is "
         "the smaller eigenvalue of the 2x2 symbol and exceeds lambda_M = det/trace",
     )
+
+
+def min_factor_steps(role: str = "correction") -> list[Step]:
+    """blkdiag(alpha^2 pi*, I) >= min(1, alpha^2) Sigma, Sigma = blkdiag(pi*, I), in the two cases
+    alpha^2 = 1 + e and alpha^2 = 1 - e (0 <= e < 1): each difference is e times a Gram form
+    (x^T D x = e ||y* x x1||^2, resp. e ||x2||^2), checked as an identity."""
+    e = sp.Symbol("e", nonnegative=True)
+    y = unit_vector("z")
+    x = sp.Matrix(sp.symbols("x1:7", real=True))
+    x1, x2 = x[:3, :], x[3:, :]
+    Sigma = blocks(proj(y), Z3, Z3, I3)
+    d = Domain(unit_vectors=[y], real=[*x], ranges={e: (0.0, 0.99)}, positive=[e])
+    out = []
+    for case, al2, mn, gram in (
+        ("alpha >= 1", 1 + e, 1, (skew(y) * x1).T * (skew(y) * x1)),
+        ("alpha < 1", 1 - e, 1 - e, x2.T * x2),
+    ):
+        D = blocks(al2 * proj(y), Z3, Z3, I3) - mn * Sigma
+        out.append(
+            identity(
+                f"min(1, alpha^2) factor, case {case}: x^T (blkdiag(alpha^2 pi*, I) - "
+                f"min(1, alpha^2) Sigma) x = e * (a sum of squares) >= 0",
+                (x.T * D * x)[0] - e * gram[0],
+                d,
+                role=role,
+            )
+        )
+    return out
 
 
 @claim(
@@ -154,31 +198,41 @@ def _a1_lambda():
     "pointwise in t; alpha may exceed 1 when the agents are closer than desired",
 )
 def _a1_gamma():
-    # counterexample at one instant, exact: alpha = 2, y1 = y1* = e1, x~1 = -1/2 e1, x~2 = e2
-    c1, c2, c3 = Fraction(1), Fraction(1, 10), Fraction(1)
-    lam = (c1 * c3 - c2**2) / (c1 + c3)
-    alpha = Fraction(2)
-    lhs = c1 * 1  # x~^T Gamma x~ with pi_y1 x~1 = 0, x~2 = e2
-    rhs = lam * alpha**2 * 1
+    # counterexample at one instant, exact: alpha = 2, y1 = y1* = e1, x~1 = -1/2 e1, x~2 = e2;
+    # both sides are evaluated from the claim's own Gamma (and Gamma'), Sigma and gamma
+    c1, c2, c3 = sp.Integer(1), sp.Rational(1, 10), sp.Integer(1)
+    r, rs = sp.Rational(1, 2), sp.Integer(1)  # x1 = r y1, x1* = rs y1*: alpha = rs/r = 2
+    alpha = rs / r
+    e1, e2 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 1, 0])
+    x1t, x2t = r * e1 - rs * e1, e2
+    xt = sp.Matrix([*x1t, *x2t])
+    Gamma = blocks(c3 * proj(e1), c2 * proj(e1), c2 * proj(e1), c1 * I3)
+    Gp = _gamma_prime(alpha, c1, c2, c3, list(e1), list(e1))
+    Sigma = blocks(proj(e1), Z3, Z3, I3)
+    gamma = lambda_M(c1, c2, c3) * alpha**2  # the printed gamma = lambda_M min alpha^2
+    lhs = (xt.T * Gamma * xt)[0]
+    lhs_p = (xt.T * Gp * xt)[0]
+    rhs = gamma * (xt.T * Sigma * xt)[0]
     al = sp.Symbol("alpha", positive=True)
     y = unit_vector("z")
     lower = blocks(al**2 * proj(y), Z3, Z3, I3)
     S = blocks(skew(y), Z3, Z3, I3)
     L = blocks(al * I3, Z3, Z3, I3)
-    wrong = lhs < rhs
+    wrong = lhs == lhs_p and lhs < rhs
     steps = [
         Step(
             "alpha = 2, y1 = y1* = e1, x~1 = -e1/2, x~2 = e2 (exact)",
             REFUTED if wrong else UNDECIDED,
             EV_COUNTEREXAMPLE,
-            f"x^T Gamma x = {lhs} < gamma x^T Sigma x = {rhs}",
+            f"x^T Gamma x = x^T Gamma' x = {lhs} < gamma x^T Sigma x = {rhs} "
+            "(Gamma, Gamma', Sigma and gamma evaluated here)",
             {
                 "c1": c1,
                 "c2": c2,
                 "c3": c3,
                 "alpha": alpha,
-                "x1_tilde": Fraction(-1, 2),
-                "x2_tilde": 1,
+                "x1_tilde": x1t[0],
+                "x2_tilde": x2t[1],
                 "lhs_xGammax": lhs,
                 "rhs_gamma_xSigmax": rhs,
             }
@@ -192,12 +246,7 @@ def _a1_gamma():
             Domain(unit_vectors=[y], positive=[al]),
             role="correction",
         ),
-        argument(
-            "min(1, alpha^2) factor",
-            "alpha^2 pi* >= min(1, alpha^2) pi* and I >= min(1, alpha^2) I for every alpha > 0, so "
-            "Gamma' >= lambda_M blkdiag(alpha^2 pi*, I) >= lambda_M min(1, alpha^2) Sigma",
-            role="correction",
-        ),
+        *min_factor_steps(),
     ]
     return finish(
         steps,
@@ -242,18 +291,55 @@ def _a1_multi():
         )
     )
     for mm in (2, 3):
-        steps.append(
-            psd_rational(
-                f"blkdiag(sum pi*, m I) - Sigma_i = blkdiag(0, (m - 1) I) >= 0 (m = {mm})",
-                sp.diag(0, 0, 0, mm - 1, mm - 1, mm - 1),
+        # sum_j blkdiag(pi_j*, I) - Sigma_i, built from the bearings (the pi_j* blocks cancel)
+        ys = [unit_vector(f"z{k}_") for k in range(mm)]
+        S = sum((proj(y) for y in ys), sp.zeros(3))
+        lhs = sum((blocks(proj(y), Z3, Z3, I3) for y in ys), sp.zeros(6))
+        diff = (lhs - blocks(S, Z3, Z3, I3)).applyfunc(sp.expand)
+        if diff.free_symbols:
+            steps.append(
+                Step(
+                    f"sum_j blkdiag(pi_j*, I) - Sigma_i is constant (m = {mm})",
+                    UNDECIDED,
+                    EV_LDL,
+                    f"depends on {sorted(map(str, diff.free_symbols))}",
+                )
             )
+            continue
+        steps.append(
+            psd_rational(f"sum_j blkdiag(pi_j*, I) - Sigma_i >= 0 (m = {mm})", diff, what="D")
         )
+    # the same x~ for every neighbor: with p_j = p_j* (unforced), p~_ij = p_ij - p_ij* = p_i* - p_i
+    pi_, pis_, pjs = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("p", "q", "r"))
+    pj = pjs  # the upstream agent on its desired trajectory
     steps.append(
-        argument(
-            "the same x~ for every neighbor",
-            "in the unforced system p_j = p_j* for every upstream j, so p~_ij = p_i - p_i* - (p_j - p_j*) = p~_i for "
-            "all j and the manifold condition pi_{y_j} x1 = 0 of each term holds with x1 = p_ij; summing the "
-            "per-neighbor bounds (lemmaA1.lambda_M, corrected lemmaA1.gamma) gives the claim with min over j",
+        identity(
+            "the same x~ for every neighbor: p~_ij = (p_j - p_i) - (p_j* - p_i*) = p_i* - p_i "
+            "when p_j = p_j*",
+            list((pj - pi_) - (pjs - pis_) - (pis_ - pi_)),
+            Domain(real=[*pi_, *pis_, *pjs]),
+        )
+    )
+    # summing Lemma A1 over the neighbors: an exact identity of quadratic forms (m = 2)
+    lam, mn = sp.symbols("lam mn", positive=True)
+    ys = [unit_vector(f"z{k}_") for k in range(2)]
+    S = proj(ys[0]) + proj(ys[1])
+    x = sp.Matrix(sp.symbols("x1:7", real=True))
+    Gam = [blocks(c3 * proj(y), c2 * proj(y), c2 * proj(y), c1 * I3) for y in ys]
+    Qi = blocks(c3 * S, c2 * S, c2 * S, 2 * c1 * I3)
+    Sig = blocks(S, Z3, Z3, I3)
+    Dm = sum((blocks(proj(y), Z3, Z3, I3) for y in ys), sp.zeros(6)) - Sig
+    q = lambda A: (x.T * A * x)[0]  # noqa: E731
+    steps.append(
+        identity(
+            "sum over neighbors (m = 2): x^T Q_i x - l x^T Sigma_i x = sum_j [x^T Gamma_j x - "
+            "l x^T blkdiag(pi_j*, I) x] + l x^T D x, l = lambda min(1, min_j alpha_j^2)",
+            q(Qi) - lam * mn * q(Sig)
+            - sum(q(G) - lam * mn * q(blocks(proj(y), Z3, Z3, I3)) for G, y in zip(Gam, ys))
+            - lam * mn * q(Dm),
+            Domain(unit_vectors=ys, positive=[c1, c2, c3, lam, mn], real=list(x)),
+            note="each bracket >= 0 by Lemma A1 per neighbor (lemmaA1.lambda_M, corrected "
+            "lemmaA1.gamma) on its manifold, D >= 0 by the LDL^T steps above",
         )
     )
     return finish(steps, "valid for the unforced system only (x~_ij the same for every neighbor)")

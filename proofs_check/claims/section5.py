@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
 from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_EXACT, EV_NUMERIC, NUMERIC, PROVEN, REFUTED, Step
+from ..arbeval import exact_sign
+from ..core import EV_EXACT, EV_NUMERIC, NUMERIC, PROVEN, REFUTED, UNDECIDED, Step, decide_zero
 from ..registry import claim
 from ._symbols import finish
 
@@ -36,12 +38,14 @@ def _sec5():
         "kd > 1/m and kp < 4/m - 4/(kd^2 m^3) (exact)",
         PROVEN if ok else REFUTED,
         EV_EXACT,
-        f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} > 0",
+        f"kd - 1/m = {kdv - Fraction(1, mv)} {'>' if kdv > Fraction(1, mv) else '<='} 0 and "
+        f"4/m - 4/(kd^2 m^3) - kp = {bound - kpv} {'>' if kpv < bound else '<='} 0",
         None if ok else {"kp": 3, "kd": 10, "bound": bound},
     )
     return finish(
         [step],
-        f"kd - 1 = 9 > 0 and 4 - 4/kd^2 - kp = {bound - kpv} = {float(bound - kpv)} > 0 (exact)",
+        f"kd - 1/m = {kdv - Fraction(1, mv)} and 4/m - 4/(kd^2 m^3) - kp = {bound - kpv} "
+        f"= {float(bound - kpv)} (exact)",
     )
 
 
@@ -49,7 +53,7 @@ def _sec5():
     "section5.not_bearing_rigid",
     "Section 5: 'the desired formation is not bearing rigid but relaxed bearing rigid'",
     "The desired pyramid with the path graph 2->1, 3->2, 4->3 is not infinitesimally bearing rigid at any t: the bearing rigidity "
-    "matrix has rank 6 < d n - d - 1 = 8",
+    "matrix has a kernel vector that is not a translation or scaling (rank < d n - d - 1 = 8)",
     "R_B = [pi_ij/||p_ij|| (e_j - e_i)^T (x) I3]_{(i,j) in E};  rank R_B <= sum rank pi_ij = 2 |E| = 6",
     "exact arithmetic",
     "Zhao & Zheng's criterion (d = 3, n = 4); the rank is the same at every t since p*(t) is a similarity of p*(0)",
@@ -65,18 +69,34 @@ def _sec5_rigid():
         blk[:, 3 * (i - 1) : 3 * i] = -pi
         rows.append(blk)
     RB = sp.Matrix.vstack(*rows)
-    rank = RB.rank(simplify=True)
     need = 3 * 4 - 3 - 1
+    # witness of a non-trivial infinitesimal bearing motion: agent 4 slides along its only bearing
+    v = sp.zeros(12, 1)
+    v[9:12, 0] = DESIRED[3] - DESIRED[4]
+    # trivial motions: translations 1 (x) e_k and the scaling p*
+    trivial = [sp.Matrix([sp.eye(3)[:, k] for _ in range(4)]) for k in range(3)]
+    trivial.append(sp.Matrix.vstack(*(DESIRED[i] for i in (1, 2, 3, 4))))
+    W = sp.Matrix.hstack(*trivial, v)
+    kernel = decide_zero(list(RB * v))
+    # a nonzero 5x5 minor of [trivial | v] proves v is not a trivial motion (rank 5)
+    rows5, minor, sign = None, sp.Integer(0), None
+    for pick in itertools.combinations(range(12), 5):
+        minor = sp.expand(W.extract(list(pick), list(range(5))).det())
+        sign, _ = exact_sign(minor)
+        if sign:
+            rows5 = pick
+            break
+    ok = kernel[0] == PROVEN and bool(sign)
     step = Step(
-        "exact rank of the bearing rigidity matrix at t = 0",
-        PROVEN if rank < need else REFUTED,
+        "a non-trivial infinitesimal bearing motion: R_B v = 0, v not in span(translations, scaling)",
+        PROVEN if ok else UNDECIDED,
         EV_EXACT,
-        f"rank R_B = {rank} < {need} (the 1/||p_ij|| scaling does not change the rank)",
-        None if rank < need else {"rank": rank},
+        f"v moves agent 4 along p3* - p4*: R_B v = 0 ({kernel[2]}); the 5x5 minor of [1 (x) e1..e3, p*, v] "
+        f"on rows {rows5} is {minor} != 0 (exact), so ker R_B has dimension > 4 and rank R_B < {need}",
     )
     return finish(
         [step],
-        f"rank {rank} < {need}: not infinitesimally bearing rigid; PE (relaxed rigidity) is checked by bearcert pe",
+        f"rank R_B < {need}: not infinitesimally bearing rigid; PE (relaxed rigidity) is checked by bearcert pe",
     )
 
 
