@@ -260,6 +260,14 @@ def atomize(expr: sp.Expr) -> tuple[sp.Expr, list[sp.Expr], list[sp.Symbol], str
     symbol.  An identity proven for the fresh symbols under these relations holds for the atoms.
     Returns (expr', relations, fresh symbols, note)."""
     e = sp.expand_trig(expr) if expr.has(*_TRIG) else expr
+    if e.has(sp.exp):  # exp(a + b) -> exp(a) exp(b), so equal exponentials share one atom
+        e = e.replace(lambda x: isinstance(x, sp.exp), lambda x: sp.exp(sp.expand(x.args[0])))
+        e = sp.expand(e, power_exp=True, mul=False, multinomial=False)
+        e = e.replace(
+            lambda x: isinstance(x, sp.exp) and isinstance(x.args[0], sp.Mul)
+            and x.args[0].args[0].is_Integer and abs(x.args[0].args[0]) > 1,
+            lambda x: sp.exp(x.args[0] / x.args[0].args[0]) ** x.args[0].args[0],
+        )
     fresh: dict[sp.Expr, sp.Symbol] = {}
     rels: list[sp.Expr] = []
     notes: set[str] = set()
@@ -269,30 +277,40 @@ def atomize(expr: sp.Expr) -> tuple[sp.Expr, list[sp.Expr], list[sp.Symbol], str
             fresh[atom] = sp.Dummy(f"{tag}{len(fresh)}", real=True)
         return fresh[atom]
 
+    repl: dict[sp.Expr, sp.Expr] = {}  # atom -> its polynomial stand-in
     funcs = sorted(e.atoms(sp.Function), key=sp.default_sort_key)
     for f in funcs:
         if isinstance(f, _TRIG):
             arg = f.args[0]
             s, c = sym(sp.sin(arg), "s"), sym(sp.cos(arg), "c")
+            repl[f] = s if isinstance(f, sp.sin) else c
             rel = s**2 + c**2 - 1
             if rel not in rels:
                 rels.append(rel)
             notes.add("sin^2 + cos^2 = 1")
+        elif isinstance(f, sp.exp) and f.args[0].could_extract_minus_sign():
+            repl[f] = 1 / sym(sp.exp(-f.args[0]), "f")  # exp(-x) = 1/exp(x)
+            notes.add("exp(-x) = 1/exp(x)")
         else:
-            sym(f, "f")
+            repl[f] = sym(f, "f")
             notes.add("other function values as free symbols")
     for p in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
         ex = p.exp
         if ex.is_Rational and not ex.is_Integer:
-            r = sym(p, "r")
-            rels.append(r ** int(ex.q) - p.base ** int(ex.p))
-            notes.add("(x^(p/q))^q = x^p")
+            q = int(ex.q)
+            root = p.base ** sp.Rational(1, q)
+            new = root not in fresh
+            r = sym(root, "r")
+            repl[p] = r ** int(ex.p)  # x^(n/q) = (x^(1/q))^n
+            if new:
+                rels.append(sp.numer(sp.together(r**q - p.base)))
+            notes.add("(x^(1/q))^q = x")
     if not fresh:
         return e, [], [], ""
     # replace the largest atoms first (sqrt(x) before x, sin(u) whole)
-    out = e.xreplace(fresh)
+    out = e.xreplace(repl)
     # relations may mention other atoms (the base of a root): replace those too
-    rels = [sp.expand(r.xreplace(fresh)) for r in rels]
+    rels = [sp.expand(sp.numer(sp.together(r.xreplace(repl)))) for r in rels]
     if out.atoms(sp.Function) or any(
         p.exp.is_Rational and not p.exp.is_Integer for p in out.atoms(sp.Pow)
     ):

@@ -29,17 +29,15 @@ def integral_bound_steps(*, role: str = "claim") -> list[Step]:
     return [
         identity(
             "int_0^t e^{-b(t-s)} e^{-c s} ds = (e^{-ct} - e^{-bt})/(b - c)",
-            sp.simplify(integral - closed),
+            integral - closed,
             role=role,
         ),
-        Step(
-            "dropping the negative term: for b = c + d, d > 0, the bound e^{-ct}/d minus the integral is e^{-bt}/d > 0",
-            PROVEN
-            if sp.simplify(sp.exp(-c * t) / d - closed.subs(b, c + d)).is_positive
-            else UNDECIDED,
-            EV_EXACT,
-            "e^{-ct}/(b - c) - (e^{-ct} - e^{-bt})/(b - c) = e^{-bt}/(b - c) > 0; c > b is the same with b, c swapped",
+        identity(
+            "dropping the negative term: for b = c + d, d > 0, the bound e^{-ct}/d minus the "
+            "integral is e^{-(c+d)t}/d (> 0: a positive exponential over d > 0)",
+            sp.exp(-c * t) / d - closed.subs(b, c + d) - sp.exp(-(c + d) * t) / d,
             role=role,
+            note="c > b is the same with b, c swapped",
         ),
     ]
 
@@ -51,13 +49,13 @@ def resonant_bound_steps(*, role: str = "claim") -> list[Step]:
     return [
         identity(
             "h(t) = t e^{-d t}: h'(t) = e^{-d t} (1 - d t)",
-            sp.simplify(sp.diff(h, t) - sp.exp(-dd * t) * (1 - dd * t)),
+            sp.diff(h, t) - sp.exp(-dd * t) * (1 - dd * t),
             role=role,
             note="h' > 0 for t < 1/d and < 0 after: h is maximal at t = 1/d",
         ),
         identity(
             "h(1/d) = 1/(e d)",
-            sp.simplify(h.subs(t, 1 / dd) - 1 / (sp.E * dd)),
+            h.subs(t, 1 / dd) - 1 / (sp.E * dd),
             role=role,
             note="so t e^{-a t} = h(t) e^{-a' t} <= e^{-a' t}/(e (a - a'))",
         ),
@@ -93,7 +91,7 @@ def _prop():
         ),
         identity(
             "induction step: (b/2^k)/2 = b/2^(k+1), with b/2^k <= b",
-            sp.simplify(bs / 2**k / 2 - bs / 2 ** (k + 1)),
+            bs / 2**k / 2 - bs / 2 ** (k + 1),
         ),
     ]
     return finish(
@@ -139,7 +137,7 @@ def _tie():
     steps = [
         identity(
             "int_0^t e^{-a(t-s)} e^{-a s} ds = t e^{-a t}",
-            sp.simplify(
+            (
                 sp.integrate(
                     sp.exp(-a * (sp.Symbol("t", positive=True) - sp.Symbol("s")))
                     * sp.exp(-a * sp.Symbol("s")),
@@ -151,7 +149,7 @@ def _tie():
         *resonant_bound_steps(),
         identity(
             "with a' = 99 a/100: 1/(e (a - a')) = 1/(e 0.01 a)",
-            sp.simplify(1 / (sp.E * (a - sp.Rational(99, 100) * a)) - 1 / (sp.E * a / 100)),
+            1 / (sp.E * (a - sp.Rational(99, 100) * a)) - 1 / (sp.E * a / 100),
         ),
     ]
     return finish(

@@ -83,7 +83,7 @@ def _pe_avg():
             d,
         ),
         identity("S1, S2 are symmetric", list(S1 - S1.T) + list(S2 - S2.T), d),
-        identity("window averages of the harmonics", [sp.simplify(e) for e in avg]),
+        identity("window averages of the harmonics", avg),
     ]
     return finish(
         steps, "A(0) is affine in the four harmonic averages, with symmetric coefficient matrices"

@@ -93,7 +93,7 @@ def _rate():
     rhs_log = sp.expand_log(-b * N * T - sp.log(1 - sig), force=True)
     bb = sp.Symbol("b", positive=True)
     steps = [
-        identity("f'(sigma) = sigma/(1 - sigma)", sp.simplify(sp.diff(f, sig) - sig / (1 - sig))),
+        identity("f'(sigma) = sigma/(1 - sigma)", sp.diff(f, sig) - sig / (1 - sig)),
         identity("f(0) = 0", f.subs(sig, 0)),
         monotone("f is increasing on (0, 1), so f > 0 there: b > sigma/T", f, sig, interval=(0, 1)),
         identity(
@@ -138,7 +138,7 @@ def _tight():
         ),
         identity(
             "f(1/sqrt(beta)) = K/(1 + sqrt(beta))^2",
-            sp.simplify(f.subs(rho, 1 / sp.sqrt(beta)) - K / (1 + sp.sqrt(beta)) ** 2),
+            f.subs(rho, 1 / sp.sqrt(beta)) - K / (1 + sp.sqrt(beta)) ** 2,
         ),
         argument(
             "inside Theorem 3's proof",
