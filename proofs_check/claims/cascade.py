@@ -6,7 +6,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_EXACT, EV_OPEN, PROVEN, REFUTED, UNDECIDED, Step
+from ..core import EV_EXACT, EV_OPEN, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Step
 from ..registry import claim
 from ..steps import argument, identity, monotone
 from ._symbols import finish
@@ -45,6 +45,7 @@ def integral_bound_steps(*, role: str = "claim") -> list[Step]:
 def resonant_bound_steps(*, role: str = "claim") -> list[Step]:
     """t e^{-a t} <= e^{-a' t}/(e (a - a')) for 0 < a' < a, t >= 0."""
     t, dd = sp.symbols("t d", positive=True)  # d = a - a'
+    ap, e = sp.symbols("a' e", positive=True)
     h = t * sp.exp(-dd * t)
     return [
         identity(
@@ -59,13 +60,30 @@ def resonant_bound_steps(*, role: str = "claim") -> list[Step]:
             role=role,
             note="so t e^{-a t} = h(t) e^{-a' t} <= e^{-a' t}/(e (a - a'))",
         ),
+        Step(
+            "glue: h' > 0 before 1/d and h' < 0 after (the sign of 1 - d t), so h <= h(1/d)",
+            PROVEN if (1 - dd * t).subs(t, (1 - e) / dd).is_positive
+            and (-(1 - dd * t).subs(t, (1 + e) / dd)).is_positive
+            else UNDECIDED,
+            EV_SIGN,
+            f"t = (1 - e)/d: 1 - d t = {sp.expand((1 - dd * t).subs(t, (1 - e) / dd))}; "
+            f"t = (1 + e)/d: 1 - d t = {sp.expand((1 - dd * t).subs(t, (1 + e) / dd))} (e > 0); "
+            "e^{-d t} > 0",
+            role=role,
+        ),
+        identity(
+            "glue: t e^{-a t} = h(t) e^{-a' t} with a = a' + d",
+            t * sp.exp(-(ap + dd) * t) - h * sp.exp(-ap * t),
+            role=role,
+        ),
     ]
 
 
 @claim(
     "prop.cascade",
     "Proposition [prop:rate]",
-    "c_i = 1/2 min(c_{i-1}, b_i), c_2 = b_2 gives c_i = b/2^(i-2) when all b_i = b",
+    "Conditional on hypothesis H (cascade.hypothesis_H, undecided): the cascade rates c_i = 1/2 min(c_{i-1}, b_i), "
+    "c_2 = b_2; checked here: the recursion gives c_i = b/2^(i-2) when all b_i = b",
     "induction: c_{i-1} = b/2^(i-3) <= b  =>  c_i = c_{i-1}/2",
     "exact arithmetic",
     "b > 0; checked by induction and exactly for i = 2..40",
@@ -96,8 +114,9 @@ def _prop():
     ]
     return finish(
         steps,
-        "the recursion's closed form; the rule is conservative: for rates b != c the cascade decays at min(b, c) "
-        "(prop.cascade_tight). That the cascade has these rates at all is the cascade step (cascade.hypothesis_H)",
+        "conditional on H: only the recursion's closed form is checked; that the cascade has these rates at all is "
+        "the cascade step, which rests on hypothesis H (cascade.hypothesis_H, undecided). The rule is conservative: "
+        "for rates b != c the cascade decays at min(b, c) (prop.cascade_tight)",
     )
 
 

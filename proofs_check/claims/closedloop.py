@@ -13,7 +13,8 @@ from ._symbols import I3, Z3, finish, kd, kp, lyapunov_identity, lyapunov_matric
 @claim(
     "closedloop.cascade_B",
     "eqs. [eq:states_f], [eq:ui], [eq:dotx_1], [eq:3states_12], [eq:states_i_re]",
-    "Under the control law, x~_ij' = -A_i(g_i) x~_ij + B x_up, with B derived explicitly; for the first follower B = 0 ([eq:dotx_1])",
+    "Under the control law, x~_ij' = -A_i(g_i) x~_ij + B x_up, with B derived explicitly; for the first follower B = 0 ([eq:dotx_1]). "
+    "Special case checked: N_i = {j, l} (m_i = 2) and N_j = {q} (m_j = 1)",
     "B x_up = [0; (u_j - u_j*) - kp sum_{l in N_i, l != j} pi_il p~_jl - kd sum_{l != j} v~_jl], "
     "u_j - u_j* = sum_{q in N_j} (kp pi_jq p~_jq + kd v~_jq) (0 for the leader)",
     "symbolic identity",

@@ -80,7 +80,8 @@ def _lemma1():
 @claim(
     "lemma1.pe_direction",
     "Lemma 1 [lem:Q_norm], condition 1",
-    "If one direction y_k is PE (pi_{y_k} PE with level mu over windows T), then Q = sum_i pi_{y_i} is PE with the same mu and T",
+    "If one direction y_k is PE (pi_{y_k} PE with level mu over windows T), then Q = sum_i pi_{y_i} is PE with the same mu and T. "
+    "Special case checked: l = 3 directions",
     "Q - pi_{y_k} = sum_{i != k} pi_{y_i} >= 0  =>  (1/T) int Q >= (1/T) int pi_{y_k} >= mu I",
     "symbolic identity",
     "y_i in S^2; l = 3 directions (the argument is the same for any l)",

@@ -17,7 +17,8 @@ def _sym3(name: str) -> sp.Matrix:
 @claim(
     "thm1.estimator_error",
     "Theorem 1 [thm:shape], eqs. [eq:observer], [eq:dot_p2], [eq:dot_p3], [eq:dot_pi]",
-    "The estimator error p~_i = p^_i - p_i obeys p~_i' = -K sum_j pi_ij p~_i + K sum_{j != 1} pi_ij p~_j",
+    "The estimator error p~_i = p^_i - p_i obeys p~_i' = -K sum_j pi_ij p~_i + K sum_{j != 1} pi_ij p~_j. "
+    "Special case checked: N_i = {1, j} (one leader term, one upstream term)",
     "p^_i' = v_i - K sum_j pi_ij (p^_i - p^_j), p^_1 = p_1, pi_ij p_ij = 0",
     "symbolic identity",
     "N_i = {1, j} (covers [eq:dot_p2] with the leader term and [eq:dot_p3]/[eq:dot_pi] with an upstream term); g_ij in S^2; K a symmetric 3x3 matrix",
