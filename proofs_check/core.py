@@ -44,6 +44,7 @@ EV_SIGN = "sign inference"  # sympy's sign of an expression in symbols declared 
 EV_INTERVAL = "interval arithmetic"  # proven enclosures (Arb balls, python-flint)
 EV_COUNTEREXAMPLE = "counterexample"  # a point evaluated in this run where the claim fails
 EV_NUMERIC = "numeric"  # floating point: evidence, never proof
+EV_RULE = "kernel rule"  # a named textbook fact (closed catalogue, steps.RULES) on proven premises
 EV_ARGUMENT = "argument"  # a written step, not machine-checked
 EV_OPEN = "open"  # a step nobody has established (e.g. hypothesis H): always undecided
 EVIDENCE = (
@@ -59,6 +60,7 @@ EVIDENCE = (
     EV_INTERVAL,
     EV_COUNTEREXAMPLE,
     EV_NUMERIC,
+    EV_RULE,
     EV_ARGUMENT,
 )
 

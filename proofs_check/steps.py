@@ -10,6 +10,9 @@
   rational point is a refutation.
 * ``monotone``: the sign of an exact derivative (sign inference on positive symbols, or
   ``positive_on_interval`` on the derivative's numerator for a univariate rational function).
+* ``rule``: one of a closed catalogue of textbook facts (:data:`RULES`, each with its reference)
+  applied to premises that are machine-checked steps of the same claim: proven only when every
+  premise is proven, undecided otherwise.
 * ``argument``: a written step, kept visible as such.
 
 Nothing here turns "not proven" into "refuted": a refuted step always carries the point that
@@ -30,6 +33,7 @@ from .core import (
     EV_IDENTITY,
     EV_LDL,
     EV_ROOTS,
+    EV_RULE,
     PROVEN,
     REFUTED,
     UNDECIDED,
@@ -66,6 +70,39 @@ def matrix_eq(
 def argument(name: str, text: str, *, role: str = "claim") -> Step:
     """A written step (not machine-checked), reported as such."""
     return Step(name, PROVEN, EV_ARGUMENT, text, None, role)
+
+
+# the kernel's inference rules: textbook facts, each stated exactly and cited; a rule step is only
+# as strong as its premises, which are machine-checked steps listed next to it
+RULES: dict[str, str] = {
+    "rayleigh": "for real symmetric M, x^T M x >= lambda_min(M) |x|^2 with lambda_min the smallest root of "
+    "det(l I - M) (spectral theorem, Horn & Johnson, Matrix Analysis, Thm 4.2.2)",
+    "integral-monotone": "if x^T (A(t) - B(t)) x >= 0 for every t and x, then (1/T) int_t^{t+T} A >= "
+    "(1/T) int_t^{t+T} B (monotonicity and linearity of the integral, Rudin, Real and Complex Analysis 1.24, 1.32)",
+    "integral-linear": "a constant matrix leaves the integral, int C^T X(s) C ds = C^T (int X(s) ds) C, and "
+    "tau = t + s changes variables; an orthogonal similarity keeps the spectrum (linearity of the integral)",
+    "spectral-blocks": "a real symmetric S is U diag(s_k) U^T with U orthogonal; a 2x2 block matrix whose "
+    "blocks are polynomials in S is congruent by blkdiag(U, U) to the direct sum of its 2x2 symbols at s_k, so "
+    "it is PSD iff the symbol is PSD at every eigenvalue s_k (spectral theorem, Horn & Johnson Thm 4.1.5)",
+}
+
+
+def rule(
+    name: str, rule_id: str, premises: Sequence[Step], applied: str, *, role: str = "claim"
+) -> Step:
+    """Step: the kernel rule ``rule_id`` applied to ``premises`` (steps of the same claim)."""
+    if rule_id not in RULES:
+        raise ValueError(f"unknown kernel rule {rule_id!r}")
+    if not premises:
+        raise ValueError("a rule step needs machine-checked premises")
+    open_ = [p.name for p in premises if p.status != PROVEN or p.evidence == EV_ARGUMENT]
+    detail = (
+        f"rule {rule_id}: {RULES[rule_id]}; applied to: {applied}; premises: "
+        + "; ".join(p.name for p in premises)
+    )
+    if open_:
+        return Step(name, UNDECIDED, EV_RULE, detail + "; not proven: " + "; ".join(open_), None, role)
+    return Step(name, PROVEN, EV_RULE, detail, None, role)
 
 
 def from_result(
@@ -302,6 +339,8 @@ __all__ = [
     "nonneg_bernstein",
     "positive_on_interval",
     "psd_rational",
+    "rule",
+    "RULES",
     "bernstein_coefficients",
     "EV_ARGUMENT",
 ]

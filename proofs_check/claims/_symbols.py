@@ -61,6 +61,19 @@ def a2_matrices(S: sp.Matrix, mm, c1, c2, c3, c4, c5):
     return A, Q, H, D
 
 
+def spectral_rule(premises: Sequence[Step], *, role: str = "claim") -> Step:
+    """The spectral reduction as the kernel rule ``spectral-blocks`` on the claim's 2x2-symbol steps."""
+    from ..steps import rule
+
+    return rule(
+        SPECTRAL[0],
+        "spectral-blocks",
+        [p for p in premises if p.role == role],
+        SPECTRAL[1] + " (0 <= S <= m I: proj.identities)",
+        role=role,
+    )
+
+
 SPECTRAL = (
     "spectral reduction",
     "every block is a polynomial in the symmetric S = sum pi (0 <= S <= m I, see proj.identities), "

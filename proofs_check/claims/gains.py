@@ -8,8 +8,8 @@ import sympy as sp
 
 from ..core import EV_EXACT, PROVEN, REFUTED, Step, proj
 from ..registry import claim
-from ..steps import argument, identity, matrix_eq, monotone
-from ._symbols import SPECTRAL, finish, kd, kp, m
+from ..steps import identity, matrix_eq, monotone
+from ._symbols import finish, kd, kp, m, spectral_rule
 
 
 @claim(
@@ -41,7 +41,6 @@ def _gains():
             "spec(P) = {(1 - 1/(kd m))/2, (1 + 1/(kd m))/2} (so P > 0 iff kd m > 1)",
             sp.Poly(sp.together((lam * sp.eye(2) - P2).det() - claimed), lam).all_coeffs(),
         ),
-        argument(*SPECTRAL),
         identity("det Q_s = kp s (1 - 1/(kd m)^2 - kp s/4)", Qs.det() - kp * s * bracket),
         monotone("the bracket is decreasing in s (worst case s = m)", bracket, s, increasing=False),
         identity(
@@ -57,6 +56,7 @@ def _gains():
             None if det_w < 0 else {"kp": kpv, "det": det_w},
         ),
     ]
+    steps.insert(1, spectral_rule(steps))  # the spectral reduction, on the 2x2-symbol steps
     return finish(
         steps,
         "principal minors of each 2x2 block: kp s/(kd m) >= 0, kd m - 1/(kd m) >= 0 iff kd m >= 1, and the "

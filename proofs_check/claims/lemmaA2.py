@@ -20,8 +20,8 @@ from ..core import (
     unit_vector,
 )
 from ..registry import claim
-from ..steps import argument, identity, ldl_psd, matrix_eq, monotone, nonneg_bernstein
-from ._symbols import I3, SPECTRAL, Z3, a2_matrices, finish
+from ..steps import identity, ldl_psd, matrix_eq, monotone, nonneg_bernstein
+from ._symbols import I3, Z3, a2_matrices, finish, spectral_rule
 
 C1_5 = sp.symbols("c1:6", positive=True)
 
@@ -240,8 +240,8 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
             f"l_A (m^2 - 1) = {sp.factor(la * ((1 + e) ** 2 - 1))}",
             role="correction",
         ),
-        argument(*SPECTRAL, role="correction"),
     ]
+    corr.append(spectral_rule(corr[3:], role="correction"))
     del D2
     return [stated, *corr]
 
@@ -317,7 +317,8 @@ def tight_c_steps(*, slope_sign: int = 1) -> list[Step]:
     "S = sum of m projections (spec in [0, m]); Q and A^T A are functions of S only",
 )
 def _a2_tight():
-    steps = [*tight_c_steps(), argument(*SPECTRAL)]
+    tc = tight_c_steps()
+    steps = [*tc, spectral_rule(tc)]
     return finish(
         steps,
         "W(s) >= 0 iff W_22 >= 0, W_11 >= 0 and det W >= 0 (principal minors); W_11/s and det(W)/s decrease in s, so "

@@ -6,7 +6,7 @@ import sympy as sp
 
 from ..core import Domain, skew, unit_vector
 from ..registry import claim
-from ..steps import argument, identity
+from ..steps import identity, rule
 from ._symbols import I3, finish
 
 
@@ -30,12 +30,23 @@ def _pe_rot():
     ct, st_, cp, sp_ = sp.symbols("ct st cp sp", real=True)
     poly = diff.subs({sp.cos(th): ct, sp.sin(th): st_, sp.cos(ph): cp, sp.sin(ph): sp_})
     d = Domain(unit_vectors=[a, (ct, st_), (cp, sp_)])
+    add = identity("R(th + ph) = R(ph) R(th) (modulo |a| = 1, cos^2 + sin^2 = 1)", list(poly), d)
+    orth = identity(
+        "R(th)^T R(th) = I (orthogonal)",
+        list(
+            sp.expand(R(th).T * R(th) - I3).subs({sp.cos(th): ct, sp.sin(th): st_})
+        ),
+        Domain(unit_vectors=[a, (ct, st_)]),
+    )
     steps = [
-        identity("R(th + ph) = R(ph) R(th) (modulo |a| = 1, cos^2 + sin^2 = 1)", list(poly), d),
-        argument(
+        add,
+        orth,
+        rule(
             "factor R(t) out of the integral",
-            "substituting tau = t + s, R(tau) = R(s) R(t), so R(tau)^T M R(tau) = R(t)^T [R(s)^T M R(s)] R(t) and the "
-            "constant factors leave the integral; a similarity by the orthogonal R(t) keeps the spectrum",
+            "integral-linear",
+            [add, orth],
+            "tau = t + s: R(tau)^T M R(tau) = R(t)^T [R(s)^T M R(s)] R(t), so the window average over "
+            "[t, t+T] is R(t)^T A(0) R(t), with the spectrum of A(0)",
         ),
     ]
     return finish(steps, "every window average is R(t)^T A(0) R(t)")

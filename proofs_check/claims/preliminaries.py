@@ -6,7 +6,7 @@ import sympy as sp
 
 from ..core import Domain, proj, skew, unit_vector
 from ..registry import claim
-from ..steps import argument, identity, matrix_eq
+from ..steps import identity, matrix_eq, rule
 from ._symbols import I3, finish
 
 
@@ -59,16 +59,27 @@ def _lemma1():
     lam = sp.Symbol("lam")
     charpoly = (lam * I3 - M).det()
     claimed = (lam - 2) * (lam - 1 - c) * (lam - 1 + c)
+    cp = identity(
+        "charpoly(pi_a + pi_b) = (l - 2)(l - 1 - c)(l - 1 + c), c = a^T b",
+        sp.Poly(sp.expand(charpoly - claimed), lam).all_coeffs(),
+        d,
+    )
+    # the smallest root: 1 - |c| <= 1 + |c| <= 2 since |c| <= 1 (Cauchy-Schwarz: Lagrange identity)
+    ab = sp.Matrix(a).cross(sp.Matrix(b))
+    cs = identity("Lagrange: 1 - (a^T b)^2 = |a x b|^2 >= 0, so |c| <= 1", 1 - c**2 - (ab.T * ab)[0], d)
+    pointwise = rule(
+        "pointwise: pi_a + pi_b >= (1 - |c|) I >= eps I", "rayleigh", [cp, cs],
+        "the roots 2, 1 + c, 1 - c have minimum 1 - |c| (|c| <= 1), and 1 - |c| >= eps by hypothesis",
+    )
     steps = [
-        identity(
-            "charpoly(pi_a + pi_b) = (l - 2)(l - 1 - c)(l - 1 + c), c = a^T b",
-            sp.Poly(sp.expand(charpoly - claimed), lam).all_coeffs(),
-            d,
-        ),
-        argument(
+        cp,
+        cs,
+        pointwise,
+        rule(
             "pointwise bound integrates",
-            "the smallest root is 1 - |c| >= eps for every t; a PSD bound M(t) >= eps I for all t "
-            "gives (1/T) int_t^{t+T} M >= eps I for every window T (integral of PSD matrices)",
+            "integral-monotone",
+            [pointwise],
+            "A = pi_a + pi_b, B = eps I: (1/T) int_t^{t+T} (pi_a + pi_b) >= eps I for every t and T",
         ),
     ]
     return finish(
@@ -92,16 +103,18 @@ def _lemma1_pe():
     d = Domain(unit_vectors=ys, real=list(x))
     Q = sum((proj(y) for y in ys), sp.zeros(3))
     rest = sum(((skew(y) * x).T * (skew(y) * x) for y in ys[1:]), sp.zeros(1))[0]
+    sos = identity(
+        "x^T (Q - pi_{y_1}) x = sum_{i != 1} ||y_i x x||^2 (a sum of squares: PSD)",
+        (x.T * (Q - proj(ys[0])) * x)[0] - rest,
+        d,
+    )
     steps = [
-        identity(
-            "x^T (Q - pi_{y_1}) x = sum_{i != 1} ||y_i x x||^2 (a sum of squares: PSD)",
-            (x.T * (Q - proj(ys[0])) * x)[0] - rest,
-            d,
-        ),
-        argument(
+        sos,
+        rule(
             "monotonicity of the window average",
-            "Q(t) >= pi_{y_k}(t) for every t, so the window averages satisfy the same inequality and "
-            "(1/T) int_t^{t+T} Q >= (1/T) int_t^{t+T} pi_{y_k} >= mu I",
+            "integral-monotone",
+            [sos],
+            "A = Q, B = pi_{y_k} (k = 1 by relabelling): (1/T) int Q >= (1/T) int pi_{y_k} >= mu I",
         ),
     ]
     return finish(steps, "Q dominates each of its terms; a PE term makes Q PE with the same mu, T")
