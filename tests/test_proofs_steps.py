@@ -125,7 +125,7 @@ def test_cap_angle_mutation() -> None:
     from bearcert.proofs_check.claims import rotating
     from bearcert.proofs_check.claims._symbols import finish
 
-    assert finish(rotating.cap_angle_steps(), "").status == ARGUED
+    assert finish(rotating.cap_angle_steps(), "").status == PROVEN  # no prose step left (#28)
     assert finish(rotating.cap_angle_steps(sq_sign=-1), "").status not in (PROVEN, ARGUED)
 
 

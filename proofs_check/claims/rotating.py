@@ -5,7 +5,16 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import EV_MINORS, PROVEN, UNDECIDED, Domain, Step, skew, unit_vector
+from ..core import (
+    EV_IDENTITY,
+    EV_SIGN,
+    PROVEN,
+    UNDECIDED,
+    Domain,
+    Step,
+    skew,
+    unit_vector,
+)
 from ..registry import claim
 from ..steps import argument, identity, matrix_eq
 from ._symbols import I3, finish
@@ -136,13 +145,31 @@ def _rot_lin():
     return finish(steps, "the vector field is linear in Z with coefficients the current projectors")
 
 
+def _ch_consequence() -> Step:
+    """(k I - D^2)^2 = k (k I - D^2) in the commutative algebra Q[k][D] modulo D^3 - k D."""
+    dd, kk = sp.symbols("D k")
+    rem = sum(
+        sp.reduced(sp.expand(e), [dd**3 - kk * dd], dd, kk)[1] ** 2
+        for e in ((kk - dd**2) ** 2 - kk * (kk - dd**2), dd**4 - kk * dd**2)
+    )
+    return Step(
+        "upper bound: E = k I - D^2 (symmetric) has E^2 = k E, so k x^T E x = |E x|^2 >= 0 and "
+        "|D x|^2 = x^T D^2 x <= k |x|^2 (k = 1 - c^2 > 0)",
+        PROVEN if rem == 0 else UNDECIDED,
+        EV_IDENTITY,
+        f"(k - D^2)^2 - k (k - D^2) and D^4 - k D^2 reduced modulo D^3 - k D (Cayley-Hamilton step "
+        f"above) in Q[k, D]: remainders {'0' if rem == 0 else 'nonzero'}"
+        " (D commutes with itself, so the reduction is valid for the matrix)",
+    )
+
+
 @claim(
     "rotating.cap_norm",
     "issue #12: the cap condition, the projector distance",
     "For unit g, h: ||pi(g) - pi(h)||_2 = sin(angle(g, h))",
     "pi(g) - pi(h) = h h^T - g g^T has characteristic polynomial l (l^2 - (1 - (g^T h)^2))",
     "symbolic identity",
-    "g, h in S^2; angle in [0, pi] so sin >= 0",
+    "g, h in S^2; angle = acos(g^T h) in [0, pi]; ||.||_2 = max |D x|/|x| (upper bound and a maximiser checked)",
 )
 def _cap_norm():
     g, h = unit_vector("g"), unit_vector("h")
@@ -150,50 +177,77 @@ def _cap_norm():
     D = (I3 - sp.Matrix(g) * sp.Matrix(g).T) - (I3 - sp.Matrix(h) * sp.Matrix(h).T)
     c = sum(x * y for x, y in zip(g, h))
     cp = sp.Poly(sp.expand((lam * I3 - D).det() - lam * (lam**2 - (1 - c**2))), lam).all_coeffs()
+    x = sp.Matrix(sp.symbols("x1:4", real=True))
+    k = 1 - c**2
+    dom = Domain(unit_vectors=[g, h], real=list(x))
+    Dg = D * sp.Matrix(g)
+    cc = sp.Symbol("c", real=True)
     steps = [
         identity(
             "charpoly(pi(g) - pi(h)) = l (l^2 - (1 - (g^T h)^2))", cp, Domain(unit_vectors=[g, h])
         ),
-        argument(
-            "spectral norm of a symmetric matrix",
-            "the 2-norm of the symmetric difference is its largest |eigenvalue| = sqrt(1 - cos^2) = sin(angle) (>= 0 on [0, pi])",
+        matrix_eq("Cayley-Hamilton: D^3 = (1 - c^2) D, c = g^T h", D**3, k * D, dom),
+        _ch_consequence(),
+        identity(
+            "attained: x = D g has |x|^2 = g^T D^2 g = k (> 0 unless g = +-h, where D = 0) and "
+            "|D x|^2 = g^T D^4 g = k g^T D^2 g = k |x|^2 (D^4 = k D^2, step above)",
+            (Dg.T * Dg)[0] - k,
+            Domain(unit_vectors=[g, h]),
+        ),
+        identity(
+            "||D||_2 = sqrt(k) = sin(angle(g, h)): sin(acos(c)) = sqrt(1 - c^2) (angle in [0, pi])",
+            sp.sin(sp.acos(cc)) - sp.sqrt(1 - cc**2),
+            Domain(real=[cc], ranges={cc: (-1.0, 1.0)}),
         ),
     ]
     return finish(steps, "||pi(g) - pi(h)|| = sin(angle(g, h)) exactly")
 
 
 def cap_angle_steps(*, sq_sign: int = 1) -> list[Step]:
-    """Steps of rotating.cap_angle (``sq_sign = -1`` is a test mutation)."""
-    x = sp.Symbol("x", real=True)  # component of v along d (|d| = 1, d = e1)
+    """Steps of rotating.cap_angle for a general d != 0 (``sq_sign = -1`` is a test mutation).
+
+    With D2 = |d|^2, p = d^T v, V2 = |v|^2 <= S^2 D2 (S = sin theta): cos angle(d + v, d) >= cos theta
+    iff d^T (d + v) > 0 and f = (D2 + p)^2 - (1 - S^2) D2 (D2 + 2 p + V2) >= 0."""
+    dv, vv = sp.Matrix(sp.symbols("d1:4", real=True)), sp.Matrix(sp.symbols("v1:4", real=True))
+    D2, V2 = (dv.T * dv)[0], (vv.T * vv)[0]
+    p = (dv.T * vv)[0]
     S = sp.Symbol("S", positive=True)  # sin(theta), 0 < S < 1
-    r2 = sp.Symbol("r2", nonnegative=True)  # |v_perp|^2
-    # cos(angle(d + v, d)) >= cos(theta)  <=>  (1 + x)^2 (1 - C^2) >= C^2 r2 with C^2 = 1 - S^2 (when 1 + x > 0)
-    f = (1 + x) ** 2 * S**2 - (1 - S**2) * r2
-    worst = f.subs(r2, S**2 - x**2)
-    e = sp.Symbol("e", positive=True)  # S = 1 - e
-    low = sp.expand((1 - S).subs(S, 1 - e))
+    P2, W2, q = sp.symbols("D2 V2 p", real=True)
+    f = (P2 + q) ** 2 - (1 - S**2) * P2 * (P2 + 2 * q + W2)
+    u = sp.Symbol("u", positive=True)
+    xu = (1 - u) / (1 + u)  # covers (-1, 1)
+    dacos = sp.diff(sp.acos(sp.Symbol("x", real=True)), sp.Symbol("x", real=True))
+    dacos_u = sp.factor(dacos.subs(sp.Symbol("x", real=True), xu))
+    cross = dv.cross(vv)
+    dom = Domain(real=[*dv, *vv], positive=[S], ranges={S: (0.05, 0.95)})
     return [
         identity(
-            "at the worst |v_perp|^2 = sin^2 - x^2: f = (x + sin^2)^2 >= 0",
-            sp.expand(worst - sq_sign * (x + S**2) ** 2),
+            "|d + v|^2 = D2 + 2 p + V2 and d^T (d + v) = D2 + p (D2 = |d|^2, p = d^T v, V2 = |v|^2)",
+            [((dv + vv).T * (dv + vv))[0] - (D2 + 2 * p + V2), (dv.T * (dv + vv))[0] - (D2 + p)],
+            dom,
+        ),
+        identity(
+            "at the worst V2 = S^2 D2: f = (p + S^2 D2)^2 >= 0",
+            sp.expand(f.subs(W2, S**2 * P2) - sq_sign * (q + S**2 * P2) ** 2),
+            Domain(real=[P2, q], positive=[S]),
         ),
         Step(
-            "f decreases in |v_perp|^2 (coefficient -cos^2 theta <= 0)",
-            PROVEN if sp.expand(sp.diff(f, r2) + (1 - S**2)) == 0 else UNDECIDED,
-            EV_MINORS,
-            f"df/d|v_perp|^2 = {sp.diff(f, r2)} = -cos^2(theta)",
+            "f decreases in V2 (coefficient -cos^2(theta) D2 <= 0), so f >= 0 for every V2 <= S^2 D2",
+            PROVEN if sp.expand(sp.diff(f, W2) + (1 - S**2) * P2) == 0 else UNDECIDED,
+            EV_DERIVATIVE,
+            f"df/dV2 = {sp.factor(sp.diff(f, W2))}",
+        ),
+        identity(
+            "Lagrange: S^2 D2^2 - p^2 = D2 (S^2 D2 - V2) + |d x v|^2 >= 0, so |p| <= S D2 and "
+            "d^T (d + v) = D2 + p >= (1 - S) D2 > 0 (the cosine is positive, squaring keeps the order)",
+            S**2 * D2**2 - p**2 - (D2 * (S**2 * D2 - V2) + (cross.T * cross)[0]),
+            dom,
         ),
         Step(
-            "1 + x >= 1 - sin(theta) > 0 for theta < pi/2 (so squaring keeps the inequality)",
-            PROVEN if low.is_positive else UNDECIDED,
-            EV_MINORS,
-            f"with sin(theta) = 1 - e, e > 0: 1 - sin(theta) = {low}",
-        ),
-        argument(
-            "normalisation",
-            "angles are invariant under scaling and rotation, so |d| = 1, d = e1 and v = (x, v_perp) with x^2 + |v_perp|^2 <= "
-            "sin^2(theta); cos(angle) = (1 + x)/|d + v| >= cos(theta) iff (1 + x)^2 sin^2 >= cos^2 |v_perp|^2 (1 + x > 0); "
-            "cos is decreasing on [0, pi], so angle(d + v, d) <= theta",
+            "acos is decreasing on (-1, 1): cos angle(d + v, d) >= cos(theta) gives angle <= theta",
+            PROVEN if dacos_u.is_negative else UNDECIDED,
+            EV_SIGN,
+            f"d/dx acos(x) = {dacos}; at x = (1 - u)/(1 + u), u > 0: {dacos_u}",
         ),
     ]
 
@@ -202,7 +256,7 @@ def cap_angle_steps(*, sq_sign: int = 1) -> list[Step]:
     "rotating.cap_angle",
     "issue #12: the cap condition, perturbation of a bearing",
     "If |v| <= |d| sin(theta) with 0 < theta < pi/2, then angle(d + v, d) <= theta",
-    "|d| = 1, d = e1, v = (x, v_perp): (1 + x)^2 sin^2 - cos^2 |v_perp|^2 >= (x + sin^2)^2 >= 0",
+    "D2 = |d|^2, p = d^T v, V2 = |v|^2 <= sin^2 D2: (D2 + p)^2 - cos^2 D2 |d + v|^2 >= (p + sin^2 D2)^2 >= 0",
     "symbolic inequality",
     "d != 0; 0 < theta < pi/2",
 )
