@@ -6,6 +6,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..core import (
+    EV_DERIVATIVE,
     EV_IDENTITY,
     EV_SIGN,
     PROVEN,
