@@ -17,7 +17,7 @@ from ..core import (
     unit_vector,
 )
 from ..registry import claim
-from ..steps import argument, identity, matrix_eq
+from ..steps import identity, matrix_eq
 from ._symbols import I3, finish
 
 
@@ -37,50 +37,47 @@ def _rot_z(th):
     "u' = w K u + sum_j [kp pi(q_ij)(y_j - y_i) + kd (u_j - u_i)], q_ij = s d_ij + y_j - y_i, d_ij = p*_j(0) - p*_i(0)",
     "R' = w K R;  R pi(p) R^T = pi(R p);  R p_ij = s d_ij + y_j - y_i;  e_i'' = sum_j [kp pi(p_ij)(e_j - e_i) + kd (e_j' - e_i')]",
     "symbolic identity",
-    "explicit Rodrigues R for a = e_z, and for a generic unit axis (modulo |a| = 1, cos^2 + sin^2 = 1); s > 0 constant",
+    "a generic unit axis, R by Rodrigues (modulo |a| = 1, cos^2 + sin^2 = 1); s > 0 constant",
 )
 def _rot_eq():
     t = sp.Symbol("t", real=True)
-    w, s, kp, kd = sp.symbols("w s kp kd", positive=True)
-    Kz = skew((0, 0, 1))
-    Rz = _rot_z(w * t)
+    w, s = sp.symbols("w s", positive=True)
     # generic unit axis: R = I + sin(wt) K + (1 - cos(wt)) K^2
     a = unit_vector("a")
     Ka = skew(a)
     co, si = sp.symbols("co si", real=True)
     Ra_t = I3 + sp.sin(w * t) * Ka + (1 - sp.cos(w * t)) * Ka * Ka
-    dRa = Ra_t.diff(t).subs({sp.cos(w * t): co, sp.sin(w * t): si})
-    Ra = Ra_t.subs({sp.cos(w * t): co, sp.sin(w * t): si})
-    da = Domain(unit_vectors=[a, (co, si)], positive=[w])
-    # errors as generic functions of t; after differentiating, e, e', e'' and cos, sin become symbols
     ei = sp.Matrix([sp.Function(f"ei{k}")(t) for k in range(3)])
-    ej = sp.Matrix([sp.Function(f"ej{k}")(t) for k in range(3)])
     E0, E1, E2 = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("ei", "vi", "ai"))
-    F0, F1 = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("ej", "vj"))
-    c_, s_ = sp.symbols("cz sz", real=True)
 
     def flat(M: sp.Matrix) -> sp.Matrix:
+        """e, e', e'' and cos(wt), sin(wt) as symbols after differentiating."""
         sub = {}
         for k in range(3):
             sub[ei[k].diff(t, 2)] = E2[k]
             sub[ei[k].diff(t)] = E1[k]
-            sub[ej[k].diff(t)] = F1[k]
-        M = M.subs(sub)
-        M = M.subs({**{ei[k]: E0[k] for k in range(3)}, **{ej[k]: F0[k] for k in range(3)}})
-        return M.subs({sp.cos(w * t): c_, sp.sin(w * t): s_})
+        M = M.subs(sub).subs({ei[k]: E0[k] for k in range(3)})
+        return M.subs({sp.cos(w * t): co, sp.sin(w * t): si})
 
+    Ra = flat(Ra_t)
+    da = Domain(unit_vectors=[a, (co, si)], positive=[w])
+    x = sp.Matrix(sp.symbols("x1:4", real=True))  # e_j - e_i
     d = sp.Matrix(sp.symbols("d1:4", real=True))
-    dz = Domain(unit_vectors=[(c_, s_)], positive=[w, s], real=[*E0, *E1, *E2, *F0, *F1, *d])
-    Rf = flat(Rz)
-    yi, yj = Rf * E0, Rf * F0
-    ui, uj = Rf * E1, Rf * F1
-    pij = s * Rf.T * d + F0 - E0  # actual relative position p_j - p_i (inertial)
-    q = s * d + yj - yi
     p = sp.Matrix(sp.symbols("p1:4", real=True))
+    dx = Domain(unit_vectors=[a, (co, si)], positive=[s], real=[*x, *d, *p])
+    de = Domain(unit_vectors=[a, (co, si)], positive=[w], real=[*E0, *E1, *E2])
+    # the assembling step as an identity of non-commuting symbols: R pi(p) x - pi(q) R x is a sum of
+    # brackets that vanish by the steps above (R, Rt = R^T, P = pi(p), Pr = pi(R p), Pq = pi(q))
+    Rn, Rt, Pn, Pr, Pq, Xn = sp.symbols("R Rt P Pr Pq X", commutative=False)
+    assembled = sp.expand(
+        Rn * Pn * Xn
+        - Pq * Rn * Xn
+        - ((Rn * Pn * Rt - Pr) * Rn * Xn + Rn * Pn * (1 - Rt * Rn) * Xn + (Pr - Pq) * Rn * Xn)
+    )
     steps = [
-        matrix_eq("R' = w K R (a = e_z)", Rz.diff(t) - w * Kz * Rz, sp.zeros(3)),
-        matrix_eq("R' = w K R (generic unit axis)", dRa, w * Ka * Ra, da),
+        matrix_eq("R' = w K R (generic unit axis)", flat(Ra_t.diff(t)), w * Ka * Ra, da),
         matrix_eq("R^T R = I (generic unit axis)", Ra.T * Ra, I3, da),
+        matrix_eq("R R^T = I (generic unit axis)", Ra * Ra.T, I3, da),
         identity(
             "|R p|^2 = |p|^2 (generic unit axis)",
             ((Ra * p).T * (Ra * p))[0] - (p.T * p)[0],
@@ -92,26 +89,33 @@ def _rot_eq():
             (p.T * p)[0] * I3 - (Ra * p) * (Ra * p).T,
             Domain(unit_vectors=[a, (co, si)], real=list(p)),
         ),
-        matrix_eq("R p_ij = s d_ij + y_j - y_i (a = e_z)", Rf * pij, q, dz),
         matrix_eq(
-            "R (e_j - e_i) = y_j - y_i and R (e_j' - e_i') = u_j - u_i",
-            Rf * sp.Matrix.hstack(F0 - E0, F1 - E1),
-            sp.Matrix.hstack(yj - yi, uj - ui),
-            dz,
+            "R p_ij = s d_ij + y_j - y_i with p_ij = s R^T d_ij + e_j - e_i (generic unit axis)",
+            Ra * (s * Ra.T * d + x),
+            s * d + Ra * x,
+            dx,
         ),
-        matrix_eq("y' = w K y + u (a = e_z)", flat((Rz * ei).diff(t)), w * Kz * yi + ui, dz),
         matrix_eq(
-            "u' = w K u + R e'' (a = e_z)",
-            flat((Rz * ei.diff(t)).diff(t)),
-            w * Kz * ui + Rf * E2,
-            dz,
+            "y' = w K y + u, y = R e, u = R e' (generic unit axis)",
+            flat((Ra_t * ei).diff(t)),
+            w * Ka * Ra * E0 + Ra * E1,
+            de,
         ),
-        argument(
-            "assembling u'",
-            "with e_i'' = sum_j [kp pi(p_ij)(e_j - e_i) + kd (e_j' - e_i')] (closedloop.cascade_B's u_i - u_i*, using "
-            "pi(p_ij) p*_ij = -pi(p_ij) p~_ij), R e_i'' = sum_j [kp R pi(p_ij) R^T R (e_j - e_i) + kd R (e_j' - e_i')] = "
-            "sum_j [kp pi(q_ij)(y_j - y_i) + kd (u_j - u_i)] by the steps above; the same differentiation holds for a "
-            "generic axis since only R' = w K R, R^T R = I and R pi(p) R^T = pi(R p) are used",
+        matrix_eq(
+            "u' = w K u + R e'' (generic unit axis)",
+            flat((Ra_t * ei.diff(t)).diff(t)),
+            w * Ka * Ra * E1 + Ra * E2,
+            de,
+        ),
+        Step(
+            "assembling u': R pi(p_ij)(e_j - e_i) = pi(q_ij)(y_j - y_i), so R e_i'' = sum_j [kp pi(q_ij)"
+            "(y_j - y_i) + kd (u_j - u_i)] (e_i'' from closedloop.cascade_B's u_i - u_i*)",
+            PROVEN if assembled == 0 else UNDECIDED,
+            EV_IDENTITY,
+            "R P X - Pq R X = (R P Rt - Pr) R X + R P (1 - Rt R) X + (Pr - Pq) R X holds in the free "
+            f"(non-commutative) ring (expanded difference: {assembled}); the brackets vanish by "
+            "R pi(p) R^T = pi(R p), R^T R = I and R p_ij = q_ij (steps above); the kd term is "
+            "R (e_j' - e_i') = u_j - u_i by the definition of u (linear)",
         ),
     ]
     return finish(
