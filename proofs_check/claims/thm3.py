@@ -6,7 +6,7 @@ import math
 
 import sympy as sp
 
-from ..core import EV_NUMERIC, NUMERIC, Step
+from ..core import EV_NUMERIC, NUMERIC, UNDECIDED, Domain, Step
 from ..registry import claim
 from ..steps import argument, identity, monotone
 from ._symbols import finish
@@ -77,6 +77,31 @@ def _sigma():
     )
 
 
+def _envelope_step() -> Step:
+    """The norm envelope as a nonnegative combination: with X = ||x||^2, E = exp(-b t) > 0,
+    lambda_2 E X0/(lambda_1 (1 - sigma)) - Xt = E/(lambda_1 (1-sigma)) [lambda_2 X0 - L0]
+    + [E L0/(1-sigma) - Lt]/lambda_1 + [Lt - lambda_1 Xt]/lambda_1, every bracket >= 0."""
+    l1, l2, E, X0, Xt, L0, Lt = sp.symbols("lambda_1 lambda_2 E X0 Xt L0 Lt", positive=True)
+    w1, w2, w3 = E / (l1 * (1 - sig)), 1 / l1, 1 / l1
+    combo = (
+        l2 * E * X0 / (l1 * (1 - sig))
+        - Xt
+        - (w1 * (l2 * X0 - L0) + w2 * (E * L0 / (1 - sig) - Lt) + w3 * (Lt - l1 * Xt))
+    )
+    e = sp.Symbol("e", positive=True)  # sigma = 1 - e (sigma < 1)
+    signs = all(w.subs(sig, 1 - e).is_positive for w in (w1, w2, w3))
+    st = identity(
+        "norm envelope: lambda_2 E ||x(0)||^2/(lambda_1 (1-sigma)) - ||x(t)||^2 = a nonnegative combination "
+        "of [lambda_2 ||x(0)||^2 - L(0)], [E L(0)/(1-sigma) - L(t)], [L(t) - lambda_1 ||x(t)||^2]",
+        combo,
+        Domain(positive=[l1, l2, E, X0, Xt, L0, Lt, sig], ranges={sig: (0.01, 0.99)}),
+        note="brackets >= 0 by lemma2.alpha_bound's quadratic-form bounds and the step above; weights "
+        + ("positive (sign inference, sigma = 1 - e)" if signs else "sign not inferred")
+        + "; square roots keep the order, and exp(-b t/2) <= exp(-sigma t/(2T)) as b >= sigma/T",
+    )
+    return st if signs else Step(st.name, UNDECIDED, st.evidence, st.detail)
+
+
 @claim(
     "thm3.rate",
     "Theorem 3 [thm:ES], end of proof",
@@ -101,11 +126,7 @@ def _rate():
             sp.expand(sp.expand_log(lhs_log - rhs_log, force=True)),
         ),
         monotone("exp(-b t) is decreasing in t (t <= N T)", sp.exp(-bb * t), t, increasing=False),
-        argument(
-            "norm envelope",
-            "lambda_1 ||x||^2 <= L <= lambda_2 ||x||^2 (lemma2.alpha_bound) turns L(t) <= exp(-b t) L(0)/(1-sigma) into the "
-            "norm bound with rate b/2 >= sigma/(2T)",
-        ),
+        _envelope_step(),
     ]
     return finish(steps, "the printed rate sigma/(2T) is valid and b/2 is a proven tightening")
 
