@@ -81,6 +81,8 @@ RULES: dict[str, str] = {
     "(1/T) int_t^{t+T} B (monotonicity and linearity of the integral, Rudin, Real and Complex Analysis 1.24, 1.32)",
     "integral-linear": "a constant matrix leaves the integral, int C^T X(s) C ds = C^T (int X(s) ds) C, and "
     "tau = t + s changes variables; an orthogonal similarity keeps the spectrum (linearity of the integral)",
+    "monotone-from-derivative": "a differentiable L with L'(t) <= 0 on an interval is non-increasing "
+    "there (mean value theorem, Rudin, Principles of Mathematical Analysis, Thm 5.11)",
     "spectral-blocks": "a real symmetric S is U diag(s_k) U^T with U orthogonal; a 2x2 block matrix whose "
     "blocks are polynomials in S is congruent by blkdiag(U, U) to the direct sum of its 2x2 symbols at s_k, so "
     "it is PSD iff the symbol is PSD at every eigenvalue s_k (spectral theorem, Horn & Johnson Thm 4.1.5)",

@@ -6,7 +6,7 @@ import sympy as sp
 
 from ..core import EV_COUNTEREXAMPLE, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Domain, Step
 from ..registry import claim
-from ..steps import argument, identity, monotone
+from ..steps import identity, monotone
 from ._symbols import finish, kd, kp, lambda_M, m
 
 
@@ -76,6 +76,75 @@ def _lemma2():
     )
 
 
+def _chain_steps() -> list[Step]:
+    """L non-increasing, the norm chain, the triangle inequality and the min/max glue, each checked."""
+    from ..core import proj, unit_vector
+    from ..steps import rule
+    from ._symbols import lyapunov_identity, lyapunov_matrices
+
+    # L' = -x^T Q x along x' = -A x (m = 1: the first follower) and Q >= 0 by a sum of squares
+    y = unit_vector("y")
+    A, P, Q = lyapunov_matrices(1, proj(y))
+    dom = Domain(unit_vectors=[y], positive=[kp, kd])
+    lyap = Step(
+        "L' = -x^T Q x along x' = -A x (A^T P + P A = Q, m = 1)",
+        *_first(lyapunov_identity(Q, A, P, dom)),
+    )
+    c1, c2, c3 = kd - 1 / kd, kp / 2, kp / kd
+    x = sp.Matrix(sp.symbols("x1:7", real=True))
+    x1, x2 = x[:3, :], x[3:, :]
+    px1 = proj(y) * x1
+    sos = ((px1 + c2 / c3 * x2).T * (px1 + c2 / c3 * x2))[0]
+    q_sos = identity(
+        "Q >= 0: x^T Q x = c3 |pi x1 + (c2/c3) x2|^2 + (c1 c3 - c2^2)/c3 |x2|^2, c1 c3 - c2^2 = "
+        "kp (1 - 1/kd^2 - kp/4) >= 0 under the gain condition",
+        (x.T * Q * x)[0] - (c3 * sos + (c1 * c3 - c2**2) / c3 * (x2.T * x2)[0]),
+        Domain(unit_vectors=[y], positive=[kp, kd], real=list(x)),
+    )
+    mono = rule(
+        "L(t) <= L(0): L is non-increasing", "monotone-from-derivative", [lyap, q_sos],
+        "L(t) = x(t)^T P x(t), L' = -x^T Q x <= 0",
+    )
+    l1, l2, X0, Xt, L0, Lt = sp.symbols("lambda_1 lambda_2 X0 Xt L0 Lt", positive=True)
+    chain = identity(
+        "the chain: (lambda_2/lambda_1) ||x(0)||^2 - ||x(t)||^2 = [lambda_2 ||x(0)||^2 - L(0)]/lambda_1 + "
+        "[L(0) - L(t)]/lambda_1 + [L(t) - lambda_1 ||x(t)||^2]/lambda_1, each bracket >= 0",
+        l2 * X0 / l1 - Xt - ((l2 * X0 - L0) + (L0 - Lt) + (Lt - l1 * Xt)) / l1,
+        Domain(positive=[l1, l2, X0, Xt, L0, Lt]),
+        note="brackets: the two quadratic-form bounds above and L(t) <= L(0)",
+    )
+    a_, b_ = sp.Matrix(sp.symbols("a1:4", real=True)), sp.Matrix(sp.symbols("b1:4", real=True))
+    ab = a_.cross(b_)
+    na, nb = sp.symbols("na nb", positive=True)  # |a|, |b|
+    tri = identity(
+        "triangle inequality ||p|| <= ||p*|| + ||p~||: (|a| + |b|)^2 - |a + b|^2 = 2 (|a||b| - a^T b) and "
+        "|a|^2 |b|^2 - (a^T b)^2 = |a x b|^2 >= 0 (Lagrange)",
+        [
+            ((a_.T * a_)[0] * (b_.T * b_)[0] - (a_.T * b_)[0] ** 2) - (ab.T * ab)[0],
+            (na + nb) ** 2 - (na**2 + 2 * (a_.T * b_)[0] + nb**2) - 2 * (na * nb - (a_.T * b_)[0]),
+        ],
+        Domain(real=[*a_, *b_], positive=[na, nb]),
+    )
+    dmin, u, v, r = sp.symbols("dmin u v r", positive=True)
+    d = dmin + u  # ||p*(t)|| >= min ||p*||
+    dmax = d + v  # max ||p*|| >= ||p*(t)||
+    glue = sp.factor(sp.together(d / (d + r) - dmin / (dmax + r)))
+    last = Step(
+        "the printed bound is below it: ||p*||/(||p*|| + r) >= min||p*||/(max||p*|| + r)",
+        PROVEN if glue.is_positive else UNDECIDED,
+        EV_SIGN,
+        f"with ||p*|| = min + u, max = ||p*|| + v (u, v > 0): the difference is {glue}",
+    )
+    return [lyap, q_sos, mono, chain, tri, last]
+
+
+def _first(res: tuple) -> tuple:
+    from ..core import EV_IDENTITY
+
+    st, cex, det = res
+    return st, EV_IDENTITY, det, cex
+
+
 @claim(
     "lemma2.alpha_bound",
     "Lemma 2 [lem:2agent], the bound on min alpha_2^2",
@@ -101,13 +170,7 @@ def _alpha():
             sp.expand(lam2 * (x[0] ** 2 + x[1] ** 2) - quad - (x[0] - x[1]) ** 2 / (2 * a)),
         ),
         monotone("d/(d + r) is increasing in d (used with d = ||p*||)", dd / (dd + r), dd),
-        argument(
-            "the chain",
-            "L = x^T P x is non-increasing (lyapunov.identity with Q >= 0, gains.psd), so "
-            "||x(t)||^2 <= L(t)/lambda_1 <= L(0)/lambda_1 <= (lambda_2/lambda_1) ||x(0)||^2; with ||p|| <= ||p*|| + ||p~|| "
-            "(triangle inequality) alpha = ||p*||/||p|| >= ||p*||/(||p*|| + r), r = sqrt(lambda_2/lambda_1) ||x(0)||, "
-            "and the printed bound min||p*||^2/(r + max||p*||)^2 is below it",
-        ),
+        *_chain_steps(),
     ]
     return finish(steps, "the two quadratic-form bounds and the monotonicity are machine-checked")
 
