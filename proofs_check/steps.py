@@ -67,9 +67,11 @@ def matrix_eq(
     return Step(name, st, EV_IDENTITY, det, cex, role)
 
 
-def argument(name: str, text: str, *, role: str = "claim") -> Step:
-    """A written step (not machine-checked), reported as such."""
-    return Step(name, PROVEN, EV_ARGUMENT, text, None, role)
+def argument(name: str, text: str, *, fact: str, role: str = "claim") -> Step:
+    """A written step (not machine-checked), reported as such, naming the textbook fact it uses."""
+    if not fact.strip():
+        raise ValueError("a prose step names the textbook fact it uses")
+    return Step(name, PROVEN, EV_ARGUMENT, f"{text} [textbook fact: {fact}]", None, role)
 
 
 # the kernel's inference rules: textbook facts, each stated exactly and cited; a rule step is only

@@ -136,6 +136,8 @@ def _cascade_tight():
                 "variation of constants",
                 "x(t) = Phi(t, 0) x(0) + int_0^t Phi(t, s) B y(s) ds "
                 "with the stated bounds on Phi (hypothesis H) and y",
+                fact="variation of constants formula for linear time-varying systems "
+                "(Khalil, Nonlinear Systems, 3rd ed., Sec. 4.6) and the triangle inequality for integrals",
             ),
         ],
         "the integral bound is machine-checked",

@@ -46,7 +46,8 @@ def _thm1():
     "Theorem 1 [thm:shape], conclusion (UGE of the estimator)",
     "For symmetric K > 0 the first follower's estimator error p~' = -K S(t) p~ (S = sum pi_ij, PE) is an instance of "
     "Theorem 3 with P = K^-1 (V = p~^T K^-1 p~): A^T P + P A = 2 S, Q = 2 S = 2 Sigma, and c Q - A^T A >= 0 with c = m ||K||^2 / 2; "
-    "followers i >= 3 are cascades driven by the upstream errors (the same cascade step as Theorem 2)",
+    "followers i >= 3 are cascades driven by the upstream errors: conditional on the cascade step of Theorem 2 "
+    "(thm2.cascade_step, which rests on hypothesis H); only the first follower is established here",
     "V' = -2 p~^T S p~;  (K S)^T K^-1 + K^-1 (K S) = 2 S;  A^T A = S K^2 S <= ||K||^2 S^2 <= m ||K||^2 S",
     "symbolic identity",
     "K symmetric positive definite (checked with the adjugate: K^-1 = adj(K)/det K), S = sum of m projections",
@@ -81,17 +82,12 @@ def _thm1_conv():
             "Sigma = S is PE (the formation is bearing PE), Q = 2 Sigma (gamma = 2), ||A|| <= m ||K|| is bounded, "
             "and A^T A = S K^2 S <= ||K||^2 S^2 <= m ||K||^2 S (0 <= S <= m I), so c = m ||K||^2/2 works: "
             "Theorem 3 gives UGE for the first follower (its only neighbor is the leader, whose estimate is exact)",
-        ),
-        argument(
-            "followers i >= 3",
-            "p~_i' = -K S_i p~_i + K sum_{j != 1} pi_ij p~_j (thm1.estimator_error) is the unforced instance above "
-            "driven by upstream errors that converge UGE: the cascade step of Theorem 2 (see cascade.hypothesis_H "
-            "for what that step assumes)",
+            fact="Theorem 3 of the paper (claims thm3.*) and ||K x|| <= ||K|| ||x|| (operator norm)",
         ),
     ]
     del detK
     return finish(
         steps,
-        "the Lyapunov identity with P = K^-1 is machine-checked; Theorem 3's conclusion and the cascade to "
-        "later followers are the paper's arguments",
+        "first follower: the Lyapunov identity with P = K^-1 is machine-checked and Theorem 3 applies; followers "
+        "i >= 3 are conditional on the cascade step (thm2.cascade_step, which rests on hypothesis H, undecided)",
     )

@@ -58,6 +58,8 @@ def _sigma():
             "the integral estimate (eq. [eq:intL])",
             "int_t^{t+T} of the PE bound with Young's inequality (thm3.young) and the Schwarz bound on the "
             "velocity term give D >= k ||x(t)||^2 - b D, k = mu T gamma rho/(1+rho), b = rho c T^2 gamma lambda_Sigma",
+            fact="Fubini's theorem and the Cauchy-Schwarz inequality for integrals "
+            "(Rudin, Real and Complex Analysis, 8.8 and 3.5)",
         ),
         identity(
             "rearrangement: L - k L/((1 + b) lambda_2) = (1 - sigma) L",
@@ -164,6 +166,8 @@ def _tight():
         argument(
             "inside Theorem 3's proof",
             "the Schwarz step with weight (tau - t) replaces c T^2 by c T^2/2 in b; the rest of thm3.sigma is unchanged",
+            fact="the Cauchy-Schwarz inequality for integrals with the weight (tau - t) "
+            "(Rudin, Real and Complex Analysis, 3.5)",
         ),
     ]
     return finish(steps, "both tightenings' algebra is machine-checked")

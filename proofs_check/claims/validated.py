@@ -52,6 +52,8 @@ def _first_exit():
                 "suppose t* = inf{t >= t0: V(z(t)) >= c} is finite; by continuity V(z(t*)) = c and z(t) is in the set on "
                 "[t0, t*], where V' <= -2 lambda V, so by the comparison lemma V(z(t*)) <= e^{-2 lambda (t* - t0)} V(z(t0)) "
                 "< c: contradiction. Hence t* = oo and the comparison bound holds for all t >= t0",
+                fact="the comparison lemma (Khalil, Nonlinear Systems, 3rd ed., Lemma 3.4) and "
+                "continuity of V(z(t)) (the infimum of a closed set is attained)",
             )
         ],
         "prose (the standard first-exit argument), labelled as such",
