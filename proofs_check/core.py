@@ -328,7 +328,10 @@ def reduce_modulo(expr: sp.Expr, domain: Domain) -> sp.Expr:
 
 def _reduce(expr: sp.Expr, domain: Domain) -> tuple[sp.Expr, str]:
     e, rels, atoms, note = atomize(sp.sympify(expr))
-    num, _den = sp.fraction(sp.together(sp.expand(e)))
+    if any(p.exp.is_negative for p in e.atoms(sp.Pow)):
+        num, _den = sp.fraction(sp.together(e))
+    else:  # a polynomial: no common denominator to find
+        num = e
     num = sp.expand(num)
     cons = domain.constraints() + rels
     if not cons or num == 0:

@@ -85,6 +85,8 @@ RULES: dict[str, str] = {
     "tau = t + s changes variables; an orthogonal similarity keeps the spectrum (linearity of the integral)",
     "monotone-from-derivative": "a differentiable L with L'(t) <= 0 on an interval is non-increasing "
     "there (mean value theorem, Rudin, Principles of Mathematical Analysis, Thm 5.11)",
+    "cayley-hamilton": "every square matrix satisfies its characteristic polynomial: det(l I - D) = "
+    "p(l) implies p(D) = 0 (Cayley-Hamilton theorem, Horn & Johnson, Matrix Analysis, Thm 2.4.3.2)",
     "spectral-blocks": "a real symmetric S is U diag(s_k) U^T with U orthogonal; a 2x2 block matrix whose "
     "blocks are polynomials in S is congruent by blkdiag(U, U) to the direct sum of its 2x2 symbols at s_k, so "
     "it is PSD iff the symbol is PSD at every eigenvalue s_k (spectral theorem, Horn & Johnson Thm 4.1.5)",

@@ -320,24 +320,28 @@ def _a1_multi():
             Domain(real=[*pi_, *pis_, *pjs]),
         )
     )
-    # summing Lemma A1 over the neighbors: an exact identity of quadratic forms (m = 2)
+    # summing Lemma A1 over the neighbors: an exact identity of quadratic forms (m = 2), for any
+    # symmetric blocks P_j in the place of the projectors (so for pi_j and pi_j* alike)
     lam, mn = sp.symbols("lam mn", positive=True)
-    ys = [unit_vector(f"z{k}_") for k in range(2)]
-    S = proj(ys[0]) + proj(ys[1])
+    Pj = [
+        sp.Matrix(3, 3, lambda r, c, k=k: sp.Symbol(f"P{k}_{min(r, c)}{max(r, c)}", real=True))
+        for k in range(2)
+    ]
+    S = Pj[0] + Pj[1]
     x = sp.Matrix(sp.symbols("x1:7", real=True))
-    Gam = [blocks(c3 * proj(y), c2 * proj(y), c2 * proj(y), c1 * I3) for y in ys]
+    Gam = [blocks(c3 * P, c2 * P, c2 * P, c1 * I3) for P in Pj]
     Qi = blocks(c3 * S, c2 * S, c2 * S, 2 * c1 * I3)
     Sig = blocks(S, Z3, Z3, I3)
-    Dm = sum((blocks(proj(y), Z3, Z3, I3) for y in ys), sp.zeros(6)) - Sig
+    Dm = sum((blocks(P, Z3, Z3, I3) for P in Pj), sp.zeros(6)) - Sig
     q = lambda A: (x.T * A * x)[0]  # noqa: E731
     steps.append(
         identity(
             "sum over neighbors (m = 2): x^T Q_i x - l x^T Sigma_i x = sum_j [x^T Gamma_j x - "
             "l x^T blkdiag(pi_j*, I) x] + l x^T D x, l = lambda min(1, min_j alpha_j^2)",
             q(Qi) - lam * mn * q(Sig)
-            - sum(q(G) - lam * mn * q(blocks(proj(y), Z3, Z3, I3)) for G, y in zip(Gam, ys))
+            - sum(q(G) - lam * mn * q(blocks(P, Z3, Z3, I3)) for G, P in zip(Gam, Pj))
             - lam * mn * q(Dm),
-            Domain(unit_vectors=ys, positive=[c1, c2, c3, lam, mn], real=list(x)),
+            Domain(positive=[c1, c2, c3, lam, mn], real=[*x, *Pj[0], *Pj[1]]),
             note="each bracket >= 0 by Lemma A1 per neighbor (lemmaA1.lambda_M, corrected "
             "lemmaA1.gamma) on its manifold, D >= 0 by the LDL^T steps above",
         )

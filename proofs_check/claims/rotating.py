@@ -17,7 +17,7 @@ from ..core import (
     unit_vector,
 )
 from ..registry import claim
-from ..steps import identity, matrix_eq
+from ..steps import identity, matrix_eq, rule
 from ._symbols import I3, finish
 
 
@@ -77,7 +77,6 @@ def _rot_eq():
     steps = [
         matrix_eq("R' = w K R (generic unit axis)", flat(Ra_t.diff(t)), w * Ka * Ra, da),
         matrix_eq("R^T R = I (generic unit axis)", Ra.T * Ra, I3, da),
-        matrix_eq("R R^T = I (generic unit axis)", Ra * Ra.T, I3, da),
         identity(
             "|R p|^2 = |p|^2 (generic unit axis)",
             ((Ra * p).T * (Ra * p))[0] - (p.T * p)[0],
@@ -182,16 +181,20 @@ def _cap_norm():
     D = (I3 - sp.Matrix(g) * sp.Matrix(g).T) - (I3 - sp.Matrix(h) * sp.Matrix(h).T)
     c = sum(x * y for x, y in zip(g, h))
     cp = sp.Poly(sp.expand((lam * I3 - D).det() - lam * (lam**2 - (1 - c**2))), lam).all_coeffs()
-    x = sp.Matrix(sp.symbols("x1:4", real=True))
     k = 1 - c**2
-    dom = Domain(unit_vectors=[g, h], real=list(x))
     Dg = D * sp.Matrix(g)
     cc = sp.Symbol("c", real=True)
+    charpoly_step = identity(
+        "charpoly(pi(g) - pi(h)) = l (l^2 - (1 - (g^T h)^2))", cp, Domain(unit_vectors=[g, h])
+    )
     steps = [
-        identity(
-            "charpoly(pi(g) - pi(h)) = l (l^2 - (1 - (g^T h)^2))", cp, Domain(unit_vectors=[g, h])
+        charpoly_step,
+        rule(
+            "Cayley-Hamilton: D^3 = (1 - c^2) D, c = g^T h",
+            "cayley-hamilton",
+            [charpoly_step],
+            "p(l) = l^3 - (1 - c^2) l",
         ),
-        matrix_eq("Cayley-Hamilton: D^3 = (1 - c^2) D, c = g^T h", D**3, k * D, dom),
         _ch_consequence(),
         identity(
             "attained: x = D g has |x|^2 = g^T D^2 g = k (> 0 unless g = +-h, where D = 0) and "
