@@ -381,6 +381,43 @@ def find_counterexample(
     return None
 
 
+class _Mutation:
+    """Test hook (tests/test_proofs_mutants.py): perturb the ``target``-th identity a claim decides.
+
+    ``with mutation(k):`` adds s/7 (s the first free symbol, or 1/7 for a constant) to the first
+    expression of the k-th call of :func:`decide_zero`, i.e. it changes that step's target formula;
+    the claim must then come out refuted or undecided, never proven."""
+
+    target: int | None = None
+    calls: int = 0
+    hit: str | None = None
+
+
+class mutation:  # noqa: N801 - used as a context manager
+    def __init__(self, target: int) -> None:
+        self.target = target
+
+    def __enter__(self) -> type[_Mutation]:
+        _Mutation.target, _Mutation.calls, _Mutation.hit = self.target, 0, None
+        return _Mutation
+
+    def __exit__(self, *exc: object) -> None:
+        _Mutation.target = None
+
+
+def _mutate(exprs: list[sp.Expr]) -> list[sp.Expr]:
+    if _Mutation.target is None:
+        return exprs
+    k = _Mutation.calls
+    _Mutation.calls += 1
+    if k != _Mutation.target or not exprs:
+        return exprs
+    syms = sorted(exprs[0].free_symbols, key=lambda s: s.name)
+    delta = syms[0] / 7 if syms else sp.Rational(1, 7)
+    _Mutation.hit = f"{exprs[0]} + {delta}"
+    return [exprs[0] + delta, *exprs[1:]]
+
+
 def decide_zero(
     exprs: Sequence[sp.Expr] | sp.Expr, domain: Domain = Domain()
 ) -> tuple[str, dict | None, str]:
@@ -393,7 +430,7 @@ def decide_zero(
         exprs = [exprs]
     if isinstance(exprs, sp.MatrixBase):
         exprs = list(exprs)
-    exprs = [sp.sympify(e) for e in exprs]
+    exprs = _mutate([sp.sympify(e) for e in exprs])
     red = [_reduce(e, domain) for e in exprs]
     notes = sorted({n for _, n in red if n})
     undeclared = sorted(

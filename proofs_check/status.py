@@ -178,5 +178,5 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'rotating.cap_angle': ('proven', 'derivative sign, sign inference, symbolic identity', 'proven'),
     'validated.integral_bound': ('proven', 'symbolic identity', 'proven'),
     'validated.resonant_bound': ('proven', 'sign inference, symbolic identity', 'proven'),
-    'validated.first_exit': ('proven-by-argument', 'argument', 'proven, 1 step by argument: first-exit-time argument'),
+    'validated.first_exit': ('proven-by-argument', 'argument, kernel rule, symbolic identity', 'proven, 1 step by argument: first-exit-time argument'),
 }

@@ -31,7 +31,11 @@ EDGES = [(2, 1), (3, 2), (4, 3)]  # (i, j): i measures j
     "m_i = 1 for the directed path",
 )
 def _sec5():
-    kpv, kdv, mv = Fraction(3), Fraction(10), 1
+    return gains_outcome(Fraction(3), Fraction(10), 1)
+
+
+def gains_outcome(kpv: Fraction, kdv: Fraction, mv: int):
+    """section5.gains for given gains (the tests' mutant passes other values)."""
     bound = Fraction(4, mv) - Fraction(4) / (kdv**2 * mv**3)
     ok = kdv > Fraction(1, mv) and kpv < bound
     step = Step(
@@ -40,7 +44,7 @@ def _sec5():
         EV_EXACT,
         f"kd - 1/m = {kdv - Fraction(1, mv)} {'>' if kdv > Fraction(1, mv) else '<='} 0 and "
         f"4/m - 4/(kd^2 m^3) - kp = {bound - kpv} {'>' if kpv < bound else '<='} 0",
-        None if ok else {"kp": 3, "kd": 10, "bound": bound},
+        None if ok else {"kp": kpv, "kd": kdv, "m": mv, "bound": bound},
     )
     return finish(
         [step],

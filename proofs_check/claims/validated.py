@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import sympy as sp
+
 from ..registry import claim
-from ..steps import argument
+from ..steps import argument, identity, rule
 from ._symbols import finish
 from .cascade import integral_bound_steps, resonant_bound_steps
 
@@ -45,16 +47,40 @@ def _res_bound():
     "z absolutely continuous (a classical solution of the closed loop); the cap and the LMI are certified by analysis/",
 )
 def _first_exit():
+    # the comparison lemma on [t0, t*], machine-checked: W = e^{2 l (t - t0)} V has
+    # W' = e^{2 l (t - t0)} (V' + 2 l V) <= 0, so W(t) <= W(t0), i.e. V(t) <= e^{-2 l (t - t0)} V(t0)
+    t, t0 = sp.symbols("t t0", real=True)
+    lam = sp.Symbol("lambda", positive=True)
+    V = sp.Function("V")(t)
+    W = sp.exp(2 * lam * (t - t0)) * V
+    v0, v1 = sp.symbols("V0 V1", real=True)
+    flat = (sp.diff(W, t) - sp.exp(2 * lam * (t - t0)) * (sp.diff(V, t) + 2 * lam * V)).subs(
+        sp.Derivative(V, t), v1
+    ).subs(V, v0)
+    prod = identity("W = e^{2 lambda (t - t0)} V: W' = e^{2 lambda (t - t0)} (V' + 2 lambda V) (<= 0 in the set)", flat)
+    back = identity(
+        "W(t) <= W(t0) is V(t) <= e^{-2 lambda (t - t0)} V(t0)",
+        sp.exp(-2 * lam * (t - t0)) * W.subs(V, v0) - v0,
+    )
+    comparison = rule(
+        "comparison on [t0, t*]: V(t) <= e^{-2 lambda (t - t0)} V(t0)",
+        "monotone-from-derivative",
+        [prod, back],
+        "W non-increasing on [t0, t*] where V' <= -2 lambda V",
+    )
     return finish(
         [
+            prod,
+            back,
+            comparison,
             argument(
                 "first-exit-time argument",
                 "suppose t* = inf{t >= t0: V(z(t)) >= c} is finite; by continuity V(z(t*)) = c and z(t) is in the set on "
-                "[t0, t*], where V' <= -2 lambda V, so by the comparison lemma V(z(t*)) <= e^{-2 lambda (t* - t0)} V(z(t0)) "
+                "[t0, t*], where V' <= -2 lambda V, so by the comparison step V(z(t*)) <= e^{-2 lambda (t* - t0)} V(z(t0)) "
                 "< c: contradiction. Hence t* = oo and the comparison bound holds for all t >= t0",
-                fact="the comparison lemma (Khalil, Nonlinear Systems, 3rd ed., Lemma 3.4) and "
-                "continuity of V(z(t)) (the infimum of a closed set is attained)",
+                fact="continuity of t -> V(z(t)) (the infimum of the closed set {t >= t0: V(z(t)) >= c} "
+                "is attained; intermediate value theorem)",
             )
         ],
-        "prose (the standard first-exit argument), labelled as such",
+        "the comparison step is machine-checked; the first-exit step is prose (continuity), labelled as such",
     )
