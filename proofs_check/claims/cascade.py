@@ -6,7 +6,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_EXACT, EV_OPEN, PROVEN, REFUTED, UNDECIDED, Step
+from ..core import EV_EXACT, EV_OPEN, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Step
 from ..registry import claim
 from ..steps import argument, identity, monotone
 from ._symbols import finish
@@ -29,17 +29,15 @@ def integral_bound_steps(*, role: str = "claim") -> list[Step]:
     return [
         identity(
             "int_0^t e^{-b(t-s)} e^{-c s} ds = (e^{-ct} - e^{-bt})/(b - c)",
-            sp.simplify(integral - closed),
+            integral - closed,
             role=role,
         ),
-        Step(
-            "dropping the negative term: for b = c + d, d > 0, the bound e^{-ct}/d minus the integral is e^{-bt}/d > 0",
-            PROVEN
-            if sp.simplify(sp.exp(-c * t) / d - closed.subs(b, c + d)).is_positive
-            else UNDECIDED,
-            EV_EXACT,
-            "e^{-ct}/(b - c) - (e^{-ct} - e^{-bt})/(b - c) = e^{-bt}/(b - c) > 0; c > b is the same with b, c swapped",
+        identity(
+            "dropping the negative term: for b = c + d, d > 0, the bound e^{-ct}/d minus the "
+            "integral is e^{-(c+d)t}/d (> 0: a positive exponential over d > 0)",
+            sp.exp(-c * t) / d - closed.subs(b, c + d) - sp.exp(-(c + d) * t) / d,
             role=role,
+            note="c > b is the same with b, c swapped",
         ),
     ]
 
@@ -47,19 +45,36 @@ def integral_bound_steps(*, role: str = "claim") -> list[Step]:
 def resonant_bound_steps(*, role: str = "claim") -> list[Step]:
     """t e^{-a t} <= e^{-a' t}/(e (a - a')) for 0 < a' < a, t >= 0."""
     t, dd = sp.symbols("t d", positive=True)  # d = a - a'
+    ap, e = sp.symbols("a' e", positive=True)
     h = t * sp.exp(-dd * t)
     return [
         identity(
             "h(t) = t e^{-d t}: h'(t) = e^{-d t} (1 - d t)",
-            sp.simplify(sp.diff(h, t) - sp.exp(-dd * t) * (1 - dd * t)),
+            sp.diff(h, t) - sp.exp(-dd * t) * (1 - dd * t),
             role=role,
             note="h' > 0 for t < 1/d and < 0 after: h is maximal at t = 1/d",
         ),
         identity(
             "h(1/d) = 1/(e d)",
-            sp.simplify(h.subs(t, 1 / dd) - 1 / (sp.E * dd)),
+            h.subs(t, 1 / dd) - 1 / (sp.E * dd),
             role=role,
             note="so t e^{-a t} = h(t) e^{-a' t} <= e^{-a' t}/(e (a - a'))",
+        ),
+        Step(
+            "glue: h' > 0 before 1/d and h' < 0 after (the sign of 1 - d t), so h <= h(1/d)",
+            PROVEN if (1 - dd * t).subs(t, (1 - e) / dd).is_positive
+            and (-(1 - dd * t).subs(t, (1 + e) / dd)).is_positive
+            else UNDECIDED,
+            EV_SIGN,
+            f"t = (1 - e)/d: 1 - d t = {sp.expand((1 - dd * t).subs(t, (1 - e) / dd))}; "
+            f"t = (1 + e)/d: 1 - d t = {sp.expand((1 - dd * t).subs(t, (1 + e) / dd))} (e > 0); "
+            "e^{-d t} > 0",
+            role=role,
+        ),
+        identity(
+            "glue: t e^{-a t} = h(t) e^{-a' t} with a = a' + d",
+            t * sp.exp(-(ap + dd) * t) - h * sp.exp(-ap * t),
+            role=role,
         ),
     ]
 
@@ -67,7 +82,8 @@ def resonant_bound_steps(*, role: str = "claim") -> list[Step]:
 @claim(
     "prop.cascade",
     "Proposition [prop:rate]",
-    "c_i = 1/2 min(c_{i-1}, b_i), c_2 = b_2 gives c_i = b/2^(i-2) when all b_i = b",
+    "Conditional on hypothesis H (cascade.hypothesis_H, undecided): the cascade rates c_i = 1/2 min(c_{i-1}, b_i), "
+    "c_2 = b_2; checked here: the recursion gives c_i = b/2^(i-2) when all b_i = b",
     "induction: c_{i-1} = b/2^(i-3) <= b  =>  c_i = c_{i-1}/2",
     "exact arithmetic",
     "b > 0; checked by induction and exactly for i = 2..40",
@@ -89,17 +105,18 @@ def _prop():
             PROVEN if bad is None else REFUTED,
             EV_EXACT,
             "c_i = b/2^(i-2) exactly" if bad is None else f"mismatch at i = {bad}",
-            None if bad is None else {"i": float(bad), "b": float(b)},
+            None if bad is None else {"i": bad, "b": b},
         ),
         identity(
             "induction step: (b/2^k)/2 = b/2^(k+1), with b/2^k <= b",
-            sp.simplify(bs / 2**k / 2 - bs / 2 ** (k + 1)),
+            bs / 2**k / 2 - bs / 2 ** (k + 1),
         ),
     ]
     return finish(
         steps,
-        "the recursion's closed form; the rule is conservative: for rates b != c the cascade decays at min(b, c) "
-        "(prop.cascade_tight). That the cascade has these rates at all is the cascade step (cascade.hypothesis_H)",
+        "conditional on H: only the recursion's closed form is checked; that the cascade has these rates at all is "
+        "the cascade step, which rests on hypothesis H (cascade.hypothesis_H, undecided). The rule is conservative: "
+        "for rates b != c the cascade decays at min(b, c) (prop.cascade_tight)",
     )
 
 
@@ -119,6 +136,8 @@ def _cascade_tight():
                 "variation of constants",
                 "x(t) = Phi(t, 0) x(0) + int_0^t Phi(t, s) B y(s) ds "
                 "with the stated bounds on Phi (hypothesis H) and y",
+                fact="variation of constants formula for linear time-varying systems "
+                "(Khalil, Nonlinear Systems, 3rd ed., Sec. 4.6) and the triangle inequality for integrals",
             ),
         ],
         "the integral bound is machine-checked",
@@ -139,7 +158,7 @@ def _tie():
     steps = [
         identity(
             "int_0^t e^{-a(t-s)} e^{-a s} ds = t e^{-a t}",
-            sp.simplify(
+            (
                 sp.integrate(
                     sp.exp(-a * (sp.Symbol("t", positive=True) - sp.Symbol("s")))
                     * sp.exp(-a * sp.Symbol("s")),
@@ -151,7 +170,7 @@ def _tie():
         *resonant_bound_steps(),
         identity(
             "with a' = 99 a/100: 1/(e (a - a')) = 1/(e 0.01 a)",
-            sp.simplify(1 / (sp.E * (a - sp.Rational(99, 100) * a)) - 1 / (sp.E * a / 100)),
+            1 / (sp.E * (a - sp.Rational(99, 100) * a)) - 1 / (sp.E * a / 100),
         ),
     ]
     return finish(
