@@ -150,3 +150,51 @@ def test_estimator_error_recorded_without_states() -> None:
     np.testing.assert_array_equal(lean.estimator_error, full.estimator_error)
     np.testing.assert_array_equal(lean.edge_errors, full.edge_errors)
     assert ref[0, 1:].max() > 0.1 and ref[-1, 1:].max() < ref[0, 1:].max()  # it does decay
+
+
+@pytest.mark.parametrize("name", ["paper-pyramid", "breathing-pyramid", "orbit-expr", "lff-5"])
+@pytest.mark.parametrize("mode", ["closed-loop", "unforced"])
+@pytest.mark.parametrize("estimator", [False, True])
+def test_small_formation_fast_path_matches_generic_rhs(name: str, mode: str, estimator: bool) -> None:
+    """The fused right-hand side (fastrhs.py, issue #27) against the generic vectorised one, which
+    the per-agent loop above checks; both edge terms and y' at several times and states."""
+    cl = ClosedLoop(examples.load(name), mode=mode, estimator=estimator)
+    assert cl._small is not None
+    y0 = cl.initial_state()
+    rng = np.random.default_rng(3)
+    for t in (0.0, 1.3, 7.7, 123.4):
+        y = y0 + rng.normal(scale=0.2, size=y0.shape)
+        np.testing.assert_allclose(cl.rhs(t, y), cl.rhs_generic(t, y), rtol=1e-12, atol=1e-12)
+    bad = ClosedLoop(examples.load(name), mode=mode, control_sign=-1.0)
+    y = bad.initial_state()
+    np.testing.assert_allclose(bad.rhs(0.5, y), bad.rhs_generic(0.5, y), rtol=1e-12, atol=1e-12)
+
+
+def test_translating_motion_fast_path_matches_generic() -> None:
+    spec = parse_spec(
+        two_agent_spec(
+            extra_motion='scale = { kind = "sinusoidal", mean = 1.5, amplitude = 0.3, frequency = 0.7 }\n'
+            'translation = { kind = "sinusoidal", value = [1, 2, 3], amplitude = [0.5, 0, 0.2], frequency = 0.3 }'
+        )
+    )
+    for mode in ("closed-loop", "unforced"):
+        cl = ClosedLoop(spec, mode=mode)
+        y = cl.initial_state() + 0.1
+        for t in (0.0, 2.1, 9.0):
+            np.testing.assert_allclose(cl.rhs(t, y), cl.rhs_generic(t, y), rtol=1e-12, atol=1e-12)
+
+
+def test_numerical_error_bound_holds_against_a_tight_reference() -> None:
+    """The cross-check's allowance for the integrator's global error (crosscheck.py,
+    SIM_GLOBAL_ERROR_FACTOR) bounds the difference to a run 1000x tighter, in every edge error of
+    the unforced run (what the envelope check compares) over the paper example's transient."""
+    from bearcert.certificate.crosscheck import numerical_error_bound
+
+    spec = examples.load("paper-pyramid")
+    a = simulate(spec, 60.0, samples=601, mode="unforced", store_states=False)
+    b = simulate(spec, 60.0, samples=601, mode="unforced", rtol=1e-11, atol=1e-13, store_states=False)
+    for i, j in a.edges:
+        gap = np.abs(a.edge_error(i, j) - b.edge_error(i, j))
+        bound = numerical_error_bound(a, i)
+        assert np.all(gap <= bound), (i, float(np.max(gap / bound)))
+        assert np.max(gap) > 0  # the runs differ: the check is not vacuous

@@ -597,7 +597,8 @@ def simulation_group(model: Formation, rows, tf: float, window, collision_proven
                 Status.HOLDS,
                 Evidence.SIMULATION,
                 f"simulation only ({tf:g} s, edges checked between samples)",
-                "no edge shorter than 1% of its desired length",
+                "no edge shorter than 1% of its desired length"
+                + (f"; {closed.closest.describe()}" if getattr(closed, "closest", None) else ""),
                 tool_check=bool(collision_proven),
             )
         )

@@ -25,6 +25,8 @@ from ..errors import BearcertError, CollisionError, SimulationBudgetError
 from ..spec import Spec
 from ..status import SimMode
 from ..tolerances import DENSE_EDGE_LIMIT, MAX_RHS_EVALUATIONS, SIM_ATOL, SIM_RTOL
+from .closest import ClosestApproach, ClosestTracker
+from .fastrhs import SmallLoop
 from .trajectory import DesiredTrajectory, initial_states
 
 
@@ -72,6 +74,7 @@ class SimResult:
     rtol: float = SIM_RTOL
     atol: float = SIM_ATOL
     estimator_error: np.ndarray | None = None  # (K, n): ||p^_i - p_i|| when the estimator runs
+    closest: ClosestApproach | None = None  # every pair of agents, closed loop only (closest.py)
 
     def index_of(self, agent: int) -> int:
         """Position of ``agent`` in ``ids`` (a dict lookup, built once)."""
@@ -134,6 +137,11 @@ class ClosedLoop:
             )
         else:
             self._D, self._Si, self._Sj, self._G = self.diff, self.sel_i, self.sel_j, self.gather
+        self.calls = 0
+        # few edges: one dense block product per call and the desired states in closed form
+        # (fastrhs.py; issue #27: the per-call overhead dominates at n = 4)
+        self._small = SmallLoop(self) if ne <= DENSE_EDGE_LIMIT else None
+        self._rhs_impl = self._small.rhs if self._small is not None else self.rhs_generic
 
     def initial_state(self) -> np.ndarray:
         t0 = np.zeros(1)
@@ -173,11 +181,33 @@ class ClosedLoop:
         return self._G @ term
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        self.calls = getattr(self, "calls", 0) + 1
+        """y' at (t, y), counted against MAX_RHS_EVALUATIONS (the small-formation fast path of
+        fastrhs.py up to DENSE_EDGE_LIMIT edges, else :meth:`rhs_generic`)."""
+        self.calls += 1
         if self.calls > MAX_RHS_EVALUATIONS:
             raise SimulationBudgetError(
                 f"the simulation needed more than {MAX_RHS_EVALUATIONS} right-hand-side evaluations (stopped at t = {t:.4g} s)"
             )
+        return self._rhs_impl(t, y)
+
+    def edge_terms(
+        self, t: float, y: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(p_rel, p*_ij, v~, v*_ij) per edge, each (E, 3): the relative position the bearing is
+        measured from (against the neighbour's desired state when unforced), its desired value,
+        the velocity error v~_ij and the desired relative velocity."""
+        if self._small is not None:
+            et = self._small.edge_terms(t, y)
+            return et[0], et[1], et[2], et[3]
+        p, v, _ = self.split(y)
+        if self.mode == "unforced":
+            ps, vs, _ = self.traj.states_at(t)
+            return self._Sj @ ps - self._Si @ p, self._D @ ps, self._Si @ (vs - v), self._D @ vs
+        pstar, dvs, _ = self.traj.edge_states_at(t, self.diff)
+        return self._D @ p, pstar, self._D @ v - dvs, dvs
+
+    def rhs_generic(self, t: float, y: np.ndarray) -> np.ndarray:
+        """eq. [eq:ui] vectorised over edges (sparse or dense operators), any formation size."""
         p, v, ph = self.split(y)
         # per-edge differences by sparse products (selection matrices), not fancy indexing: the
         # gathers dominate at large n (issue #17: 6.9 ms vs 0.75 ms at E = 40,000)
@@ -207,16 +237,6 @@ class ClosedLoop:
             out.append(dph.ravel())
         return np.concatenate(out)
 
-    def min_edge_distance(self, t: float, y: np.ndarray) -> tuple[float, int]:
-        p, _, _ = self.split(y)
-        if self.mode == "unforced":
-            dd = self.sel_j @ self.traj.states_at(t)[0] - self.sel_i @ p
-        else:
-            dd = self.diff @ p
-        d = np.sqrt(np.einsum("ij,ij->i", dd, dd))
-        k = int(np.argmin(d))
-        return float(d[k]), k
-
 
 def hermite_min_distance(
     D0: np.ndarray,
@@ -240,6 +260,10 @@ def hermite_min_distance(
     c3 = 2.0 * (D0 - D1) + c1 + V1 * h
     nrm = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731
     lip = nrm(c1) + 2.0 * nrm(c2) + 3.0 * nrm(c3)
+    # quick screen (the common case, issue #27): ||D(s)|| >= max(||D0|| - L s, ||D1|| - L (1 - s))
+    # >= (||D0|| + ||D1|| - L) / 2 on [0, 1]; when every edge passes, no edge can get that close
+    if float(np.min(nrm(D0) + nrm(D1) - lip)) >= 2.0 * threshold:
+        return None
     ss = np.linspace(0.0, 1.0, grid + 1)
     dmin = np.full(len(D0), np.inf)
     for sv in ss:
@@ -351,18 +375,14 @@ def _simulate(
 
     def rel(t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Relative position and velocity of every edge (against the desired neighbour when unforced)."""
-        p = y[:n3].reshape(sys_.n, 3)
-        v = y[n3 : 2 * n3].reshape(sys_.n, 3)
-        if unforced:
-            ps, vs, _ = traj_.states_at(t)
-            return sys_.sel_j @ ps - sys_.sel_i @ p, sys_.sel_j @ vs - sys_.sel_i @ v
-        return sys_.diff @ p, sys_.diff @ v
+        prel, _, vtil, vstar = sys_.edge_terms(t, y)
+        return prel, vtil + vstar
 
     def edge_err(t: float, y: np.ndarray) -> np.ndarray:
-        pr, vr = rel(t, y)
-        pstar, vstar, _ = traj_.edge_states_at(t, sys_.diff)
-        dp, dv = pr - pstar, vr - vstar
-        return np.sqrt(np.einsum("ij,ij->i", dp, dp) + np.einsum("ij,ij->i", dv, dv))
+        """||x~_ij|| per edge: x~_ij = (p_rel - p*_ij, v~_ij)."""
+        prel, pstar, vtil, _ = sys_.edge_terms(t, y)
+        dp = prel - pstar
+        return np.sqrt(np.einsum("ij,ij->i", dp, dp) + np.einsum("ij,ij->i", vtil, vtil))
 
     keep = 3 * n3 if estimator else 2 * n3
     n_edges = len(traj_.edges)
@@ -406,6 +426,12 @@ def _simulate(
     meeting: Meeting | None = None
     diverged = False
     d_old, w_old = rel(0.0, y0)
+    # the closest approach of every pair of agents (Assumption 3 concerns all pairs, not only the
+    # sensing edges; closest.py): tracked in the real loop only
+    pairs = None if unforced else ClosestTracker(traj_.ids, [(e.i, e.j) for e in traj_.edges])
+    if pairs is not None:
+        pairs.start(0.0, y0[:n3].reshape(sys_.n, 3))
+    y_old = y0
     steps = 0
     from .progress import time_bar
 
@@ -419,6 +445,12 @@ def _simulate(
         t0, t1, y1 = solver.t_old, solver.t, solver.y
         d_new, w_new = rel(t1, y1)
         hit = hermite_min_distance(d_old, w_old, d_new, w_new, t1 - t0, collision_distance)
+        if pairs is not None:
+            nn = sys_.n
+            pairs.step(
+                t0, t1, y_old[:n3].reshape(nn, 3), y_old[n3 : 2 * n3].reshape(nn, 3),
+                y1[:n3].reshape(nn, 3), y1[n3 : 2 * n3].reshape(nn, 3),
+            )  # fmt: skip
         if hit is not None:
             d, s_, k = hit
             e = traj_.edges[k]
@@ -455,6 +487,7 @@ def _simulate(
             diverged = True
             break
         d_old, w_old = d_new, w_new
+        y_old = y1
     tbar.close()
     K = count[0]
     t_arr = buf["t"][:K]
@@ -483,6 +516,7 @@ def _simulate(
         rtol,
         atol,
         buf["est"][:K] if estimator else None,
+        pairs.result() if pairs is not None else None,
     )
 
 

@@ -237,6 +237,9 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
             "tf": rep.tf,
             "time_to_converge": times_json(times),
             "samples": int(rep.closed.t.size),
+            "closest_approach": (  # every pair of agents, closed loop (issue #22.1)
+                rep.closed.closest.as_dict() if getattr(rep.closed, "closest", None) else None
+            ),
             "followers": [
                 {
                     "id": c.agent,

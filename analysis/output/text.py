@@ -169,6 +169,9 @@ def simulation_text(rep: SimulationReport, times: ConvergenceTimes | None = None
     lines.append(
         "meas unf / meas cl: tail-fitted rates of the unforced run and of the real cascade"
     )
+    closest = getattr(rep.closed, "closest", None)
+    if closest is not None:  # every pair of agents, not only the sensing edges (issue #22.1)
+        lines.append(f"{closest.describe()} (closed loop, simulation evidence)")
     stuck = not_decaying(rep)
     if stuck:
         lines.append("")
