@@ -99,10 +99,24 @@ def cmd_proofs(args: argparse.Namespace) -> int:
     from .proofs_check.report import proofs_json, proofs_markdown, proofs_text
 
     say = _progress(args)
-    results = run_checks(args.only, progress=(lambda cid: say(f"checking {cid}")) if say else None)
+    results = run_checks(
+        args.only,
+        progress=(lambda cid: say(f"checking {cid}")) if say else None,
+        cache=not args.no_cache,
+    )
     if args.report:
         write_atomic(args.report, proofs_markdown(results, __version__))
-    print(to_json(proofs_json(results)) if args.json else proofs_text(results))
+    cached = [r.check.id for r in results if getattr(r, "cached", False)]
+    text = proofs_text(results)
+    if cached:  # proofs_check/cache.py: say which results were not recomputed in this run
+        from .proofs_check.cache import cache_dir
+
+        which = "all" if len(cached) == len(results) else ", ".join(cached)
+        text += (
+            f"\ncached: {len(cached)} of {len(results)} results ({which}) read from {cache_dir()}, "
+            "stored by an earlier run of the same code; --no-cache checks them again"
+        )
+    print(to_json(proofs_json(results)) if args.json else text)
     return EXIT_INTERNAL if any(r.outcome is None for r in results) else EXIT_OK
 
 
@@ -111,6 +125,12 @@ def _proofs_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--report", metavar="PATH.md", help="write the Markdown report (atomically)")
     p.add_argument("--only", nargs="+", metavar="ID", help="run only these check ids")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="check every claim again instead of reading results from the user cache "
+        "($XDG_CACHE_HOME/bearcert, or ~/.cache/bearcert)",
+    )
 
 
 def _window(args: argparse.Namespace, spec=None) -> float | None:

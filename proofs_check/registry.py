@@ -77,7 +77,10 @@ def claim(
 
 
 def run_checks(
-    only: list[str] | None = None, progress: Callable[[str], None] | None = None
+    only: list[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+    *,
+    cache: bool = False,
 ) -> list[Result]:
     """Run the registered checks (all claim modules are loaded by :mod:`.runner`).
 
@@ -85,4 +88,4 @@ def run_checks(
     :func:`.runner.run_checks`."""
     from .runner import run_checks as _run
 
-    return _run(only, progress)
+    return _run(only, progress, cache=cache)

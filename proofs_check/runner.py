@@ -35,10 +35,21 @@ def load_claims() -> dict:
 
 
 def run_checks(
-    only: list[str] | None = None, progress: Callable[[str], None] | None = None
+    only: list[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+    *,
+    cache: bool = False,
 ) -> list[Result]:
-    """Run every registered check (or those in ``only``), in registration order."""
+    """Run every registered check (or those in ``only``), in registration order.
+
+    ``cache``: read and store results in the user cache (:mod:`.cache`; never when the environment
+    sets BEARCERT_NO_CACHE); a result read from it is a :class:`.cache.CachedResult`."""
     load_claims()
+    store = None
+    if cache:
+        from .cache import ProofCache, disabled_by_env
+
+        store = None if disabled_by_env() else ProofCache()
     ids = list(REGISTRY)
     if only:
         unknown = [i for i in only if i not in REGISTRY]
@@ -52,6 +63,10 @@ def run_checks(
     results = []
     for cid in ids:
         check = REGISTRY[cid]
+        hit = store.get(check) if store is not None else None
+        if hit is not None:
+            results.append(hit)
+            continue
         if progress:
             progress(cid)
         t0 = time.perf_counter()
@@ -63,4 +78,6 @@ def run_checks(
                 f"{type(exc).__name__}: {exc} ({traceback.format_exc(limit=1).splitlines()[-1]})",
             )
         results.append(Result(check, outcome, error, time.perf_counter() - t0))
+        if store is not None and outcome is not None:
+            store.put(check, outcome, results[-1].seconds)
     return results

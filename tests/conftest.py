@@ -11,6 +11,9 @@ import os
 
 from hypothesis import HealthCheck, settings
 
+# the proofs cache (proofs_check/cache.py) is off in the suite: the tests check the proofs for real
+os.environ["BEARCERT_NO_CACHE"] = "1"
+
 settings.register_profile(
     "bearcert",
     deadline=None,

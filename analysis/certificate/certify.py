@@ -559,7 +559,9 @@ def collision_lyapunov(model: Formation, rows) -> list[Hypothesis]:
     return hyps
 
 
-def simulation_group(model: Formation, rows, tf: float, window, collision_proven: set[int]):
+def simulation_group(
+    model: Formation, rows, tf: float, window, collision_proven: set[int], envelope_tf=None
+):
     """The cross-check simulation: Assumption 3 along the run (evidence) and the envelope check."""
     from ..errors import CollisionError, CrossCheckError, SimulationBudgetError
     from .simcert import run_simulation
@@ -568,8 +570,9 @@ def simulation_group(model: Formation, rows, tf: float, window, collision_proven
     sim = None
     try:
         sim = run_simulation(
-            model.spec, tf, window, rows=rows, samples=1501, estimator=False, model=model
-        )
+            model.spec, tf, window, rows=rows, samples=1501, estimator=False, model=model,
+            envelope_tf=envelope_tf,
+        )  # fmt: skip
         closed = sim.closed
         if getattr(closed, "diverged", False) or float(closed.t[-1]) < tf * (1 - 1e-9):
             t_end = float(closed.t[-1])
@@ -609,7 +612,7 @@ def simulation_group(model: Formation, rows, tf: float, window, collision_proven
                     c.agent,
                     Status.HOLDS if c.envelope_ok else Status.UNDECIDED,
                     Evidence.SIMULATION,
-                    "simulation cross-check",
+                    f"simulation cross-check (unforced run, {float(sim.unforced.t[-1]):.4g} s)",
                     f"max ||x~||/envelope = {c.worst_ratio:.4g}",
                     tool_check=True,
                 )
@@ -733,7 +736,6 @@ def _undecided_claims(validated) -> list[RestsOn]:
     ]
 
 
-AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of simulation)
 
 
 def _not_converged(sim, tf: float) -> list[str]:
@@ -759,15 +761,6 @@ def _not_converged(sim, tf: float) -> list[str]:
     ]
 
 
-def _default_tf(validated) -> float:
-    times = [
-        f.time_to_converge.get("0.001")
-        for f in (validated.followers.values() if validated is not None and validated.ok else ())
-    ]
-    longest = max((t for t in times if t is not None), default=0.0)
-    return float(min(AUTO_TF_MAX, max(30.0, 1.2 * longest)))
-
-
 # ----------------------------------------------------------------------------- certify
 def certify(
     spec: Spec | Formation,
@@ -787,9 +780,10 @@ def certify(
     window : float, optional
         The PE window T of Definition 1 (default: half a rotation period, see the README).
     tf : float, optional
-        Length of the cross-check simulation in seconds (default: 30 s, or longer when the
-        validated route certifies a time to 0.1% beyond that: 1.2 times it, at most 300 s, so
-        that certified and simulated times to converge can be compared).
+        Length of both cross-check runs in seconds (default: the unforced envelope check on
+        30 s; the closed loop on 30 s, or 1.2 times the validated route's longest time to 0.1%,
+        at most 300 s, so that certified and simulated times can be compared;
+        :func:`~bearcert.certificate.simcert.crosscheck_horizons`).
     progress : callable, optional
         Receives one line per stage (the CLI prints them on stderr).
     routes : sequence of str, optional
@@ -853,10 +847,11 @@ def certify(
         for h in hyps
         if h.name.startswith("Assumption 3") and h.rigorous and h.status is Status.HOLDS
     }
-    if tf is None:
-        tf = _default_tf(validated)
-    say(f"simulating {tf:g} s (closed loop and unforced) for the cross-check")
-    sh, sim = simulation_group(model, rows, tf, window, proven_collision)
+    from .simcert import crosscheck_horizons  # the horizons' policy (issue #27)
+
+    tf, envelope_tf = crosscheck_horizons(validated, tf)
+    say(f"simulating {tf:g} s (closed loop) and {envelope_tf:g} s (unforced) for the cross-check")
+    sh, sim = simulation_group(model, rows, tf, window, proven_collision, envelope_tf)
     hyps += sh
     verdict, reasons = decide(hyps)
     rests = rests_on(hyps, validated)

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..model.formation import Formation
 from ..model.simulate import SimResult, measure_decay, simulate
 from ..spec import Spec
@@ -40,6 +38,34 @@ class SimulationReport:
         ]
 
 
+#: s: the unforced run of certify's cross-check (the Theorem 3 envelope check) by default, and the
+#: shortest default closed-loop run (the horizon certify used before the validated route)
+ENVELOPE_TF = 30.0
+#: s: the longest default closed-loop cross-check run
+AUTO_TF_MAX = 300.0
+
+
+def crosscheck_horizons(validated: object, tf: float | None) -> tuple[float, float]:
+    """(closed-loop horizon, unforced horizon) of certify's cross-check (issue #27).
+
+    * The unforced run checks the Theorem 3 envelopes overshoot ||x~_i(0)|| exp(-rate t) of
+      Lemma 2's decoupled systems; their certified rates are orders of magnitude below the
+      simulated ones, so the comparison is decided on the transient: ENVELOPE_TF (30 s).
+    * The closed loop gives Assumption 3 along the run, the measured rates and the simulated times
+      to converge that the report sets against the validated route's certified times: it runs to
+      1.2 x the longest certified time to 0.1% (in [ENVELOPE_TF, AUTO_TF_MAX]) so that a certified
+      time can be contradicted by the run.
+
+    An explicit ``tf`` is the horizon of both runs (the user asked for it)."""
+    if tf is not None:
+        return float(tf), float(tf)
+    ok = validated is not None and getattr(validated, "ok", False)
+    times = [f.time_to_converge.get("0.001") for f in (validated.followers.values() if ok else ())]
+    longest = max((t for t in times if t is not None), default=0.0)
+    closed = float(min(AUTO_TF_MAX, max(ENVELOPE_TF, 1.2 * longest)))
+    return closed, min(closed, ENVELOPE_TF)
+
+
 def default_tf(rows: list[FollowerRates]) -> float:
     """10 time constants of the slowest exact local rate, clamped to [30, 300] s."""
     rates = [r.local.rate for r in rows if r.local.rate > 0]
@@ -56,12 +82,19 @@ def run_simulation(
     control_sign: float = 1.0,
     estimator: bool = True,
     model: Formation | None = None,
+    envelope_tf: float | None = None,
 ) -> SimulationReport:
-    """Closed-loop and unforced runs (eqs. [eq:double integrator], [eq:ui]) and the cross-check."""
+    """Closed-loop and unforced runs (eqs. [eq:double integrator], [eq:ui]) and the cross-check.
+
+    ``tf``: the closed loop's horizon; ``envelope_tf``: the unforced run's (default ``tf``), on
+    the same sample grid (spacing tf / (samples - 1), at most 0.1 s)."""
     model = model or Formation(spec)
     if rows is None:
         _, rows = analyse_rates(spec, window, model=model)
     tf = tf if tf is not None else default_tf(rows)
+    tf_u = tf if envelope_tf is None else min(float(envelope_tf), tf)
+    samples = max(samples, int(10 * tf) + 1)  # simulate's own floor, applied here for the grid
+    samples_u = samples if tf_u == tf else int(round((samples - 1) * tf_u / tf)) + 1
     traj = model.traj
     # the closed loop's states are kept only up to a size where a 3-D figure of them is readable;
     # the estimator errors and edge errors are recorded either way (issue #17: memory)
@@ -79,8 +112,8 @@ def run_simulation(
     # SimResult.agent_scale, so the unforced run keeps no (K, n, 3) states (issue #17: memory).
     unforced = simulate(
         spec,
-        tf,
-        samples=samples,
+        tf_u,
+        samples=samples_u,
         mode="unforced",
         control_sign=control_sign,
         traj=traj,

@@ -84,9 +84,10 @@ class SmallLoop:
         self.unforced = cl.mode == "unforced"
         self.estimator = cl.estimator
         D, Si, Sj = (np.asarray(m.toarray()) for m in (cl.diff, cl.sel_i, cl.sel_j))
-        self.G = np.asarray(cl.gather.toarray())
+        G = np.asarray(cl.gather.toarray())
+        self.G = G
         k = 3 if self.estimator else 2  # state blocks: p, v, (p^)
-        nb = k + 2  # ... then p*, v*
+        nb = k + 3  # ... then p*, v*, u*
         Z = np.zeros((ne, n))
         blocks = [[Z] * nb for _ in range(5 if self.estimator else 4)]
         ps_, vs_ = k, k + 1
@@ -102,19 +103,24 @@ class SmallLoop:
             blocks[4][2], blocks[4][0] = Si, -Sj
         elif self.estimator:  # eq. [eq:observer]: S_i p^ - S_j p^
             blocks[4][2] = Si - Sj
-        self.op = np.block(blocks)
-        # the right-hand side's operator has k_p (p* rows) and k_d (v~ rows) folded in
-        scale = np.ones((self.op.shape[0], 1))
-        scale[ne : 2 * ne, 0], scale[2 * ne : 3 * ne, 0] = cl.kp, cl.kd
-        self.op_rhs = self.op * scale
-        self.kp = cl.kp[:, None].copy()
-        self.kd = cl.kd[:, None].copy()
-        self.sign = float(cl.sign)
+        op = np.block(blocks)
+        self.op = op
+        # the right-hand side's rows: p_rel, k_p p*_ij, (the estimator difference), and the part of
+        # u that is linear in the state, u* + sign G (k_d v~ - k_p p*_ij) (the rest of eq. [eq:ui]
+        # is sign G p_rel (p_rel . k_p p*_ij) / ||p_rel||^2)
+        rows = lambda b: op[b * ne : (b + 1) * ne]  # noqa: E731
+        kp, kd = cl.kp[:, None], cl.kd[:, None]
+        sign = float(cl.sign)
+        u_lin = sign * G @ (kd * rows(2) - kp * rows(1))
+        u_lin[:, (k + 2) * n :] += np.eye(n)  # + u*
+        parts = [rows(0), kp * rows(1)] + ([rows(4)] if self.estimator else []) + [u_lin]
+        self.op_rhs = np.vstack(parts)
+        self.Gs = sign * G
         self.k_obs = float(cl.k_obs)
         self.leader = int(cl.leader)
         self.k = k
-        self._z = np.zeros((nb * n, 3))  # [p; v; (p^); p*; v*]
-        self._des = np.zeros((3, 3 * n))  # p*, v*, u* (agent-major rows)
+        self._z = np.zeros((nb * n, 3))  # [p; v; (p^); p*; v*; u*]
+        self._des = self._z[k * n :].reshape(3, 3 * n)  # a view: p*, v*, u* (agent-major rows)
         traj = cl.traj
         motion = getattr(traj, "motion", None)
         if type(motion).__name__ == "SimilarityMotion":
@@ -133,12 +139,11 @@ class SmallLoop:
         d[0], d[1], d[2] = ps, vs, us
 
     def _load(self, t: float, y: np.ndarray) -> np.ndarray:
-        """The stacked state [p; v; (p^); p*; v*] at (t, y) (a preallocated buffer)."""
-        k = self.k
+        """The stacked state [p; v; (p^); p*; v*; u*] at (t, y) (a preallocated buffer)."""
+        kn = self.k * self.n
         self._fill(t)
         z = self._z
-        z[: k * self.n] = y[: 3 * k * self.n].reshape(k * self.n, 3)
-        z[k * self.n :] = self._des[:2].reshape(2 * self.n, 3)
+        z[:kn] = y[: 3 * kn].reshape(kn, 3)
         return z
 
     def edge_terms(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -149,22 +154,21 @@ class SmallLoop:
         """eq. [eq:ui] (and [eq:observer]); the leader's row of G is zero, so u_1 = u_1*.
 
         -k_p pi_g p* + k_d v~ = k_d v~ - k_p p* + p_rel (p_rel . k_p p*) / ||p_rel||^2."""
-        n, n3 = self.n, 3 * self.n
-        et = (self.op_rhs @ self._load(t, y)).reshape(-1, self.ne, 3)
-        prel, kpstar, kdvtil = et[0], et[1], et[2]
-        d2 = np.einsum("ij,ij->i", prel, prel)
-        r = np.einsum("ij,ij->i", prel, kpstar) / d2
-        term = kdvtil - kpstar + prel * r[:, None]
+        n, n3, ne = self.n, 3 * self.n, self.ne
+        R = self.op_rhs @ self._load(t, y)
+        prel = R[:ne]
+        q = np.einsum(
+            "kij,ij->ki", R[: 2 * ne].reshape(2, ne, 3), prel
+        )  # ||p_rel||^2, p_rel.k_p p*
+        r = q[1] / q[0]
         out = np.empty(y.shape[0])
         out[:n3] = y[n3 : 2 * n3]
         u = out[n3 : 2 * n3].reshape(n, 3)
-        np.dot(self.G, term, out=u)
-        if self.sign != 1.0:
-            u *= self.sign
-        u += self._des[2].reshape(n, 3)
+        np.dot(self.Gs, prel * r[:, None], out=u)
+        u += R[-n:]
         if self.estimator:
-            diff = et[4]
-            ph = np.einsum("ij,ij->i", prel, diff) / d2
+            diff = R[2 * ne : 3 * ne]
+            ph = np.einsum("ij,ij->i", prel, diff) / q[0]
             corr = self.G @ (diff - prel * ph[:, None])
             v = y[n3 : 2 * n3].reshape(n, 3)
             dph = out[2 * n3 :].reshape(n, 3)
