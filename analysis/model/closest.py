@@ -5,8 +5,9 @@ pair of agents, not only the sensing edges.  :class:`ClosestTracker` keeps, duri
 smallest distance ||p_a(t) - p_b(t)|| over all pairs a < b and all t, with the pair and the time.
 
 No O(n^2) work per step at scale.  Between two accepted solver steps every agent's position is the
-cubic Hermite interpolant P_a(s), s in [0, 1], of (p, h v) at the steps, and
-||P_a'(s)|| <= L_a = ||c1|| + 2 ||c2|| + 3 ||c3|| (its monomial coefficients).  So a pair whose
+cubic Hermite interpolant P_a(s), s in [0, 1], of (p, h v) at the steps, and from
+P_a'(s) = 6 s (1 - s) (p1 - p0) + (3s^2 - 4s + 1) h v0 + (3s^2 - 2s) h v1,
+||P_a'(s)|| <= L_a = 1.5 ||p1 - p0|| + h ||v0|| + h ||v1||.  So a pair whose
 distance dips below the current minimum ``best`` somewhere in the step is closer than
 ``best + L_a + L_b <= best + 2 max_a L_a`` at the step's end: only those pairs are candidates
 (a scipy ``cKDTree.query_pairs`` ball query above :data:`BRUTE_FORCE_AGENTS` agents, all pairs
@@ -18,6 +19,7 @@ interpolant, the integrator's own approximation of the run: simulation evidence,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,18 +126,29 @@ class ClosestTracker:
         if self.n < 2:
             return
         h = t1 - t0
-        c1 = h * v0
-        c2 = 3.0 * (p1 - p0) - 2.0 * c1 - h * v1
-        c3 = 2.0 * (p0 - p1) + c1 + h * v1
-        lip = _norms(c1) + 2.0 * _norms(c2) + 3.0 * _norms(c3)  # per agent, in units of s
+        dp = p1 - p0
+        # quick screen: P_a'(s) = 6 s (1 - s) dp_a + (3s^2 - 4s + 1) h v0_a + (3s^2 - 2s) h v1_a, so
+        # ||P_a'|| <= lmax = sqrt(3) (1.5 max|dp| + h max|v0| + h max|v1|) for every agent, and no
+        # pair can beat ``best`` in this step unless it is closer than best + 2 lmax at its end
+        lmax = math.sqrt(3.0) * (
+            1.5 * float(np.abs(dp).max()) + h * (float(np.abs(v0).max()) + float(np.abs(v1).max()))
+        )
         if self.n <= BRUTE_FORCE_AGENTS:
-            a, b = self._iu, self._ju
-            keep = _norms(p1[b] - p1[a]) - lip[a] - lip[b] < self.best
-            a, b = a[keep], b[keep]
+            iu, ju = self._iu, self._ju
+            d1 = _norms(p1[ju] - p1[iu])
+            if float(d1.min()) - 2.0 * lmax >= self.best:
+                return
+        c1, hv1 = h * v0, h * v1
+        c2 = 3.0 * dp - 2.0 * c1 - hv1
+        c3 = -2.0 * dp + c1 + hv1
+        lip = 1.5 * _norms(dp) + _norms(c1) + _norms(hv1)  # per agent, in units of s
+        if self.n <= BRUTE_FORCE_AGENTS:
+            keep = d1 - lip[iu] - lip[ju] < self.best
+            a, b = iu[keep], ju[keep]
         else:
             from scipy.spatial import cKDTree
 
-            radius = self.best + 2.0 * float(lip.max())
+            radius = self.best + 2.0 * min(float(lip.max()), lmax)
             found = cKDTree(p1).query_pairs(radius, output_type="ndarray")
             if not found.size:
                 return
@@ -163,7 +176,9 @@ class ClosestTracker:
         s = _S[None, :, None]
         pts = d0[:, None, :] + s * (d1[:, None, :] + s * (d2[:, None, :] + s * d3[:, None, :]))
         dist = np.sqrt(np.einsum("kgq,kgq->kg", pts, pts))  # (K, grid + 1)
-        lip = _norms(d1) + 2.0 * _norms(d2) + 3.0 * _norms(d3)
+        # the pair's D'(s) bound from its Hermite data: D(1) - D(0) = d1 + d2 + d3, D'(0) = d1,
+        # D'(1) = d1 + 2 d2 + 3 d3
+        lip = 1.5 * _norms(d1 + d2 + d3) + _norms(d1) + _norms(d1 + 2.0 * d2 + 3.0 * d3)
         low = dist.min(axis=1) - lip / (2.0 * _GRID)
         self.candidates_checked += int(a.size)
         for k in np.nonzero(low < self.best * (1.0 - REL_TOL))[0]:

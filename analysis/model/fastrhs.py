@@ -157,10 +157,11 @@ class SmallLoop:
         n, n3, ne = self.n, 3 * self.n, self.ne
         R = self.op_rhs @ self._load(t, y)
         prel = R[:ne]
-        q = np.einsum(
-            "kij,ij->ki", R[: 2 * ne].reshape(2, ne, 3), prel
-        )  # ||p_rel||^2, p_rel.k_p p*
-        r = q[1] / q[0]
+        # rows p_rel_k . p_rel_l and p_rel_k . k_p p*_l: the diagonals are ||p_rel||^2, p_rel.k_p p*
+        # (one small product costs less than two einsum calls at this size)
+        M = prel @ R[: 2 * ne].T
+        d2 = M.diagonal()
+        r = M.diagonal(ne) / d2
         out = np.empty(y.shape[0])
         out[:n3] = y[n3 : 2 * n3]
         u = out[n3 : 2 * n3].reshape(n, 3)
@@ -168,7 +169,7 @@ class SmallLoop:
         u += R[-n:]
         if self.estimator:
             diff = R[2 * ne : 3 * ne]
-            ph = np.einsum("ij,ij->i", prel, diff) / q[0]
+            ph = np.einsum("ij,ij->i", prel, diff) / d2
             corr = self.G @ (diff - prel * ph[:, None])
             v = y[n3 : 2 * n3].reshape(n, 3)
             dph = out[2 * n3 :].reshape(n, 3)

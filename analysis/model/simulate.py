@@ -17,6 +17,7 @@ an edge closer than ``collision_distance``) stops the run with the agents and th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -255,15 +256,20 @@ def hermite_min_distance(
     monomial coefficients), so min ||D|| >= min over a grid of spacing 1/grid minus L/(2 grid).
     Only edges whose bound is below the threshold are refined, exactly: the real roots in [0, 1]
     of d/ds ||D(s)||^2 (degree 5) and of ||D(s)||^2 - threshold^2 (degree 6)."""
+    nrm = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731
+    # quick screen (the common case, issue #27): D'(s) = 6 s (1 - s) (D1 - D0) + (3s^2 - 4s + 1) h V0
+    # + (3s^2 - 2s) h V1, so ||D'|| <= L = sqrt(3) (1.5 max|D1 - D0| + h max|V0| + h max|V1|) (max
+    # over components) on [0, 1], and ||D(s)|| >= max(||D0|| - L s, ||D1|| - L (1 - s)) >=
+    # (||D0|| + ||D1|| - L) / 2: when every edge passes, no edge can get that close
+    lmax = math.sqrt(3.0) * (
+        1.5 * float(np.abs(D1 - D0).max()) + h * (float(np.abs(V0).max()) + float(np.abs(V1).max()))
+    )
+    if float(np.min(nrm(D0) + nrm(D1))) - lmax >= 2.0 * threshold:
+        return None
     c0, c1 = D0, V0 * h
     c2 = 3.0 * (D1 - D0) - 2.0 * c1 - V1 * h
     c3 = 2.0 * (D0 - D1) + c1 + V1 * h
-    nrm = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731
     lip = nrm(c1) + 2.0 * nrm(c2) + 3.0 * nrm(c3)
-    # quick screen (the common case, issue #27): ||D(s)|| >= max(||D0|| - L s, ||D1|| - L (1 - s))
-    # >= (||D0|| + ||D1|| - L) / 2 on [0, 1]; when every edge passes, no edge can get that close
-    if float(np.min(nrm(D0) + nrm(D1) - lip)) >= 2.0 * threshold:
-        return None
     ss = np.linspace(0.0, 1.0, grid + 1)
     dmin = np.full(len(D0), np.inf)
     for sv in ss:
