@@ -60,7 +60,7 @@ def run_checks(
                 "--only", f"unknown check id(s) {', '.join(unknown)}; known: {', '.join(ids)}"
             )
         ids = [i for i in ids if i in only]
-    results = []
+    results: list[Result] = []
     for cid in ids:
         check = REGISTRY[cid]
         hit = store.get(check) if store is not None else None

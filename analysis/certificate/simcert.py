@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from ..model.formation import Formation
 from ..model.simulate import SimResult, measure_decay, simulate
@@ -45,7 +46,7 @@ ENVELOPE_TF = 30.0
 AUTO_TF_MAX = 300.0
 
 
-def crosscheck_horizons(validated: object, tf: float | None) -> tuple[float, float]:
+def crosscheck_horizons(validated: Any, tf: float | None) -> tuple[float, float]:
     """(closed-loop horizon, unforced horizon) of certify's cross-check (issue #27).
 
     * The unforced run checks the Theorem 3 envelopes overshoot ||x~_i(0)|| exp(-rate t) of
