@@ -168,6 +168,13 @@ def test_small_formation_fast_path_matches_generic_rhs(name: str, mode: str, est
     bad = ClosedLoop(examples.load(name), mode=mode, control_sign=-1.0)
     y = bad.initial_state()
     np.testing.assert_allclose(bad.rhs(0.5, y), bad.rhs_generic(0.5, y), rtol=1e-12, atol=1e-12)
+    # the edge terms the run records (edge errors, the meeting check) from both paths
+    generic = ClosedLoop(examples.load(name), mode=mode, estimator=estimator)
+    generic._small = None
+    for t in (0.0, 4.2):
+        y = y0 + rng.normal(scale=0.2, size=y0.shape)
+        for a, b in zip(cl.edge_terms(t, y), generic.edge_terms(t, y), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
 
 
 def test_translating_motion_fast_path_matches_generic() -> None:
