@@ -217,6 +217,8 @@ class ProofCache:
             text = _canonical(payload)
         except (TypeError, ValueError):  # data that JSON cannot hold: not cached
             return
+        if json.loads(text) != payload:  # only what JSON gives back exactly (no tuple, no NaN)
+            return
         entry = {
             "format": FORMAT,
             "key": key,
