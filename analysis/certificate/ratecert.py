@@ -46,6 +46,21 @@ def window_candidates(traj: DesiredTrajectory, base: float) -> list[float]:
     return sorted(set(grid + [base]))
 
 
+def _candidate_level(traj: DesiredTrajectory, agent: int, window: float) -> float:
+    """sigma-level of one candidate window of the tightened search (Theorem 3 with the best T).
+
+    A candidate the quadrature cannot resolve (too short a window for the span: issue #23, a
+    short horizon with the default grid) is left out of the search (level 0: never chosen), which
+    is sound -- the tightened rate holds for any window with a positive level -- and is not a
+    reason to leave the whole step undecided."""
+    from ..errors import NumericResolutionError
+
+    try:
+        return pe_level(traj, agent, window).sigma_level
+    except NumericResolutionError:
+        return 0.0
+
+
 def analyse_rates(
     spec: Spec,
     window: float | None = None,
@@ -73,7 +88,7 @@ def analyse_rates(
             if traj.rotation is not None:  # every candidate window in one batched eigvalsh
                 mus = np.minimum(closed_form_levels(traj, r.agent, candidates), 1.0)
             else:
-                mus = [pe_level(traj, r.agent, Tc).sigma_level for Tc in candidates]
+                mus = [_candidate_level(traj, r.agent, Tc) for Tc in candidates]
             best = best_tightened(
                 lam1, lam2, r.lambda_sigma, mus, candidates, r.gamma.tight, r.c.tight
             )

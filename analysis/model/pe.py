@@ -166,9 +166,11 @@ def pe_quadrature(
         from ..errors import NumericResolutionError
 
         raise NumericResolutionError(
-            f"PE window T = {window:.3g} s is too short for a span of {span:.4g} s: the quadrature "
+            "PE level mu_i (Definition 1, quadrature)",
+            f"window T = {window:.3g} s is too short for a span of {span:.4g} s: the quadrature "
             f"would need {n_starts + per_window:.3g} samples (limit {PE_QUADRATURE_MAX_SAMPLES:.3g}); "
-            "use a longer --window"
+            "use a longer window",
+            agent,
         )
     ts = np.arange(n_starts + per_window + 1) * h
     F = proj(traj.bearings(ts, edges)).sum(axis=1)  # (N, 3, 3)
