@@ -5,6 +5,7 @@ raises ``ValueError``, so a typo can never turn into a certificate.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from enum import StrEnum
 
 
@@ -72,5 +73,41 @@ class SimMode(StrEnum):
     UNFORCED = "unforced"
 
 
+class CollisionPolicy(StrEnum):
+    """What a simulation does when two agents joined by an edge meet (Assumption 3 violated)."""
+
+    RAISE = "raise"  # CollisionError naming the agents and the time
+    STOP = "stop"  # end the run at the meeting and report it
+
+
+class Route(StrEnum):
+    """Certificate routes of ``certify`` (``--routes``): the Theorem 3 ones always run; the
+    validated route (enclosure of the real closed loop) is optional."""
+
+    AS_PRINTED = "as_printed"
+    TIGHTENED = "tightened"
+    CASCADE = "cascade"
+    VALIDATED = "validated"
+
+
 # certificate routes of ``certify --routes`` (the Theorem 3 ones always run; see certify)
-ROUTES = ("as_printed", "tightened", "cascade", "validated")
+ROUTES = tuple(r.value for r in Route)
+
+
+def parse_routes(routes: Iterable[str] | str, field: str = "routes") -> tuple[Route, ...]:
+    """``routes`` (route names or :class:`Route` values) as Routes; an unknown name is a
+    :class:`~bearcert.errors.SpecError` naming ``field`` (the library's parameter; the CLI passes
+    ``--routes``), never a silently skipped route."""
+    from .errors import SpecError
+
+    if isinstance(routes, str) or not isinstance(routes, Iterable):
+        raise SpecError(field, f"must be a sequence of route names, got {routes!r}")
+    out = []
+    for r in routes:
+        try:
+            out.append(Route(r))
+        except ValueError:
+            raise SpecError(
+                field, f"unknown route {r!r} (choose from {', '.join(ROUTES)})"
+            ) from None
+    return tuple(out)

@@ -116,10 +116,14 @@ def test_closed_sets() -> None:
         Verdict("certified")
     with pytest.raises(ValueError):
         SimMode("unforcd")
-    from bearcert.certificate.certify import Hypothesis
+    from bearcert.certificate.certify import Hypothesis, HypothesisKind
 
     with pytest.raises(ValueError):
-        Hypothesis("x", None, "fail", "exact", "how", "detail")
+        Hypothesis("x", None, "fail", "exact", "how", "detail", kind=HypothesisKind.PE)
+    with pytest.raises(ValueError):
+        Hypothesis("x", None, "fails", "exact", "how", "detail", kind="assumption 3")
+    with pytest.raises(TypeError):  # the kind is required: no hypothesis without an identity
+        Hypothesis("x", None, "fails", "exact", "how", "detail")  # type: ignore[call-arg]
     assert {v: v.exit_code for v in Verdict} == {
         Verdict.CERTIFIED: 0,
         Verdict.NOT_CERTIFIED: 1,
@@ -221,7 +225,7 @@ def test_motion_family_is_one_interface_not_kind_branches() -> None:
 
     from bearcert.model.trajectory import MOTIONS, ExpressionMotion, Motion, SimilarityMotion
 
-    assert MOTIONS == {"similarity": SimilarityMotion, "expression": ExpressionMotion}
+    assert {"similarity": SimilarityMotion, "expression": ExpressionMotion} == MOTIONS
     assert all(issubclass(c, Motion) for c in MOTIONS.values())
     root = Path(__file__).resolve().parents[1] / "analysis"
     offenders = []
@@ -250,9 +254,8 @@ def test_every_motion_implements_the_interface() -> None:
     written as an expression motion equals the similarity motion of the same formation."""
     import math
 
-    import numpy as np
-
     import bearcert
+    import numpy as np
     from bearcert.model.trajectory import DesiredTrajectory
 
     w = 0.4

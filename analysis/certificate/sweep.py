@@ -194,6 +194,7 @@ def evaluate_point(
     from ..model.simulate import measure_decay, simulate
     from ..status import Status
     from .certify import certify
+    from .results import HypothesisKind
 
     try:
         s, r = _variant(spec, task, agent)
@@ -204,7 +205,7 @@ def evaluate_point(
                           None, None, False, str(exc))  # fmt: skip
     admissible = bool(cert.check.ok)
     collision = any(
-        h.name.startswith("Assumption 3") and h.status is Status.FAILS for h in cert.hypotheses
+        h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS for h in cert.hypotheses
     )
     local = cert_rate = measured = None
     detail = ""
@@ -232,7 +233,7 @@ def evaluate_point(
     if collision and not detail:
         detail = next(
             h.detail for h in cert.hypotheses
-            if h.name.startswith("Assumption 3") and h.status is Status.FAILS
+            if h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS
         )  # fmt: skip
     return SweepPoint(task.index, task.kp, task.kd, task.ic, r, cert.verdict.value, admissible,
                       local, cert_rate, measured, collision, detail)  # fmt: skip

@@ -156,7 +156,7 @@ def validated_group(model: Formation, rows, *, budget: float | None = None):
 
 
 def _hypotheses(result: ValidatedCertificate) -> list:
-    from .certify import Hypothesis
+    from .results import Hypothesis, HypothesisKind
 
     hyps = [
         Hypothesis(
@@ -168,6 +168,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
             f"every edge length >= {result.min_distance:.4g} for all t >= 0 "
             f"(region entered at t = {result.t_entry:.4g} s)",
             result.min_distance,
+            kind=HypothesisKind.COLLISION,
         )
     ]
     for fid, f in result.followers.items():
@@ -180,6 +181,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
                 "validated route (enclosure + exact Lyapunov certificate + cascade comparison)",
                 f"||x~_ij(t)|| <= C exp(-{f.rate:.4g} t) for all t >= 0",
                 f.rate,
+                kind=HypothesisKind.CONVERGENCE,
             )
         )
     return hyps

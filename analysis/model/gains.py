@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
+from enum import StrEnum
 from fractions import Fraction
 
 import numpy as np
@@ -18,19 +19,36 @@ import numpy as np
 from ..errors import NumericResolutionError
 
 
+class Sense(StrEnum):
+    """The relation of an :class:`Inequality` (strict: the gain conditions of Section 4 are)."""
+
+    LESS = "<"
+    GREATER = ">"
+
+
 @dataclass(frozen=True)
 class Inequality:
-    """``lhs rel rhs`` with an exact margin (positive when satisfied)."""
+    """``lhs sense rhs`` decided exactly; ``margin`` is positive when it holds.
+
+    ``text`` is display only (the numbers in words); ``holds`` and ``margin`` are computed from
+    ``lhs``, ``rhs`` and ``sense`` (issue #23: no decision reads the text)."""
 
     name: str
     text: str
     lhs: Fraction
     rhs: Fraction
-    holds: bool
+    sense: Sense
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sense", Sense(self.sense))
 
     @property
     def margin(self) -> Fraction:
-        return self.rhs - self.lhs if "<" in self.text else self.lhs - self.rhs
+        return self.rhs - self.lhs if self.sense is Sense.LESS else self.lhs - self.rhs
+
+    @property
+    def holds(self) -> bool:
+        return self.margin > 0
 
 
 @dataclass(frozen=True)
@@ -55,14 +73,16 @@ def kp_bound(kd: Fraction, m: int) -> Fraction:
 def check_gains(agent: int, m: int, kp: Fraction, kd: Fraction) -> GainCheck:
     """Decide both gain inequalities exactly."""
     kd_rhs = Fraction(1, m)
-    kd_cond = Inequality("kd > 1/m", f"kd = {_f(kd)} > 1/m = {_f(kd_rhs)}", kd, kd_rhs, kd > kd_rhs)
+    kd_cond = Inequality(
+        "kd > 1/m", f"kd = {_f(kd)} > 1/m = {_f(kd_rhs)}", kd, kd_rhs, Sense.GREATER
+    )
     bound = kp_bound(kd, m)
     kp_cond = Inequality(
         "kp < 4/m - 4/(kd^2 m^3)",
         f"kp = {_f(kp)} < 4/m - 4/(kd^2 m^3) = {_f(bound)}",
         kp,
         bound,
-        kp < bound,
+        Sense.LESS,
     )
     return GainCheck(agent, m, kp, kd, kd_cond, kp_cond)
 

@@ -20,6 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..status import Evidence
 from ..tolerances import PE_EIGEN_GUARD as GUARD
 from ..tolerances import PE_QUADRATURE_MAX_SAMPLES
 from .geometry import proj, rotation
@@ -44,6 +45,9 @@ class PELevel:
     coverage: str
     guard: float
     validated: bool = False  # True when ``lower`` is proven by ball arithmetic (not a float)
+    # quadrature only: how the bound on the integrand's derivative behind the trapezoid error was
+    # obtained (VALIDATED: proven by ball arithmetic; NUMERIC: from samples); None otherwise
+    derivative_bound: Evidence | None = None
 
     @property
     def pe(self) -> bool:
@@ -183,6 +187,7 @@ def pe_quadrature(
         # trapezoid error of a function with ||F'|| <= L: <= L h^2 / 4 per step, L h / 4 for the
         # window average (operator norm, so for its eigenvalues too); L proven by ball arithmetic
         quad_err, how = lip * h / 4.0, f"derivative bound {lip:.3g} proven"
+        dev = Evidence.VALIDATED
     else:
         # bound on ||F''|| <= sum_j (2||g''|| + 2||g'||^2), ||g'|| <= ||p'||/r, ||g''|| <= ||p''||/r + 3||p'||^2/r^2
         pr, vr, ar = traj.relative_states(ts, edges, 3)  # this follower's edges only
@@ -193,6 +198,7 @@ def pe_quadrature(
         g2 = ddp / r + 3 * g1**2
         f2 = 1.1 * float(np.max(np.sum(2 * g2 + 2 * g1**2, axis=1)))
         quad_err, how = h * h * f2 / 12.0, "derivative bound sampled"
+        dev = Evidence.NUMERIC
     lip_err = (m / window) * (h / 2)  # ||A(t) - A(s)|| <= m |t - s| / T since 0 <= F <= m I
     guard = GUARD * max(1, m)
     lower = float(vals[k]) - quad_err - lip_err - guard
@@ -210,6 +216,7 @@ def pe_quadrature(
         "quadrature",
         coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} ({how})",
         guard,
+        derivative_bound=dev,
     )
 
 

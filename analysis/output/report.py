@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 from ..certificate.certify import CERTIFIED, REPLACED, SUPPORTED, Certificate
+from ..certificate.results import RestsOnKind
 from ..model.trajectory import MOTIONS
 from .io import write_atomic
 
@@ -85,10 +86,10 @@ def section_verdict(cert: Certificate) -> list[str]:
             "or simulated evidence: the verdict is SUPPORTED, not CERTIFIED.",
             "",
         ]
-    claims = [r for r in cert.rests_on if not r.id.startswith("hypothesis:")]
+    claims = [r for r in cert.rests_on if r.kind is RestsOnKind.CLAIM]
     if claims:
         out += ["Claims of the paper the verdict rests on that are not proven:", ""]
-        out += [f"- `{r.id}`: {md(r.status)}, {md(r.evidence)} ({md(r.detail)})" for r in claims]
+        out += [f"- `{r.label}`: {md(r.status)}, {md(r.evidence)} ({md(r.detail)})" for r in claims]
         out.append("")
     out += [f"- note: {md(n)}" for n in cert.notes]
     if cert.notes:

@@ -217,17 +217,21 @@ def _short(text: str, n: int = 100) -> str:
 
 def certificate_text(cert) -> str:
     """What ``bearcert certify`` prints: the verdict line, reasons, what it rests on, a table."""
+    from ..certificate.results import RestsOnKind, RestsOnStatus
+
     lines = [f"{cert.verdict.value}: {cert.spec.name}"]
     for r in cert.reasons:
         lines.append(f"  - {r}")
     shown = [
-        r for r in cert.rests_on if r.status != "proven-by-argument" and r.id.startswith("claim:")
+        r
+        for r in cert.rests_on
+        if r.status is not RestsOnStatus.PROVEN_BY_ARGUMENT and r.kind is RestsOnKind.CLAIM
     ]
-    prose = [r for r in cert.rests_on if r.status == "proven-by-argument"]
+    prose = [r for r in cert.rests_on if r.status is RestsOnStatus.PROVEN_BY_ARGUMENT]
     if shown:
         lines.append("  rests on claims that are not proven:")
         lines += [
-            f"    - {r.id.removeprefix('claim: ')}: {r.status} ({_short(r.detail)})" for r in shown
+            f"    - {r.id}: {r.status.value} ({_short(r.detail)})" for r in shown
         ]
     if prose:
         lines.append(

@@ -1,0 +1,150 @@
+"""The cross-check simulation stage of ``bearcert certify``: Assumption 3 along the simulated run
+(simulation evidence), the check of the certified envelopes (a check of the tool, never a
+hypothesis), and the default length of the run."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..model.formation import Formation
+from ..status import Evidence, Status
+from .results import Hypothesis, HypothesisKind
+
+if TYPE_CHECKING:
+    from .simcert import SimulationReport
+    from .validated import ValidatedCertificate
+
+
+def simulation_group(model: Formation, rows, tf: float, window, collision_proven: set[int]):
+    """The cross-check simulation: Assumption 3 along the run (evidence) and the envelope check."""
+    from ..errors import CollisionError, CrossCheckError, SimulationBudgetError
+    from .simcert import run_simulation
+
+    hyps: list[Hypothesis] = []
+    sim = None
+    try:
+        sim = run_simulation(
+            model.spec, tf, window, rows=rows, samples=1501, estimator=False, model=model
+        )
+        closed = sim.closed
+        if getattr(closed, "diverged", False) or float(closed.t[-1]) < tf * (1 - 1e-9):
+            t_end = float(closed.t[-1])
+            grew = bool(getattr(closed, "diverged", False))
+            hyps.append(
+                Hypothesis(
+                    "convergence of the closed loop along the simulated run",
+                    None,
+                    Status.FAILS if grew else Status.UNDECIDED,
+                    Evidence.SIMULATION,
+                    "simulation",
+                    (
+                        f"the closed-loop error diverges: the run stopped at t = {t_end:.4g} s"
+                        if grew
+                        else f"the run stopped at t = {t_end:.4g} s before its horizon {tf:g} s"
+                    )
+                    + "; a truncated run supports no 'no collision' claim",
+                    kind=HypothesisKind.SIMULATED_CONVERGENCE,
+                )
+            )
+            return hyps, sim
+        hyps.append(
+            Hypothesis(
+                "Assumption 3 (no collision or occlusion) along the simulated run",
+                None,
+                Status.HOLDS,
+                Evidence.SIMULATION,
+                f"simulation only ({tf:g} s, edges checked between samples)",
+                "no edge shorter than 1% of its desired length",
+                tool_check=bool(collision_proven),
+                kind=HypothesisKind.COLLISION,
+            )
+        )
+        for c in sim.checks:
+            hyps.append(
+                Hypothesis(
+                    "simulated unforced error under the certified envelope",
+                    c.agent,
+                    Status.HOLDS if c.envelope_ok else Status.UNDECIDED,
+                    Evidence.SIMULATION,
+                    "simulation cross-check",
+                    f"max ||x~||/envelope = {c.worst_ratio:.4g}",
+                    tool_check=True,
+                    kind=HypothesisKind.CROSS_CHECK,
+                )
+            )
+    except CollisionError as exc:
+        hyps.append(
+            Hypothesis(
+                "Assumption 3 (no collision or occlusion)",
+                None,
+                Status.FAILS,
+                Evidence.SIMULATION,
+                "simulation",
+                str(exc),
+                kind=HypothesisKind.COLLISION,
+            )
+        )
+    except SimulationBudgetError as exc:
+        hyps.append(
+            Hypothesis(
+                "simulation cross-check",
+                None,
+                Status.UNDECIDED,
+                Evidence.SIMULATION,
+                "simulation",
+                str(exc),
+                tool_check=True,
+                kind=HypothesisKind.CROSS_CHECK,
+            )
+        )
+    except CrossCheckError as exc:
+        hyps.append(
+            Hypothesis(
+                "simulated error under the certified envelope",
+                None,
+                Status.UNDECIDED,
+                Evidence.SIMULATION,
+                "simulation cross-check",
+                f"CROSS-CHECK FAILED, a bug or an erratum: {exc}",
+                tool_check=True,
+                kind=HypothesisKind.CROSS_CHECK,
+            )
+        )
+    return hyps, sim
+
+
+AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of simulation)
+
+
+def not_converged(sim: SimulationReport | None, tf: float) -> list[str]:
+    """Followers whose closed-loop error is still above 1% of its initial value at the end of the
+    cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
+    closed = getattr(sim, "closed", None)
+    if closed is None:
+        return []
+    slow = []
+    for i, j in closed.edges:
+        err = closed.edge_error(i, j)
+        if err[0] > 0 and err[-1] > 0.01 * err[0]:
+            slow.append((i, float(err[-1] / err[0])))
+    if not slow:
+        return []
+    worst = {}
+    for i, r in slow:
+        worst[i] = max(r, worst.get(i, 0.0))
+    who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
+    return [
+        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial error; "
+        f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
+    ]
+
+
+def certify_tf(validated: ValidatedCertificate | None) -> float:
+    """Default length of certify's cross-check run: 30 s, or 1.2 times the longest validated
+    time to 0.1% (at most AUTO_TF_MAX), so certified and simulated times can be compared."""
+    times = [
+        f.time_to_converge.get("0.001")
+        for f in (validated.followers.values() if validated is not None and validated.ok else ())
+    ]
+    longest = max((t for t in times if t is not None), default=0.0)
+    return float(min(AUTO_TF_MAX, max(30.0, 1.2 * longest)))
