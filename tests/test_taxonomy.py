@@ -60,3 +60,122 @@ def test_short_horizon_expression_spec_gets_a_verdict(tmp_path, capsys) -> None:
     # a finite horizon: at most SUPPORTED, with the finite-horizon steps named as reasons
     assert out["verdict"] == "SUPPORTED" and code == 5
     assert any("finite horizon" in r for r in out["reasons"])
+
+
+# ----------------------------------------------------------------------------- typed identities
+# Decisions read enums, never display text (issue #23).  Each pattern is a way a decision used to
+# read text: a hypothesis selected by its name, a margin's sign from its text, a prefixed id, a
+# status string's prefix, a substring of a prose field.
+DISPLAY_TEXT_DECISIONS = [
+    r"\.name\.startswith\(",
+    r"in self\.text\b",
+    r"\.startswith\(\"failed",
+    r"\.id\.startswith\(",
+    r"\.removeprefix\(\"?'?(claim|hypothesis)",
+    r"\"[^\"]*\" in [a-z_.]+\.(coverage|detail|how|summary|text|reason|name)\b",
+]
+# the validated route's internals are converted by their own branch (issue #23, item 2);
+# listed here so that the test fails as soon as they are gone (the list must then shrink)
+PENDING = {("model/validated/enclosure.py", r"\.startswith\(\"failed")}
+
+
+def test_no_decision_reads_display_text() -> None:
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "analysis"
+    found = set()
+    lines = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        for k, line in enumerate(path.read_text().splitlines(), 1):
+            for pat in DISPLAY_TEXT_DECISIONS:
+                if re.search(pat, line):
+                    found.add((rel, pat))
+                    if (rel, pat) not in PENDING:
+                        lines.append(f"{rel}:{k}: {line.strip()}")
+    assert not lines, "decisions on display text:\n" + "\n".join(lines)
+    assert found >= PENDING, f"no longer present, remove from PENDING: {PENDING - found}"
+
+
+def test_the_grep_patterns_catch_the_old_code() -> None:
+    """The patterns above match the lines they replaced (so the test above can fail)."""
+    import re
+
+    old = [
+        'if h.name.startswith("Assumption 3") and h.rigorous',
+        'return self.rhs - self.lhs if "<" in self.text else self.lhs - self.rhs',
+        'r.id.startswith("claim:") and r.status == "undecided"',
+        'bound = "proven" if "derivative bound" in lvl.coverage else "sampled"',
+        'return not self.status.startswith("failed")',
+    ]
+    for line in old:
+        assert any(re.search(p, line) for p in DISPLAY_TEXT_DECISIONS), line
+
+
+def test_collision_hypotheses_are_selected_by_kind() -> None:
+    """Rewording a hypothesis's name changes no decision: the kind is its identity."""
+    from bearcert.certificate.results import Hypothesis, HypothesisKind
+    from bearcert.status import Evidence, Status
+
+    h = Hypothesis(
+        "no two agents meet (reworded)", 2, Status.HOLDS, Evidence.CLOSED_FORM, "how", "d",
+        kind=HypothesisKind.COLLISION,
+    )  # fmt: skip
+    assert h.kind is HypothesisKind.COLLISION and h.rigorous
+
+
+def test_rests_on_is_typed() -> None:
+    from bearcert.certificate.results import RestsOn, RestsOnKind, RestsOnStatus
+    from bearcert.certificate.verdict import with_open_claims
+    from bearcert.status import Verdict
+
+    claim = RestsOn("claim", "cascade.hypothesis_H", "undecided", "argument", "H")
+    hyp = RestsOn("hypothesis", "Assumption 3 along the run", "undecided", "simulation", "", 2)
+    assert claim.kind is RestsOnKind.CLAIM and claim.status is RestsOnStatus.UNDECIDED
+    assert claim.label == "claim: cascade.hypothesis_H"
+    assert hyp.label == "hypothesis: Assumption 3 along the run (agent 2)"
+    with pytest.raises(ValueError):
+        RestsOn("claim", "x", "undecidable", "", "")
+    # an undecided claim caps CERTIFIED at SUPPORTED; an undecided hypothesis entry does not
+    # (the hypotheses' own statuses decide the verdict)
+    v, reasons = with_open_claims(Verdict.CERTIFIED, [], [claim, hyp])
+    assert v is Verdict.SUPPORTED and reasons == [
+        "rests on the undecided claim cascade.hypothesis_H (see rests_on)"
+    ]
+    assert with_open_claims(Verdict.CERTIFIED, [], [hyp]) == (Verdict.CERTIFIED, [])
+
+
+def test_inequality_carries_its_sense() -> None:
+    from fractions import Fraction
+
+    from bearcert.model.gains import Inequality, Sense
+
+    # the display text says ">" but the sense is LESS: the margin follows the sense, not the text
+    ineq = Inequality("x", "display text with > in it", Fraction(1), Fraction(3), Sense.LESS)
+    assert ineq.margin == 2 and ineq.holds
+    ineq = Inequality("x", "display < text", Fraction(1), Fraction(3), Sense.GREATER)
+    assert ineq.margin == -2 and not ineq.holds
+
+
+def test_unknown_route_is_an_error_in_the_library() -> None:
+    import bearcert
+    from bearcert.errors import SpecError
+
+    spec = bearcert.examples.load("paper-pyramid")
+    with pytest.raises(SpecError) as info:
+        bearcert.certify(spec, routes=["validatd"])
+    assert info.value.field == "routes" and "validatd" in str(info.value)
+    with pytest.raises(SpecError):
+        bearcert.certify(spec, routes="validated")  # a string is not a sequence of routes
+
+
+def test_sweep_and_tune_enums() -> None:
+    from bearcert.certificate.sweep import SweepVerdict
+    from bearcert.certificate.tune import OBJECTIVES, Objective
+    from bearcert.status import CollisionPolicy, Verdict
+
+    assert {v.value for v in SweepVerdict} == {v.value for v in Verdict} | {"INVALID"}
+    assert OBJECTIVES == ("rate", "overshoot", "effort") and Objective("effort")
+    with pytest.raises(ValueError):
+        CollisionPolicy("ignore")

@@ -22,6 +22,7 @@ import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -44,6 +45,17 @@ class SweepTask:
     radius: float
 
 
+class SweepVerdict(StrEnum):
+    """The verdict of one sweep point: a :class:`~bearcert.status.Verdict`'s value, or INVALID
+    when the point is not a valid spec (its own value, never mistaken for a verdict)."""
+
+    CERTIFIED = Verdict.CERTIFIED.value
+    SUPPORTED = Verdict.SUPPORTED.value
+    NOT_CERTIFIED = Verdict.NOT_CERTIFIED.value
+    INCONCLUSIVE = Verdict.INCONCLUSIVE.value
+    INVALID = "INVALID"
+
+
 @dataclass(frozen=True)
 class SweepPoint:
     """One point's results.  Rates in 1/s for the slowest follower; ``None`` where not computed."""
@@ -53,7 +65,7 @@ class SweepPoint:
     kd: float | None
     ic: int | None
     ic_radius: float | None
-    verdict: str  # a Verdict value, or "INVALID" (the point is not a valid spec)
+    verdict: SweepVerdict  # a Verdict's value, or INVALID (the point is not a valid spec)
     admissible: bool  # the gain inequalities of Section 4 (exact)
     exact_local: float | None
     certified: float | None  # tightened Theorem 3, slowest follower
@@ -201,7 +213,7 @@ def evaluate_point(
         model = Formation(s)
         cert = certify(model, None, tf, routes=routes, command="bearcert sweep")
     except (SpecError, BearcertError) as exc:
-        return SweepPoint(task.index, task.kp, task.kd, task.ic, None, "INVALID", False, None,
+        return SweepPoint(task.index, task.kp, task.kd, task.ic, None, SweepVerdict.INVALID, False, None,
                           None, None, False, str(exc))  # fmt: skip
     admissible = bool(cert.check.ok)
     collision = any(
@@ -235,7 +247,7 @@ def evaluate_point(
             h.detail for h in cert.hypotheses
             if h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS
         )  # fmt: skip
-    return SweepPoint(task.index, task.kp, task.kd, task.ic, r, cert.verdict.value, admissible,
+    return SweepPoint(task.index, task.kp, task.kd, task.ic, r, SweepVerdict(cert.verdict.value), admissible,
                       local, cert_rate, measured, collision, detail)  # fmt: skip
 
 

@@ -47,6 +47,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from decimal import Decimal
+from enum import StrEnum
 from fractions import Fraction
 
 import numpy as np
@@ -58,7 +59,16 @@ from ..model.geometry import proj
 from ..model.rates import local_rate
 from ..spec import Spec
 
-OBJECTIVES = ("rate", "overshoot", "effort")
+
+class Objective(StrEnum):
+    """What the exact local rate is weighed against (``rate / penalty^weight``)."""
+
+    RATE = "rate"  # nothing: the rate alone
+    OVERSHOOT = "overshoot"
+    EFFORT = "effort"
+
+
+OBJECTIVES = tuple(o.value for o in Objective)
 DEFAULT_MARGIN = 0.05
 DEFAULT_DIGITS = 4
 _PENALTY_STEPS = 80  # samples of sup_t (a weighting, not a bound: sampling is enough)
@@ -474,6 +484,7 @@ def tune(
         raise SpecError("--budget", f"must be a number of seconds in [0, 3600], got {budget!r}")
     if objective not in OBJECTIVES:
         raise SpecError("--objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    objective = Objective(objective)
     if not (isinstance(weight, (int, float)) and 0.0 <= weight <= 100.0):
         raise SpecError("--weight", f"must be a number in [0, 100], got {weight!r}")
     if not (isinstance(margin, (int, float)) and 0.0 <= margin < 0.5):

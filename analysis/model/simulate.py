@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import BearcertError, CollisionError, SimulationBudgetError
 from ..spec import Spec
-from ..status import SimMode
+from ..status import CollisionPolicy, SimMode
 from ..tolerances import DENSE_EDGE_LIMIT, MAX_RHS_EVALUATIONS, SIM_ATOL, SIM_RTOL
 from .trajectory import DesiredTrajectory, initial_states
 
@@ -331,13 +331,15 @@ def _simulate(
     traj: DesiredTrajectory | None,
     rtol: float,
     atol: float,
-    on_collision: str,
+    on_collision: str | CollisionPolicy,
     store_states: bool,
 ) -> SimResult:
     from scipy.integrate import DOP853
 
-    if on_collision not in ("raise", "stop"):
-        raise ValueError("on_collision must be 'raise' or 'stop'")
+    try:
+        policy = CollisionPolicy(on_collision)
+    except ValueError:
+        raise ValueError("on_collision must be 'raise' or 'stop'") from None
     sys_ = ClosedLoop(spec, traj, mode=mode, estimator=estimator, control_sign=control_sign)
     y0 = sys_.initial_state()
     if collision_distance is None:  # 1% of the shortest desired edge length
@@ -430,7 +432,7 @@ def _simulate(
                 d,
                 collision_distance,
             )
-            if on_collision == "raise":
+            if policy is CollisionPolicy.RAISE:
                 tbar.close()
                 exc = CollisionError(e.i, e.j, meeting.t, d)
                 exc.args = (
