@@ -105,6 +105,10 @@ EXPR_PERIOD_NOISE_RTOL = 1e-9
 # Wall-clock limit of one symbolic call (simplify, limit): sympy may take minutes on a hostile
 # expression; past this the step is "not proven" (never a hang).
 EXPR_SYMBOLIC_SECONDS = 3.0
+# ... that limit is a safety net (issue #23: its expiry is a named "budget reached" reason); the
+# deterministic bound is the size of the expression handed to sympy: above this many operations
+# (sympy.count_ops) a symbolic attempt is not made ("not proven"), on any machine.
+EXPR_SYMBOLIC_MAX_OPS = 400
 # Cover of one period for sup ||v*||, sup ||u*||, min ||p_ij*||: start with this many cells, bisect
 # a cell until its enclosure is within EXPR_BOUND_RTOL of the attained sampled extreme (a 1 %
 # overestimate of a sup bound is harmless; tighter costs cells), at most this many cells in all
@@ -122,7 +126,18 @@ EXPR_PE_INITIAL_CELLS = 256
 EXPR_PE_MAX_CELLS = 32_768
 # Wall-clock budget of all expression-motion proofs of one certify run (period, bounds, PE of every
 # follower), seconds; past it each unfinished step is undecided and the verdict at most SUPPORTED.
-EXPR_PROOF_BUDGET = 30.0
+EXPR_PROOF_BUDGET = 30.0  # (legacy name; now the wall-clock safety net, see below)
+# Issue #23: the budgets that decide are counted in work units (one unit: a ball evaluation of a
+# cover cell, a lambda_min check of a window start, one symbolic call), so a loaded machine gives
+# the same results as a quiet one.  All proofs of one motion share EXPR_PROOF_UNITS; the bounds'
+# cover may use EXPR_BOUNDS_UNITS of it, one follower's PE level EXPR_PE_UNITS.  The wall-clock
+# values (EXPR_PROOF_BUDGET, EXPR_PE_SECONDS, EXPR_BOUNDS_SECONDS) are safety nets only, set at
+# about 4x the time the units take on a quiet machine: their expiry is a named "budget reached".
+EXPR_PROOF_UNITS = 40_000
+EXPR_PERIOD_UNITS = 4_000  # the period proof's own budget (before the shared one starts)
+EXPR_BOUNDS_UNITS = 10_000  # the cover's cell cap (8,192) plus the pole / zero searches
+EXPR_PE_UNITS = 16_000  # ~10 s of ball arithmetic per follower here (orbit-expr: 2,000-6,000)
+EXPR_PROOF_SAFETY_SECONDS = 4 * EXPR_PROOF_BUDGET
 # ... and the grid is refined while the proven level is below (1 - EXPR_PE_RTOL) times the float
 # estimate of the same windows (the level enters the Theorem 3 rates: 5 % is the price of rigour).
 EXPR_PE_RTOL = 0.05

@@ -17,9 +17,12 @@ The parsed components (sympy trees from :mod:`bearcert.expr`) are decided, not s
   window starts on the cell grid and the exact check of lambda_min of each window's midpoint matrix
   (LDL^T in ball arithmetic, Weyl's inequality for the radius).
 
-Every function takes a ``deadline`` (``time.monotonic()`` seconds) and returns a small frozen
-result with a three-valued :class:`~bearcert.status.Status`; nothing here ever hangs: the
-symbolic calls run under a wall-clock alarm (main thread) and the covers have cell caps.
+Every function takes a :class:`~bearcert.model.budget.WorkBudget` (work units: ball evaluations
+of cells, lambda_min checks, symbolic calls) and returns a small frozen result with a
+three-valued :class:`~bearcert.status.Status`: the same spec gives the same results on a quiet
+and on a loaded machine.  Nothing here ever hangs: the covers have cell caps, the symbolic calls a
+size bound, and wall time is a safety net whose expiry raises
+:class:`~bearcert.errors.CannotProveError` (budget_reached), named by the caller.
 """
 
 from __future__ import annotations
@@ -28,13 +31,14 @@ import contextlib
 import math
 import signal
 import threading
-import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
+from ..errors import CannotProveError
 from ..status import Evidence, Status
 from ..tolerances import (
     EXPR_BOUND_RTOL,
@@ -49,9 +53,11 @@ from ..tolerances import (
     EXPR_PERIOD_SEARCH_PERIODS,
     EXPR_PERIOD_SEARCH_POINTS,
     EXPR_POLE_WIDTH,
+    EXPR_SYMBOLIC_MAX_OPS,
     EXPR_SYMBOLIC_SECONDS,
 )
 from .arbexpr import _ipow, compile_exprs, lower, precision, upper
+from .budget import WorkBudget
 
 try:
     from flint import arb, fmpq
@@ -87,24 +93,19 @@ class StepResult:
         object.__setattr__(self, "detail", _clip(self.detail))
 
 
-# ----------------------------------------------------------------------------- time limits
+# ----------------------------------------------------------------------------- budgets
 class _Timeout(Exception):
     pass
 
 
 @contextlib.contextmanager
-def _time_limit(seconds: float):
-    """Raise :class:`_Timeout` in the block after ``seconds`` (SIGALRM; main thread only,
-    elsewhere the block runs unlimited -- the callers keep their own cell caps)."""
+def _alarm(seconds: float) -> Iterator[None]:
+    """Raise :class:`_Timeout` in the block after ``seconds`` of wall time (SIGALRM: main
+    thread only; :func:`_bounded_call` runs other threads' calls on a helper thread)."""
     if seconds <= 0:
         raise _Timeout
-    if threading.current_thread() is not threading.main_thread() or not hasattr(
-        signal, "setitimer"
-    ):
-        yield
-        return
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: object) -> None:
         raise _Timeout
 
     old = signal.signal(signal.SIGALRM, handler)
@@ -116,17 +117,61 @@ def _time_limit(seconds: float):
         signal.signal(signal.SIGALRM, old)
 
 
-def _symbolic(fn, deadline: float, *args):
-    """``fn(*args)`` under min(EXPR_SYMBOLIC_SECONDS, time left); None when cut off or sympy
-    raises (an unsupported transformation is "not proven", never an error)."""
-    left = min(EXPR_SYMBOLIC_SECONDS, deadline - time.monotonic())
-    try:
-        with _time_limit(left):
+def _bounded_call(fn: Callable[..., Any], seconds: float, *args: Any) -> Any:
+    """``fn(*args)`` with a wall-clock limit in any thread (issue #23: Dask workers too).
+
+    On the main thread SIGALRM interrupts the call; elsewhere it runs on a daemon helper thread
+    that is abandoned (not waited for) past the limit.  Raises :class:`_Timeout` past it."""
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer"):
+        with _alarm(seconds):
             return fn(*args)
+    if seconds <= 0:
+        raise _Timeout
+    box: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            box["value"] = fn(*args)
+        except BaseException as exc:  # re-raised in the caller's thread below
+            box["error"] = exc
+
+    helper = threading.Thread(target=run, daemon=True, name="bearcert-sympy")
+    helper.start()
+    helper.join(seconds)
+    if helper.is_alive():
+        raise _Timeout
+    if "error" in box:
+        raise box["error"]
+    return box.get("value")
+
+
+def _symbolic(fn: Callable[..., Any], budget: WorkBudget, *args: Any, size: Any = None) -> Any:
+    """``fn(*args)``, a sympy transformation that may prove a step; None when it is not tried
+    or sympy cannot do it (an unsupported transformation is "not proven", never an error).
+
+    Deterministic bounds (issue #23): one work unit of ``budget`` per call (none left: not
+    tried) and the size of the expression ``size`` (``sympy.count_ops`` above
+    EXPR_SYMBOLIC_MAX_OPS: not tried).  The wall-clock limit EXPR_SYMBOLIC_SECONDS is a safety
+    net only: past it :class:`~bearcert.errors.CannotProveError` (budget_reached) names the
+    step."""
+    if budget.tick():
+        return None
+    if size is not None:
+        import sympy
+
+        if sympy.count_ops(size) > EXPR_SYMBOLIC_MAX_OPS:
+            return None
+    left = min(EXPR_SYMBOLIC_SECONDS, budget.seconds_left())
+    try:
+        return _bounded_call(fn, left, *args)
     except _Timeout:
-        return None
+        raise CannotProveError(
+            budget.step,
+            f"a symbolic call exceeded the wall-clock safety net of {EXPR_SYMBOLIC_SECONDS:g} s",
+            budget_reached=True,
+        ) from None
     except (ValueError, TypeError, NotImplementedError, AttributeError, RecursionError):
-        return None
+        return None  # sympy's own "cannot": not proven
 
 
 def _const_ball(expr):
@@ -175,7 +220,7 @@ def _describe_period(p) -> str:
     return str(p).replace(" ", "")
 
 
-def _refute_shift(comp: Compiled, P, p_float: float, deadline: float):
+def _refute_shift(comp: Any, P, p_float: float, budget: WorkBudget):
     """Search t in [0, K P] (floats) for the largest |f(t+P) - f(t)|, then prove it by balls.
     Returns (k, t, |mismatch| lower bound, relative size) or None."""
     n = EXPR_PERIOD_SEARCH_PERIODS * EXPR_PERIOD_SEARCH_POINTS
@@ -191,7 +236,7 @@ def _refute_shift(comp: Compiled, P, p_float: float, deadline: float):
             rel = np.where(np.isfinite(d / scale), d / scale, -1.0)
             order = np.argsort(rel)[::-1][:6]
             for idx in [0, *order.tolist()]:
-                if time.monotonic() > deadline:
+                if budget.tick():
                     return best
                 tb = arb(float(ts[idx]))
                 fa = comp.ball(tb)[k]
@@ -208,7 +253,7 @@ def _refute_shift(comp: Compiled, P, p_float: float, deadline: float):
     return best
 
 
-def _shift_is_zero(f, P, deadline: float) -> bool:
+def _shift_is_zero(f, P, budget: WorkBudget) -> bool:
     """f(t + P) - f(t) == 0 proven symbolically (identities only; False = not proven)."""
     import sympy
 
@@ -223,11 +268,11 @@ def _shift_is_zero(f, P, deadline: float) -> bool:
             return True
         return sympy.simplify(e) == 0
 
-    return _symbolic(attempt, deadline, d) is True
+    return _symbolic(attempt, budget, d, size=d) is True
 
 
 def prove_period(
-    components: Sequence[Sequence], declared, *, deadline: float, agents: Sequence[int] | None = None
+    components: Sequence[Sequence], declared, *, budget: WorkBudget, agents: Sequence[int] | None = None
 ) -> PeriodResult:
     """Decide f(t + P) = f(t) for every component f of every agent (``components[k]`` the three
     parsed components of the k-th agent, ids in ``agents``) for the declared period (a float, or
@@ -252,7 +297,7 @@ def prove_period(
         if not pending:
             return _period_holds(P, declared, dec)
         ref = (
-            _refute_shift(_sub(comp, flat, pending), P, p_float, deadline)
+            _refute_shift(_sub(comp, flat, pending), P, p_float, budget)
             if comp is not None
             else None
         )
@@ -260,7 +305,7 @@ def prove_period(
             k, tt, mis, size = ref
             refuted[P] = (pending[k], tt, mis, size)
             continue
-        if all(_shift_is_zero(flat[k], P, deadline) for k in pending):
+        if all(_shift_is_zero(flat[k], P, budget) for k in pending):
             return _period_holds(P, declared, dec)
     if len(refuted) == len(cands):
         k, tt, mis, size = refuted[cands[-1] if not hasattr(declared, "free_symbols") else cands[0]]
@@ -360,7 +405,7 @@ class BoundsResult:
         return math.nextafter(total * (1 + 1e-12), math.inf)
 
 
-def _undecided_bounds(why: str, edges) -> BoundsResult:
+def undecided_bounds(why: str, edges) -> BoundsResult:
     """Both Assumption-1 steps undecided (named), no bounds: the callers fall back to samples."""
     return BoundsResult(
         StepResult("bounded v*, u*", Status.UNDECIDED, Evidence.NUMERIC, why),
@@ -374,7 +419,7 @@ def prove_bounds(
     edges: Sequence[tuple[int, int]],
     period,
     *,
-    deadline: float,
+    budget: WorkBudget,
     agents: Sequence[int] | None = None,
 ) -> BoundsResult:
     """Adaptive cover of [0, P] (P the exact proven period): rigorous sup ||v_i*||, sup ||u_i*||
@@ -402,7 +447,7 @@ def prove_bounds(
         comp = compile_exprs(exprs)
     except NotImplementedError as exc:  # a node outside the ball evaluator's language
         why = f"undecided: no ball evaluator for {exc}"
-        return _undecided_bounds(why, edges)
+        return undecided_bounds(why, edges)
     n_obj = 3 * n + 2 * ne
     is_max = [True] * (2 * n) + [False] * ne + [True] * ne + [True] * n
     p_ball = _const_ball(period)
@@ -461,7 +506,7 @@ def prove_bounds(
         while work:
             a, b = work.pop()
             vals = objectives(cover.ball(a, b))
-            out_of_budget = total >= EXPR_COVER_MAX_CELLS or time.monotonic() > deadline
+            out_of_budget = budget.tick() or total >= EXPR_COVER_MAX_CELLS
             if fine(vals) or (out_of_budget and all(math.isfinite(v) for v in vals)):
                 done.append((a, b, vals))
             elif out_of_budget or b - a <= min_w:
@@ -483,7 +528,7 @@ def prove_bounds(
         if not all(math.isfinite(v) for v in c[2][: 2 * n] + c[2][2 * n + 2 * ne :])
     ]
     if unbounded:
-        bounded = _pole(unbounded, components, agents, cover, deadline, p_txt)
+        bounded = _pole(unbounded, components, agents, cover, budget, p_txt)
     else:
         bounded = StepResult(
             "bounded v*, u*", Status.HOLDS, Evidence.VALIDATED,
@@ -501,7 +546,7 @@ def prove_bounds(
             None, dm,
         )  # fmt: skip
     else:
-        bearings = _vanish(bad[0], edges, components, pos, cover, done + stuck, n, deadline)
+        bearings = _vanish(bad[0], edges, components, pos, cover, done + stuck, n, budget)
     return BoundsResult(bounded, bearings, vmax, umax, dmin, cells, evmax)
 
 
@@ -524,11 +569,11 @@ def _exact_time(t_float: float, width: float):
     return out
 
 
-def _narrow(fn, lo: float, hi: float, deadline: float) -> tuple[float, float]:
+def _narrow(fn, lo: float, hi: float, budget: WorkBudget) -> tuple[float, float]:
     """Locate the minimiser of the float function ``fn`` (array -> array) on [lo, hi] by
     repeated sampling (locating only: the proof is the exact check at the candidate)."""
     for _ in range(12):
-        if hi - lo < 1e-10 or time.monotonic() > deadline:
+        if hi - lo < 1e-10 or budget.tick():
             break
         xs = np.linspace(lo, hi, 201)
         v = np.where(np.isfinite(fn(xs)), fn(xs), -np.inf)
@@ -538,7 +583,7 @@ def _narrow(fn, lo: float, hi: float, deadline: float) -> tuple[float, float]:
     return lo, hi
 
 
-def _pole(stuck, components, agents, cover, deadline, p_txt) -> StepResult:
+def _pole(stuck, components, agents, cover, budget: WorkBudget, p_txt) -> StepResult:
     import sympy
 
     t = _t()
@@ -550,7 +595,7 @@ def _pole(stuck, components, agents, cover, deadline, p_txt) -> StepResult:
             for q, f in enumerate(comps):
                 for target in (f, sympy.diff(f, t)):
                     lims = [
-                        _symbolic(lambda d: sympy.limit(target, t, cand, d), deadline, d)
+                        _symbolic(lambda d: sympy.limit(target, t, cand, d), budget, d, size=target)
                         for d in ("+", "-")
                     ]
                     if any(lim in (sympy.oo, -sympy.oo, sympy.zoo) for lim in lims):
@@ -569,7 +614,7 @@ def _pole(stuck, components, agents, cover, deadline, p_txt) -> StepResult:
     )  # fmt: skip
 
 
-def _vanish(edge, edges, components, pos, cover, cells, n, deadline) -> StepResult:
+def _vanish(edge, edges, components, pos, cover, cells, n, budget: WorkBudget) -> StepResult:
     import sympy
 
     t = _t()
@@ -589,7 +634,7 @@ def _vanish(edge, edges, components, pos, cover, cells, n, deadline) -> StepResu
         )  # fmt: skip
     lo0 = float(cover.point(a).mid())
     lo, hi = _narrow(
-        lambda x: np.linalg.norm(np.array(comp.floats(x)), axis=0), lo0, lo0 + width, deadline
+        lambda x: np.linalg.norm(np.array(comp.floats(x)), axis=0), lo0, lo0 + width, budget
     )
     tm = float((lo + hi) / 2)
     width = max(hi - lo, 1e-6 * (1 + abs(tm)))  # floats resolve a double zero to ~1e-8 only
@@ -601,10 +646,11 @@ def _vanish(edge, edges, components, pos, cover, cells, n, deadline) -> StepResu
         sol = sympy.solveset(d0, t, near)
         return list(sol) if isinstance(sol, sympy.FiniteSet) else []
 
-    found = _symbolic(roots, deadline) or []
+    found = _symbolic(roots, budget, size=sympy.Add(*diff)) or []
     for cand in [*_exact_time(tm, width), *found]:
         zero = _symbolic(
-            lambda: all(sympy.simplify(d.subs(t, cand)) == 0 for d in diff), deadline
+            lambda: all(sympy.simplify(d.subs(t, cand)) == 0 for d in diff), budget,
+            size=sympy.Add(*diff),
         )
         if zero:
             return StepResult(
@@ -692,7 +738,7 @@ def prove_pe_level(
     period,
     window: float,
     *,
-    deadline: float,
+    budget: WorkBudget,
     max_cells: int | None = None,
 ) -> PEProof:
     """Rigorous lower bound of mu_i(T) = inf_s lambda_min((1/T) int_s^{s+T} sum_j pi_{g_ij*})
@@ -704,7 +750,7 @@ def prove_pe_level(
     [s_k, s_k + h] the window [s, s + T] contains the W - 1 cells after cell k (W = floor(T/h))
     and F >= 0, so A(s) >= (1/T) sum of those cells: one rigorous matrix per grid start; the
     window average is P-periodic in s, so N starts cover all s.  The grid is doubled until the
-    bound is positive, the cell cap or the deadline."""
+    bound is positive, the cell cap or the end of the work budget."""
     import sympy
 
     t = _t()
@@ -727,7 +773,7 @@ def prove_pe_level(
     last_positive: PEProof | None = None  # a proven level kept while the grid is refined
     dbound = math.inf
     eye = [[arb(1) if a == b else arb(0) for b in range(3)] for a in range(3)]
-    while N <= cap:
+    while cap >= N:
         h = p_ball / N
         W = int(math.floor(window / (float(period) / N) * (1 - 1e-12)))
         while W >= 2 and not (h * W <= t_ball):  # W cells must fit in the window, proven
@@ -738,10 +784,9 @@ def prove_pe_level(
         cells = []
         lsup = 0.0
         timed_out = False
-        started = time.monotonic()
         with precision(64):
             for k in range(N):
-                if time.monotonic() > deadline:
+                if budget.tick():
                     timed_out = True
                     break
                 cell = (p_ball * k / N).union(p_ball * (k + 1) / N)
@@ -784,12 +829,12 @@ def prove_pe_level(
             fl.append(_lmin_float(mats[-1]))
         est_min = min(e for e, _ in fl)
         mu_float = min(e - r for e, r in fl)
-        accept = mu_float > 0 and (mu_float >= (1 - EXPR_PE_RTOL) * est_min or 2 * N > cap)
+        accept = mu_float > 0 and (mu_float >= (1 - EXPR_PE_RTOL) * est_min or cap < 2 * N)
         worst = (-math.inf, 0.0, int(np.argmin([e - r for e, r in fl])))
         if accept or (mu_float > 0 and last_positive is None):
             worst = (math.inf, 0.0, 0)  # the proof: every window start, in ball arithmetic
             for k in range(N):
-                if time.monotonic() > deadline:
+                if budget.tick():
                     timed_out = True
                     break
                 lo, est = _lmin_lower_box(mats[k])
@@ -805,7 +850,7 @@ def prove_pe_level(
             f"period {p_txt}; ||d/dt sum pi_g|| <= {lsup:.3g})",
             s_k, mu, dbound, N, s_k,
         )  # fmt: skip
-        if mu > 0 and (mu >= (1 - EXPR_PE_RTOL) * est_min or 2 * N > cap):
+        if mu > 0 and (mu >= (1 - EXPR_PE_RTOL) * est_min or cap < 2 * N):
             return best
         if mu > 0:
             last_positive = best
@@ -816,8 +861,8 @@ def prove_pe_level(
         # refining is hopeless, so stop now rather than spend the budget
         if est_min > 0:
             need = float(period) * (0.75 * lsup + 2 * m / window) / est_min
-            per_cell = (time.monotonic() - started) / N
-            if need > cap or 2 * need * per_cell > deadline - time.monotonic():
+            # a grid of `need` cells costs ~2 need work units (cells, then window checks)
+            if need > cap or 2 * need > budget.remaining():
                 N = min(2 * cap, max(2 * N, int(need)))
                 break
         N *= 2
@@ -825,7 +870,7 @@ def prove_pe_level(
         return last_positive
     why = (
         f"the motion varies too fast for the cover (derivative bound L = {dbound:.3g}) within "
-        f"the budget (~{N} cells of one period {p_txt} needed, cap {cap}, or out of time)"
+        f"the budget (~{N} cells of one period {p_txt} needed, cap {cap}, or the work budget spent)"
     )
     if best is not None and best.value is not None and best.value > -math.inf:
         why = f"mu >= {best.value:.3g} only (not > 0): " + why

@@ -236,7 +236,7 @@ def pe_validated(
 ):
     """The rigorous PE level of an expression motion with a proven period (exprproof.PEProof:
     interval Riemann sums over a cover of one period, Definition 1), or None for other motions.
-    Cached by the motion; :func:`pe_level` returns it (validated) once it is proven."""
+    Recorded by the motion (``motion.proofs``); :func:`proven_level` returns it as the level."""
     proof = getattr(traj.motion, "pe_proof", None)
     if proof is None:
         return None
@@ -264,25 +264,23 @@ def proven_level(
     (within the motion's budget): validated when the proof holds, else the quadrature (one
     evaluation either way); the closed form for rotations."""
     edges = edges if edges is not None else traj.edges_of(agent)
-    if traj.rotation is None:
-        pe_validated(traj, agent, window, edges)  # proves and caches; pe_level then reads it
-    return pe_level(traj, agent, window, edges)
+    if traj.rotation is not None:
+        return pe_closed_form(traj, agent, window, edges)
+    quad = pe_quadrature(traj, agent, window, edges=edges)
+    return _validated_level(traj, agent, window, edges, quad)
 
 
 def pe_level(
     traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
 ) -> PELevel:
-    """The best available method: closed form for similarity motions, else quadrature.
+    """Closed form for similarity motions, else the quadrature (numeric evidence; see
+    :func:`proven_level` for the proven level of an expression motion).
     ``edges`` restricts the sum to some of the agent's edges (default: all of N_i)."""
     if traj.rotation is not None:
         return pe_closed_form(traj, agent, window, edges)
-    quad = pe_quadrature(traj, agent, window, edges=edges)
-    cached = getattr(traj.motion, "_proofs", None)
-    edges_ = edges if edges is not None else traj.edges_of(agent)
-    key = ("pe", agent, tuple(e.j for e in edges_), float(window))
-    if cached is not None and cached.get(key) is not None:  # proven before: the proof stands
-        return _validated_level(traj, agent, window, edges_, quad)
-    return quad
+    # the quadrature only (issue #23): a proven level is what :func:`proven_level` returns,
+    # explicitly; this function never reads proofs run before it (no order dependence)
+    return pe_quadrature(traj, agent, window, edges=edges)
 
 
 def closed_form_levels(

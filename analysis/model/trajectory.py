@@ -19,15 +19,20 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import BearingUndefinedError, SpecError
+from ..errors import BearingUndefinedError, CannotProveError, SpecError
 from ..spec import Spec
 from ..status import Evidence
 from ..tolerances import COINCIDENCE_RTOL
 from .geometry import bearing, rotation, skew
+
+if TYPE_CHECKING:
+    from .budget import WorkBudget
+    from .exprproof import BoundsResult, PEProof, PeriodResult
 
 
 @dataclass(frozen=True)
@@ -291,6 +296,21 @@ class SimilarityMotion(Motion):
         )
 
 
+@dataclass
+class ExpressionProofs:
+    """The proof results of one expression motion (issue #16), as explicit values (issue #23):
+    the period, the Assumption-1 bounds and the PE levels proven so far (key: agent, neighbour
+    ids, window), and the work budget they share.  Read through :meth:`ExpressionMotion.bounds_proof`
+    and :meth:`ExpressionMotion.pe_proof`; nothing reads them behind the caller's back (the
+    quadrature :func:`~bearcert.model.pe.pe_level` never does)."""
+
+    period: PeriodResult | None = None
+    bounds: BoundsResult | None = None
+    bounds_done: bool = False
+    pe: dict[tuple[int, tuple[int, ...], float], PEProof | None] = field(default_factory=dict)
+    budget: WorkBudget | None = None
+
+
 class ExpressionMotion(Motion):
     """Per-agent expression trajectories (spec ``motion.kind = "expression"``)."""
 
@@ -335,10 +355,9 @@ class ExpressionMotion(Motion):
                 [[sympy.lambdify(t, c, modules="numpy") for c in level] for level in derivs]
             )
         self._funcs = funcs
-        self.period_proof = None  # exprproof.PeriodResult (periodic motions)
+        self.period_proof: PeriodResult | None = None  # periodic motions
         self.exact_period = None  # the proven exact period (sympy), else None
-        self._proofs: dict = {}
-        self._budget_end: float | None = None
+        self.proofs = ExpressionProofs()
         if self.period is not None:
             self._check_period()
 
@@ -348,16 +367,17 @@ class ExpressionMotion(Motion):
         """The parsed components p_i*(t) (sympy), per agent in spec order."""
         return [lv[0] for lv in self.exprs]
 
-    def _deadline(self, seconds: float | None = None) -> float:
-        """One wall-clock budget (EXPR_PROOF_BUDGET) for all proofs of this motion."""
-        import time
+    def _budget(self) -> WorkBudget:
+        """The work budget shared by all proofs of this motion (EXPR_PROOF_UNITS; wall time only
+        as the safety net EXPR_PROOF_SAFETY_SECONDS), created with the first proof."""
+        from ..tolerances import EXPR_PROOF_SAFETY_SECONDS, EXPR_PROOF_UNITS
+        from .budget import WorkBudget, current_clock
 
-        from ..tolerances import EXPR_PROOF_BUDGET
-
-        now = time.monotonic()
-        if self._budget_end is None:
-            self._budget_end = now + EXPR_PROOF_BUDGET
-        return self._budget_end if seconds is None else min(self._budget_end, now + seconds)
+        if self.proofs.budget is None:
+            self.proofs.budget = WorkBudget(
+                EXPR_PROOF_UNITS, EXPR_PROOF_SAFETY_SECONDS, "expression proofs", current_clock()
+            )
+        return self.proofs.budget
 
     def _check_period(self) -> None:
         """Periodicity with the declared period (the reduction of "for all t" to one period):
@@ -365,8 +385,9 @@ class ExpressionMotion(Motion):
         and t), else checked on samples as before (numeric evidence)."""
         from ..expr import parse_expression
         from ..status import Status
-        from ..tolerances import EXPR_SYMBOLIC_SECONDS
-        from .exprproof import prove_period
+        from ..tolerances import EXPR_PERIOD_UNITS, EXPR_SYMBOLIC_SECONDS
+        from .budget import WorkBudget, current_clock
+        from .exprproof import PeriodResult, prove_period
 
         m = self.spec.motion
         declared = (
@@ -375,13 +396,16 @@ class ExpressionMotion(Motion):
             else m.period
         )
         ids = [a.id for a in self.spec.agents]
-        import time
-
-        res = prove_period(  # its own budget: the shared one starts with the first cover
-            self.components, declared, deadline=time.monotonic() + 4 * EXPR_SYMBOLIC_SECONDS,
-            agents=ids,
-        )  # fmt: skip
+        # its own budget (the shared one starts with the first cover); wall time: safety net
+        budget = WorkBudget(
+            EXPR_PERIOD_UNITS, 16 * EXPR_SYMBOLIC_SECONDS, "periodicity", current_clock()
+        )
+        try:
+            res = prove_period(self.components, declared, budget=budget, agents=ids)
+        except CannotProveError as exc:  # the safety net: a named "budget reached"
+            res = PeriodResult("periodicity", Status.UNDECIDED, Evidence.NUMERIC, str(exc))
         self.period_proof = res
+        self.proofs.period = res
         if res.status is Status.HOLDS:
             self.exact_period = res.period
             self.period = float(res.period)
@@ -413,50 +437,60 @@ class ExpressionMotion(Motion):
             return sympy.Rational(*float(self.horizon).as_integer_ratio())
         return None
 
-    def bounds_proof(self):
+    def bounds_proof(self) -> BoundsResult | None:
         """Assumption 1 over the proven period (or the horizon): exprproof.BoundsResult, once per
-        motion (lazily), or None when there is no exact span."""
-        if "bounds" not in self._proofs:
-            from ..tolerances import EXPR_BOUNDS_SECONDS
-            from .exprproof import prove_bounds
+        motion (lazily, recorded in :attr:`proofs`), or None when there is no exact span."""
+        if not self.proofs.bounds_done:
+            from ..tolerances import EXPR_BOUNDS_SECONDS, EXPR_BOUNDS_UNITS
+            from .exprproof import prove_bounds, undecided_bounds
 
             span = self._span_exact()
             edges = [(a.id, j) for a in self.spec.agents for j in a.neighbors]
-            self._proofs["bounds"] = (
-                None
-                if span is None
-                else prove_bounds(
-                    self.components, edges, span, deadline=self._deadline(EXPR_BOUNDS_SECONDS),
-                    agents=[a.id for a in self.spec.agents],
-                )  # fmt: skip
-            )
-        return self._proofs["bounds"]
+            res = None
+            if span is not None:
+                budget = self._budget().child(
+                    EXPR_BOUNDS_UNITS, "Assumption 1 bounds", 4 * EXPR_BOUNDS_SECONDS
+                )
+                try:
+                    res = prove_bounds(
+                        self.components, edges, span, budget=budget,
+                        agents=[a.id for a in self.spec.agents],
+                    )  # fmt: skip
+                except CannotProveError as exc:  # the safety net: a named "budget reached"
+                    res = undecided_bounds(f"undecided: {exc}", edges)
+            self.proofs.bounds = res
+            self.proofs.bounds_done = True
+        return self.proofs.bounds
 
-    def pe_proof(self, agent: int, neighbors: tuple[int, ...], window: float):
+    def pe_proof(self, agent: int, neighbors: tuple[int, ...], window: float) -> PEProof | None:
         """Rigorous PE level (exprproof.PEProof) of ``agent`` over its edges to ``neighbors``,
-        once per (agent, neighbours, window); None without a proven period."""
-        from ..tolerances import EXPR_PE_SECONDS
+        once per (agent, neighbours, window), recorded in :attr:`proofs`; None without a proven
+        period."""
+        from ..status import Evidence, Status
+        from ..tolerances import EXPR_PE_SECONDS, EXPR_PE_UNITS
 
-        key = ("pe", agent, tuple(neighbors), float(window))
-        if key not in self._proofs:
-            from .exprproof import prove_pe_level
-
-            from ..status import Status
+        key = (agent, tuple(neighbors), float(window))
+        if key not in self.proofs.pe:
+            from .exprproof import PEProof, prove_pe_level
 
             b = self.bounds_proof() if self.exact_period is not None else None
-            if b is None or Status.FAILS in (b.bounded.status, b.bearings.status):
-                self._proofs[key] = None  # no period, or Assumption 1 already fails
-            else:
+            res: PEProof | None = None
+            if b is not None and Status.FAILS not in (b.bounded.status, b.bearings.status):
                 idx = {a.id: k for k, a in enumerate(self.spec.agents)}
                 comps = self.components
                 edge_exprs = [
                     tuple(comps[idx[j]][q] - comps[idx[agent]][q] for q in range(3))
                     for j in neighbors
                 ]
-                self._proofs[key] = prove_pe_level(
-                    edge_exprs, self.exact_period, window, deadline=self._deadline(EXPR_PE_SECONDS)
+                budget = self._budget().child(
+                    EXPR_PE_UNITS, f"PE level of agent {agent}", 4 * EXPR_PE_SECONDS
                 )
-        return self._proofs[key]
+                try:
+                    res = prove_pe_level(edge_exprs, self.exact_period, window, budget=budget)
+                except CannotProveError as exc:  # the safety net: a named "budget reached"
+                    res = PEProof("PE level", Status.UNDECIDED, Evidence.VALIDATED, f"{exc}")
+            self.proofs.pe[key] = res  # None: no period, or Assumption 1 already fails
+        return self.proofs.pe[key]
 
     def _eval(self, t: np.ndarray, level: int, agents: list[int] | None = None) -> np.ndarray:
         """Level-``level`` states of the agents at indices ``agents`` (default: all), (T, k, 3)."""
