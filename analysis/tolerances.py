@@ -33,9 +33,11 @@ DENSE_EDGE_LIMIT = 64
 # the PE quadrature of a non-rotating motion samples (span/h + window/h) points, h = T/2000: at
 # most this many (about 150 MB of 3x3 matrices); a shorter window is INCONCLUSIVE, never a hang
 PE_QUADRATURE_MAX_SAMPLES = 2_000_000
-# wall-clock budget of the exact local rate's Floquet monodromy (one period of a 6x6 matrix ODE):
-# beyond it the rate is INCONCLUSIVE (SimulationBudgetError), never a hang (red team, issue #16)
-LOCAL_RATE_SECONDS = 30.0
+# the exact local rate's Floquet monodromy (one period of a 6x6 matrix ODE) is budgeted by its
+# right-hand-side evaluations (MAX_RHS_EVALUATIONS, deterministic); this wall clock is only the
+# safety net (issue #23), about 3x what the evaluations take here: past either the rate is
+# INCONCLUSIVE (SimulationBudgetError, named), never a hang (red team, issue #16)
+LOCAL_RATE_SECONDS = 90.0
 
 # Cross-check of a certified envelope against a simulation: the simulated error may exceed the
 # envelope only by the integrator's own error, bounded by this relative slack plus an absolute
@@ -132,12 +134,12 @@ EXPR_PROOF_BUDGET = 30.0  # (legacy name; now the wall-clock safety net, see bel
 # the same results as a quiet one.  All proofs of one motion share EXPR_PROOF_UNITS; the bounds'
 # cover may use EXPR_BOUNDS_UNITS of it, one follower's PE level EXPR_PE_UNITS.  The wall-clock
 # values (EXPR_PROOF_BUDGET, EXPR_PE_SECONDS, EXPR_BOUNDS_SECONDS) are safety nets only, set at
-# about 4x the time the units take on a quiet machine: their expiry is a named "budget reached".
+# about 3x the time the units take on a quiet machine: their expiry is a named "budget reached".
 EXPR_PROOF_UNITS = 40_000
 EXPR_PERIOD_UNITS = 4_000  # the period proof's own budget (before the shared one starts)
 EXPR_BOUNDS_UNITS = 10_000  # the cover's cell cap (8,192) plus the pole / zero searches
 EXPR_PE_UNITS = 16_000  # ~10 s of ball arithmetic per follower here (orbit-expr: 2,000-6,000)
-EXPR_PROOF_SAFETY_SECONDS = 4 * EXPR_PROOF_BUDGET
+EXPR_PROOF_SAFETY_SECONDS = 3 * EXPR_PROOF_BUDGET
 # ... and the grid is refined while the proven level is below (1 - EXPR_PE_RTOL) times the float
 # estimate of the same windows (the level enters the Theorem 3 rates: 5 % is the price of rigour).
 EXPR_PE_RTOL = 0.05

@@ -11,7 +11,6 @@ import time
 import mpmath
 import pytest
 import sympy
-
 from bearcert.errors import SpecError
 from bearcert.expr import parse_expression
 from bearcert.model.arbexpr import compile_exprs, lower, precision, upper
@@ -38,7 +37,10 @@ def agents(*rows):
 
 
 def soon(seconds=20.0):
-    return time.monotonic() + seconds
+    """A work budget large enough for these proofs; ``seconds`` (x4) only as the safety net."""
+    from bearcert.model.budget import WorkBudget
+
+    return WorkBudget(10**6, 4 * seconds, "test")
 
 
 # ----------------------------------------------------------------------------- arbexpr
@@ -110,7 +112,7 @@ def test_domain_violations_give_non_finite_balls(text, lo, hi):
 
 def test_even_power_of_ball_containing_zero_is_nonnegative():
     (b,) = compile_exprs([P("t**2")]).ball(arb(0, 1))
-    assert b.is_finite() and -1e-8 <= lower(b) and upper(b) <= 1.0 + 1e-8  # not [-1, 1]
+    assert b.is_finite() and lower(b) >= -1e-8 and upper(b) <= 1.0 + 1e-8  # not [-1, 1]
 
 
 def test_unknown_symbols_are_refused():
@@ -120,7 +122,7 @@ def test_unknown_symbols_are_refused():
 
 # ----------------------------------------------------------------------------- periodicity
 def test_float_two_pi_is_proven_as_two_pi():
-    r = prove_period(agents(["cos(t)", "sin(t)", "0.3"]), 6.283185307179586, deadline=soon())
+    r = prove_period(agents(["cos(t)", "sin(t)", "0.3"]), 6.283185307179586, budget=soon())
     assert r.status is Status.HOLDS and r.evidence is Evidence.EXACT
     assert r.period == 2 * sympy.pi
     assert "2*pi" in r.detail and "declared 6.28319" in r.detail
@@ -134,8 +136,8 @@ def test_candidates_of_a_float_period():
 
 def test_exact_period_with_fractional_frequencies():
     comps = agents(["cos(t/3)", "sin(2*t/3)", "cos(t)**2"])
-    assert prove_period(comps, 6 * sympy.pi, deadline=soon()).status is Status.HOLDS
-    bad = prove_period(comps, 2 * sympy.pi, deadline=soon())
+    assert prove_period(comps, 6 * sympy.pi, budget=soon()).status is Status.HOLDS
+    bad = prove_period(comps, 2 * sympy.pi, budget=soon())
     assert bad.status is Status.FAILS and bad.component in (0, 1) and bad.t is not None
     # the refutation is real: evaluate the mismatch independently at the reported t
     f = [math.cos, lambda x: math.sin(2 * x)][bad.component]
@@ -148,7 +150,7 @@ def test_exact_period_with_fractional_frequencies():
 def test_perturbed_period_is_refuted_with_time():
     # mutation: a period 1e-6 off; the mismatch |cos(t + P) - cos(t)| ~ 6e-6 is far above noise
     comps = agents(["cos(t)", "sin(t)", "0"])
-    r = prove_period(comps, 2 * math.pi * (1 + 1e-6), deadline=soon())
+    r = prove_period(comps, 2 * math.pi * (1 + 1e-6), budget=soon())
     assert r.status is Status.FAILS and r.t is not None and r.agent == 1
     p = 2 * math.pi * (1 + 1e-6)
     gap = [abs(math.cos(r.t + p) - math.cos(r.t)), abs(math.sin(r.t + p) - math.sin(r.t))]
@@ -157,7 +159,7 @@ def test_perturbed_period_is_refuted_with_time():
 
 def test_float_noise_period_is_undecided_not_invalid():
     exact_float = sympy.Rational(*(2 * math.pi).as_integer_ratio())  # the float's exact value
-    r = prove_period(agents(["sin(t)", "0", "0"]), exact_float, deadline=soon())
+    r = prove_period(agents(["sin(t)", "0", "0"]), exact_float, budget=soon())
     assert r.status is Status.UNDECIDED and r.noise
     assert "2*pi" in r.detail
 
@@ -167,7 +169,7 @@ def test_float_noise_period_is_undecided_not_invalid():
 def test_sup_velocity_and_acceleration_of_a_circle(r, w):
     comps = agents([f"{r}*cos({w}*t)", f"{r}*sin({w}*t)", "0.2"])
     period = 2 * sympy.pi / sympy.nsimplify(w)
-    res = prove_bounds(comps, [], period, deadline=soon())
+    res = prove_bounds(comps, [], period, budget=soon())
     assert res.bounded.status is Status.HOLDS and res.bounded.evidence is Evidence.VALIDATED
     # closed form: ||v*|| = r w, ||u*|| = r w^2 for all t
     assert r * w <= res.vmax[1] <= r * w * 1.03
@@ -177,7 +179,7 @@ def test_sup_velocity_and_acceleration_of_a_circle(r, w):
 def test_min_distance_of_two_circles():
     # ||p_2 - p_1||^2 = 4 + 1 - 4 cos(t) (radii 2 and 1, rates 1 and 2): min 1 at t = 0, max 3
     comps = agents(["2*cos(t)", "2*sin(t)", "0"], ["cos(2*t)", "sin(2*t)", "0"])
-    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon())
+    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, budget=soon())
     assert res.bearings.status is Status.HOLDS
     assert 0.97 <= res.dmin[(2, 1)] <= 1.0
 
@@ -185,16 +187,16 @@ def test_min_distance_of_two_circles():
 def test_vanishing_relative_position_fails_with_time():
     # p_2 - p_1 = (1 - cos t)(1, 1, 1): zero at t = 0 (and 2 pi) exactly
     comps = agents(["0", "0", "0"], ["1 - cos(t)", "1 - cos(t)", "1 - cos(t)"])
-    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon())
+    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, budget=soon())
     assert res.bearings.status is Status.FAILS and res.bearings.evidence is Evidence.EXACT
     assert min(abs(res.bearings.t), abs(res.bearings.t - 2 * math.pi)) < 1e-6
 
 
 def test_pole_is_assumption1_failure_with_time():
     comps = agents(["0", "0", "0"], ["cos(2*t)", "sin(2*t)", "0.3 + 0.1*tan(t)"])
-    per = prove_period(comps, math.pi, deadline=soon())
+    per = prove_period(comps, math.pi, budget=soon())
     assert per.status is Status.HOLDS and per.period == sympy.pi
-    res = prove_bounds(comps, [(2, 1)], per.period, deadline=soon())
+    res = prove_bounds(comps, [(2, 1)], per.period, budget=soon())
     assert res.bounded.status is Status.FAILS
     assert "Assumption 1 fails: unbounded desired trajectory" in res.bounded.detail
     assert abs(res.bounded.t - math.pi / 2) < 1e-9
@@ -208,7 +210,7 @@ def test_pe_level_of_a_bearing_rotating_at_constant_rate():
     window = 2.0
     mu = 0.5 - abs(math.sin(window)) / (2 * window)
     res = prove_pe_level(
-        [(P("cos(t)"), P("sin(t)"), P("0"))], 2 * sympy.pi, window, deadline=soon(), max_cells=1024
+        [(P("cos(t)"), P("sin(t)"), P("0"))], 2 * sympy.pi, window, budget=soon(), max_cells=1024
     )
     assert res.status is Status.HOLDS and res.evidence is Evidence.VALIDATED
     assert 0.85 * mu <= res.value <= mu
@@ -220,13 +222,13 @@ def test_pe_level_of_two_edges_with_closed_form():
     # two neighbours with constant perpendicular bearings x and y: sum pi = diag(1, 1, 2), mu = 1
     res = prove_pe_level(
         [(P("1 + 0*t"), P("0"), P("0")), (P("0"), P("2"), P("0"))], 2 * sympy.pi, 1.0,
-        deadline=soon(),
+        budget=soon(),
     )  # fmt: skip
     assert res.status is Status.HOLDS and 0.9 <= res.value <= 1.0
 
 
 def test_constant_single_bearing_is_never_proven_pe():
-    res = prove_pe_level([(P("1"), P("0.5"), P("0"))], 2 * sympy.pi, 1.0, deadline=soon(5))
+    res = prove_pe_level([(P("1"), P("0.5"), P("0"))], 2 * sympy.pi, 1.0, budget=soon(5))
     assert res.status is Status.UNDECIDED and (res.value is None or res.value <= 0)
 
 
@@ -234,7 +236,7 @@ def test_pe_budget_ends_with_undecided_and_named_reason():
     # a fast wiggle: the proven derivative bound is ~ 50 * 300 / 1: a 512-cell cap cannot resolve it
     edge = (P("cos(t)"), P("sin(t)"), P("0.3 + 50*sin(300*t)**2"))
     t0 = time.monotonic()
-    res = prove_pe_level([edge], 2 * sympy.pi, math.pi, deadline=soon(10), max_cells=512)
+    res = prove_pe_level([edge], 2 * sympy.pi, math.pi, budget=soon(10), max_cells=512)
     assert time.monotonic() - t0 < 12
     assert res.status is Status.UNDECIDED
     assert "varies too fast" in res.detail and res.dbound is not None and res.dbound > 100
@@ -268,18 +270,21 @@ def _orbit_mu_agent2() -> float:
 def test_orbit_expr_pe_level_is_proven_and_then_reported_validated():
     from bearcert import examples
     from bearcert.model.formation import Formation
-    from bearcert.model.pe import pe_level, pe_validated
+    from bearcert.model.pe import pe_level, pe_validated, proven_level
+    from bearcert.status import Evidence
 
     model = Formation(examples.load("orbit-expr"))
     traj = model.traj
     mu = _orbit_mu_agent2()
     quad = pe_level(traj, 2, math.pi)
-    assert "proven" in quad.coverage and not quad.validated
+    assert quad.derivative_bound is Evidence.VALIDATED and not quad.validated
     assert quad.lower <= mu <= quad.upper
     res = pe_validated(traj, 2, math.pi)
     assert res.status is Status.HOLDS and 0.9 * mu <= res.value <= mu
-    after = pe_level(traj, 2, math.pi)
+    after = proven_level(traj, 2, math.pi)
     assert after.validated and after.lower == res.value and after.method == "validated cover"
+    # no order dependence (issue #23): the quadrature is the quadrature, before or after a proof
+    assert pe_level(traj, 2, math.pi) == quad
     b = traj.motion.bounds_proof()
     # closed forms: ||v_2*|| = 1; ||v_3*||^2 = 1.5625 - 1.5 sin 2t, max 1.75; min ||p_21*|| = sqrt(1.09)
     assert 1.0 <= b.vmax[2] <= 1.02 and 1.75 <= b.vmax[3] <= 1.78

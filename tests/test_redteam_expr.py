@@ -26,7 +26,10 @@ def P(text):
 
 
 def soon(seconds=20.0):
-    return time.monotonic() + seconds
+    """A work budget large enough for these proofs; ``seconds`` (x4) only as the safety net."""
+    from bearcert.model.budget import WorkBudget
+
+    return WorkBudget(10**6, 4 * seconds, "test")
 
 
 def _spec(tmp_path, follower_z: str, name: str = "rt") -> str:
@@ -70,7 +73,7 @@ def test_discontinuous_trajectory_is_not_proven_bounded():
         [P("atan(tan(t))"), P("0"), P("0")],
         [P("atan(tan(t)) + cos(2*t)"), P("sin(2*t)"), P("1")],
     ]
-    res = prove_bounds(comps, [(2, 1)], sympy.pi, deadline=soon(10), agents=[1, 2])
+    res = prove_bounds(comps, [(2, 1)], sympy.pi, budget=soon(10), agents=[1, 2])
     assert res.bounded.status is not Status.HOLDS, res.bounded.detail
 
 
@@ -95,7 +98,7 @@ def test_pe_proof_window_longer_than_period():
             A[a, b] = entry(a, b)
     ref = min(float(x) for x in mpmath.eigsy(A)[0])
     edge = [tuple(-P(x) for x in ("cos(t)", "sin(t)", "0.3"))]
-    res = prove_pe_level(edge, 2 * sympy.pi, T, deadline=soon(20))
+    res = prove_pe_level(edge, 2 * sympy.pi, T, budget=soon(20))
     assert res.status in (Status.HOLDS, Status.UNDECIDED)
     if res.status is Status.HOLDS:
         assert 0 < res.value <= ref
@@ -148,7 +151,7 @@ def test_nested_fast_oscillation_is_input_error(tmp_path, capsys):
 )
 def test_noise_message_for_exact_period():
     comps = [[P("1e-12*t"), P("0"), P("0")], [P("cos(t)"), P("sin(t)"), P("1")]]
-    res = prove_period(comps, P("2*pi"), deadline=soon(12))
+    res = prove_period(comps, P("2*pi"), budget=soon(12))
     # f(t + 2 pi) - f(t) = 2 pi 1e-12 != 0 for the leader's x: not periodic, never proven
     assert res.status is not Status.HOLDS
     assert "is a float" not in res.detail
@@ -209,7 +212,7 @@ def test_bearing_vanishing_at_irrational_time_fails():
     # sin t0 = sqrt(1 - 0.09)); exactly decidable: sympy gives sin(acos(3/10)) = sqrt(91)/10
     t0 = math.acos(0.3)
     comps = [[P("0"), P("0"), P("0")], [P("cos(t) - 0.3"), P("sin(t) - sqrt(0.91)"), P("0")]]
-    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon(10), agents=[1, 2])
+    res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, budget=soon(10), agents=[1, 2])
     assert res.bearings.status is Status.FAILS, res.bearings.detail
     assert res.bearings.t is not None and abs(res.bearings.t - t0) < 1e-6
 
@@ -228,10 +231,23 @@ def test_bounds_proof_respects_deadline_on_multinomial_power():
     old = signal.signal(signal.SIGALRM, alarm)
     signal.setitimer(signal.ITIMER_REAL, 6.0)
     start = time.monotonic()
+    from bearcert.errors import CannotProveError
+    from bearcert.model.budget import WorkBudget
+
+    # the work budget of the motion's bounds (issue #23), with a 1.5 s safety net
+    from bearcert.tolerances import EXPR_BOUNDS_UNITS
+
     try:
-        res = prove_bounds(comps, [(2, 1)], 2 * sympy.pi, deadline=soon(3), agents=[1, 2])
+        res = prove_bounds(
+            comps, [(2, 1)], 2 * sympy.pi, budget=WorkBudget(EXPR_BOUNDS_UNITS, 1.5, "bounds"),
+            agents=[1, 2],
+        )  # fmt: skip
+        status = res.bounded.status
+    except CannotProveError as exc:  # the safety net: named, budget reached (never a hang)
+        assert exc.budget_reached
+        status = Status.UNDECIDED
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
     assert time.monotonic() - start < 10
-    assert res.bounded.status in (Status.HOLDS, Status.UNDECIDED)
+    assert status in (Status.HOLDS, Status.UNDECIDED)

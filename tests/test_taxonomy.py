@@ -179,3 +179,128 @@ def test_sweep_and_tune_enums() -> None:
     assert OBJECTIVES == ("rate", "overshoot", "effort") and Objective("effort")
     with pytest.raises(ValueError):
         CollisionPolicy("ignore")
+
+
+# ----------------------------------------------------------------------------- deterministic budgets
+CIRCLE = """
+name = "circle-expr"
+[motion]
+kind = "expression"
+period = "2*pi"
+
+[[agent]]
+id = 1
+trajectory = ["0", "0", "0"]
+
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+trajectory = ["cos(t)", "sin(t)", "0.3"]
+position = [1.3, 0.2, 0.5]
+velocity = [0, 1, 0]
+"""
+
+
+def _expression_proofs(clock=None):
+    """Period, bounds and the PE level at T = pi of the circle motion, built under ``clock``."""
+    import contextlib
+    import math
+
+    from bearcert.model.budget import use_clock
+    from bearcert.model.formation import Formation
+    from bearcert.model.pe import proven_level
+
+    with use_clock(clock) if clock is not None else contextlib.nullcontext():
+        traj = Formation(parse_spec(CIRCLE)).traj
+        b = traj.motion.bounds_proof()
+        lvl = proven_level(traj, 2, math.pi)
+    return traj.motion.period_proof, b, lvl, traj.motion.proofs.budget.used
+
+
+class SlowClock:
+    """A machine ``factor`` times slower: every reading of the clock has advanced ``factor``
+    times as much as the real one (what a loaded machine looks like to a wall-clock budget)."""
+
+    def __init__(self, factor: float) -> None:
+        import time
+
+        self.factor, self.t0 = factor, time.monotonic()
+
+    def __call__(self) -> float:
+        import time
+
+        return self.t0 + self.factor * (time.monotonic() - self.t0)
+
+
+def test_a_slowed_clock_changes_no_number() -> None:
+    """The same proofs on a 'quiet' and on a 4x slower clock: same statuses, same proven bounds,
+    same PE level, same work used (issue #23: budgets count work, not seconds)."""
+    quiet = _expression_proofs()
+    slow = _expression_proofs(SlowClock(4.0))
+    (p1, b1, l1, u1), (p2, b2, l2, u2) = quiet, slow
+    assert p1.status is p2.status and p1.detail == p2.detail
+    assert (b1.vmax, b1.umax, b1.dmin, b1.cells) == (b2.vmax, b2.umax, b2.dmin, b2.cells)
+    assert l1 == l2 and l1.validated  # the PE level is proven in both, to the same number
+    assert u1 == u2 > 0
+
+
+def test_the_wall_clock_safety_net_is_a_named_reason() -> None:
+    """Past the safety net (a clock that jumps an hour per reading) no step is silently
+    weakened: each is undecided and says that its budget was reached."""
+    from bearcert.status import Status
+
+    class Jumping:
+        def __init__(self) -> None:
+            self.t = 0.0
+
+        def __call__(self) -> float:
+            self.t += 3600.0
+            return self.t
+
+    period, bounds, lvl, _ = _expression_proofs(Jumping())
+    # the period of cos(t), sin(t) is proven by sympy's automatic reduction, with no work spent
+    assert period.status is Status.HOLDS
+    assert bounds.bounded.status is Status.UNDECIDED and "safety net" in bounds.bounded.detail
+    assert not lvl.validated and lvl.method == "quadrature"
+
+
+def test_work_budget_counts_units_and_children_charge_parents() -> None:
+    from bearcert.errors import CannotProveError
+    from bearcert.model.budget import WorkBudget
+
+    t = [0.0]
+    parent = WorkBudget(10, 5.0, "parent", lambda: t[0])
+    child = parent.child(4, "child")
+    assert [child.tick() for _ in range(4)] == [False, False, False, True]
+    assert parent.used == 4 and parent.remaining() == 6
+    other = parent.child(100, "other", 100.0)  # capped by what the parent has left
+    assert other.remaining() == 6
+    t[0] = 6.0
+    with pytest.raises(CannotProveError) as info:
+        other.tick()
+    assert info.value.budget_reached and info.value.step == "parent"
+
+
+def test_sympy_calls_are_bounded_off_the_main_thread() -> None:
+    """A symbolic call in a worker thread (Dask) is bounded too: a call that would run for a long
+    time returns control after the limit (raised as 'budget reached')."""
+    import threading
+    import time
+
+    from bearcert.model import exprproof
+
+    out = {}
+
+    def worker() -> None:
+        t0 = time.monotonic()
+        try:
+            exprproof._bounded_call(time.sleep, 0.2, 30.0)
+        except exprproof._Timeout:
+            out["timeout"] = time.monotonic() - t0
+
+    th = threading.Thread(target=worker)
+    th.start()
+    th.join(10.0)
+    assert "timeout" in out and out["timeout"] < 5.0

@@ -256,15 +256,21 @@ def test_select_certified_budget_accounting():
         for label in "abcd":
             yield type("P", (), {"label": label, "followers": (), "kept": ()})()
 
-    out, chosen = select_certified(
+    out, chosen, safety = select_certified(
         proposals(), lambda p, s: check(p.label, s), 20.0, clock=lambda: now[0]
     )
-    # a: 20 s left -> min(CANDIDATE_BUDGET, 20); b: 12 s left; c: 4 s left, and certified
-    assert given == [min(CANDIDATE_BUDGET, 20.0), 12.0, 4.0]
+    # every candidate gets the route's own budget, whatever time is left (issue #23)
+    assert given == [CANDIDATE_BUDGET] * 3 and not safety
     assert chosen == 2 and [c.reason for c in out] == ["reason a", "reason b", "reason c"]
     assert [c.seconds for c in out] == [8.0, 8.0, 8.0]
     now[0], given[:] = 0.0, []
-    out, chosen = select_certified(
-        proposals(), lambda p, s: check(p.label, s), 18.0, clock=lambda: now[0]
+    out, chosen, safety = select_certified(
+        proposals(), lambda p, s: check(p.label, s), 10.0, clock=lambda: now[0]
     )
-    assert chosen is None and len(out) == 2  # 2 s left after two checks: the third not started
+    # 16 s used after two checks, past the 10 s safety net: the third is not started, and said
+    assert chosen is None and len(out) == 2 and safety
+    now[0], given[:] = 0.0, []
+    out, chosen, safety = select_certified(
+        proposals(), lambda p, s: check(p.label, s), 1e9, clock=lambda: now[0], max_checks=2
+    )
+    assert chosen is None and len(out) == 2 and not safety  # the count decides

@@ -36,8 +36,10 @@ the first one it certifies:
 3. the same with one more tuned follower kept at its original gains, deepest in the cascade first
    (at least one follower stays tuned).
 
-Each candidate gets at most ``CANDIDATE_BUDGET`` seconds and all of them ``budget`` seconds; a
-candidate that is not certified is reported with the route's one-line reason.
+Each candidate's validated route gets ``CANDIDATE_BUDGET``; at most ``MAX_CANDIDATE_CHECKS``
+are checked (a count: the same candidates on a quiet and on a loaded machine), and ``budget``
+seconds are a wall-clock safety net that stops the search before a candidate (named when it
+does).  A candidate that is not certified is reported with the route's one-line reason.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from dataclasses import dataclass, replace
 from decimal import Decimal
 from enum import StrEnum
 from fractions import Fraction
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,7 +83,9 @@ BACKOFF_WEIGHT = 3.0  # overshoot exponent of the back-off candidates (rate / ov
 # relative slack under which tuned gains count as "on the margin boundary" (a heuristic that only
 # orders the candidates; soundness rests on the validated check of the candidate that is kept)
 BOUNDARY_SLACK = 0.01
-_MIN_CHECK = 3.0  # s: a candidate is not started with less budget left than this
+# at most this many candidates are checked (a count, issue #23: the same on a loaded machine);
+# ``budget`` seconds are only a safety net stopping the search before a candidate
+MAX_CANDIDATE_CHECKS = 3
 
 
 @dataclass(frozen=True)
@@ -218,7 +223,9 @@ def _penalty(
     M = _matrices(loc, kp, kd)
     steps = _PENALTY_STEPS
     horizon = 6.0 / np.clip(rate, 1e-3, None)
-    E = _expm(M * (horizon / steps)[:, None, None])
+    from scipy.linalg import expm  # stacks of matrices (scaling and squaring, Pade)
+
+    E = expm(M * (horizon / steps)[:, None, None])
     if what == "overshoot":
         G = np.broadcast_to(np.eye(6), M.shape).copy()
     else:
@@ -230,23 +237,6 @@ def _penalty(
     for q in range(steps):
         X[q + 1] = X[q] @ E
     return np.linalg.svd(X, compute_uv=False)[..., 0].max(axis=0)
-
-
-def _expm(A: np.ndarray) -> np.ndarray:
-    """exp of a stack of matrices: scaling and squaring with a degree-16 Taylor polynomial
-    (||A / 2^s|| <= 1/2, truncation error < 1e-19 relative)."""
-    nrm = float(np.max(np.abs(A).sum(axis=-1))) if A.size else 0.0
-    s = max(0, math.ceil(math.log2(nrm / 0.5))) if nrm > 0.5 else 0
-    B = A / 2.0**s
-    eye = np.broadcast_to(np.eye(A.shape[-1]), A.shape)
-    E = eye.copy()
-    term = eye.copy()
-    for k in range(1, 17):
-        term = term @ B / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
 
 
 # ----------------------------------------------------------------------------- admissible region
@@ -534,13 +524,18 @@ def tune(
 
     order = [a for a in reversed(model.order) if a in followers]  # deepest in the cascade first
     cands = _candidates(rows, backoff, order, float(margin), f"{objective} optimum")
-    checked, chosen = select_certified(
+    checked, chosen, safety = select_certified(
         cands, lambda p, sec: _validated_check(spec, p, sec), float(budget)
     )
     if chosen is None:
         why = checked[-1].reason if checked else "no candidate could be checked"
+        within = (
+            f"within the wall-clock safety net of {budget:g} s (budget reached)"
+            if safety
+            else f"among {len(checked)} candidates"
+        )
         return TuneResult(spec, tuned, rows, *args, tuple(checked), None,
-                          f"no candidate certified within {budget:g} s (last: {why})",
+                          f"no candidate certified {within} (last: {why})",
                           float(budget))  # fmt: skip
     best = checked[chosen]
     return TuneResult(spec, _spec_with(spec, best.followers), best.followers, *args,
@@ -630,26 +625,43 @@ def _candidates(
             yield p
 
 
-def select_certified(
-    proposals, check: Callable, budget: float, clock: Callable[[], float] = time.perf_counter
-) -> tuple[list[Candidate], int | None]:
-    """Check the proposals in order until one is certified or the budget is spent.
+class Selection(NamedTuple):
+    """What :func:`select_certified` checked: the candidates, the index of the certified one
+    (None if none) and whether the wall-clock safety net stopped the search (named in the
+    result's ``check`` text; issue #23)."""
 
-    ``check(proposal, seconds)`` returns (certified, reason, time_to_converge); it is given at
-    most ``CANDIDATE_BUDGET`` seconds and never more than what is left of ``budget``.  Returns the
-    checked candidates and the index of the certified one (None if none)."""
+    checked: list[Candidate]
+    chosen: int | None
+    safety_reached: bool
+
+
+def select_certified(
+    proposals,
+    check: Callable,
+    budget: float,
+    clock: Callable[[], float] = time.perf_counter,
+    max_checks: int = MAX_CANDIDATE_CHECKS,
+) -> Selection:
+    """Check the proposals in order until one is certified, ``max_checks`` were checked, or the
+    wall-clock safety net ``budget`` (seconds) is reached.
+
+    Deterministic (issue #23): ``check(proposal, seconds)`` returns (certified, reason,
+    time_to_converge) and is always given ``CANDIDATE_BUDGET`` (the validated route's own budget),
+    never "what is left"; the number of candidates is a count.  Wall time only stops the search
+    as a safety net (``safety_reached``), before a candidate, never inside one."""
     start = clock()
     out: list[Candidate] = []
     for p in proposals:
-        left = budget - (clock() - start)
-        if left < _MIN_CHECK:
+        if len(out) >= max_checks:
             break
+        if clock() - start > budget:
+            return Selection(out, None, True)
         t0 = clock()
-        ok, reason, ttc = check(p, min(CANDIDATE_BUDGET, left))
+        ok, reason, ttc = check(p, CANDIDATE_BUDGET)
         out.append(Candidate(p.label, p.followers, p.kept, bool(ok), reason, clock() - t0, ttc))
         if ok:
-            return out, len(out) - 1
-    return out, None
+            return Selection(out, len(out) - 1, False)
+    return Selection(out, None, False)
 
 
 @dataclass(frozen=True)

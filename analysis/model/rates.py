@@ -238,19 +238,29 @@ def local_rate(traj: DesiredTrajectory, agent: int, kp: float, kd: float) -> Loc
     from scipy.integrate import solve_ivp
 
     span = traj.period if traj.period is not None else traj.horizon
-    calls = [0]
-    import time
+    from ..errors import CannotProveError
+    from .budget import WorkBudget
 
-    stop = time.monotonic() + LOCAL_RATE_SECONDS
+    # the budget is a count of right-hand-side evaluations (deterministic, issue #23); the
+    # wall clock LOCAL_RATE_SECONDS is a safety net only: never a hang (issue #16)
+    budget = WorkBudget(MAX_RHS_EVALUATIONS, LOCAL_RATE_SECONDS, "exact local rate")
+
+    calls = [0]
 
     def rhs(t, y):
         calls[0] += 1
-        # an evaluation and a wall-clock budget: never a hang (issue #16)
-        if calls[0] > MAX_RHS_EVALUATIONS or (calls[0] % 64 == 0 and time.monotonic() > stop):
+        why = None
+        if calls[0] > MAX_RHS_EVALUATIONS:
+            why = f"{MAX_RHS_EVALUATIONS} right-hand-side evaluations"
+        elif calls[0] % 64 == 0:
+            try:
+                budget.check_wall()
+            except CannotProveError:
+                why = f"its wall-clock safety net of {LOCAL_RATE_SECONDS:g} s (budget reached)"
+        if why is not None:
             raise SimulationBudgetError(
-                f"the monodromy of follower {agent} (exact local rate) exceeded its budget "
-                f"({MAX_RHS_EVALUATIONS} evaluations or {LOCAL_RATE_SECONDS:g} s; stopped at "
-                f"t = {t:.4g} s of {span:.4g} s)"
+                f"the monodromy of follower {agent} (exact local rate) exceeded {why}; stopped "
+                f"at t = {t:.4g} s of {span:.4g} s"
             )
         S = proj(traj.bearings(np.array([t]), edges)[0]).sum(axis=0)
         return (-a_matrix(kp, kd, S) @ y.reshape(6, 6)).ravel()

@@ -449,7 +449,7 @@ class ExpressionMotion(Motion):
             res = None
             if span is not None:
                 budget = self._budget().child(
-                    EXPR_BOUNDS_UNITS, "Assumption 1 bounds", 4 * EXPR_BOUNDS_SECONDS
+                    EXPR_BOUNDS_UNITS, "Assumption 1 bounds", 3 * EXPR_BOUNDS_SECONDS
                 )
                 try:
                     res = prove_bounds(
@@ -483,7 +483,7 @@ class ExpressionMotion(Motion):
                     for j in neighbors
                 ]
                 budget = self._budget().child(
-                    EXPR_PE_UNITS, f"PE level of agent {agent}", 4 * EXPR_PE_SECONDS
+                    EXPR_PE_UNITS, f"PE level of agent {agent}", 3 * EXPR_PE_SECONDS
                 )
                 try:
                     res = prove_pe_level(edge_exprs, self.exact_period, window, budget=budget)
