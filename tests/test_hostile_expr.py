@@ -16,6 +16,7 @@ from bearcert.expr import parse_expression
 from bearcert.model.budget import WorkBudget
 from bearcert.model.exprproof import prove_bounds, prove_pe_level, prove_period
 from bearcert.status import Status
+from bearcert.tolerances import EXPR_PE_UNITS
 
 pytest.importorskip("flint")
 
@@ -83,7 +84,7 @@ ORBIT3 = ("cos(t) + 0.75*sin(t)", "sin(t) + 0.75*cos(t)", "1")
 )
 @pytest.mark.parametrize("declared", [6.283185307179586, 2 * sympy.pi], ids=["float", "exact"])
 def test_lying_period_is_refuted_late(rows, agent, late, declared):
-    r = prove_period(comps(*rows), declared, budget=WorkBudget(10**6, 80.0, "test"))
+    r = prove_period(comps(*rows), declared, budget=WorkBudget(EXPR_PE_UNITS, 80.0, "test"))
     assert r.status is Status.FAILS and r.agent == agent
     assert late[0] <= r.t <= late[1]  # the lie shows only after the first periods
     assert r.mismatch > 1e-3
@@ -91,9 +92,11 @@ def test_lying_period_is_refuted_late(rows, agent, late, declared):
 
 def test_pole_fails_assumption1_with_time():
     c = comps(LEADER, POLE, POLE3)
-    per = prove_period(c, sympy.pi, budget=WorkBudget(10**6, 80.0, "test"))
+    per = prove_period(c, sympy.pi, budget=WorkBudget(EXPR_PE_UNITS, 80.0, "test"))
     assert per.status is Status.HOLDS
-    res = prove_bounds(c, [(2, 1), (3, 2)], per.period, budget=WorkBudget(10**6, 80.0, "test"))
+    res = prove_bounds(
+        c, [(2, 1), (3, 2)], per.period, budget=WorkBudget(EXPR_PE_UNITS, 80.0, "test")
+    )
     assert res.bounded.status is Status.FAILS
     assert abs(res.bounded.t - math.pi / 2) < 1e-9
 
@@ -103,7 +106,9 @@ def test_aliasing_term_neither_fakes_pe_nor_hangs():
     # h = pi/2000 of the default window pi; the ball enclosures do not care about grids
     edge = tuple(parse_expression(x, "t") for x in ("cos(t)", "sin(t)", "0.3 + 0.5*sin(2000*t)^3"))
     t0 = time.monotonic()
-    res = prove_pe_level([edge], 2 * sympy.pi, math.pi, budget=WorkBudget(10**6, 80.0, "test"))
+    res = prove_pe_level(
+        [edge], 2 * sympy.pi, math.pi, budget=WorkBudget(EXPR_PE_UNITS, 80.0, "test")
+    )
     assert time.monotonic() - t0 < 25
     if res.status is Status.HOLDS:  # a proof is a proof; it must then be below the true level
         assert res.value <= 0.5 + 1e-9  # one edge: lambda_min of an average of I - g g^T <= 1/2
@@ -122,10 +127,16 @@ def run(tmp_path, capsys, text, *extra):
 
 @pytest.mark.parametrize(
     "a2,a3,agent",
-    [(LATE_SINGULARITY, ORBIT3, 2), (("cos(t)", "sin(t)", "0.3"), LATE_GROWTH, 3), (FROZEN, ORBIT3, 2)],
+    [
+        (LATE_SINGULARITY, ORBIT3, 2),
+        (("cos(t)", "sin(t)", "0.3"), LATE_GROWTH, 3),
+        (FROZEN, ORBIT3, 2),
+    ],
     ids=["late-singularity", "late-growth", "frozen-rotation"],
 )
-def test_lying_period_is_invalid_input_naming_period_agent_and_time(tmp_path, capsys, a2, a3, agent):
+def test_lying_period_is_invalid_input_naming_period_agent_and_time(
+    tmp_path, capsys, a2, a3, agent
+):
     code, text = run(tmp_path, capsys, spec_text(a2, a3, period="6.283185307179586"))
     assert code == 2
     assert "motion.period" in text and f"agent {agent}" in text and "t = " in text

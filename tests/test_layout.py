@@ -60,6 +60,67 @@ def test_imports_go_one_way() -> None:
     assert not back, "imports against the pipeline direction:\n" + "\n".join(back)
 
 
+def _module_graph():
+    """Import graph between the modules of analysis/ (relative imports, also the ones inside
+    functions; not the ones under ``if TYPE_CHECKING:``, which never run), nodes as paths inside
+    the package; a ``from .x import name`` of a module ``x.name`` points at that module."""
+    import networkx as nx
+
+    mods = {p.relative_to(PKG).with_suffix("").parts for p in PKG.rglob("*.py")}
+    mods = {m[:-1] if m[-1] == "__init__" else m for m in mods}
+    g = nx.DiGraph()
+    for path in PKG.rglob("*.py"):
+        rel = path.relative_to(PKG).with_suffix("").parts
+        src = rel[:-1] if rel[-1] == "__init__" else rel
+        g.add_node(src)
+        tree = ast.parse(path.read_text())
+        typing_only = {  # imports under `if TYPE_CHECKING:` are never executed
+            id(n)
+            for block in ast.walk(tree)
+            if isinstance(block, ast.If) and ast.unparse(block.test).endswith("TYPE_CHECKING")
+            for stmt in block.body
+            for n in ast.walk(stmt)
+        }
+        for node in ast.walk(tree):
+            if not (isinstance(node, ast.ImportFrom) and node.level) or id(node) in typing_only:
+                continue
+            pkg = rel[: len(rel) - node.level]
+            base = tuple(pkg) + (tuple(node.module.split(".")) if node.module else ())
+            for a in node.names:
+                target = base + (a.name,) if base + (a.name,) in mods else base
+                if target in mods and target != src:
+                    g.add_edge(src, target)
+    return g
+
+
+def _node_layer(n: tuple[str, ...]) -> str:
+    if n[0] in ("model", "certificate", "output"):
+        return n[0]
+    return "cli" if n[0] in ("cli", "__main__") else "base"
+
+
+def test_no_import_cycle_inside_a_layer() -> None:
+    """Within a layer (model, certificate, output, the base modules) the imports form no cycle,
+    not even through function-level imports (issue #23: certify.py and certificate/validated.py
+    imported each other; the shared types are now in certificate/results.py)."""
+    import networkx as nx
+
+    g = _module_graph()
+    cycles = []
+    for layer in ("base", "model", "certificate", "output"):
+        sub = g.subgraph(n for n in g if n and _node_layer(n) == layer)
+        cycles += [" -> ".join(".".join(m) for m in c) for c in nx.simple_cycles(sub)]
+    assert not cycles, "import cycles inside a layer:\n" + "\n".join(sorted(cycles))
+
+
+def test_the_cycle_check_sees_a_function_level_import() -> None:
+    """The graph above includes imports made inside functions (the old certify <-> validated
+    cycle was one), so the test above can fail."""
+    g = _module_graph()
+    assert g.has_edge(("certificate", "validated"), ("certificate", "results"))  # inside a function
+    assert g.has_edge(("certificate", "certify"), ("certificate", "validated"))
+
+
 def test_every_package_folder_is_installed() -> None:
     conf = tomllib.loads((ROOT / "pyproject.toml").read_text())
     listed = set(conf["tool"]["setuptools"]["packages"])
@@ -242,8 +303,10 @@ def test_motion_family_is_one_interface_not_kind_branches() -> None:
                     offenders.append(f"{rel}:{node.lineno}")
             if isinstance(node, ast.Attribute) and node.attr in {"axis", "rate", "p0"}:
                 base = node.value
-                if isinstance(base, ast.Name) and base.id == "traj" or (
-                    isinstance(base, ast.Attribute) and base.attr == "traj"
+                if (
+                    isinstance(base, ast.Name)
+                    and base.id == "traj"
+                    or (isinstance(base, ast.Attribute) and base.attr == "traj")
                 ):
                     offenders.append(f"{rel}:{node.lineno} (traj.{node.attr})")
     assert not offenders, offenders

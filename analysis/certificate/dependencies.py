@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from ..status import Status
-from .results import Hypothesis, RestsOn, RestsOnKind
+from .results import Hypothesis, RestsOn, RestsOnKind, RestsOnStatus
 
 if TYPE_CHECKING:
     from .validated import ValidatedCertificate
@@ -18,7 +18,14 @@ def rests_on(
 ) -> tuple[RestsOn, ...]:
     """Every claim or check the verdict depends on that is not proven."""
     out = [
-        RestsOn(RestsOnKind.HYPOTHESIS, h.name, h.status.value, h.evidence.value, h.how, h.agent)
+        RestsOn(
+            RestsOnKind.HYPOTHESIS,
+            h.name,
+            RestsOnStatus(h.status.value),
+            h.evidence.value,
+            h.how,
+            h.agent,
+        )
         for h in hyps
         if not h.tool_check and (h.status is not Status.HOLDS or not h.rigorous)
     ]
@@ -41,6 +48,6 @@ def _undecided_claims(validated: ValidatedCertificate | None) -> list[RestsOn]:
     if validated is not None and validated.ok:
         ids = [c for c in ids if c not in REPLACED_BY_VALIDATED] + list(DEPENDS_ON_FOR_VALIDATED)
     return [
-        RestsOn(RestsOnKind.CLAIM, r["id"], r["status"], r["evidence"], r["detail"])
+        RestsOn(RestsOnKind.CLAIM, r["id"], RestsOnStatus(r["status"]), r["evidence"], r["detail"])
         for r in claim_rests_on(ids)
     ]

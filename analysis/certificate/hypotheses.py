@@ -184,9 +184,11 @@ def _exact_mu(model: Formation, r):
 
     from ..proofs_check.exact_pe import certify_mu_rotation
 
-    rate = model.traj.rotation.rate  # a closed-form level: the bearings rotate rigidly
+    rot = model.traj.rotation  # a closed-form level: the bearings rotate rigidly
+    assert rot is not None
+    rate = rot.rate
     f = model.follower(r.agent)
-    kw = {}
+    kw: dict[str, Fraction | int] = {}
     if rate != 0.0:
         T = r.pe.level.window
         if abs(T * abs(rate) - math.pi) <= 1e-12 * math.pi:
@@ -319,6 +321,7 @@ def collision_lyapunov(model: Formation, rows) -> list[Hypothesis]:
     hyps = []
     for r in rows:
         a = model.by_id[r.agent]
+        assert a.kd is not None  # a follower (rows are followers)
         lam1, lam2 = p_eigenvalues(a.kd, a.m)
         reach = np.sqrt(lam2 / lam1) * r.pe.x0_norm
         dmin = min(traj.distance_range(e)[0] for e in traj.edges if e.i == r.agent)

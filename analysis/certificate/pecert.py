@@ -16,7 +16,6 @@ from ..model.pe import (
     PELevel,
     default_window,
     lemma1,
-    pe_level,
     proven_level,
     similarity_window_map,
 )

@@ -129,7 +129,7 @@ def not_converged(sim: SimulationReport | None, tf: float) -> list[str]:
             slow.append((i, float(err[-1] / err[0])))
     if not slow:
         return []
-    worst = {}
+    worst: dict[int, float] = {}
     for i, r in slow:
         worst[i] = max(r, worst.get(i, 0.0))
     who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))

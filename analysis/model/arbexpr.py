@@ -29,14 +29,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
+from flint import arb, fmpq
 
 from .validated.lyapunov import _prec as precision  # noqa: F401  (flint precision context)
-
-try:  # python-flint is a dependency of the validated route
-    import flint
-    from flint import arb, fmpq, fmpz
-except ImportError:  # pragma: no cover - reported by the callers as "undecided"
-    flint = arb = fmpq = fmpz = None  # type: ignore[assignment]
 
 _FUNCS = ("sin", "cos", "tan", "exp", "log", "sinh", "cosh", "tanh", "atan")
 

@@ -37,6 +37,7 @@ from fractions import Fraction
 from typing import Any
 
 import numpy as np
+from flint import arb, fmpq  # a hard dependency (pyproject)
 
 from ..errors import CannotProveError
 from ..status import Evidence, Status
@@ -58,11 +59,6 @@ from ..tolerances import (
 )
 from .arbexpr import _ipow, compile_exprs, lower, precision, upper
 from .budget import WorkBudget
-
-try:
-    from flint import arb, fmpq
-except ImportError:  # pragma: no cover
-    arb = fmpq = None  # type: ignore[assignment]
 
 _BITS = 128  # working precision of the refutations (a mismatch of 1e-16 is still resolved)
 
@@ -357,8 +353,8 @@ def _period_holds(P, declared, dec: str) -> PeriodResult:
 class _Cover:
     """Cells [P a, P b] of [0, P] (a, b dyadic Fractions), the period P as a ball."""
 
-    P: object
-    p_ball: object
+    P: Any  # a sympy constant
+    p_ball: Any  # an arb
     cells: list = field(default_factory=list)
 
     def ball(self, a: Fraction, b: Fraction):
