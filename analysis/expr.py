@@ -200,8 +200,9 @@ def parse_expression(text: object, field: str) -> sympy.Expr:
         raise SpecError(field, "empty expression")
     parser = _Parser(_tokenize(text, field), field)
     node = parser.expr()
-    if parser.peek() is not None:
-        raise SpecError(field, f"unexpected {parser.peek()[1]!r} after a complete expression")
+    extra = parser.peek()
+    if extra is not None:
+        raise SpecError(field, f"unexpected {extra[1]!r} after a complete expression")
     _check_real_and_defined(node, field)
     return node
 

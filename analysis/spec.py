@@ -96,6 +96,13 @@ class Agent:
     def is_leader(self) -> bool:
         return not self.neighbors
 
+    @property
+    def gains(self) -> tuple[Fraction, Fraction]:
+        """(kp_i, kd_i) of a follower, exact (a leader has no gains: ValueError)."""
+        if self.kp is None or self.kd is None:
+            raise ValueError(f"agent {self.id} is the leader: it has no gains")
+        return self.kp, self.kd
+
 
 @dataclass(frozen=True)
 class Spec:
@@ -224,7 +231,7 @@ def _type_name(v: Any) -> str:
 
 
 def _check_keys(
-    table: Any, where: str, allowed: set[str], required: set[str] = frozenset()
+    table: Any, where: str, allowed: set[str], required: set[str] | frozenset[str] = frozenset()
 ) -> dict:
     if not isinstance(table, dict):
         raise SpecError(where, f"must be a table, got {_type_name(table)}")

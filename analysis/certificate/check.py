@@ -44,14 +44,14 @@ def run_check(spec: Spec, model: Formation | None = None) -> CheckResult:
     structure = model.structure
     # the exact decision depends only on (m, kp, kd): once per distinct triple
     memo: dict = {}
-    gains = []
+    checks: list[GainCheck] = []
     for a in model.followers:
         key = (a.m, a.kp, a.kd)
         if key not in memo:
             memo[key] = check_gains(a.id, a.m, a.kp, a.kd)  # type: ignore[arg-type]
         g = memo[key]
-        gains.append(g if g.agent == a.id else dataclasses.replace(g, agent=a.id))
-    gains = tuple(gains)
+        checks.append(g if g.agent == a.id else dataclasses.replace(g, agent=a.id))
+    gains = tuple(checks)
     rigidity = note = None
     if structure.leader_follower:
         note = rigidity_note(len(spec.agents))

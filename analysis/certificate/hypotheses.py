@@ -188,16 +188,18 @@ def _exact_mu(model: Formation, r):
     assert rot is not None
     rate = rot.rate
     f = model.follower(r.agent)
-    kw: dict[str, Fraction | int] = {}
+    angle: Fraction | None = None
+    angle_over_pi: int | None = None
     if rate != 0.0:
         T = r.pe.level.window
         if abs(T * abs(rate) - math.pi) <= 1e-12 * math.pi:
-            kw["angle_over_pi"] = 1  # the default window pi/|w|: half a rotation
+            angle_over_pi = 1  # the default window pi/|w|: half a rotation
         else:
-            kw["angle"] = Fraction(rate) * Fraction(T)
+            angle = Fraction(rate) * Fraction(T)
     cert = certify_mu_rotation(
-        [list(d) for d in f.desired_relative], list(model.spec.motion.axis), **kw
-    )
+        [list(d) for d in f.desired_relative], list(model.spec.motion.axis),
+        angle=angle, angle_over_pi=angle_over_pi,
+    )  # fmt: skip
     return cert if cert.proven and cert.mu_q > 0 else None
 
 

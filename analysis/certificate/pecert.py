@@ -100,7 +100,7 @@ def analyse_pe(
     followers = [a for a in spec.agents if not a.is_leader]
     similarity = traj.rotation is not None  # closed forms: the spectrum is rotation invariant
     starts = sdp_starts(traj, T) if with_sdp else None
-    wmap = similarity_window_map(traj, T, starts) if (with_sdp and similarity) else None
+    wmap = similarity_window_map(traj, T, starts) if (starts is not None and similarity) else None
     parts = []
     averages = []
     for a in bar(followers, "PE levels"):
@@ -118,10 +118,15 @@ def analyse_pe(
             lam_sigma = float(max(1, a.m))  # ||sum pi|| <= m: a rigorous bound
         x0n = max(float(np.linalg.norm(x0[(a.id, j)])) for j in a.neighbors)
         gam = gamma_bound(
-            a.id, float(a.kp), float(a.kd), a.m, x0n, [traj.distance_range(e) for e in edges]
+            a.id,
+            float(a.gains[0]),
+            float(a.gains[1]),
+            a.m,
+            x0n,
+            [traj.distance_range(e) for e in edges],
         )
         cb = dataclasses.replace(_c_bound_cached(a.kp, a.kd, a.m), agent=a.id)  # type: ignore[arg-type]
-        if with_sdp:
+        if starts is not None:  # with_sdp
             if wmap is not None:
                 averages.append((wmap @ s0.reshape(9)).reshape(len(starts), 3, 3))
             else:
@@ -130,10 +135,10 @@ def analyse_pe(
     sdps: list[SDPResult | None] = [None] * len(parts)
     if with_sdp and parts:
         sdps = list(pe_sdp_batch(averages))
-        keys = sorted({(a.kp, a.kd, a.m) for a, *_ in parts})
+        keys = sorted({(*a.gains, a.m) for a, *_ in parts})
         cres = dict(zip(keys, c_sdp_batch([_c_problem(*k) for k in keys])))
         for k, (a, level, lam_sigma, x0n, gam, cb) in enumerate(parts):
-            cs = cres[(a.kp, a.kd, a.m)]
+            cs = cres[(*a.gains, a.m)]
             cb = CBound(
                 cb.agent,
                 cb.lemma,

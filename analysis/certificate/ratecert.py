@@ -79,7 +79,8 @@ def analyse_rates(
     candidates = window_candidates(traj, base)  # the same windows for every follower
     for r in bar(pes, "Theorem 3 rates"):
         a = model.by_id[r.agent]
-        lam1, lam2 = p_eigenvalues(float(a.kd), a.m)
+        kp_i, kd_i = a.gains
+        lam1, lam2 = p_eigenvalues(float(kd_i), a.m)
         mu = r.level.sigma_level
         printed = tightened = None
         if mu > 0 and r.gamma.paper > 0:
@@ -104,27 +105,24 @@ def analyse_rates(
             tightened = best
         own_p[r.agent] = printed.rate if printed else 0.0
         own_t[r.agent] = tightened.rate if tightened else 0.0
-        rows.append((r, printed, tightened, local_rate(traj, r.agent, float(a.kp), float(a.kd))))
+        rows.append((r, printed, tightened, local_rate(traj, r.agent, float(kp_i), float(kd_i))))
     st = model.structure
     nbrs = {a.id: a.neighbors for a in spec.agents}
+    leader = st.leader if st.leader_follower else None
     cas_p = (
-        cascade(list(st.order), nbrs, st.leader, own_p, tightened=False)
-        if st.leader_follower
-        else {}
+        cascade(list(st.order), nbrs, leader, own_p, tightened=False) if leader is not None else {}
     )
     cas_t = (
-        cascade(list(st.order), nbrs, st.leader, own_t, tightened=True)
-        if st.leader_follower
-        else {}
+        cascade(list(st.order), nbrs, leader, own_t, tightened=True) if leader is not None else {}
     )
     envs: dict = {}
-    if st.leader_follower and all(t is not None for _, _, t, _ in rows):
+    if leader is not None and all(t is not None for _, _, t, _ in rows):
         from .pecert import initial_errors
 
         x0 = {e: float(np.linalg.norm(v)) for e, v in initial_errors(spec, traj).items()}
-        own = {r.agent: (t.overshoot, t.rate) for r, _, t, _ in rows}
-        gains = {a.id: (float(a.kp), float(a.kd)) for a in spec.followers}
-        envs = cascade_envelopes(list(st.order), nbrs, st.leader, gains, own, x0)
+        own = {r.agent: (t.overshoot, t.rate) for r, _, t, _ in rows if t is not None}
+        gains = {a.id: (float(a.gains[0]), float(a.gains[1])) for a in spec.followers}
+        envs = cascade_envelopes(list(st.order), nbrs, leader, gains, own, x0)
     out = [
         FollowerRates(
             r.agent,

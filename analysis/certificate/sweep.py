@@ -150,7 +150,7 @@ def make_tasks(
     kps: list[float | None] = list(kp) if kp else [None]
     kds: list[float | None] = list(kd) if kd else [None]
     icl: list[int | None] = list(range(ics)) if ics else [None]
-    out = []
+    out: list[SweepTask] = []
     for d in kds:
         for p in kps:
             for k in icl:
@@ -189,8 +189,8 @@ def _variant(spec: Spec, task: SweepTask, agent: int | None) -> tuple[Spec, floa
         agents.append(
             dataclasses.replace(
                 a,
-                position=tuple(float(x) for x in pos),
-                velocity=tuple(float(x) for x in vel),
+                position=(float(pos[0]), float(pos[1]), float(pos[2])),
+                velocity=(float(vel[0]), float(vel[1]), float(vel[2])),
             )
         )
     tag = hashlib.sha256(f"{s.source_sha256}/ic/{task.seed}/{task.ic}".encode()).hexdigest()
@@ -226,16 +226,22 @@ def evaluate_point(
             min(a.rate.exact_local for a in cert.agents if a.rate.exact_local is not None)
         )
         tight = [a.rate.tightened for a in cert.agents]
-        cert_rate = float(min(tight)) if all(t is not None for t in tight) else None
+        known = [t for t in tight if t is not None]
+        cert_rate = float(min(known)) if len(known) == len(tight) else None
         meas = [a.rate.measured for a in cert.agents]
-        measured = float(min(meas)) if meas and all(x is not None for x in meas) else None
+        seen = [x for x in meas if x is not None]
+        measured = float(min(seen)) if meas and len(seen) == len(meas) else None
     elif model.structure.leader_follower:  # gains outside the region: rates and a run anyway
         try:
             traj = model.traj
-            local = min(local_rate(traj, a.id, float(a.kp), float(a.kd)).rate for a in s.followers)
+            local = min(
+                local_rate(traj, a.id, float(a.gains[0]), float(a.gains[1])).rate
+                for a in s.followers
+            )
             sim = simulate(s, tf, traj=traj)
             fits = [measure_decay(sim.t, sim.edge_errors[:, k]).rate for k in range(len(sim.edges))]
-            measured = None if sim.diverged or any(f is None for f in fits) else min(fits)
+            fitted = [f for f in fits if f is not None]
+            measured = None if sim.diverged or len(fitted) < len(fits) else min(fitted)
             if sim.diverged:
                 detail = "the simulated state diverged"
         except CollisionError as exc:

@@ -325,6 +325,7 @@ def _tune_one(
     if exact:
         edges = traj.edges_of(agent)
         S0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
+        assert rot is not None
         loc = _Local(S0, rot.skew_rate(), m)
 
     def rates(kp, kd):
@@ -344,7 +345,8 @@ def _tune_one(
             s = s - weight * np.log(_penalty(loc, kp, kd, objective, r))
         return s
 
-    kd_hi = kd_max if kd_max is not None else max(2.0 * float(a.kd), 20.0 / m)
+    kp_a, kd_a = a.gains
+    kd_hi = kd_max if kd_max is not None else max(2.0 * float(kd_a), 20.0 / m)
     kd_lo = 0.5 / m
     n = grid if exact else min(grid, 9)
     kd_axis = np.geomspace(kd_lo, kd_hi, n)
@@ -405,11 +407,11 @@ def _tune_one(
     if exact:  # the optimum is often a cusp (eigenvalues meeting): pick the best nearby decimal
         kp_q, kd_q = _best_neighbour(kp_q, kd_q, m, Fraction(Decimal(str(margin))), digits, score)
     # the reported rates come from the model's own local_rate, not from the search code
-    before = local_rate(traj, agent, float(a.kp), float(a.kd))
+    before = local_rate(traj, agent, float(kp_a), float(kd_a))
     after = local_rate(traj, agent, float(kp_q), float(kd_q))
     pen_b = pen_a = None
     if objective != "rate" and loc is not None:
-        pen_b = float(_penalty(loc, np.array([float(a.kp)]), np.array([float(a.kd)]), objective,
+        pen_b = float(_penalty(loc, np.array([float(kp_a)]), np.array([float(kd_a)]), objective,
                                np.array([before.rate]))[0])  # fmt: skip
         pen_a = float(_penalty(loc, np.array([float(kp_q)]), np.array([float(kd_q)]), objective,
                                np.array([after.rate]))[0])  # fmt: skip
@@ -676,7 +678,7 @@ def _validated_check(spec: Spec, proposal: _Proposal, seconds: float):
 
     model = as_formation(_spec_with(spec, proposal.followers))
     rows = [
-        _RateRow(local_rate(model.traj, a.id, float(a.kp), float(a.kd)))
+        _RateRow(local_rate(model.traj, a.id, float(a.gains[0]), float(a.gains[1])))
         for a in model.spec.followers
     ]
     _hyps, cert = validated_group(model, rows, budget=seconds)

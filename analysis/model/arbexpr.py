@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 from flint import arb, fmpq
@@ -137,6 +138,7 @@ class _Builder:
         import sympy
 
         if self.arb:
+            v: Any
             if isinstance(node, sympy.Rational):
                 v = arb(fmpq(int(node.p), int(node.q)))
             elif node is sympy.pi:  # recomputed at the working precision
@@ -202,8 +204,8 @@ class _Builder:
                 return lambda env: f(b(env), num, den)
             if base is sympy.E:  # exp written as a power
                 e = self.build(ex)
-                f = _ARB_FUNCS["exp"] if self.arb else np.exp
-                return lambda env: f(e(env))
+                g: Callable[[Any], Any] = _ARB_FUNCS["exp"] if self.arb else np.exp
+                return lambda env: g(e(env))
             raise NotImplementedError(f"power with exponent {ex} is not supported")
         name = type(node).__name__
         if isinstance(node, sympy.Function) and name in _FUNCS and len(node.args) == 1:

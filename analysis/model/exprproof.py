@@ -182,7 +182,7 @@ class PeriodResult(StepResult):
     sympy period proven (HOLDS), ``agent``/``component`` locate a refutation, ``noise`` is True
     when the only refutation is a float-noise-level mismatch of a float period."""
 
-    period: object = None
+    period: Any = None  # the proven exact period (a sympy constant)
     agent: int | None = None
     component: int | None = None
     mismatch: float | None = None

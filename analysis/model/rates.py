@@ -238,6 +238,7 @@ def local_rate(traj: DesiredTrajectory, agent: int, kp: float, kd: float) -> Loc
     from scipy.integrate import solve_ivp
 
     span = traj.period if traj.period is not None else traj.horizon
+    assert span is not None  # a motion without a rigid rotation has a period or a horizon
     from ..errors import CannotProveError
     from .budget import WorkBudget
 
@@ -365,7 +366,7 @@ class CascadeEnvelope:
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         with np.errstate(over="ignore"):
-            return sum(np.exp(lc - r * t) for r, lc in self.log_terms)
+            return np.asarray(sum(np.exp(lc - r * t) for r, lc in self.log_terms))
 
 
 def _rate_key(rate: float) -> float:

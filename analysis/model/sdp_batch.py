@@ -44,7 +44,7 @@ _STATUS = {
 
 
 @cache
-def _svec_index(k: int) -> tuple[list[int], list[int], np.ndarray]:
+def _svec_index(k: int) -> tuple[tuple[int, ...], tuple[int, ...], np.ndarray]:
     """Clarabel's PSDTriangleConeT order: upper triangle column by column, off-diagonal entries
     scaled by sqrt(2)."""
     rows, cols, scale = [], [], []

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -332,6 +332,7 @@ class ExpressionMotion(Motion):
         self.exprs = []  # [agent][level][component]: the sympy trees (built by the parser)
         funcs = []
         for a in self.spec.agents:
+            assert a.trajectory is not None  # an expression spec gives every agent one
             comps = [
                 parse_expression(a.trajectory[q], f"agent[{a.id}].trajectory[{q}]")
                 for q in range(3)
@@ -356,7 +357,7 @@ class ExpressionMotion(Motion):
             )
         self._funcs = funcs
         self.period_proof: PeriodResult | None = None  # periodic motions
-        self.exact_period = None  # the proven exact period (sympy), else None
+        self.exact_period: Any = None  # the proven exact period (a sympy constant), else None
         self.proofs = ExpressionProofs()
         if self.period is not None:
             self._check_period()
@@ -418,6 +419,7 @@ class ExpressionMotion(Motion):
                 f"{res.t:.6g} and t + {m.period:g} (ball arithmetic)",
             )
         period = self.period
+        assert period is not None  # _check_period runs for a declared period only
         ts = np.linspace(0.0, period, 97)
         gap = np.max(np.abs(self._eval(ts + period, 0) - self._eval(ts, 0)))
         if not np.isfinite(gap) or gap > 1e-8 * (1.0 + np.max(np.abs(self._eval(ts, 0)))):
