@@ -27,7 +27,8 @@ _PUBLIC = {
     "parse_spec": ("spec", "parse_spec"),
     "Spec": ("spec", "Spec"),
     "Agent": ("spec", "Agent"),
-    "Motion": ("spec", "Motion"),
+    "MotionSpec": ("spec", "MotionSpec"),
+    "Motion": ("spec", "MotionSpec"),  # the former name of MotionSpec (kept for scripts)
     "certify": ("certificate.certify", "certify"),
     "Certificate": ("certificate.results", "Certificate"),
     "Hypothesis": ("certificate.results", "Hypothesis"),

@@ -56,8 +56,10 @@ class Translation:
 
 
 @dataclass(frozen=True)
-class Motion:
-    """The desired motion.  ``kind`` is ``similarity`` (p_i*(t) = c(t) + s(t) R(t)^T p_i*(0),
+class MotionSpec:
+    """The desired motion as the spec gives it (the ``[motion]`` table; the evaluated motion is
+    :class:`bearcert.model.trajectory.Motion`, issue #23: distinct names).  ``kind`` is
+    ``similarity`` (p_i*(t) = c(t) + s(t) R(t)^T p_i*(0),
     R(t) = exp(rate * t [axis]x)) or ``expression`` (per-agent component strings in t)."""
 
     kind: str
@@ -116,7 +118,7 @@ class Spec:
     ----------
     name, description : str
         As in the spec file.
-    motion : Motion
+    motion : MotionSpec
         The desired motion (similarity or expression trajectories).
     agents : tuple of Agent
         In spec order; the leader is the one agent with no neighbors.
@@ -126,7 +128,7 @@ class Spec:
 
     name: str
     description: str
-    motion: Motion
+    motion: MotionSpec
     agents: tuple[Agent, ...]
     source_sha256: str
     _by_id: dict = field(default_factory=dict, init=False, repr=False, compare=False)
@@ -400,7 +402,7 @@ def _constant_expression(text: str, where: str) -> float:
     return value
 
 
-def _parse_motion(raw: Any) -> Motion:
+def _parse_motion(raw: Any) -> MotionSpec:
     table = _check_keys(
         raw, "motion", {"kind", "rotation", "scale", "translation", "period", "horizon"}
     )
@@ -433,7 +435,7 @@ def _parse_motion(raw: Any) -> Motion:
             if "translation" in table
             else Translation("constant", (0.0, 0.0, 0.0))
         )
-        return Motion("similarity", axis, rate, scale, trans)  # type: ignore[arg-type]
+        return MotionSpec("similarity", axis, rate, scale, trans)  # type: ignore[arg-type]
     if kind == "expression":
         _check_keys(table, "motion", {"kind", "period", "horizon"})
         if ("period" in table) == ("horizon" in table):
@@ -443,9 +445,13 @@ def _parse_motion(raw: Any) -> Motion:
         if "period" in table:
             if isinstance(table["period"], str):
                 value = _constant_expression(table["period"], "motion.period")
-                return Motion("expression", period=value, period_text=table["period"].strip())
-            return Motion("expression", period=float(_positive(table["period"], "motion.period")))
-        return Motion("expression", horizon=float(_positive(table["horizon"], "motion.horizon")))
+                return MotionSpec("expression", period=value, period_text=table["period"].strip())
+            return MotionSpec(
+                "expression", period=float(_positive(table["period"], "motion.period"))
+            )
+        return MotionSpec(
+            "expression", horizon=float(_positive(table["horizon"], "motion.horizon"))
+        )
     raise SpecError("motion.kind", f"must be 'similarity' or 'expression', got {kind!r}")
 
 
@@ -453,7 +459,7 @@ def _parse_motion(raw: Any) -> Motion:
 _AGENT_KEYS = {"id", "neighbors", "kp", "kd", "desired", "trajectory", "position", "velocity"}
 
 
-def _parse_agent(raw: Any, k: int, motion: Motion) -> Agent:
+def _parse_agent(raw: Any, k: int, motion: MotionSpec) -> Agent:
     where = f"agent#{k}"
     if isinstance(raw, dict) and isinstance(raw.get("id"), int) and not isinstance(raw["id"], bool):
         if 1 <= raw["id"] <= 10**9:
@@ -562,7 +568,7 @@ def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
     if not name.strip():
         raise SpecError("name", "must not be empty")
     description = _string(raw.get("description", ""), "description", MAX_DESCRIPTION)
-    motion = _parse_motion(raw["motion"]) if "motion" in raw else Motion("similarity")
+    motion = _parse_motion(raw["motion"]) if "motion" in raw else MotionSpec("similarity")
     agents_raw = raw["agent"]
     if not isinstance(agents_raw, list):
         raise SpecError("agent", "must be an array of tables ([[agent]])")
@@ -592,7 +598,7 @@ def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
     return Spec(name, description, motion, tuple(agents), digest)
 
 
-def _check_initial_bearings(motion: Motion, agents: list[Agent]) -> None:
+def _check_initial_bearings(motion: MotionSpec, agents: list[Agent]) -> None:
     """A follower that starts on a neighbour has an undefined initial bearing: an input error
     naming both agents (issue #15).  Positions not given default to the desired ones at t = 0
     (known here for similarity motions; for expressions only explicit positions are compared)."""
