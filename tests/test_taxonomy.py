@@ -304,3 +304,64 @@ def test_sympy_calls_are_bounded_off_the_main_thread() -> None:
     th.start()
     th.join(10.0)
     assert "timeout" in out and out["timeout"] < 5.0
+
+
+# ----------------------------------------------------------------------------- could not prove
+def _two_agents():
+    from .helpers import two_agent_spec
+
+    return parse_spec(two_agent_spec())
+
+
+def test_a_route_that_cannot_prove_is_a_named_note_not_exit_4(monkeypatch) -> None:
+    """CannotProveError from the validated route (the one "could not prove" error) is mapped to a
+    named reason: the route is not applied, the other routes stand."""
+    import bearcert.certificate.validated as validated
+    from bearcert.certificate.certify import certify
+    from bearcert.errors import CannotProveError
+    from bearcert.status import Verdict
+
+    def cannot(model, rows, budget=None):
+        raise CannotProveError("local certificate", "no Lyapunov certificate found", 2)
+
+    monkeypatch.setattr(validated, "validated_group", cannot)
+    cert = certify(_two_agents(), tf=5.0)
+    assert cert.validated is None
+    assert any(
+        n == "validated route: could not prove agent 2: local certificate: no Lyapunov "
+        "certificate found"
+        for n in cert.notes
+    )
+    # without the route, the cascade rests on hypothesis H: at most SUPPORTED, never CERTIFIED
+    assert cert.verdict is Verdict.SUPPORTED
+
+
+def test_a_bug_in_a_route_propagates(monkeypatch) -> None:
+    """Any other exception is a bug: it propagates (the CLI's exit 4), never a status string."""
+    import bearcert.certificate.validated as validated
+    from bearcert.certificate.certify import certify
+
+    def bug(model, rows, budget=None):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(validated, "validated_group", bug)
+    with pytest.raises(ZeroDivisionError):
+        certify(_two_agents(), tf=5.0)
+
+
+def test_a_step_that_cannot_prove_is_inconclusive_and_named(monkeypatch) -> None:
+    import bearcert.certificate.ratecert as ratecert
+    from bearcert.certificate.certify import certify
+    from bearcert.certificate.results import HypothesisKind
+    from bearcert.errors import CannotProveError
+    from bearcert.status import Status, Verdict
+
+    def cannot(*args, **kwargs):
+        raise CannotProveError("PE level", "work budget spent", 2, budget_reached=True)
+
+    monkeypatch.setattr(ratecert, "analyse_rates", cannot)
+    cert = certify(_two_agents(), tf=5.0)
+    assert cert.verdict is Verdict.INCONCLUSIVE
+    (step,) = [h for h in cert.hypotheses if h.kind is HypothesisKind.NUMERIC_STEP]
+    assert step.status is Status.UNDECIDED and step.agent == 2
+    assert "PE level: work budget spent (work budget reached)" in step.detail
