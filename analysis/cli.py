@@ -366,6 +366,27 @@ COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
 }
 
 
+# the library's parameters (tune, sweep, certify) named in a SpecError, and their flags: the
+# library raises with parameter names, only the command line speaks of flags
+LIBRARY_FLAGS = {
+    "budget": "--budget",
+    "objective": "--objective",
+    "weight": "--weight",
+    "margin": "--margin",
+    "grid": "--grid",
+    "digits": "--digits",
+    "agents": "--agent",
+    "agent": "--agent",
+    "kd_max": "--kd-max",
+    "ics": "--ics",
+    "radius": "--radius",
+    "seed": "--seed",
+    "tf": "--tf",
+    "n_workers": "--workers",
+    "routes": "--routes",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="bearcert",
@@ -496,8 +517,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure(quiet=bool(getattr(args, "quiet", False)))
     try:
         return COMMANDS[args.command][0](args)
-    except SpecError as exc:
-        print(f"bearcert: invalid input: {exc}", file=sys.stderr)
+    except SpecError as exc:  # a library parameter is named by its flag here (issue #23)
+        flag = LIBRARY_FLAGS.get(exc.field)
+        text = f"{flag}: {exc.problem}" if flag is not None else str(exc)
+        print(f"bearcert: invalid input: {text}", file=sys.stderr)
         return EXIT_INPUT
     except BearingUndefinedError as exc:
         print(f"bearcert: invalid input: {exc}", file=sys.stderr)

@@ -86,13 +86,24 @@ def test_summary_numbers(pyramid):
 
 @pytest.mark.parametrize(
     "kw,field",
-    [({"agent": 1}, "--agent"), ({"ics": -1}, "--ics"), ({"tf": 0}, "--tf"),
-     ({"radius": 0}, "--radius"), ({"n_workers": 0}, "--workers")],
+    [({"agent": 1}, "agent"), ({"ics": -1}, "ics"), ({"tf": 0}, "tf"),
+     ({"radius": 0}, "radius"), ({"n_workers": 0}, "n_workers"), ({"routes": ["validatd"]}, "routes")],
 )  # fmt: skip
 def test_bad_options_name_the_field(pyramid, kw, field):
+    """The library names its own parameters (issue #23); the CLI maps them to flags."""
+    from bearcert.cli import LIBRARY_FLAGS
+
     with pytest.raises(SpecError) as exc:
         sweep(pyramid, serial=True, **kw)
-    assert exc.value.field == field
+    assert exc.value.field == field and LIBRARY_FLAGS[field].startswith("--")
+
+
+def test_cli_names_a_library_parameter_by_its_flag(tmp_path, capsys):
+    from bearcert.cli import main
+
+    code = main(["tune", "--example", "paper-pyramid", "--margin", "0.7", "--budget", "0"])
+    err = capsys.readouterr().err
+    assert code == 2 and "invalid input: --margin: must be a number in [0, 0.5)" in err
 
 
 def test_cli_range_parser():

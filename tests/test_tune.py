@@ -118,14 +118,17 @@ def test_text_and_json(tuned):
 
 @pytest.mark.parametrize(
     "kw,field",
-    [({"objective": "fast"}, "--objective"), ({"margin": 0.7}, "--margin"),
-     ({"weight": -1}, "--weight"), ({"agents": [1]}, "--agent"), ({"grid": 2}, "--grid"),
-     ({"budget": -1}, "--budget")],
+    [({"objective": "fast"}, "objective"), ({"margin": 0.7}, "margin"),
+     ({"weight": -1}, "weight"), ({"agents": [1]}, "agents"), ({"grid": 2}, "grid"),
+     ({"budget": -1}, "budget")],
 )  # fmt: skip
 def test_bad_options_name_the_field(pyramid, kw, field):
+    """The library names its own parameters (issue #23); the CLI maps them to flags."""
+    from bearcert.cli import LIBRARY_FLAGS
+
     with pytest.raises(SpecError) as exc:
         tune(pyramid, **{"budget": 0, **kw})
-    assert exc.value.field == field
+    assert exc.value.field == field and LIBRARY_FLAGS[field].startswith("--")
 
 
 def test_cli_writes_the_tuned_file(tmp_path, capsys, monkeypatch):

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import BearcertError, CollisionError, SpecError
 from ..spec import Spec
-from ..status import Verdict
+from ..status import Verdict, parse_routes
 
 DEFAULT_ROUTES = ("tightened",)
 
@@ -319,17 +319,18 @@ def sweep(
     SweepResult
     """
     if agent is not None and (agent not in {a.id for a in spec.followers}):
-        raise SpecError("--agent", f"{agent} is not a follower id of this spec")
+        raise SpecError("agent", f"{agent} is not a follower id of this spec")
     if not (isinstance(ics, int) and 0 <= ics <= 100000):
-        raise SpecError("--ics", f"must be an integer in 0..100000, got {ics!r}")
+        raise SpecError("ics", f"must be an integer in 0..100000, got {ics!r}")
     if not (0 < radius <= 1e3):
-        raise SpecError("--radius", f"must be in (0, 1e3], got {radius!r}")
+        raise SpecError("radius", f"must be in (0, 1e3], got {radius!r}")
     if not (isinstance(seed, int) and 0 <= seed < 2**63):
-        raise SpecError("--seed", f"must be a non-negative integer, got {seed!r}")
+        raise SpecError("seed", f"must be a non-negative integer, got {seed!r}")
     if not (0 < tf <= 1e4):
-        raise SpecError("--tf", f"must be in (0, 1e4] seconds, got {tf!r}")
+        raise SpecError("tf", f"must be in (0, 1e4] seconds, got {tf!r}")
     if n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= 256):
-        raise SpecError("--workers", f"must be an integer in 1..256, got {n_workers!r}")
+        raise SpecError("n_workers", f"must be an integer in 1..256, got {n_workers!r}")
+    parse_routes(routes)  # an unknown route is an error here, not an INVALID point each
     routes = tuple(routes)
     tasks = make_tasks(kp, kd, ics, radius, seed)
     if serial:

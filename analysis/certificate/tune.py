@@ -473,31 +473,31 @@ def tune(
     """
     budget = DEFAULT_BUDGET if budget is None else budget
     if not (isinstance(budget, (int, float)) and 0.0 <= budget <= 3600.0):
-        raise SpecError("--budget", f"must be a number of seconds in [0, 3600], got {budget!r}")
+        raise SpecError("budget", f"must be a number of seconds in [0, 3600], got {budget!r}")
     if objective not in OBJECTIVES:
-        raise SpecError("--objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+        raise SpecError("objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     objective = Objective(objective)
     if not (isinstance(weight, (int, float)) and 0.0 <= weight <= 100.0):
-        raise SpecError("--weight", f"must be a number in [0, 100], got {weight!r}")
+        raise SpecError("weight", f"must be a number in [0, 100], got {weight!r}")
     if not (isinstance(margin, (int, float)) and 0.0 <= margin < 0.5):
-        raise SpecError("--margin", f"must be a number in [0, 0.5), got {margin!r}")
+        raise SpecError("margin", f"must be a number in [0, 0.5), got {margin!r}")
     if not (isinstance(grid, int) and 3 <= grid <= 201):
-        raise SpecError("--grid", f"must be an integer in 3..201, got {grid!r}")
+        raise SpecError("grid", f"must be an integer in 3..201, got {grid!r}")
     if not (isinstance(digits, int) and 2 <= digits <= 12):
-        raise SpecError("--digits", f"must be an integer in 2..12, got {digits!r}")
+        raise SpecError("digits", f"must be an integer in 2..12, got {digits!r}")
     model = as_formation(spec)
     spec = model.spec
     followers = [a.id for a in spec.followers]
     if agents is not None:
         for aid in agents:
             if aid not in followers:
-                raise SpecError("--agent", f"{aid} is not a follower id of this spec")
+                raise SpecError("agents", f"{aid} is not a follower id of this spec")
         followers = [a for a in followers if a in agents]
     if kd_max is not None and not (0 < kd_max <= 1e4):
-        raise SpecError("--kd-max", f"must be in (0, 1e4], got {kd_max!r}")
+        raise SpecError("kd_max", f"must be in (0, 1e4], got {kd_max!r}")
     if objective != "rate" and weight > 0 and model.traj.rotation is None:
         raise SpecError(
-            "--objective",
+            "objective",
             "overshoot/effort weighting needs a similarity motion (constant rotating-frame linearisation)",
         )
     if model.traj.rotation is not None:
