@@ -59,6 +59,7 @@ from ..tolerances import (
 )
 from .arbexpr import _ipow, compile_exprs, lower, precision, upper
 from .budget import WorkBudget
+from .validated.system import to_fraction
 
 _BITS = 128  # working precision of the refutations (a mismatch of 1e-16 is still resolved)
 
@@ -680,10 +681,6 @@ def _mid_float(x) -> float:
     return float(x.mid())
 
 
-def _fraction(x: float) -> Fraction:
-    return Fraction(*float(x).as_integer_ratio())
-
-
 def _pd_ball(M, ell: float) -> bool:
     """M - ell I positive definite, proven: LDL^T (Sylvester) of the float matrix M in ball
     arithmetic (the entries and ell are exact floats; every pivot ball certainly > 0)."""
@@ -761,7 +758,7 @@ def prove_pe_level(
             "PE level", Status.UNDECIDED, Evidence.NUMERIC, f"undecided: no ball evaluator for {exc}"
         )
     p_ball = _const_ball(period)
-    T = _fraction(window)
+    T = to_fraction(window)  # the exact binary value of the float window
     t_ball = arb(fmpq(T.numerator, T.denominator))
     cap = max_cells or EXPR_PE_MAX_CELLS
     N = EXPR_PE_INITIAL_CELLS
