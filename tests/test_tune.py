@@ -118,14 +118,17 @@ def test_text_and_json(tuned):
 
 @pytest.mark.parametrize(
     "kw,field",
-    [({"objective": "fast"}, "--objective"), ({"margin": 0.7}, "--margin"),
-     ({"weight": -1}, "--weight"), ({"agents": [1]}, "--agent"), ({"grid": 2}, "--grid"),
-     ({"budget": -1}, "--budget")],
+    [({"objective": "fast"}, "objective"), ({"margin": 0.7}, "margin"),
+     ({"weight": -1}, "weight"), ({"agents": [1]}, "agents"), ({"grid": 2}, "grid"),
+     ({"budget": -1}, "budget")],
 )  # fmt: skip
 def test_bad_options_name_the_field(pyramid, kw, field):
+    """The library names its own parameters (issue #23); the CLI maps them to flags."""
+    from bearcert.cli import LIBRARY_FLAGS
+
     with pytest.raises(SpecError) as exc:
         tune(pyramid, **{"budget": 0, **kw})
-    assert exc.value.field == field
+    assert exc.value.field == field and LIBRARY_FLAGS[field].startswith("--")
 
 
 def test_cli_writes_the_tuned_file(tmp_path, capsys, monkeypatch):
@@ -256,15 +259,21 @@ def test_select_certified_budget_accounting():
         for label in "abcd":
             yield type("P", (), {"label": label, "followers": (), "kept": ()})()
 
-    out, chosen = select_certified(
+    out, chosen, safety = select_certified(
         proposals(), lambda p, s: check(p.label, s), 20.0, clock=lambda: now[0]
     )
-    # a: 20 s left -> min(CANDIDATE_BUDGET, 20); b: 12 s left; c: 4 s left, and certified
-    assert given == [min(CANDIDATE_BUDGET, 20.0), 12.0, 4.0]
+    # every candidate gets the route's own budget, whatever time is left (issue #23)
+    assert given == [CANDIDATE_BUDGET] * 3 and not safety
     assert chosen == 2 and [c.reason for c in out] == ["reason a", "reason b", "reason c"]
     assert [c.seconds for c in out] == [8.0, 8.0, 8.0]
     now[0], given[:] = 0.0, []
-    out, chosen = select_certified(
-        proposals(), lambda p, s: check(p.label, s), 18.0, clock=lambda: now[0]
+    out, chosen, safety = select_certified(
+        proposals(), lambda p, s: check(p.label, s), 10.0, clock=lambda: now[0]
     )
-    assert chosen is None and len(out) == 2  # 2 s left after two checks: the third not started
+    # 16 s used after two checks, past the 10 s safety net: the third is not started, and said
+    assert chosen is None and len(out) == 2 and safety
+    now[0], given[:] = 0.0, []
+    out, chosen, safety = select_certified(
+        proposals(), lambda p, s: check(p.label, s), 1e9, clock=lambda: now[0], max_checks=2
+    )
+    assert chosen is None and len(out) == 2 and not safety  # the count decides

@@ -22,12 +22,13 @@ import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from ..errors import BearcertError, CollisionError, SpecError
 from ..spec import Spec
-from ..status import Verdict
+from ..status import Verdict, parse_routes
 
 DEFAULT_ROUTES = ("tightened",)
 
@@ -44,6 +45,17 @@ class SweepTask:
     radius: float
 
 
+class SweepVerdict(StrEnum):
+    """The verdict of one sweep point: a :class:`~bearcert.status.Verdict`'s value, or INVALID
+    when the point is not a valid spec (its own value, never mistaken for a verdict)."""
+
+    CERTIFIED = Verdict.CERTIFIED.value
+    SUPPORTED = Verdict.SUPPORTED.value
+    NOT_CERTIFIED = Verdict.NOT_CERTIFIED.value
+    INCONCLUSIVE = Verdict.INCONCLUSIVE.value
+    INVALID = "INVALID"
+
+
 @dataclass(frozen=True)
 class SweepPoint:
     """One point's results.  Rates in 1/s for the slowest follower; ``None`` where not computed."""
@@ -53,7 +65,7 @@ class SweepPoint:
     kd: float | None
     ic: int | None
     ic_radius: float | None
-    verdict: str  # a Verdict value, or "INVALID" (the point is not a valid spec)
+    verdict: SweepVerdict  # a Verdict's value, or INVALID (the point is not a valid spec)
     admissible: bool  # the gain inequalities of Section 4 (exact)
     exact_local: float | None
     certified: float | None  # tightened Theorem 3, slowest follower
@@ -138,7 +150,7 @@ def make_tasks(
     kps: list[float | None] = list(kp) if kp else [None]
     kds: list[float | None] = list(kd) if kd else [None]
     icl: list[int | None] = list(range(ics)) if ics else [None]
-    out = []
+    out: list[SweepTask] = []
     for d in kds:
         for p in kps:
             for k in icl:
@@ -177,8 +189,8 @@ def _variant(spec: Spec, task: SweepTask, agent: int | None) -> tuple[Spec, floa
         agents.append(
             dataclasses.replace(
                 a,
-                position=tuple(float(x) for x in pos),
-                velocity=tuple(float(x) for x in vel),
+                position=(float(pos[0]), float(pos[1]), float(pos[2])),
+                velocity=(float(vel[0]), float(vel[1]), float(vel[2])),
             )
         )
     tag = hashlib.sha256(f"{s.source_sha256}/ic/{task.seed}/{task.ic}".encode()).hexdigest()
@@ -194,17 +206,18 @@ def evaluate_point(
     from ..model.simulate import measure_decay, simulate
     from ..status import Status
     from .certify import certify
+    from .results import HypothesisKind
 
     try:
         s, r = _variant(spec, task, agent)
         model = Formation(s)
         cert = certify(model, None, tf, routes=routes, command="bearcert sweep")
     except (SpecError, BearcertError) as exc:
-        return SweepPoint(task.index, task.kp, task.kd, task.ic, None, "INVALID", False, None,
+        return SweepPoint(task.index, task.kp, task.kd, task.ic, None, SweepVerdict.INVALID, False, None,
                           None, None, False, str(exc))  # fmt: skip
     admissible = bool(cert.check.ok)
     collision = any(
-        h.name.startswith("Assumption 3") and h.status is Status.FAILS for h in cert.hypotheses
+        h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS for h in cert.hypotheses
     )
     local = cert_rate = measured = None
     detail = ""
@@ -213,16 +226,22 @@ def evaluate_point(
             min(a.rate.exact_local for a in cert.agents if a.rate.exact_local is not None)
         )
         tight = [a.rate.tightened for a in cert.agents]
-        cert_rate = float(min(tight)) if all(t is not None for t in tight) else None
+        known = [t for t in tight if t is not None]
+        cert_rate = float(min(known)) if len(known) == len(tight) else None
         meas = [a.rate.measured for a in cert.agents]
-        measured = float(min(meas)) if meas and all(x is not None for x in meas) else None
+        seen = [x for x in meas if x is not None]
+        measured = float(min(seen)) if meas and len(seen) == len(meas) else None
     elif model.structure.leader_follower:  # gains outside the region: rates and a run anyway
         try:
             traj = model.traj
-            local = min(local_rate(traj, a.id, float(a.kp), float(a.kd)).rate for a in s.followers)
+            local = min(
+                local_rate(traj, a.id, float(a.gains[0]), float(a.gains[1])).rate
+                for a in s.followers
+            )
             sim = simulate(s, tf, traj=traj)
             fits = [measure_decay(sim.t, sim.edge_errors[:, k]).rate for k in range(len(sim.edges))]
-            measured = None if sim.diverged or any(f is None for f in fits) else min(fits)
+            fitted = [f for f in fits if f is not None]
+            measured = None if sim.diverged or len(fitted) < len(fits) else min(fitted)
             if sim.diverged:
                 detail = "the simulated state diverged"
         except CollisionError as exc:
@@ -232,9 +251,9 @@ def evaluate_point(
     if collision and not detail:
         detail = next(
             h.detail for h in cert.hypotheses
-            if h.name.startswith("Assumption 3") and h.status is Status.FAILS
+            if h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS
         )  # fmt: skip
-    return SweepPoint(task.index, task.kp, task.kd, task.ic, r, cert.verdict.value, admissible,
+    return SweepPoint(task.index, task.kp, task.kd, task.ic, r, SweepVerdict(cert.verdict.value), admissible,
                       local, cert_rate, measured, collision, detail)  # fmt: skip
 
 
@@ -300,17 +319,18 @@ def sweep(
     SweepResult
     """
     if agent is not None and (agent not in {a.id for a in spec.followers}):
-        raise SpecError("--agent", f"{agent} is not a follower id of this spec")
+        raise SpecError("agent", f"{agent} is not a follower id of this spec")
     if not (isinstance(ics, int) and 0 <= ics <= 100000):
-        raise SpecError("--ics", f"must be an integer in 0..100000, got {ics!r}")
+        raise SpecError("ics", f"must be an integer in 0..100000, got {ics!r}")
     if not (0 < radius <= 1e3):
-        raise SpecError("--radius", f"must be in (0, 1e3], got {radius!r}")
+        raise SpecError("radius", f"must be in (0, 1e3], got {radius!r}")
     if not (isinstance(seed, int) and 0 <= seed < 2**63):
-        raise SpecError("--seed", f"must be a non-negative integer, got {seed!r}")
+        raise SpecError("seed", f"must be a non-negative integer, got {seed!r}")
     if not (0 < tf <= 1e4):
-        raise SpecError("--tf", f"must be in (0, 1e4] seconds, got {tf!r}")
+        raise SpecError("tf", f"must be in (0, 1e4] seconds, got {tf!r}")
     if n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= 256):
-        raise SpecError("--workers", f"must be an integer in 1..256, got {n_workers!r}")
+        raise SpecError("n_workers", f"must be an integer in 1..256, got {n_workers!r}")
+    parse_routes(routes)  # an unknown route is an error here, not an INVALID point each
     routes = tuple(routes)
     tasks = make_tasks(kp, kd, ics, radius, seed)
     if serial:

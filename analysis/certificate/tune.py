@@ -36,8 +36,10 @@ the first one it certifies:
 3. the same with one more tuned follower kept at its original gains, deepest in the cascade first
    (at least one follower stays tuned).
 
-Each candidate gets at most ``CANDIDATE_BUDGET`` seconds and all of them ``budget`` seconds; a
-candidate that is not certified is reported with the route's one-line reason.
+Each candidate's validated route gets ``CANDIDATE_BUDGET``; at most ``MAX_CANDIDATE_CHECKS``
+are checked (a count: the same candidates on a quiet and on a loaded machine), and ``budget``
+seconds are a wall-clock safety net that stops the search before a candidate (named when it
+does).  A candidate that is not certified is reported with the route's one-line reason.
 """
 
 from __future__ import annotations
@@ -47,7 +49,9 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from decimal import Decimal
+from enum import StrEnum
 from fractions import Fraction
+from typing import NamedTuple
 
 import numpy as np
 
@@ -58,7 +62,16 @@ from ..model.geometry import proj
 from ..model.rates import local_rate
 from ..spec import Spec
 
-OBJECTIVES = ("rate", "overshoot", "effort")
+
+class Objective(StrEnum):
+    """What the exact local rate is weighed against (``rate / penalty^weight``)."""
+
+    RATE = "rate"  # nothing: the rate alone
+    OVERSHOOT = "overshoot"
+    EFFORT = "effort"
+
+
+OBJECTIVES = tuple(o.value for o in Objective)
 DEFAULT_MARGIN = 0.05
 DEFAULT_DIGITS = 4
 _PENALTY_STEPS = 80  # samples of sup_t (a weighting, not a bound: sampling is enough)
@@ -70,7 +83,9 @@ BACKOFF_WEIGHT = 3.0  # overshoot exponent of the back-off candidates (rate / ov
 # relative slack under which tuned gains count as "on the margin boundary" (a heuristic that only
 # orders the candidates; soundness rests on the validated check of the candidate that is kept)
 BOUNDARY_SLACK = 0.01
-_MIN_CHECK = 3.0  # s: a candidate is not started with less budget left than this
+# at most this many candidates are checked (a count, issue #23: the same on a loaded machine);
+# ``budget`` seconds are only a safety net stopping the search before a candidate
+MAX_CANDIDATE_CHECKS = 3
 
 
 @dataclass(frozen=True)
@@ -208,7 +223,9 @@ def _penalty(
     M = _matrices(loc, kp, kd)
     steps = _PENALTY_STEPS
     horizon = 6.0 / np.clip(rate, 1e-3, None)
-    E = _expm(M * (horizon / steps)[:, None, None])
+    from scipy.linalg import expm  # stacks of matrices (scaling and squaring, Pade)
+
+    E = expm(M * (horizon / steps)[:, None, None])
     if what == "overshoot":
         G = np.broadcast_to(np.eye(6), M.shape).copy()
     else:
@@ -220,23 +237,6 @@ def _penalty(
     for q in range(steps):
         X[q + 1] = X[q] @ E
     return np.linalg.svd(X, compute_uv=False)[..., 0].max(axis=0)
-
-
-def _expm(A: np.ndarray) -> np.ndarray:
-    """exp of a stack of matrices: scaling and squaring with a degree-16 Taylor polynomial
-    (||A / 2^s|| <= 1/2, truncation error < 1e-19 relative)."""
-    nrm = float(np.max(np.abs(A).sum(axis=-1))) if A.size else 0.0
-    s = max(0, math.ceil(math.log2(nrm / 0.5))) if nrm > 0.5 else 0
-    B = A / 2.0**s
-    eye = np.broadcast_to(np.eye(A.shape[-1]), A.shape)
-    E = eye.copy()
-    term = eye.copy()
-    for k in range(1, 17):
-        term = term @ B / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
 
 
 # ----------------------------------------------------------------------------- admissible region
@@ -325,6 +325,7 @@ def _tune_one(
     if exact:
         edges = traj.edges_of(agent)
         S0 = proj(traj.bearings(np.zeros(1), edges)[0]).sum(axis=0)
+        assert rot is not None
         loc = _Local(S0, rot.skew_rate(), m)
 
     def rates(kp, kd):
@@ -344,7 +345,8 @@ def _tune_one(
             s = s - weight * np.log(_penalty(loc, kp, kd, objective, r))
         return s
 
-    kd_hi = kd_max if kd_max is not None else max(2.0 * float(a.kd), 20.0 / m)
+    kp_a, kd_a = a.gains
+    kd_hi = kd_max if kd_max is not None else max(2.0 * float(kd_a), 20.0 / m)
     kd_lo = 0.5 / m
     n = grid if exact else min(grid, 9)
     kd_axis = np.geomspace(kd_lo, kd_hi, n)
@@ -405,11 +407,11 @@ def _tune_one(
     if exact:  # the optimum is often a cusp (eigenvalues meeting): pick the best nearby decimal
         kp_q, kd_q = _best_neighbour(kp_q, kd_q, m, Fraction(Decimal(str(margin))), digits, score)
     # the reported rates come from the model's own local_rate, not from the search code
-    before = local_rate(traj, agent, float(a.kp), float(a.kd))
+    before = local_rate(traj, agent, float(kp_a), float(kd_a))
     after = local_rate(traj, agent, float(kp_q), float(kd_q))
     pen_b = pen_a = None
     if objective != "rate" and loc is not None:
-        pen_b = float(_penalty(loc, np.array([float(a.kp)]), np.array([float(a.kd)]), objective,
+        pen_b = float(_penalty(loc, np.array([float(kp_a)]), np.array([float(kd_a)]), objective,
                                np.array([before.rate]))[0])  # fmt: skip
         pen_a = float(_penalty(loc, np.array([float(kp_q)]), np.array([float(kd_q)]), objective,
                                np.array([after.rate]))[0])  # fmt: skip
@@ -471,30 +473,31 @@ def tune(
     """
     budget = DEFAULT_BUDGET if budget is None else budget
     if not (isinstance(budget, (int, float)) and 0.0 <= budget <= 3600.0):
-        raise SpecError("--budget", f"must be a number of seconds in [0, 3600], got {budget!r}")
+        raise SpecError("budget", f"must be a number of seconds in [0, 3600], got {budget!r}")
     if objective not in OBJECTIVES:
-        raise SpecError("--objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+        raise SpecError("objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    objective = Objective(objective)
     if not (isinstance(weight, (int, float)) and 0.0 <= weight <= 100.0):
-        raise SpecError("--weight", f"must be a number in [0, 100], got {weight!r}")
+        raise SpecError("weight", f"must be a number in [0, 100], got {weight!r}")
     if not (isinstance(margin, (int, float)) and 0.0 <= margin < 0.5):
-        raise SpecError("--margin", f"must be a number in [0, 0.5), got {margin!r}")
+        raise SpecError("margin", f"must be a number in [0, 0.5), got {margin!r}")
     if not (isinstance(grid, int) and 3 <= grid <= 201):
-        raise SpecError("--grid", f"must be an integer in 3..201, got {grid!r}")
+        raise SpecError("grid", f"must be an integer in 3..201, got {grid!r}")
     if not (isinstance(digits, int) and 2 <= digits <= 12):
-        raise SpecError("--digits", f"must be an integer in 2..12, got {digits!r}")
+        raise SpecError("digits", f"must be an integer in 2..12, got {digits!r}")
     model = as_formation(spec)
     spec = model.spec
     followers = [a.id for a in spec.followers]
     if agents is not None:
         for aid in agents:
             if aid not in followers:
-                raise SpecError("--agent", f"{aid} is not a follower id of this spec")
+                raise SpecError("agents", f"{aid} is not a follower id of this spec")
         followers = [a for a in followers if a in agents]
     if kd_max is not None and not (0 < kd_max <= 1e4):
-        raise SpecError("--kd-max", f"must be in (0, 1e4], got {kd_max!r}")
+        raise SpecError("kd_max", f"must be in (0, 1e4], got {kd_max!r}")
     if objective != "rate" and weight > 0 and model.traj.rotation is None:
         raise SpecError(
-            "--objective",
+            "objective",
             "overshoot/effort weighting needs a similarity motion (constant rotating-frame linearisation)",
         )
     if model.traj.rotation is not None:
@@ -523,13 +526,18 @@ def tune(
 
     order = [a for a in reversed(model.order) if a in followers]  # deepest in the cascade first
     cands = _candidates(rows, backoff, order, float(margin), f"{objective} optimum")
-    checked, chosen = select_certified(
+    checked, chosen, safety = select_certified(
         cands, lambda p, sec: _validated_check(spec, p, sec), float(budget)
     )
     if chosen is None:
         why = checked[-1].reason if checked else "no candidate could be checked"
+        within = (
+            f"within the wall-clock safety net of {budget:g} s (budget reached)"
+            if safety
+            else f"among {len(checked)} candidates"
+        )
         return TuneResult(spec, tuned, rows, *args, tuple(checked), None,
-                          f"no candidate certified within {budget:g} s (last: {why})",
+                          f"no candidate certified {within} (last: {why})",
                           float(budget))  # fmt: skip
     best = checked[chosen]
     return TuneResult(spec, _spec_with(spec, best.followers), best.followers, *args,
@@ -619,26 +627,43 @@ def _candidates(
             yield p
 
 
-def select_certified(
-    proposals, check: Callable, budget: float, clock: Callable[[], float] = time.perf_counter
-) -> tuple[list[Candidate], int | None]:
-    """Check the proposals in order until one is certified or the budget is spent.
+class Selection(NamedTuple):
+    """What :func:`select_certified` checked: the candidates, the index of the certified one
+    (None if none) and whether the wall-clock safety net stopped the search (named in the
+    result's ``check`` text; issue #23)."""
 
-    ``check(proposal, seconds)`` returns (certified, reason, time_to_converge); it is given at
-    most ``CANDIDATE_BUDGET`` seconds and never more than what is left of ``budget``.  Returns the
-    checked candidates and the index of the certified one (None if none)."""
+    checked: list[Candidate]
+    chosen: int | None
+    safety_reached: bool
+
+
+def select_certified(
+    proposals,
+    check: Callable,
+    budget: float,
+    clock: Callable[[], float] = time.perf_counter,
+    max_checks: int = MAX_CANDIDATE_CHECKS,
+) -> Selection:
+    """Check the proposals in order until one is certified, ``max_checks`` were checked, or the
+    wall-clock safety net ``budget`` (seconds) is reached.
+
+    Deterministic (issue #23): ``check(proposal, seconds)`` returns (certified, reason,
+    time_to_converge) and is always given ``CANDIDATE_BUDGET`` (the validated route's own budget),
+    never "what is left"; the number of candidates is a count.  Wall time only stops the search
+    as a safety net (``safety_reached``), before a candidate, never inside one."""
     start = clock()
     out: list[Candidate] = []
     for p in proposals:
-        left = budget - (clock() - start)
-        if left < _MIN_CHECK:
+        if len(out) >= max_checks:
             break
+        if clock() - start > budget:
+            return Selection(out, None, True)
         t0 = clock()
-        ok, reason, ttc = check(p, min(CANDIDATE_BUDGET, left))
+        ok, reason, ttc = check(p, CANDIDATE_BUDGET)
         out.append(Candidate(p.label, p.followers, p.kept, bool(ok), reason, clock() - t0, ttc))
         if ok:
-            return out, len(out) - 1
-    return out, None
+            return Selection(out, len(out) - 1, False)
+    return Selection(out, None, False)
 
 
 @dataclass(frozen=True)
@@ -653,7 +678,7 @@ def _validated_check(spec: Spec, proposal: _Proposal, seconds: float):
 
     model = as_formation(_spec_with(spec, proposal.followers))
     rows = [
-        _RateRow(local_rate(model.traj, a.id, float(a.kp), float(a.kd)))
+        _RateRow(local_rate(model.traj, a.id, float(a.gains[0]), float(a.gains[1])))
         for a in model.spec.followers
     ]
     _hyps, cert = validated_group(model, rows, wall=seconds)
