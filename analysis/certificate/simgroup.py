@@ -117,16 +117,24 @@ AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of sim
 
 
 def not_converged(sim: SimulationReport | None, tf: float) -> list[str]:
-    """Followers whose closed-loop error is still above 1% of its initial value at the end of the
+    """Followers whose closed-loop error is still above 1% of E_i (times.py) at the end of the
     cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
     closed = getattr(sim, "closed", None)
     if closed is None:
         return []
-    slow = []
+    from .times import reference_levels
+
+    nbrs: dict[int, list[int]] = {}
     for i, j in closed.edges:
+        nbrs.setdefault(i, []).append(j)
+    level = reference_levels(
+        {(i, j): float(closed.edge_error(i, j)[0]) for i, j in closed.edges}, nbrs
+    )
+    slow = []
+    for i, j in closed.edges:  # relative to E_i, as every time to converge (times.py, #29.2)
         err = closed.edge_error(i, j)
-        if err[0] > 0 and err[-1] > 0.01 * err[0]:
-            slow.append((i, float(err[-1] / err[0])))
+        if level[i] > 0 and err[-1] > 0.01 * level[i]:
+            slow.append((i, float(err[-1] / level[i])))
     if not slow:
         return []
     worst: dict[int, float] = {}
@@ -134,7 +142,8 @@ def not_converged(sim: SimulationReport | None, tf: float) -> list[str]:
         worst[i] = max(r, worst.get(i, 0.0))
     who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
     return [
-        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial error; "
+        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of E_i (the largest "
+        f"initial edge error of the agent and its ancestors); "
         f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
     ]
 
