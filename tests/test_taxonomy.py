@@ -76,7 +76,10 @@ DISPLAY_TEXT_DECISIONS = [
 ]
 # the validated route's internals are converted by their own branch (issue #23, item 2);
 # listed here so that the test fails as soon as they are gone (the list must then shrink)
-PENDING = {("model/validated/enclosure.py", r"\.startswith\(\"failed")}
+PENDING = {
+    ("model/validated/enclosure.py", r"\.startswith\(\"failed"),
+    ("model/validated/route.py", r"\.startswith\(\"failed"),
+}
 
 
 def test_no_decision_reads_display_text() -> None:

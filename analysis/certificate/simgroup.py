@@ -118,14 +118,14 @@ def simulation_group(
 
 
 def not_converged(sim: SimulationReport | None, tf: float) -> list[str]:
-    """Followers whose closed-loop error is still above 1% of its initial value at the end of the
+    """Followers whose closed-loop error is still above 1% of E_i (times.py) at the end of the
     cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
     closed = getattr(sim, "closed", None)
     if closed is None:
         return []
     from .times import reference_levels
 
-    nbrs: dict = {}
+    nbrs: dict[int, list[int]] = {}
     for i, j in closed.edges:
         nbrs.setdefault(i, []).append(j)
     level = reference_levels(
