@@ -590,17 +590,7 @@ def simulation_group(model: Formation, rows, tf: float, window, collision_proven
                 )
             )
             return hyps, sim
-        hyps.append(
-            Hypothesis(
-                "Assumption 3 (no collision or occlusion) along the simulated run",
-                None,
-                Status.HOLDS,
-                Evidence.SIMULATION,
-                f"simulation only ({tf:g} s, edges checked between samples)",
-                "no edge shorter than 1% of its desired length",
-                tool_check=bool(collision_proven),
-            )
-        )
+        hyps.append(_assumption3_simulated(model, tf, collision_proven))
         for c in sim.checks:
             hyps.append(
                 Hypothesis(
@@ -649,6 +639,29 @@ def simulation_group(model: Formation, rows, tf: float, window, collision_proven
             )
         )
     return hyps, sim
+
+
+def _assumption3_simulated(model: Formation, tf: float, proven: set[int]) -> Hypothesis:
+    """Assumption 3 along the simulated run (issue #29 item 11): it is a hypothesis, and so in
+    ``rests_on``, for every follower whose Assumption 3 is not proven for all t (by the validated
+    route, agent 0 = the whole formation, or by the Lyapunov bound); a check of the tool only when
+    every follower's is proven."""
+    followers = [a.id for a in model.spec.followers]
+    unproven = [] if 0 in proven else [i for i in followers if i not in proven]
+    whom = (
+        "every follower's is proven for all t"
+        if not unproven
+        else "the only evidence for agent(s) " + ", ".join(map(str, unproven))
+    )
+    return Hypothesis(
+        "Assumption 3 (no collision or occlusion) along the simulated run",
+        None,
+        Status.HOLDS,
+        Evidence.SIMULATION,
+        f"simulation only ({tf:g} s, edges checked between samples)",
+        f"no edge shorter than 1% of its desired length; {whom}",
+        tool_check=not unproven,
+    )
 
 
 def _follower_rows(rows, sim, validated) -> tuple[FollowerRow, ...]:
@@ -735,27 +748,42 @@ def _undecided_claims(validated) -> list[RestsOn]:
 AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of simulation)
 
 
-def _not_converged(sim, tf: float) -> list[str]:
+def _not_converged(sim, tf: float, rows) -> list[str]:
     """Followers whose closed-loop error is still above 1% of its initial value at the end of the
-    cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
+    cross-check run (issue #15), with advice that matches the evidence (issue #29 item 3): a
+    longer --tf only where the run is too short to tell (:mod:`.convergence`)."""
+    from .convergence import Convergence, classify_row, suggested_tf
+
     closed = getattr(sim, "closed", None)
     if closed is None:
         return []
-    slow = []
+    worst: dict[int, float] = {}
     for i, j in closed.edges:
         err = closed.edge_error(i, j)
         if err[0] > 0 and err[-1] > 0.01 * err[0]:
-            slow.append((i, float(err[-1] / err[0])))
-    if not slow:
+            worst[i] = max(float(err[-1] / err[0]), worst.get(i, 0.0))
+    if not worst:
         return []
-    worst = {}
-    for i, r in slow:
-        worst[i] = max(r, worst.get(i, 0.0))
-    who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
-    return [
-        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial error; "
-        f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
+    fitted = {c.agent: c.measured_closed for c in sim.checks}
+    calls = {r.agent: classify_row(r, worst[r.agent], tf, fitted.get(r.agent))
+             for r in rows if r.agent in worst}  # fmt: skip
+    stuck = {a: c for a, c in calls.items() if c.call is Convergence.NOT_CONVERGING}
+    slow = {a: r for a, r in worst.items() if a not in stuck}
+    out = [
+        f"agent {a} does not converge (error at t = {tf:g} s {100 * worst[a]:.3g}% of the "
+        f"initial one): {'; '.join(c.evidence)}; a longer --tf will not change this"
+        for a, c in sorted(stuck.items())
     ]
+    if slow:
+        who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(slow.items()))
+        local = [r.local.rate for r in rows if r.agent in slow]
+        tf_next = suggested_tf(min(local)) if local else None
+        tf_next = tf_next if tf_next is not None and tf_next > tf else min(1e5, 4 * tf)
+        out.append(
+            f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial "
+            f"error; run with a longer --tf (e.g. --tf {tf_next:g}) to see the decay"
+        )
+    return out
 
 
 def _default_tf(validated) -> float:
@@ -874,7 +902,7 @@ def certify(
         )
     if validated is not None and not validated.ok:
         notes.append(f"validated route: {validated.summary}")
-    notes += _not_converged(sim, tf)
+    notes += _not_converged(sim, tf, rows)
     return Certificate(
         spec,
         verdict,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..certificate.convergence import Convergence, report_calls
+
 if TYPE_CHECKING:
     from ..certificate.check import CheckResult
     from ..certificate.pecert import FollowerPE
@@ -169,38 +171,26 @@ def simulation_text(rep: SimulationReport, times: ConvergenceTimes | None = None
     lines.append(
         "meas unf / meas cl: tail-fitted rates of the unforced run and of the real cascade"
     )
-    stuck = not_decaying(rep)
-    if stuck:
+    calls = report_calls(rep)
+    if calls:
         lines.append("")
-        for aid, (ratio, rate) in stuck.items():
-            lines.append(
-                f"NOT CONVERGING: agent {aid}: its closed-loop error at t = {rep.tf:g} s is "
-                f"{ratio:.3g} x its initial value (fitted rate {_g(rate)} 1/s); 'holds' above "
-                "refers only to the certified envelopes of the unforced run"
-            )
+        for c in calls.values():
+            tag = "NOT CONVERGING" if c.call is Convergence.NOT_CONVERGING else "not converged yet"
+            lines.append(f"{tag}: {c.describe(rep.tf)}")
+        lines.append("('holds' above refers only to the certified envelopes of the unforced run)")
     if times is not None:
         lines += [""] + times_text(times)
     return "\n".join(lines)
 
 
 def not_decaying(rep) -> dict[int, tuple[float, float | None]]:
-    """Followers whose closed-loop edge error has not decayed: the largest error over the last
-    tenth of the run is above half the initial one, or the fitted tail rate is not positive."""
-    out = {}
-    closed = rep.closed
-    tail = closed.t >= 0.9 * closed.t[-1]
-    for c in rep.checks:
-        cols = [k for k, (i, _j) in enumerate(closed.edges) if i == c.agent]
-        if not cols:
-            continue
-        err = closed.edge_errors[:, cols].max(axis=1)
-        x0 = float(err[0])
-        if x0 <= 1e-12:
-            continue
-        ratio = float(err[tail].max()) / x0
-        if ratio > 0.5 or (c.measured_closed is not None and c.measured_closed <= 0):
-            out[c.agent] = (ratio, c.measured_closed)
-    return out
+    """Followers whose closed-loop error does not converge on evidence that supports it (issue #29
+    item 3; :mod:`bearcert.certificate.convergence`): agent -> (tail/initial error, fitted rate)."""
+    return {
+        a: (c.ratio, c.fitted_rate)
+        for a, c in report_calls(rep).items()
+        if c.call is Convergence.NOT_CONVERGING
+    }
 
 
 def _g(x) -> str:

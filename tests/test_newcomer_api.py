@@ -1,0 +1,134 @@
+"""Issue #29 items 3, 7-11: what a new user of the CLI and of the Python API trips on."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import bearcert
+from bearcert.certificate.convergence import Convergence, classify, suggested_tf
+from bearcert.cli import main
+
+
+def _hexagon() -> str:
+    """A chain 2->1, 3->2, ..., 7->6 on a unit hexagon rotating about a tilted axis, kp = 1.8,
+    kd = 1.5 (admissible for m = 1: kp < 4 - 4/kd^2 = 2.22); every follower starts off its
+    desired position."""
+    lines = ['name = "tilted-hexagon"', "[motion]", "rotation = { axis = [0.3, 0.2, 1], rate = 0.4 }",
+             "[[agent]]", "id = 1", "desired = [0, 0, 0]"]  # fmt: skip
+    for k in range(1, 7):
+        a = 2 * math.pi * (k - 1) / 6
+        d = [round(math.cos(a), 4), round(math.sin(a), 4), 0.0]
+        p = [round(d[0] + 0.3 * math.sin(3 * k), 3), round(d[1] + 0.3 * math.cos(5 * k), 3),
+             round(0.2 * math.sin(k), 3)]  # fmt: skip
+        lines += ["[[agent]]", f"id = {k + 1}", f"neighbors = [{k}]", "kp = 1.8", "kd = 1.5",
+                  f"desired = {d}", f"position = {p}"]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+HEXAGON = _hexagon()
+
+CONSTANT_CHAIN = """
+name = "translating-chain"
+[motion]
+translation = { kind = "linear", value = [0, 0, 0], velocity = [0.2, 0, 0] }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+desired = [0, 1, 0]
+position = [0.3, 1.2, 0]
+[[agent]]
+id = 3
+neighbors = [2]
+kp = 3.0
+kd = 10.0
+desired = [1, 1, 0]
+position = [1.3, 0.8, 0.1]
+"""
+
+# agent 2 starts 0.05 from its desired position: the Lyapunov bound proves its Assumption 3;
+# agent 3 has no such proof
+NEAR_CHAIN = """
+name = "near-chain"
+[motion]
+rotation = { axis = [0, 0, 1], rate = 0.4 }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+desired = [0, 1, 0]
+position = [0, 1.05, 0]
+[[agent]]
+id = 3
+neighbors = [2]
+kp = 3.0
+kd = 10.0
+desired = [0.8660254037844386, 0.5, 0]
+position = [-2, -1, -1]
+velocity = [1, 0, 0]
+"""
+
+
+def _write(tmp_path, text: str, name: str = "s.toml") -> str:
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+# ----------------------------------------------------------------------------- item 3
+def test_a_short_run_of_a_decaying_loop_is_not_yet_converged_not_not_converging() -> None:
+    # local rate 0.03 1/s, 10 s run (0.3 time constants): too short; 10 / 0.03 = 333 -> 340
+    c = classify(4, 0.67, 10.0, pe_upper=0.3, local_rate=0.03, fitted_rate=1e-16)
+    assert c.call is Convergence.NOT_YET and "--tf 340" in c.advice
+    # the same levelled-off error after 400 s = 12 time constants is evidence of no convergence
+    c = classify(4, 0.67, 400.0, pe_upper=0.3, local_rate=0.03, fitted_rate=1e-16)
+    assert c.call is Convergence.NOT_CONVERGING and "12 time constants" in c.evidence[0]
+
+
+def test_not_pe_or_no_local_decay_is_not_converging_at_any_tf() -> None:
+    c = classify(2, 0.66, 1.0, pe_upper=0.0, local_rate=0.0, fitted_rate=1e-5)
+    assert c.call is Convergence.NOT_CONVERGING and len(c.evidence) == 2
+    assert "not PE" in c.evidence[0] and "longer --tf will not" in c.advice
+
+
+def test_suggested_tf_is_ten_time_constants_rounded_up() -> None:
+    assert suggested_tf(0.02993) == 340.0  # 10 / 0.02993 = 334.1
+    assert suggested_tf(0.5) == 20.0
+    assert suggested_tf(0.0) is None and suggested_tf(-1e-16) is None
+    assert suggested_tf(1e-9 * 2) == 1e5  # capped at the CLI's largest --tf
+
+
+def test_simulate_short_run_of_the_hexagon_is_not_called_not_converging(tmp_path, capsys) -> None:
+    rc = main(["simulate", _write(tmp_path, HEXAGON), "--tf", "10"])
+    out = capsys.readouterr().out
+    assert "NOT CONVERGING" not in out and rc == 0
+    assert "not converged yet" in out and "run with --tf 340" in out
+
+
+def test_certify_of_a_constant_bearing_chain_does_not_advise_a_longer_run(tmp_path, capsys) -> None:
+    rc = main(["certify", _write(tmp_path, CONSTANT_CHAIN), "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "longer --tf (e.g." not in out
+    assert "agent 2 does not converge" in out and "not PE" in out
+
+
+# ----------------------------------------------------------------------------- item 11
+def test_rests_on_lists_assumption3_where_only_simulation_supports_it() -> None:
+    cert = bearcert.certify(bearcert.parse_spec(NEAR_CHAIN), routes=("cascade",))
+    lyap = [h for h in cert.hypotheses if h.name.startswith("Assumption 3 on its edges")]
+    assert [h.agent for h in lyap] == [2]  # proven for agent 2 only
+    sim = [r for r in cert.rests_on if "Assumption 3" in r.id and "simulated run" in r.id]
+    assert len(sim) == 1 and sim[0].evidence == "simulation"
+    assert any("agent(s) 3" in h.detail for h in cert.hypotheses if "simulated run" in h.name)
+    assert any("Assumption 3" in r and "simulation evidence only" in r for r in cert.reasons)
