@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-import pytest
-
 import bearcert
 from bearcert.certificate.convergence import Convergence, classify, suggested_tf
 from bearcert.cli import main
@@ -132,3 +130,29 @@ def test_rests_on_lists_assumption3_where_only_simulation_supports_it() -> None:
     assert len(sim) == 1 and sim[0].evidence == "simulation"
     assert any("agent(s) 3" in h.detail for h in cert.hypotheses if "simulated run" in h.name)
     assert any("Assumption 3" in r and "simulation evidence only" in r for r in cert.reasons)
+
+
+# ----------------------------------------------------------------------------- item 10
+def test_a_gain_failure_suggests_tune_and_rests_on_nothing_it_would_have() -> None:
+    from bearcert.output.text import certificate_text
+
+    spec = bearcert.examples.load("paper-pyramid").with_gains(kd=0.5)  # m = 1: kd > 1 fails
+    cert = bearcert.certify(spec, command="bearcert certify --example paper-pyramid")
+    assert cert.verdict is bearcert.Verdict.NOT_CERTIFIED
+    assert any("bearcert tune --example paper-pyramid -o tuned.toml" in s for s in cert.next_steps)
+    assert cert.rests_on == ()  # the gain failure is exact: nothing weak to rest on
+    text = certificate_text(cert)
+    assert "next: agent(s) 2, 3, 4" in text and "rests on claims" not in text
+
+
+def test_a_pe_failure_suggests_a_second_neighbour_or_a_rotation(tmp_path, capsys) -> None:
+    import json
+
+    main(["certify", _write(tmp_path, CONSTANT_CHAIN), "--quiet", "--json", "--routes", "cascade"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["verdict"] == "NOT_CERTIFIED"
+    # the PE failure is decided on a float eigenvalue: that, and only that, is what it rests on
+    assert doc["rests_on"] and all(r["status"] == "fails" for r in doc["rests_on"])
+    assert not any(r["id"].startswith("claim:") for r in doc["rests_on"])
+    steps = doc["next_steps"]
+    assert any(s.startswith("agent 2:") and "second neighbour" in s and "rotate" in s for s in steps)

@@ -215,6 +215,13 @@ class Certificate:
             for h in self.hypotheses
         ]
 
+    @property
+    def next_steps(self) -> tuple[str, ...]:
+        """What to do next, in words (issue #29 item 10; :func:`.advice.next_steps`)."""
+        from .advice import next_steps
+
+        return next_steps(self)
+
     def reproduction(self, command: str | None = None) -> str:
         """The command line and version that reproduce this certificate (for reports)."""
         return (
@@ -725,6 +732,19 @@ def rests_on(hyps: Sequence[Hypothesis], validated) -> tuple[RestsOn, ...]:
     return tuple(out)
 
 
+def rests_for(verdict: Verdict, rests: Sequence[RestsOn]) -> tuple[RestsOn, ...]:
+    """What a verdict rests on (issue #29 item 10): a NOT_CERTIFIED verdict rests only on the
+    failing hypotheses themselves (those that fail on non-rigorous evidence, e.g. a simulated
+    collision), not on what a certificate would have rested on."""
+    if verdict is NOT_CERTIFIED:
+        return tuple(
+            r for r in rests
+            if r.id.startswith("hypothesis:") and r.status == "fails"
+            and not Evidence(r.evidence).rigorous
+        )  # fmt: skip
+    return tuple(rests)
+
+
 def _undecided_claims(validated) -> list[RestsOn]:
     """Claims of proofs_check the verdict uses that are not fully machine-checked: steps argued
     in prose, numeric checks, and undecided claims such as hypothesis H (the paper's cascade
@@ -839,7 +859,7 @@ def certify(
     if not chk.ok:
         verdict, reasons = decide(hyps)
         return Certificate(
-            spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_on(hyps, None),
+            spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_for(verdict, rests_on(hyps, None)),
             command=command,
         )  # fmt: skip
     from ..errors import NumericResolutionError
@@ -861,7 +881,7 @@ def certify(
         )
         verdict, reasons = decide(hyps)
         return Certificate(
-            spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_on(hyps, None),
+            spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_for(verdict, rests_on(hyps, None)),
             command=command,
         )  # fmt: skip
     hyps += assumption1_motion(model)
@@ -894,6 +914,7 @@ def certify(
             for r in open_claims
         ]
         verdict = SUPPORTED
+    rests = rests_for(verdict, rests)
     notes = []
     if model.traj.horizon is not None:
         notes.append(

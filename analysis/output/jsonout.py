@@ -326,6 +326,7 @@ def certificate_json(cert, command: str | None = None) -> dict:
                 {"check": c, "paper": p, "used": u, "why": w} for c, p, u, w in REPLACED
             ],
             "notes": list(cert.notes),
+            "next_steps": list(cert.next_steps),
             "reproduction": command or cert.command,
         },
     )

@@ -226,6 +226,8 @@ def certificate_text(cert) -> str:
         )
     for n in cert.notes:
         lines.append(f"  note: {n}")
+    for n in cert.next_steps:
+        lines.append(f"  next: {n}")
     if cert.agents:
         lines.append("")
         lines.append(
