@@ -72,6 +72,8 @@ class Motion:
     # the exact period as written (e.g. "2*pi"; parsed by the whitelist parser, no t), or None
     # when the spec gives a number: ``period`` is then its float value (issue #16)
     period_text: str | None = None
+    # the axis as written before normalisation (Spec.to_toml writes it back: issue #29 item 9)
+    axis_given: tuple[float, float, float] | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -198,6 +200,12 @@ class Spec:
             (self.source_sha256 + repr([(a.id, a.kp, a.kd) for a in agents])).encode()
         ).hexdigest()
         return Spec(self.name, self.description, self.motion, agents, tag)
+
+    def to_toml(self) -> str:
+        """TOML text that :func:`parse_spec` reads back to an equal spec (no comments kept)."""
+        from .spectoml import spec_to_toml
+
+        return spec_to_toml(self)
 
     @property
     def leader(self) -> Agent:
@@ -406,7 +414,7 @@ def _parse_motion(raw: Any) -> Motion:
             {"axis", "rate"},
             {"axis", "rate"},
         )
-        axis = _vector(rot["axis"], "motion.rotation.axis")
+        axis = given = _vector(rot["axis"], "motion.rotation.axis")
         norm = math.sqrt(sum(x * x for x in axis))
         if norm < 1e-9:
             raise SpecError("motion.rotation.axis", f"must be a nonzero vector, got {list(axis)}")
@@ -426,7 +434,7 @@ def _parse_motion(raw: Any) -> Motion:
             if "translation" in table
             else Translation("constant", (0.0, 0.0, 0.0))
         )
-        return Motion("similarity", axis, rate, scale, trans)  # type: ignore[arg-type]
+        return Motion("similarity", axis, rate, scale, trans, axis_given=given)  # type: ignore[arg-type]
     if kind == "expression":
         _check_keys(table, "motion", {"kind", "period", "horizon"})
         if ("period" in table) == ("horizon" in table):

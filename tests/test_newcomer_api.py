@@ -5,8 +5,13 @@ from __future__ import annotations
 import math
 
 import bearcert
+import pytest
 from bearcert.certificate.convergence import Convergence, classify, suggested_tf
 from bearcert.cli import main
+from hypothesis import given
+from hypothesis import strategies as st
+
+from .strategies import formations
 
 
 def _hexagon() -> str:
@@ -156,3 +161,130 @@ def test_a_pe_failure_suggests_a_second_neighbour_or_a_rotation(tmp_path, capsys
     assert not any(r["id"].startswith("claim:") for r in doc["rests_on"])
     steps = doc["next_steps"]
     assert any(s.startswith("agent 2:") and "second neighbour" in s and "rotate" in s for s in steps)
+
+
+# ----------------------------------------------------------------------------- item 9: Spec.to_toml
+def _same(a, b) -> None:
+    assert (a.name, a.description, a.motion, a.agents) == (b.name, b.description, b.motion, b.agents)
+
+
+@given(formations(max_agents=6, admissible=None))
+def test_to_toml_round_trips_generated_formations(f) -> None:
+    spec = bearcert.parse_spec(f.text)
+    back = bearcert.parse_spec(spec.to_toml())
+    _same(spec, back)
+    assert back.motion.axis_given == spec.motion.axis_given
+
+
+# the spec's numbers: 0 or a magnitude in [1e-12, 1e6] (coordinates), either sign
+_finite = st.one_of(
+    st.just(0.0), st.builds(lambda s, x: s * x, st.sampled_from([1.0, -1.0]), st.floats(1e-12, 1e6))
+)
+_vec = st.lists(_finite, min_size=3, max_size=3)
+
+
+@given(
+    name=st.text(min_size=1, max_size=30).filter(lambda s: s.strip() == s and s),
+    description=st.text(max_size=60),
+    d2=_vec, p2=_vec, v2=_vec, amp=_vec,
+    kp=st.decimals("0.001", "9.999", places=3), kd=st.decimals("0.001", "99.99", places=2),
+    freq=st.one_of(st.just(0.0), st.floats(0.1, 100)), phase=_finite,
+)  # fmt: skip
+def test_to_toml_round_trips_any_floats_and_strings(name, description, d2, p2, v2, amp, kp, kd,
+                                                    freq, phase) -> None:  # fmt: skip
+    from hypothesis import assume
+
+    assume(max(abs(x) for x in d2) > 1e-3)  # agent 2's desired position differs from the leader's
+    data = {
+        "name": name, "description": description,
+        "motion": {"rotation": {"axis": [1, 2, 3], "rate": 0.25},
+                   "translation": {"kind": "sinusoidal", "value": [0, 0, 0], "amplitude": amp,
+                                   "frequency": freq, "phase": phase}},
+        "agent": [{"id": 1, "desired": [0, 0, 0]},
+                  {"id": 2, "neighbors": [1], "kp": kp, "kd": kd, "desired": d2,
+                   "position": p2, "velocity": v2}],
+    }  # fmt: skip
+    try:
+        spec = bearcert.Spec.from_dict(data)
+    except bearcert.SpecError:
+        assume(False)  # e.g. a start on the leader; the round trip concerns valid specs
+    _same(spec, bearcert.parse_spec(spec.to_toml()))
+
+
+def test_decimal_of_is_exact_and_refuses_a_repeating_decimal() -> None:
+    from fractions import Fraction
+
+    from bearcert.spectoml import decimal_of
+
+    assert decimal_of(Fraction(3, 8)) == "0.375" and decimal_of(Fraction(-25, 2)) == "-12.5"
+    assert decimal_of(Fraction(7)) == "7.0" and decimal_of(Fraction(1, 1000)) == "0.001"
+    with pytest.raises(ValueError):
+        decimal_of(Fraction(1, 3))
+
+
+# ----------------------------------------------------------------------------- item 9: the results
+@pytest.fixture(scope="module")
+def pyramid_cert():
+    return bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=30.0)
+
+
+def test_certificate_repr_is_short_and_names_the_verdict(pyramid_cert) -> None:
+    r = repr(pyramid_cert)
+    assert len(r) < 200 and r.startswith("<Certificate paper-pyramid: CERTIFIED (exit 0)")
+    assert "3 followers" in r
+
+
+def test_certificate_html_has_the_verdict_and_one_row_per_follower(pyramid_cert) -> None:
+    import xml.etree.ElementTree as ET
+
+    h = pyramid_cert._repr_html_()
+    root = ET.fromstring(h)  # well-formed
+    assert "CERTIFIED" in "".join(root.itertext())
+    rows = root.findall(".//tbody/tr")
+    assert len(rows) == 3 and [r[0].text for r in rows] == ["2", "3", "4"]
+
+
+def test_certificate_to_dict_is_the_json_document_and_to_json_loads(pyramid_cert) -> None:
+    import json
+
+    d = pyramid_cert.to_dict()
+    assert d["kind"] == "certificate" and d["verdict"] == "CERTIFIED"
+    assert json.loads(pyramid_cert.to_json()) == json.loads(json.dumps(d))
+
+
+def test_certificate_table_rows_are_flat_and_labelled(pyramid_cert) -> None:
+    rows = pyramid_cert.table()
+    assert [r["id"] for r in rows] == [2, 3, 4]
+    for r in rows:
+        assert all(not isinstance(v, (dict, list, tuple)) for v in r.values())
+        assert r["rate_validated"] > 0 and r["time_0.1%_certified"] > r["time_1%_certified"]
+    # README: validated rates 0.1238, 0.1176, 0.03649 1/s on paper-pyramid
+    assert [round(r["rate_validated"], 4) for r in rows] == [0.1238, 0.1176, 0.0365]
+
+
+def test_to_pandas_passes_the_flat_rows_or_says_how_to_install(pyramid_cert, monkeypatch) -> None:
+    import sys
+    import types
+
+    monkeypatch.setitem(sys.modules, "pandas", None)  # as if pandas were not installed
+    with pytest.raises(ImportError, match="pip install pandas"):
+        pyramid_cert.to_pandas()
+    fake = types.ModuleType("pandas")
+    fake.DataFrame = lambda rows: ("DataFrame", rows)  # records what to_pandas passes
+    monkeypatch.setitem(sys.modules, "pandas", fake)
+    kind, rows = pyramid_cert.to_pandas()
+    assert kind == "DataFrame" and rows == pyramid_cert.table()
+
+
+def test_certificate_plot_draws_simulated_curves_and_envelopes(pyramid_cert) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    ax = pyramid_cert.plot()
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    assert labels == [f"agent {i} {w}" for i in (2, 3, 4)
+                      for w in ("simulated", "validated envelope")]  # fmt: skip
+    assert ax.get_yscale() == "log" and ax.get_xlabel() == "t (s)"
+    env = ax.get_lines()[1]  # agent 2's envelope: C exp(-r t) with the certificate's numbers
+    e = pyramid_cert.agents[0].validated.envelopes[0]
+    assert env.get_ydata()[0] >= e.constant * (1 - 1e-12)

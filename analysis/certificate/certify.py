@@ -28,6 +28,7 @@ import numpy as np
 
 from .. import __version__
 from ..model.formation import Formation, as_formation
+from ..output.notebook import ResultDisplay
 from ..spec import Spec
 from ..status import Evidence, Status, Verdict
 from ..tolerances import SDP_AGREEMENT_RTOL
@@ -165,8 +166,8 @@ class FollowerRow:
     validated: object | None = None  # ValidatedFollower when the validated route succeeded
 
 
-@dataclass(frozen=True)
-class Certificate:
+@dataclass(frozen=True, repr=False)
+class Certificate(ResultDisplay):
     """The result of :func:`certify`: verdict, reasons, every hypothesis and the numbers.
 
     Attributes
@@ -214,6 +215,35 @@ class Certificate:
             }
             for h in self.hypotheses
         ]
+
+    # notebook API (issue #29 item 9; bearcert.output.notebook / certview)
+    def to_dict(self) -> dict:
+        """The ``certify --json`` document (plain JSON values; Fractions as floats)."""
+        from ..output.jsonout import certificate_json
+
+        return certificate_json(self)
+
+    def table(self) -> list[dict]:
+        """One flat row per follower: rates by every route, times to converge."""
+        from ..output.certview import follower_table
+
+        return follower_table(self)
+
+    def summary(self) -> str:
+        from ..output.certview import certificate_summary
+
+        return certificate_summary(self)
+
+    def _repr_html_(self) -> str:
+        from ..output.certview import certificate_html
+
+        return certificate_html(self)
+
+    def plot(self, ax=None):
+        """Simulated errors under the validated envelopes (returns the matplotlib Axes)."""
+        from ..output.certview import plot_certificate
+
+        return plot_certificate(self, ax)
 
     @property
     def next_steps(self) -> tuple[str, ...]:

@@ -267,7 +267,7 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
 
 
 # ----------------------------------------------------------------------------- certify
-def _follower_json(a) -> dict:
+def _follower_json(a, times=None) -> dict:
     rt = a.rate
     out = {
         "id": a.id,
@@ -299,15 +299,18 @@ def _follower_json(a) -> dict:
             {"edge": list(e.edge), "rate": e.rate, "constant": e.constant, "method": e.method}
             for e in v.envelopes
         ]
-        out["time_to_converge"] = {
-            "certified": {k: val for k, val in v.time_to_converge.items()},
-        }
+    f = next((f for f in times.followers if f.agent == a.id), None) if times else None
+    if f is not None:  # the shape of a ``followers`` item of ``time_to_converge`` (issue #29)
+        out["time_to_converge"] = {"certified": f.certified, "simulated": f.simulated}
     return out
 
 
 def certificate_json(cert, command: str | None = None) -> dict:
     """The JSON document of ``bearcert certify`` (fields documented in the README)."""
     from ..certificate.certify import REPLACED
+    from ..certificate.certtimes import certificate_times
+
+    times = certificate_times(cert)
 
     return document(
         "certificate",
@@ -319,7 +322,8 @@ def certificate_json(cert, command: str | None = None) -> dict:
             "spec": cert.spec.name,
             "spec_sha256": cert.spec.source_sha256,
             "window": cert.window,
-            "agents": [_follower_json(a) for a in cert.agents],
+            "time_to_converge": times_json(times),
+            "agents": [_follower_json(a, times) for a in cert.agents],
             "validated": None if cert.validated is None else cert.validated.to_json(),
             "assumptions": cert.assumptions,
             "replaced_formulas": [
