@@ -61,14 +61,19 @@ def cmd_examples(args: argparse.Namespace) -> int:
 
     rows = [(n, examples.load(n)) for n in examples.names()]
     if args.json:
+        from .output.jsonout import document
+
         _emit(
             args,
-            {
-                "examples": [
-                    {"name": n, "description": s.description, "agents": len(s.agents)}
-                    for n, s in rows
-                ]
-            },
+            document(
+                "examples",
+                {
+                    "examples": [
+                        {"name": n, "description": s.description, "agents": len(s.agents)}
+                        for n, s in rows
+                    ]
+                },
+            ),
             "",
         )
     else:
@@ -387,7 +392,12 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("path", help="where to write the starter spec (.toml)")
             p.add_argument("--force", action="store_true", help="overwrite an existing file")
         elif name == "schema":
-            pass  # no options: prints analysis/spec.schema.json
+            p.add_argument(
+                "--output",
+                metavar="COMMAND",
+                help="print the JSON Schema of a command's --json output instead (examples, "
+                "check, pe, rates, simulate, certify, proofs, tune, sweep)",
+            )
         elif name == "proofs":
             _proofs_args(p)
         elif name == "report":
@@ -450,10 +460,23 @@ COMMANDS["init"] = (cmd_init, "write a commented starter spec")
 def cmd_schema(args: argparse.Namespace) -> int:
     from .schema import print_schema
 
+    if getattr(args, "output", None):
+        from .errors import SpecError
+        from .output.outschema import COMMAND_OF, KINDS, schema_text
+
+        kind = {v: k for k, v in COMMAND_OF.items()}.get(args.output, args.output)
+        if kind not in KINDS:
+            names = [COMMAND_OF.get(k, k) for k in KINDS]
+            raise SpecError("--output", f"unknown command {args.output!r} (one of {', '.join(names)})")
+        sys.stdout.write(schema_text(kind))
+        return EXIT_OK
     return print_schema()
 
 
-COMMANDS["schema"] = (cmd_schema, "print the JSON Schema (draft 2020-12) of the spec format")
+COMMANDS["schema"] = (
+    cmd_schema,
+    "print the JSON Schema (draft 2020-12) of the spec format, or of a command's --json output",
+)
 COMMANDS["tune"] = (
     design_cli.cmd_tune,
     "gains inside the admissible region that maximise the exact local rate",

@@ -22,7 +22,8 @@ def _version() -> str:
 
 
 def proofs_json(results: list[Result]) -> dict:
-    """{"schema_version", "bearcert_version", "counts", "claims": [...]}; every claim with its steps."""
+    """{"schema_version", "bearcert_version", "kind", "counts", "claims": [...]}; every claim with
+    its steps (schema: ``bearcert schema --output proofs``)."""
     claims = []
     for r in results:
         d = r.as_dict()
@@ -31,6 +32,7 @@ def proofs_json(results: list[Result]) -> dict:
     return {
         "schema_version": SCHEMA_VERSION,
         "bearcert_version": _version(),
+        "kind": "proofs",
         "counts": _counts(results),
         "claims": claims,
     }

@@ -19,6 +19,7 @@ from bearcert.errors import SpecError
 from bearcert.output.design import sweep_csv, sweep_markdown, sweep_text
 
 KP, KD, TF = (1.0, 3.0), (2.0, 10.0), 3.0
+FAST = ("tightened",)  # the machinery under test; the default (certify's routes) is in test_newcomer_api
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,7 @@ def pyramid():
 
 @pytest.fixture(scope="module")
 def serial(pyramid):
-    return sweep(pyramid, kp=KP, kd=KD, tf=TF, serial=True)
+    return sweep(pyramid, kp=KP, kd=KD, tf=TF, serial=True, routes=FAST)
 
 
 def test_serial_points_and_inequalities(serial):
@@ -49,7 +50,7 @@ def test_serial_points_and_inequalities(serial):
 
 
 def test_local_cluster_equals_serial(pyramid, serial):
-    res = sweep(pyramid, kp=KP, kd=KD, tf=TF, n_workers=2, progress=False)
+    res = sweep(pyramid, kp=KP, kd=KD, tf=TF, n_workers=2, progress=False, routes=FAST)
     assert res.points == serial.points
 
 
@@ -144,14 +145,16 @@ def test_scheduler_and_two_workers_lose_no_point_when_one_dies(pyramid, serial):
         with Client(addr, timeout=60) as watch:
             watch.wait_for_workers(2, timeout=120)
             # the same sweep on the external cluster
-            res = sweep(pyramid, kp=KP, kd=KD, tf=TF, scheduler=addr, progress=False)
+            res = sweep(pyramid, kp=KP, kd=KD, tf=TF, scheduler=addr, progress=False,
+                        routes=FAST)  # fmt: skip
             assert res.points == serial.points
             # again with other initial conditions; kill a worker while it holds a point
             out = {}
-            ref = sweep(pyramid, kp=(1.0,), kd=(2.0,), ics=4, seed=3, tf=TF, serial=True)
+            ref = sweep(pyramid, kp=(1.0,), kd=(2.0,), ics=4, seed=3, tf=TF, serial=True,
+                        routes=FAST)  # fmt: skip
             th = threading.Thread(target=lambda: out.setdefault("r", sweep(
                 pyramid, kp=(1.0,), kd=(2.0,), ics=4, seed=3, tf=TF, scheduler=addr,
-                progress=False)))  # fmt: skip
+                progress=False, routes=FAST)))  # fmt: skip
             th.start()
             pids = watch.run(os.getpid)  # worker address -> pid of its process
             deadline = time.time() + 60
@@ -182,7 +185,7 @@ def test_done_when_20x20_sweep_local_cluster(pyramid):
     """The issue's 20 x 20 gain sweep of paper-pyramid on the default LocalCluster."""
     kp = tuple(float(f"{v:.12g}") for v in np.linspace(0.2, 3.8, 20))
     kd = tuple(float(f"{v:.12g}") for v in np.linspace(1.1, 12.0, 20))
-    res = sweep(pyramid, kp=kp, kd=kd, tf=TF, progress=False)
+    res = sweep(pyramid, kp=kp, kd=kd, tf=TF, progress=False, routes=FAST)
     assert len(res.points) == 400 and [p.index for p in res.points] == list(range(400))
     # the gain inequalities, decided here: kp < 4 - 4/kd^2 (m = 1)
     for p in res.points:

@@ -29,7 +29,13 @@ from ..errors import BearcertError, CollisionError, SpecError
 from ..spec import Spec
 from ..status import Verdict
 
-DEFAULT_ROUTES = ("tightened",)
+DEFAULT_ROUTES = None  # the routes certify runs by default (issue #29 item 8: same verdicts)
+VERDICT_ORDER = ("INVALID", "NOT_CERTIFIED", "INCONCLUSIVE", "SUPPORTED", "CERTIFIED")  # worst first
+
+
+def verdict_name(v) -> str:
+    """A point's verdict as its name (a Verdict or its string value)."""
+    return str(getattr(v, "value", v))
 
 
 @dataclass(frozen=True)
@@ -60,6 +66,9 @@ class SweepPoint:
     measured: float | None  # fitted on the simulated closed loop (simulation evidence)
     collision: bool
     detail: str = ""
+    # what the cross-check run says of convergence (bearcert.certificate.convergence): "decayed",
+    # "not yet converged" (the run is too short to tell), "not converging", or "" (no run)
+    convergence: str = ""
 
 
 @dataclass(frozen=True)
@@ -77,26 +86,41 @@ class SweepResult:
     tf: float
     routes: tuple[str, ...]
 
-    def share(self, *verdicts: str) -> float:
-        """Fraction of the points whose verdict is one of ``verdicts``."""
-        return sum(p.verdict in verdicts for p in self.points) / max(len(self.points), 1)
+    def share_of(self, *verdicts) -> float:
+        """Fraction of the points whose verdict is one of ``verdicts`` (Verdicts or names)."""
+        names = {verdict_name(v) for v in verdicts}
+        return sum(verdict_name(p.verdict) in names for p in self.points) / max(len(self.points), 1)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Number of points per verdict name, worst verdict first (every verdict listed)."""
+        out = {v: 0 for v in VERDICT_ORDER}
+        for p in self.points:
+            out[verdict_name(p.verdict)] = out.get(verdict_name(p.verdict), 0) + 1
+        return out
 
     @property
     def share_certified(self) -> float:
-        return self.share(Verdict.CERTIFIED.value)
+        """Fraction of the points that are CERTIFIED."""
+        return self.share_of(Verdict.CERTIFIED)
 
     @property
     def share_supported(self) -> float:
-        return self.share(Verdict.CERTIFIED.value, Verdict.SUPPORTED.value)
+        """Fraction of the points that are CERTIFIED or SUPPORTED."""
+        return self.share_of(Verdict.CERTIFIED, Verdict.SUPPORTED)
 
     @property
     def worst(self) -> SweepPoint | None:
-        """The point with the slowest measured rate (collisions and failed runs first)."""
+        """The slowest point: collisions first, then points that do not converge on evidence
+        (:mod:`.convergence`), then the slowest rate -- the measured one where the run decayed,
+        the exact local one where the run was too short to tell (issue #29 item 3)."""
         if not self.points:
             return None
 
         def key(p: SweepPoint):
-            return (not p.collision, p.measured is not None, p.measured or 0.0, p.index)
+            rate = p.exact_local if p.convergence == "not yet converged" else p.measured
+            return (not p.collision, p.convergence != "not converging", rate is not None,
+                    rate or 0.0, p.index)  # fmt: skip
 
         return min(self.points, key=key)
 
@@ -117,7 +141,11 @@ class SweepResult:
 
 
 def _converged(p: SweepPoint) -> bool:
-    return (not p.collision) and p.measured is not None and p.measured > 0
+    if p.collision or p.convergence == "not converging":
+        return False
+    if p.convergence == "not yet converged":  # too short a run is no evidence either way
+        return True
+    return p.measured is not None and p.measured > 0
 
 
 # ----------------------------------------------------------------------------- tasks
@@ -234,8 +262,27 @@ def evaluate_point(
             h.detail for h in cert.hypotheses
             if h.name.startswith("Assumption 3") and h.status is Status.FAILS
         )  # fmt: skip
+    if not detail and cert.reasons and cert.verdict is not Verdict.CERTIFIED:
+        more = len(cert.reasons) - 1
+        detail = cert.reasons[0] + (f" (+{more} more)" if more else "")
     return SweepPoint(task.index, task.kp, task.kd, task.ic, r, cert.verdict.value, admissible,
-                      local, cert_rate, measured, collision, detail)  # fmt: skip
+                      local, cert_rate, measured, collision, detail,
+                      _convergence(cert))  # fmt: skip
+
+
+def _convergence(cert) -> str:
+    """The worst convergence call of the certificate's cross-check run ("" without a run)."""
+    from .convergence import Convergence, convergence_calls
+
+    sim = cert.sim
+    if sim is None or not cert.rates or getattr(sim, "closed", None) is None:
+        return ""
+    fitted = {c.agent: c.measured_closed for c in sim.checks}
+    calls = {c.call for c in convergence_calls(cert.rates, sim.closed, fitted).values()}
+    for worst in (Convergence.NOT_CONVERGING, Convergence.NOT_YET):
+        if worst in calls:
+            return worst.value
+    return Convergence.DECAYED.value
 
 
 # ----------------------------------------------------------------------------- running
@@ -259,7 +306,7 @@ def sweep(
     radius: float = 0.5,
     seed: int = 0,
     tf: float = 10.0,
-    routes: Sequence[str] = DEFAULT_ROUTES,
+    routes: Sequence[str] | None = DEFAULT_ROUTES,
     scheduler: str | None = None,
     n_workers: int | None = None,
     client=None,
@@ -281,8 +328,9 @@ def sweep(
         Number of sampled initial conditions, their largest displacement radius, and the seed.
     tf : float
         Length of each point's cross-check simulation (s).
-    routes : sequence of str
-        Certificate routes passed to :func:`certify` (default: the Theorem 3 routes only).
+    routes : sequence of str, optional
+        Certificate routes passed to :func:`certify` (default: the ones ``certify`` runs, the
+        validated route included, so that a point's verdict is ``certify``'s).
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:port``); default an embedded
         LocalCluster (processes, ``n_workers`` workers, one thread each).
@@ -311,6 +359,10 @@ def sweep(
         raise SpecError("--tf", f"must be in (0, 1e4] seconds, got {tf!r}")
     if n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= 256):
         raise SpecError("--workers", f"must be an integer in 1..256, got {n_workers!r}")
+    if routes is None:
+        from ..status import ROUTES
+
+        routes = ROUTES
     routes = tuple(routes)
     tasks = make_tasks(kp, kd, ics, radius, seed)
     if serial:

@@ -45,10 +45,17 @@ def tune_text(res: TuneResult) -> str:
             row += f" {_g(f.penalty_before):>10} {_g(f.penalty):>10}"
         lines.append(row)
     lines.append(
-        f"slowest follower: {res.rate_before:.4g} -> {res.rate_after:.4g} 1/s "
+        f"slowest follower's exact local rate (linearisation, not a certified rate): "
+        f"{res.rate_before:.4g} -> {res.rate_after:.4g} 1/s "
         f"(rates: {res.followers[0].method}; * = tuned)"
     )
     lines += tune_check_lines(res)
+    from .tuneview import unchecked_warning
+
+    warning = unchecked_warning(res)
+    if warning:
+        lines.insert(0, warning)
+        lines.append(warning)
     return "\n".join(lines)
 
 
@@ -67,7 +74,9 @@ def tune_check_lines(res: TuneResult) -> list[str]:
 
 
 def tune_json(res: TuneResult) -> dict:
-    return {
+    from .jsonout import document
+
+    return document("tune", {
         "spec": res.spec.name,
         "objective": res.objective,
         "weight": res.weight,
@@ -115,7 +124,7 @@ def tune_json(res: TuneResult) -> dict:
             }
             for c in res.candidates
         ],
-    }
+    })
 
 
 _AGENT_HEADER = re.compile(r"^\s*\[\[\s*agent\s*\]\]\s*(#.*)?$")
@@ -258,8 +267,6 @@ def _grid(res: SweepResult, attr: str) -> np.ndarray:
         cell = p.index // per
         a, b = divmod(cell, nk)
         v = getattr(p, attr)
-        if attr == "verdict":
-            v = {"CERTIFIED": 3.0, "SUPPORTED": 2.0, "INCONCLUSIVE": 1.0}.get(v, 0.0)
         if v is None:
             v = np.nan
         out[a, b] = v if np.isnan(out[a, b]) else min(out[a, b], v)
@@ -270,6 +277,7 @@ def sweep_figures(res: SweepResult, folder: str | Path) -> list[Path]:
     """Heat maps over the (kp, kd) grid (verdict, exact local, certified and measured rates) and,
     with sampled initial conditions, the measured rate against the initial radius."""
     from .figures import _plt, _save
+    from .sweepview import draw_verdict_map
 
     plt = _plt()
     paths = []
@@ -278,17 +286,20 @@ def sweep_figures(res: SweepResult, folder: str | Path) -> list[Path]:
         fig, axes = plt.subplots(2, 2, figsize=(10, 8))
         for ax, (attr, label) in zip(
             axes.ravel(),
-            [("verdict", "verdict (3 CERTIFIED, 2 SUPPORTED, 1 INCONCLUSIVE, 0 other)"),
+            [("verdict", ""),
              ("exact_local", "exact local rate [1/s]"),
              ("certified", "certified rate, tightened Theorem 3 [1/s]"),
              ("measured", "measured rate (simulation) [1/s]")],
         ):  # fmt: skip
-            mesh = ax.pcolormesh(res.kp_values, res.kd_values, _grid(res, attr), shading="auto",
-                                 cmap="viridis")  # fmt: skip
-            fig.colorbar(mesh, ax=ax)
-            ax.set_title(label, fontsize=9)
             ax.set_xlabel("kp")
             ax.set_ylabel("kd")
+            if attr == "verdict":
+                draw_verdict_map(ax, res)
+                continue
+            mesh = ax.pcolormesh(res.kp_values, res.kd_values, _grid(res, attr), shading="auto",
+                                 cmap="viridis")  # fmt: skip
+            fig.colorbar(mesh, ax=ax, label=label)
+            ax.set_title(label, fontsize=9)
         fig.suptitle(f"{res.spec.name} sweep" + (f" (agent {res.agent})" if res.agent else ""))
         fig.tight_layout()
         paths.append(folder / "sweep-heatmaps.png")
@@ -323,29 +334,43 @@ def _point(p: SweepPoint | None) -> str:
         where.append(f"kd = {p.kd:g}")
     if p.ic is not None:
         where.append(f"initial condition {p.ic} (radius {p.ic_radius:.3g})")
-    what = "collision" if p.collision else f"measured rate {_g(p.measured)} 1/s"
+    if p.collision:
+        what = "collision"
+    elif p.convergence == "not yet converged":
+        what = (f"not converged by the end of the run (too short to tell; exact local rate "
+                f"{_g(p.exact_local)} 1/s)")  # fmt: skip
+    else:
+        what = f"measured rate {_g(p.measured)} 1/s" + (
+            ", does not converge" if p.convergence == "not converging" else ""
+        )
     return f"{', '.join(where) or 'the spec as given'}: {p.verdict}, {what}"
 
 
+def _plural(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def sweep_text(res: SweepResult) -> str:
-    counts: dict[str, int] = {}
-    for p in res.points:
-        counts[p.verdict] = counts.get(p.verdict, 0) + 1
+    from ..certificate.sweep import verdict_name
+
+    grid = [f"{len(res.kd_values)} kd x {len(res.kp_values)} kp"] if res.kp_values or res.kd_values else []
+    grid += [_plural(res.ics, "initial condition")] if res.ics else []
+    grid += [f"agent {res.agent} only"] if res.agent else []
+    counts = res.counts
     lines = [
-        f"sweep {res.spec.name}: {len(res.points)} points"
-        + (
-            f" ({len(res.kd_values)} kd x {len(res.kp_values)} kp"
-            if res.kp_values or res.kd_values
-            else " ("
-        )
-        + (f", {res.ics} initial conditions" if res.ics else "")
-        + (f", agent {res.agent} only" if res.agent else "")
-        + f"), cross-check simulations of {res.tf:g} s, routes {','.join(res.routes)}",
-        "verdicts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())),
+        f"sweep {res.spec.name}: {_plural(len(res.points), 'point')}"
+        + (f" ({', '.join(grid)})" if grid else "")
+        + f", cross-check simulations of {res.tf:g} s, routes {','.join(res.routes)}",
+        "number of points per verdict: "
+        + ", ".join(f"{k} {v}" for k, v in reversed(counts.items()) if v or k != "INVALID"),
         f"share CERTIFIED {res.share_certified:.1%}, CERTIFIED or SUPPORTED {res.share_supported:.1%}",
         f"collisions: {sum(p.collision for p in res.points)}",
         f"worst point: {_point(res.worst)}",
     ]
+    if "validated" not in res.routes:
+        lines.append("(the validated route was not run: no point can be CERTIFIED; see --routes)")
+    if any(verdict_name(p.verdict) == "NOT_CERTIFIED" for p in res.points):
+        lines.append("why a point is NOT_CERTIFIED: the 'detail' column of sweep.csv")
     if res.roa_radius is not None:
         lines.append(
             f"estimated region of attraction radius (sampled, not a bound): {res.roa_radius:.4g}"
@@ -355,7 +380,9 @@ def sweep_text(res: SweepResult) -> str:
 
 
 def sweep_json(res: SweepResult) -> dict:
-    return {
+    from .jsonout import document
+
+    return document("sweep", {
         "spec": res.spec.name,
         "points": [asdict(p) for p in res.points],
         "kp_values": list(res.kp_values),
@@ -366,10 +393,11 @@ def sweep_json(res: SweepResult) -> dict:
         "seed": res.seed,
         "tf": res.tf,
         "routes": list(res.routes),
+        "counts": res.counts,
         "share_certified": res.share_certified,
         "share_certified_or_supported": res.share_supported,
         "roa_radius_estimate": res.roa_radius,
-    }
+    })
 
 
 def sweep_markdown(res: SweepResult, figures: list[Path] | None = None, command: str = "") -> str:

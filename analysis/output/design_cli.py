@@ -31,6 +31,10 @@ def add_tune_args(p: argparse.ArgumentParser) -> None:
                    "are certified (default 60; 0: no check)")  # fmt: skip
     p.add_argument("--certify", action="store_true",
                    help="certify the tuned spec; the exit code is then its verdict's")  # fmt: skip
+    p.add_argument("--no-compare", dest="compare", action="store_false",
+                   help="skip the before/after certificates (certified and simulated numbers of "
+                   "the original and the tuned spec; two certify runs)")  # fmt: skip
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -55,6 +59,14 @@ def cmd_tune(args: argparse.Namespace) -> int:
         for path in tune_figure(res, args.plot):
             print(f"bearcert: wrote {path}", file=sys.stderr)
     payload, text = tune_json(res), tune_text(res)
+    if args.compare:
+        from ..certificate.tunecompare import compare
+        from .tuneview import comparison_json, comparison_text
+
+        say = None if args.quiet else (lambda m: print(f"bearcert: {m}", file=sys.stderr))
+        cmp = compare(res, progress=say)
+        payload["comparison"] = comparison_json(cmp)
+        text += "\n\n" + "\n".join(comparison_text(cmp))
     code = 0
     if args.certify:
         from ..certificate.certify import certify
@@ -65,6 +77,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
         code = cert.exit_code
     _emit(args, payload, text)
     return code
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 figure``, ``2 figures``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _range(text: str | None, where: str) -> tuple[float, ...] | None:
@@ -93,9 +110,10 @@ def add_sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the initial conditions")
     p.add_argument("--tf", type=float, default=10.0, metavar="SECONDS",
                    help="simulated time per point (default 10)")  # fmt: skip
-    p.add_argument("--routes", default="tightened",
-                   help="certificate routes per point (default: the Theorem 3 routes only; add "
-                   "'validated' for the validated route, slower)")  # fmt: skip
+    p.add_argument("--routes", default=",".join(_ROUTES),
+                   help="certificate routes per point (default: the ones certify runs, "
+                   f"{','.join(_ROUTES)}, so that a point's verdict is certify's; leave out "
+                   "'validated' for a faster sweep whose points are at most SUPPORTED)")  # fmt: skip
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="workers of the embedded LocalCluster (default 2)")  # fmt: skip
     p.add_argument("--scheduler", metavar="ADDRESS", help="use a running Dask scheduler")
@@ -134,7 +152,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         table = write_sweep_table(res, out / ("sweep.parquet" if args.parquet else "sweep.csv"))
         figs = sweep_figures(res, out)
         write_atomic(out / "sweep.md", sweep_markdown(res, figs, " ".join(sys.argv[1:])))
-        print(f"bearcert: wrote {table}, {out / 'sweep.md'} and {len(figs)} figures",
+        print(f"bearcert: wrote {table}, {out / 'sweep.md'} and {_count(len(figs), 'figure')}",
               file=sys.stderr)  # fmt: skip
     _emit(args, sweep_json(res), sweep_text(res))
     return 0
