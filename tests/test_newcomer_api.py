@@ -288,3 +288,221 @@ def test_certificate_plot_draws_simulated_curves_and_envelopes(pyramid_cert) -> 
     env = ax.get_lines()[1]  # agent 2's envelope: C exp(-r t) with the certificate's numbers
     e = pyramid_cert.agents[0].validated.envelopes[0]
     assert env.get_ydata()[0] >= e.constant * (1 - 1e-12)
+
+
+# ----------------------------------------------------------------------------- item 9: JSON Schemas
+def test_shipped_output_schemas_are_the_built_ones_and_valid() -> None:
+    import jsonschema
+    from bearcert.output.outschema import KINDS, build_schema, output_schema
+
+    for kind in KINDS:
+        shipped = output_schema(kind)
+        assert shipped == build_schema(kind), f"{kind}: run python -m bearcert.output.outschema"
+        jsonschema.Draft202012Validator.check_schema(shipped)
+        assert shipped["properties"]["kind"] == {"const": kind}
+
+
+def _json_of(capsys, argv: list[str]) -> dict:
+    import json
+
+    main(argv)
+    return json.loads(capsys.readouterr().out)
+
+
+def test_every_commands_json_validates_against_its_schema(tmp_path, capsys, pyramid_cert) -> None:
+    import jsonschema
+    from bearcert.output.outschema import KINDS, output_schema
+
+    docs = {
+        "examples": _json_of(capsys, ["examples", "--json"]),
+        "check": _json_of(capsys, ["check", "--json"]),
+        "pe": _json_of(capsys, ["pe", "--json"]),
+        "rates": _json_of(capsys, ["rates", "--json"]),
+        "simulation": _json_of(capsys, ["simulate", "--json", "--tf", "5"]),
+        "certificate": pyramid_cert.to_dict(),
+        "proofs": _json_of(capsys, ["proofs", "--json", "--only", "gains.psd", "--quiet"]),
+        "tune": _json_of(capsys, ["tune", "--json", "--budget", "0", "--no-compare",
+                                  "--grid", "11", "--agent", "2"]),  # fmt: skip
+        "sweep": _json_of(capsys, ["sweep", "--json", "--kp", "3", "--kd", "2:10:2", "--tf", "3",
+                                   "--routes", "tightened", "--workers", "1", "--quiet"]),  # fmt: skip
+    }
+    not_certified = _json_of(capsys, ["certify", _write(tmp_path, CONSTANT_CHAIN), "--json",
+                                      "--quiet", "--routes", "cascade"])  # fmt: skip
+    assert set(docs) == set(KINDS)
+    for kind, doc in [*docs.items(), ("certificate", not_certified)]:
+        assert list(doc)[:3] == ["schema_version", "bearcert_version", "kind"], kind
+        jsonschema.Draft202012Validator(output_schema(kind)).validate(doc)
+
+
+def test_time_to_converge_has_one_shape_in_rates_simulate_and_certify(capsys, pyramid_cert) -> None:
+    import jsonschema
+    from bearcert.output.outschema import TIME_TO_CONVERGE
+
+    rates = _json_of(capsys, ["rates", "--json"])["time_to_converge"]
+    cert = pyramid_cert.to_dict()
+    for block in (rates, cert["time_to_converge"]):
+        jsonschema.validate(block, TIME_TO_CONVERGE)
+    assert set(rates) == set(cert["time_to_converge"])
+    by_id = {f["id"]: f for f in cert["time_to_converge"]["followers"]}
+    for a in cert["agents"]:  # per agent: the same {certified, simulated} as the followers item
+        assert a["time_to_converge"] == {k: by_id[a["id"]][k] for k in ("certified", "simulated")}
+
+
+def test_schema_command_prints_a_commands_output_schema(capsys) -> None:
+    import json
+
+    assert main(["schema", "--output", "certify"]) == 0
+    assert json.loads(capsys.readouterr().out)["title"] == "bearcert certify --json"
+    assert main(["schema", "--output", "nope"]) == 2
+    assert "--output" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- item 9: other results
+def test_sweep_shares_are_consistent_and_results_have_short_reprs(capsys) -> None:
+    from bearcert.certificate.sweep import sweep
+
+    res = sweep(bearcert.examples.load("paper-pyramid"), kp=(1.0, 3.0), kd=(2.0,), tf=3.0,
+                serial=True, routes=("tightened",))  # fmt: skip
+    # kp = 3 at kd = 2 is outside kp < 4 - 4/kd^2 = 3 (m = 1): one of the two points fails
+    assert res.counts["NOT_CERTIFIED"] == 1 and sum(res.counts.values()) == 2
+    assert res.share_of("NOT_CERTIFIED") == 0.5 == res.share_of(bearcert.Verdict.NOT_CERTIFIED)
+    assert res.share_certified == res.share_of("CERTIFIED")
+    assert res.share_supported == res.share_of("CERTIFIED", "SUPPORTED")
+    assert repr(res).startswith("<SweepResult paper-pyramid: 2 points (")
+    assert len(res.table()) == 2 and res.to_dict()["kind"] == "sweep"
+
+
+# ----------------------------------------------------------------------------- item 7
+def _numbers(verdict, validated, tight, tcert, tsim):
+    from bearcert.certificate.tunecompare import SpecNumbers
+
+    return SpecNumbers(verdict, validated, tight, tcert, "validated route", tsim, 30.0)
+
+
+def test_tune_comparison_names_every_number_that_got_worse() -> None:
+    from bearcert.certificate.tunecompare import TuneComparison
+
+    before = _numbers("CERTIFIED", {3: 0.1, 4: 0.05}, {3: 0.02991, 4: 0.01}, {3: 2.3e4, 4: 100.0},
+                      {3: 33.2, 4: 40.0})  # fmt: skip
+    after = _numbers("SUPPORTED", {3: None, 4: 0.06}, {3: 0.005038, 4: 0.01}, {3: 5.6e4, 4: 90.0},
+                     {3: 31.5, 4: 41.0})  # fmt: skip
+    worse = TuneComparison(before, after).worse
+    assert worse == [
+        "agent 3: validated rate (1/s) 0.1 -> -",  # lost
+        "agent 3: tightened Theorem 3 rate (1/s) 0.02991 -> 0.005038",
+        "agent 3: certified time to 0.1% (s) 2.3e+04 -> 5.6e+04",
+        "agent 4: simulated time to 1% (s) 40 -> 41",
+        "formation: validated rate (1/s) 0.05 -> -",
+        "formation: tightened Theorem 3 rate (1/s) 0.01 -> 0.005038",
+        "formation: certified time to 0.1% (s) 2.3e+04 -> 5.6e+04",
+        "formation: simulated time to 1% (s) 40 -> 41",
+    ]
+
+
+def test_tune_says_plainly_when_the_gains_are_unchecked() -> None:
+    from bearcert.certificate.tune import tune
+    from bearcert.output.design import tune_text
+
+    res = tune(bearcert.examples.load("paper-pyramid"), budget=0, grid=11, agents=[2])
+    text = tune_text(res).splitlines()
+    assert text[0].startswith("UNCHECKED: the tuned gains are not certified")
+    assert text[-1] == text[0] and "not a certified rate" in "\n".join(text)
+    assert "UNCHECKED" in repr(res) and len(repr(res)) < 200
+
+
+def test_tune_cli_reports_certified_and_simulated_before_after(tmp_path, capsys) -> None:
+    rc = main(["tune", _write(tmp_path, HEXAGON), "--budget", "0", "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "certificate before -> after: SUPPORTED -> " in out
+    assert "validated rate" in out and "Thm3 tight rate" in out and "sim. time 1%" in out
+    # the tuned hexagon is faster in the linearisation but its certified numbers get worse
+    assert "WORSE after tuning" in out and "tightened Theorem 3 rate (1/s)" in out
+
+
+# ----------------------------------------------------------------------------- item 8
+def _point(i, verdict, measured=0.1, local=0.1, convergence="decayed", collision=False):
+    from bearcert.certificate.sweep import SweepPoint
+
+    return SweepPoint(i, 1.0 + i % 2, 2.0 + i // 2, None, None, verdict, True, local, 0.01,
+                      measured, collision, "", convergence)  # fmt: skip
+
+
+def _result(points, kp=(1.0, 2.0), kd=(2.0, 3.0), ics=0, routes=("tightened",)):
+    from bearcert.certificate.sweep import SweepResult
+
+    return SweepResult(bearcert.examples.load("paper-pyramid"), tuple(points), kp, kd, None, ics,
+                       0.5, 0, 10.0, routes)  # fmt: skip
+
+
+def test_verdict_map_is_categorical_with_a_named_legend_of_counts() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from bearcert.output.sweepview import VERDICT_COLOURS, draw_verdict_map
+    from matplotlib.colors import to_hex
+
+    res = _result([_point(0, "CERTIFIED"), _point(1, "NOT_CERTIFIED"), _point(2, "SUPPORTED"),
+                   _point(3, "NOT_CERTIFIED")])  # fmt: skip
+    fig, ax = plt.subplots()
+    draw_verdict_map(ax, res)
+    legend = ax.get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "CERTIFIED: 1 point", "SUPPORTED: 1 point", "NOT_CERTIFIED: 2 points"]  # fmt: skip
+    assert legend.get_title().get_text() == "verdict (count)"
+    colours = [to_hex(h.get_facecolor()) for h in legend.legend_handles]
+    assert colours == [VERDICT_COLOURS[v] for v in ("CERTIFIED", "SUPPORTED", "NOT_CERTIFIED")]
+    assert len(set(VERDICT_COLOURS.values())) == len(VERDICT_COLOURS)  # each verdict its own
+    mesh = ax.collections[0]
+    cells = [to_hex(c) for c in mesh.cmap(mesh.norm(mesh.get_array().ravel()))]
+    assert cells == [VERDICT_COLOURS[v] for v in ("CERTIFIED", "NOT_CERTIFIED", "SUPPORTED",
+                                                  "NOT_CERTIFIED")]  # fmt: skip
+    assert not fig.axes[1:]  # no colour bar
+    plt.close(fig)
+
+
+def test_sweep_text_grammar_and_counts_are_labelled() -> None:
+    from bearcert.output.design import sweep_text
+    from bearcert.output.design_cli import _count
+
+    res = _result([_point(k, "SUPPORTED") for k in range(6)], kp=(), kd=(), ics=6)
+    first = sweep_text(res).splitlines()[0]
+    assert first.startswith("sweep paper-pyramid: 6 points (6 initial conditions), ")
+    one = sweep_text(_result([_point(0, "SUPPORTED")], kp=(), kd=())).splitlines()
+    assert one[0].startswith("sweep paper-pyramid: 1 point, cross-check")
+    assert one[1] == "number of points per verdict: CERTIFIED 0, SUPPORTED 1, INCONCLUSIVE 0, NOT_CERTIFIED 0"
+    assert "the validated route was not run" in "\n".join(one)
+    assert (_count(1, "figure"), _count(3, "figure")) == ("1 figure", "3 figures")
+
+
+def test_worst_point_rests_on_convergence_evidence_not_on_a_short_tail_fit() -> None:
+    slow = _point(0, "SUPPORTED", measured=0.01)
+    short = _point(1, "SUPPORTED", measured=-1e-16, local=0.03, convergence="not yet converged")
+    assert _result([slow, short], kd=(2.0,)).worst is slow  # 0.01 < 0.03, the short run says nothing
+    stuck = _point(1, "SUPPORTED", measured=0.5, convergence="not converging")
+    assert _result([slow, stuck], kd=(2.0,)).worst is stuck
+
+
+def test_sweep_runs_certifys_routes_by_default_and_explains_not_certified_points() -> None:
+    from bearcert.certificate.sweep import sweep
+    from bearcert.status import ROUTES
+
+    # kp = 3 at kd = 2 is outside the gain region: certify stops before any route runs (fast)
+    res = sweep(bearcert.examples.load("paper-pyramid"), kp=(3.0,), kd=(2.0,), tf=3.0, serial=True)
+    assert res.routes == ROUTES and "validated" in res.routes
+    (p,) = res.points
+    assert p.verdict == "NOT_CERTIFIED" and "gain condition kp < 4/m" in p.detail
+
+
+def test_sweep_cli_default_routes_are_certifys() -> None:
+    import argparse
+
+    from bearcert.cli import _add_spec_args
+    from bearcert.output.design_cli import add_sweep_args
+    from bearcert.status import ROUTES
+
+    p = argparse.ArgumentParser()
+    _add_spec_args(p)
+    add_sweep_args(p)
+    assert p.parse_args([]).routes == ",".join(ROUTES)

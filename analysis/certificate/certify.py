@@ -217,8 +217,8 @@ class Certificate(ResultDisplay):
         ]
 
     # notebook API (issue #29 item 9; bearcert.output.notebook / certview)
-    def to_dict(self) -> dict:
-        """The ``certify --json`` document (plain JSON values; Fractions as floats)."""
+    def _document(self) -> dict:
+        """The ``certify --json`` document (``to_dict`` / ``to_json`` give it as plain JSON)."""
         from ..output.jsonout import certificate_json
 
         return certificate_json(self)

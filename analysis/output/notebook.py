@@ -7,7 +7,7 @@ plain dicts (Fractions as floats, enums as their values) or as a DataFrame.  pan
 ``to_pandas`` says how to install it when it is missing.
 
 :class:`ResultDisplay` is a mixin without fields; each result class gives its ``--json`` document
-(:meth:`ResultDisplay.to_dict`), its rows (:meth:`ResultDisplay.table`) and its one-line summary.
+(``_document``), its rows (:meth:`ResultDisplay.table`) and its one-line summary.
 """
 
 from __future__ import annotations
@@ -26,8 +26,14 @@ PANDAS_MISSING = (
 class ResultDisplay:
     """Mixin for frozen result dataclasses: notebook display and plain-data conversions."""
 
-    def to_dict(self) -> dict[str, Any]:  # pragma: no cover - every subclass overrides it
+    def _document(self) -> dict[str, Any]:  # pragma: no cover - every subclass overrides it
         raise NotImplementedError
+
+    def to_dict(self) -> dict[str, Any]:
+        """The command's ``--json`` document as plain Python values (what ``json.loads`` of the
+        CLI's output gives: Fractions and numpy numbers as floats, enums as their values, NaN as
+        None, infinities as "inf" / "-inf")."""
+        return json.loads(self.to_json())
 
     def table(self) -> list[dict[str, Any]]:  # pragma: no cover - every subclass overrides it
         raise NotImplementedError
@@ -35,9 +41,12 @@ class ResultDisplay:
     def summary(self) -> str:  # pragma: no cover - every subclass overrides it
         raise NotImplementedError
 
-    def to_json(self, indent: int | None = 2) -> str:
-        """The ``--json`` document of the command as JSON text (strict JSON: no NaN)."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=_default)
+    def to_json(self) -> str:
+        """The ``--json`` document of the command, as the CLI prints it (strict JSON)."""
+        from .io import to_json
+        from .jsonout import jsonable
+
+        return to_json(jsonable(self._document()))
 
     def to_pandas(self):
         """The rows of :meth:`table` as a ``pandas.DataFrame`` (pandas is optional)."""
@@ -55,15 +64,6 @@ class ResultDisplay:
             f"<div><p><code>{html.escape(type(self).__name__)}</code> "
             f"{html.escape(self.summary())}</p>{html_table(self.table())}</div>"
         )
-
-
-def _default(obj: Any) -> Any:
-    from .jsonout import jsonable
-
-    out = jsonable(obj)
-    if out is obj:
-        raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
-    return out
 
 
 def finite(x: Any) -> Any:
