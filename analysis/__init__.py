@@ -7,7 +7,9 @@ three dimensional space using bearing measurements".  Typical use::
 
     spec = bearcert.load_spec("formation.toml")          # or TOML text, or Spec.from_dict(...)
     cert = bearcert.certify(spec)
-    print(cert.verdict, [a.rate.validated for a in cert.agents])
+    cert                                                 # <Certificate name: CERTIFIED (exit 0), ...>
+    cert.to_pandas()                                     # one row per follower (needs pandas)
+    cert.to_dict()                                       # the ``certify --json`` document
     faster = bearcert.certify(spec.with_gains(kp=2, kd=6))
 
 The package is laid out as the pipeline runs: ``bearcert.model`` (the paper's objects, no text or
@@ -57,6 +59,10 @@ def __getattr__(name: str) -> Any:
 
     module, attr = _PUBLIC[name]
     mod = import_module(f"{__name__}.{module}")
+    if module.startswith("certificate."):
+        # the composition root: imports go output -> certificate, so the notebook methods of the
+        # results (repr, HTML, to_dict, to_pandas, plot) are attached here (issue #29 item 9)
+        import_module(f"{__name__}.output.notebook").install()
     value = mod if attr is None else getattr(mod, attr)
     globals()[name] = value
     return value

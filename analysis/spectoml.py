@@ -70,37 +70,48 @@ def _table(pairs: list[tuple[str, Any]]) -> str:
     return "{ " + ", ".join(f"{k} = {toml_value(v)}" for k, v in pairs) + " }"
 
 
+def _similarity(m) -> list[str]:
+    """p_i*(t) = c(t) + s(t) R(t)^T p_i*(0): rotation, scale, translation."""
+    axis = m.axis_given if m.axis_given is not None else m.axis
+    lines = [f"rotation = {_table([('axis', axis), ('rate', m.rate)])}"]
+    s = m.scale
+    if s.amplitude == 0.0 and s.kind == "constant":
+        lines.append(f"scale = {_table([('kind', 'constant'), ('value', s.mean)])}")
+    else:
+        lines.append("scale = " + _table([
+            ("kind", s.kind), ("mean", s.mean), ("amplitude", s.amplitude),
+            ("frequency", s.frequency), ("phase", s.phase),
+        ]))  # fmt: skip
+    c = m.translation
+    pairs: list[tuple[str, Any]] = [("kind", c.kind), ("value", c.value)]
+    pairs += {
+        "constant": [],
+        "linear": [("velocity", c.velocity)],
+        "sinusoidal": [("amplitude", c.amplitude), ("frequency", c.frequency), ("phase", c.phase)],
+    }[c.kind]
+    lines.append(f"translation = {_table(pairs)}")
+    return lines
+
+
+def _expression(m) -> list[str]:
+    """Per-agent trajectories in t, with a declared period or horizon."""
+    lines = ['kind = "expression"']
+    if m.period is not None:
+        lines.append(f"period = {toml_value(m.period_text or m.period)}")
+    else:
+        lines.append(f"horizon = {toml_value(m.horizon)}")
+    return lines
+
+
+_MOTION_LINES = {"similarity": _similarity, "expression": _expression}
+
+
 def spec_to_toml(spec) -> str:
     """TOML text of ``spec`` (name, description, [motion], one [[agent]] table per agent)."""
-    m = spec.motion
     lines = [f"name = {toml_value(spec.name)}"]
     if spec.description:
         lines.append(f"description = {toml_value(spec.description)}")
-    lines += ["", "[motion]"]
-    if m.kind == "similarity":
-        axis = m.axis_given if m.axis_given is not None else m.axis
-        lines.append(f"rotation = {_table([('axis', axis), ('rate', m.rate)])}")
-        s = m.scale
-        if s.kind == "constant":
-            lines.append(f"scale = {_table([('kind', 'constant'), ('value', s.mean)])}")
-        else:
-            lines.append("scale = " + _table([
-                ("kind", s.kind), ("mean", s.mean), ("amplitude", s.amplitude),
-                ("frequency", s.frequency), ("phase", s.phase),
-            ]))  # fmt: skip
-        c = m.translation
-        pairs: list[tuple[str, Any]] = [("kind", c.kind), ("value", c.value)]
-        if c.kind == "linear":
-            pairs.append(("velocity", c.velocity))
-        elif c.kind == "sinusoidal":
-            pairs += [("amplitude", c.amplitude), ("frequency", c.frequency), ("phase", c.phase)]
-        lines.append(f"translation = {_table(pairs)}")
-    else:
-        lines.append('kind = "expression"')
-        if m.period is not None:
-            lines.append(f"period = {toml_value(m.period_text or m.period)}")
-        else:
-            lines.append(f"horizon = {toml_value(m.horizon)}")
+    lines += ["", "[motion]", *_MOTION_LINES[spec.motion.kind](spec.motion)]
     for a in spec.agents:
         lines += ["", "[[agent]]", f"id = {a.id}"]
         if a.neighbors:

@@ -18,7 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "analysis"
 # layer of each part of the package: a module may import only from its own layer or lower ones
 LAYER = {"base": 0, "model": 1, "certificate": 2, "output": 3, "cli": 4}
-BASE = {"__init__", "errors", "status", "tolerances", "spec", "expr", "examples", "schema"}
+BASE = {"__init__", "errors", "status", "tolerances", "spec", "spectoml", "expr", "examples",
+        "schema"}  # fmt: skip
 
 
 def _layer(rel: tuple[str, ...]) -> str:

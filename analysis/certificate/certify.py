@@ -28,7 +28,6 @@ import numpy as np
 
 from .. import __version__
 from ..model.formation import Formation, as_formation
-from ..output.notebook import ResultDisplay
 from ..spec import Spec
 from ..status import Evidence, Status, Verdict
 from ..tolerances import SDP_AGREEMENT_RTOL
@@ -166,8 +165,8 @@ class FollowerRow:
     validated: object | None = None  # ValidatedFollower when the validated route succeeded
 
 
-@dataclass(frozen=True, repr=False)
-class Certificate(ResultDisplay):
+@dataclass(frozen=True, repr=False)  # a short repr: bearcert.output.notebook (issue #29 item 9)
+class Certificate:
     """The result of :func:`certify`: verdict, reasons, every hypothesis and the numbers.
 
     Attributes
@@ -215,35 +214,6 @@ class Certificate(ResultDisplay):
             }
             for h in self.hypotheses
         ]
-
-    # notebook API (issue #29 item 9; bearcert.output.notebook / certview)
-    def _document(self) -> dict:
-        """The ``certify --json`` document (``to_dict`` / ``to_json`` give it as plain JSON)."""
-        from ..output.jsonout import certificate_json
-
-        return certificate_json(self)
-
-    def table(self) -> list[dict]:
-        """One flat row per follower: rates by every route, times to converge."""
-        from ..output.certview import follower_table
-
-        return follower_table(self)
-
-    def summary(self) -> str:
-        from ..output.certview import certificate_summary
-
-        return certificate_summary(self)
-
-    def _repr_html_(self) -> str:
-        from ..output.certview import certificate_html
-
-        return certificate_html(self)
-
-    def plot(self, ax=None):
-        """Simulated errors under the validated envelopes (returns the matplotlib Axes)."""
-        from ..output.certview import plot_certificate
-
-        return plot_certificate(self, ax)
 
     @property
     def next_steps(self) -> tuple[str, ...]:

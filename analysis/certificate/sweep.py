@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BearcertError, CollisionError, SpecError
-from ..output.notebook import ResultDisplay
 from ..spec import Spec
 from ..status import Verdict
 
@@ -72,8 +71,8 @@ class SweepPoint:
     convergence: str = ""
 
 
-@dataclass(frozen=True, repr=False)
-class SweepResult(ResultDisplay):
+@dataclass(frozen=True, repr=False)  # a short repr: bearcert.output.notebook (issue #29 item 9)
+class SweepResult:
     """All points of a sweep, in task order (independent of the number of workers)."""
 
     spec: Spec
@@ -86,22 +85,6 @@ class SweepResult(ResultDisplay):
     seed: int
     tf: float
     routes: tuple[str, ...]
-
-    # notebook API (issue #29 item 9; bearcert.output.notebook)
-    def _document(self) -> dict:
-        from ..output.design import sweep_json
-
-        return sweep_json(self)
-
-    def table(self) -> list[dict]:
-        """One flat row per point (the columns of sweep.csv)."""
-        return [
-            {**dataclasses.asdict(p), "verdict": verdict_name(p.verdict)} for p in self.points
-        ]
-
-    def summary(self) -> str:
-        counts = ", ".join(f"{v} {n}" for v, n in reversed(self.counts.items()) if n)
-        return f"{self.spec.name}: {len(self.points)} point{'s' if len(self.points) != 1 else ''} ({counts})"
 
     def share_of(self, *verdicts) -> float:
         """Fraction of the points whose verdict is one of ``verdicts`` (Verdicts or names)."""

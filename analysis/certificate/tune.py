@@ -56,7 +56,6 @@ from ..model.formation import Formation, as_formation
 from ..model.gains import check_gains, kp_bound
 from ..model.geometry import proj
 from ..model.rates import local_rate
-from ..output.notebook import ResultDisplay
 from ..spec import Spec
 
 OBJECTIVES = ("rate", "overshoot", "effort")
@@ -137,8 +136,8 @@ class Candidate:
         return min(f.rate for f in self.followers)
 
 
-@dataclass(frozen=True, repr=False)
-class TuneResult(ResultDisplay):
+@dataclass(frozen=True, repr=False)  # a short repr: bearcert.output.notebook (issue #29 item 9)
+class TuneResult:
     """The result of :func:`tune`: the original and the tuned spec and one row per follower.
 
     ``candidates`` are the gain sets checked with the validated route, in order; ``chosen`` the
@@ -173,28 +172,6 @@ class TuneResult(ResultDisplay):
     def follower(self, agent: int) -> TunedFollower:
         """The tuned row of follower ``agent`` (spec id)."""
         return next(f for f in self.followers if f.agent == agent)
-
-    # notebook API (issue #29 item 9; bearcert.output.notebook)
-    def _document(self) -> dict:
-        from ..output.design import tune_json
-
-        return tune_json(self)
-
-    def table(self) -> list[dict]:
-        """One flat row per follower: gains and exact local rates before and after."""
-        return [
-            {"id": f.agent, "m": f.m, "kp_before": float(f.kp_before),
-             "kd_before": float(f.kd_before), "rate_exact_local_before": f.rate_before,
-             "kp_after": float(f.kp), "kd_after": float(f.kd), "rate_exact_local_after": f.rate}
-            for f in self.followers
-        ]  # fmt: skip
-
-    def summary(self) -> str:
-        checked = "certified by the validated route" if self.certified else "UNCHECKED"
-        return (
-            f"{self.spec.name}: slowest exact local rate {self.rate_before:.4g} -> "
-            f"{self.rate_after:.4g} 1/s, tuned gains {checked}"
-        )
 
 
 # ----------------------------------------------------------------------------- the linearisation
