@@ -506,3 +506,31 @@ def test_sweep_cli_default_routes_are_certifys() -> None:
     _add_spec_args(p)
     add_sweep_args(p)
     assert p.parse_args([]).routes == ",".join(ROUTES)
+
+
+# ----------------------------------------------------------------------------- item 9: notebook
+def test_the_notebook_example_runs_and_its_numbers_are_the_certificates(capsys) -> None:
+    import runpy
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "notebook.py"
+    ns = runpy.run_path(str(path))
+    out = capsys.readouterr().out
+    cert, other = ns["cert"], ns["other"]
+    assert out.splitlines()[0] == "CERTIFIED 0"
+    assert [r["id"] for r in ns["rows"]] == [2, 3, 4] and ns["doc"]["kind"] == "certificate"
+    assert other.verdict is bearcert.Verdict.NOT_CERTIFIED and "bearcert tune" in other.next_steps[0]
+    assert repr(other) in out and len(ns["ax"].get_lines()) == 6
+    assert cert.verdict is bearcert.Verdict.CERTIFIED
+
+
+def test_readme_python_example_output_is_what_it_prints(capsys) -> None:
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text("utf-8")
+    line = next(x for x in readme.splitlines() if x.startswith("print(cert.verdict, cert.verdict.exit_code)"))
+    expected = re.sub(r"^.*#\s*", "", line)
+    cert = bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=5.0)
+    print(cert.verdict, cert.verdict.exit_code)
+    assert capsys.readouterr().out.strip() == expected
