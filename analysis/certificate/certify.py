@@ -28,7 +28,7 @@ from ..model.formation import Formation, as_formation
 from ..spec import Spec
 from ..status import Evidence, Route, Status, Verdict, parse_routes
 from .check import CheckResult, run_check
-from .dependencies import rests_on
+from .dependencies import rests_for, rests_on
 from .errata import REPLACED
 from .hypotheses import (
     assumption1_motion,
@@ -156,8 +156,8 @@ def _early(spec: Spec, hyps: list[Hypothesis], chk: CheckResult, command: str) -
     """The certificate of a run that stopped before the rates (a failed check or step)."""
     verdict, reasons = decide(hyps)
     return Certificate(
-        spec, verdict, tuple(reasons), tuple(hyps), (), chk, rests_on(hyps, None),
-        command=command,
+        spec, verdict, tuple(reasons), tuple(hyps), (), chk,
+        rests_for(verdict, rests_on(hyps, None)), command=command,
     )  # fmt: skip
 
 
@@ -242,6 +242,7 @@ def certify(
     verdict, reasons = decide(hyps)
     rests = rests_on(hyps, validated)
     verdict, reasons = with_open_claims(verdict, reasons, rests)
+    rests = rests_for(verdict, rests)
     if model.traj.horizon is not None:
         notes.insert(
             0,
@@ -250,7 +251,7 @@ def certify(
         )
     if validated is not None and not validated.ok:
         notes.append(f"validated route: {validated.summary}")
-    notes += not_converged(sim, tf)
+    notes += not_converged(sim, tf, rows)
     return Certificate(
         spec,
         verdict,

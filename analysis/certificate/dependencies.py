@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from ..status import Status
+from ..status import Evidence, Status, Verdict
 from .results import Hypothesis, RestsOn, RestsOnKind, RestsOnStatus
 
 if TYPE_CHECKING:
@@ -51,3 +51,16 @@ def _undecided_claims(validated: ValidatedCertificate | None) -> list[RestsOn]:
         RestsOn(RestsOnKind.CLAIM, r["id"], RestsOnStatus(r["status"]), r["evidence"], r["detail"])
         for r in claim_rests_on(ids)
     ]
+
+
+def rests_for(verdict: Verdict, rests: Sequence[RestsOn]) -> tuple[RestsOn, ...]:
+    """What a verdict rests on (issue #29 item 10): a NOT_CERTIFIED verdict rests only on the
+    failing hypotheses themselves (those that fail on non-rigorous evidence, e.g. a simulated
+    collision), not on what a certificate would have rested on."""
+    if verdict is Verdict.NOT_CERTIFIED:
+        return tuple(
+            r for r in rests
+            if r.kind is RestsOnKind.HYPOTHESIS and r.status is RestsOnStatus.FAILS
+            and not Evidence(r.evidence).rigorous
+        )  # fmt: skip
+    return tuple(rests)

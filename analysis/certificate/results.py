@@ -196,7 +196,7 @@ class FollowerRow:
     validated: ValidatedFollower | None = None  # when the validated route succeeded
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)  # a short repr: bearcert.output.notebook (issue #29 item 9)
 class Certificate:
     """The result of :func:`certify`: verdict, reasons, every hypothesis and the numbers.
 
@@ -246,6 +246,13 @@ class Certificate:
             }
             for h in self.hypotheses
         ]
+
+    @property
+    def next_steps(self) -> tuple[str, ...]:
+        """What to do next, in words (issue #29 item 10; :func:`.advice.next_steps`)."""
+        from .advice import next_steps
+
+        return next_steps(self)
 
     def reproduction(self, command: str | None = None) -> str:
         """The command line and version that reproduce this certificate (for reports)."""

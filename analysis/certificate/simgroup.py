@@ -50,19 +50,7 @@ def simulation_group(
                 )
             )
             return hyps, sim
-        hyps.append(
-            Hypothesis(
-                "Assumption 3 (no collision or occlusion) along the simulated run",
-                None,
-                Status.HOLDS,
-                Evidence.SIMULATION,
-                f"simulation only ({tf:g} s, edges checked between samples)",
-                "no edge shorter than 1% of its desired length"
-                + (f"; {closed.closest.describe()}" if getattr(closed, "closest", None) else ""),
-                tool_check=bool(collision_proven),
-                kind=HypothesisKind.COLLISION,
-            )
-        )
+        hyps.append(_assumption3_simulated(model, tf, collision_proven, closed))
         for c in sim.checks:
             hyps.append(
                 Hypothesis(
@@ -117,33 +105,75 @@ def simulation_group(
     return hyps, sim
 
 
-def not_converged(sim: SimulationReport | None, tf: float) -> list[str]:
-    """Followers whose closed-loop error is still above 1% of E_i (times.py) at the end of the
-    cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
+def _assumption3_simulated(model: Formation, tf: float, proven: set[int], closed) -> Hypothesis:
+    """Assumption 3 along the simulated run (issue #29 item 11): it is a hypothesis, and so in
+    ``rests_on``, for every follower whose Assumption 3 is not proven for all t (by the validated
+    route, agent 0 = the whole formation, or by the Lyapunov bound); a check of the tool only when
+    every follower's is proven."""
+    followers = [a.id for a in model.spec.followers]
+    unproven = [] if 0 in proven else [i for i in followers if i not in proven]
+    whom = (
+        "every follower's is proven for all t"
+        if not unproven
+        else "the only evidence for agent(s) " + ", ".join(map(str, unproven))
+    )
+    closest = getattr(closed, "closest", None)
+    return Hypothesis(
+        "Assumption 3 (no collision or occlusion) along the simulated run",
+        None,
+        Status.HOLDS,
+        Evidence.SIMULATION,
+        f"simulation only ({tf:g} s, edges checked between samples)",
+        "no edge shorter than 1% of its desired length"
+        + (f"; {closest.describe()}" if closest is not None else "")
+        + f"; {whom}",
+        tool_check=not unproven,
+        kind=HypothesisKind.COLLISION,
+    )
+
+
+def not_converged(sim: SimulationReport | None, tf: float, rows=()) -> list[str]:
+    """Followers whose closed-loop error is still above 1% of E_i (times.py: the largest initial
+    edge error of the agent and its ancestors) at the end of the cross-check run (issue #15), with
+    advice that matches the evidence (issue #29 item 3): a longer --tf only where the run is too
+    short to tell (:mod:`.convergence`)."""
+    from .convergence import Convergence, classify_row, suggested_tf
+    from .times import reference_levels
+
     closed = getattr(sim, "closed", None)
     if closed is None:
         return []
-    from .times import reference_levels
-
     nbrs: dict[int, list[int]] = {}
     for i, j in closed.edges:
         nbrs.setdefault(i, []).append(j)
     level = reference_levels(
         {(i, j): float(closed.edge_error(i, j)[0]) for i, j in closed.edges}, nbrs
     )
-    slow = []
+    worst: dict[int, float] = {}
     for i, j in closed.edges:  # relative to E_i, as every time to converge (times.py, #29.2)
         err = closed.edge_error(i, j)
         if level[i] > 0 and err[-1] > 0.01 * level[i]:
-            slow.append((i, float(err[-1] / level[i])))
-    if not slow:
+            worst[i] = max(float(err[-1] / level[i]), worst.get(i, 0.0))
+    if not worst:
         return []
-    worst: dict[int, float] = {}
-    for i, r in slow:
-        worst[i] = max(r, worst.get(i, 0.0))
-    who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
-    return [
-        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of E_i (the largest "
-        f"initial edge error of the agent and its ancestors); "
-        f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
+    fitted = {c.agent: c.measured_closed for c in sim.checks} if sim is not None else {}
+    calls = {r.agent: classify_row(r, worst[r.agent], tf, fitted.get(r.agent))
+             for r in rows if r.agent in worst}  # fmt: skip
+    stuck = {a: c for a, c in calls.items() if c.call is Convergence.NOT_CONVERGING}
+    slow = {a: r for a, r in worst.items() if a not in stuck}
+    out = [
+        f"agent {a} does not converge (error at t = {tf:g} s {100 * worst[a]:.3g}% of E_i): "
+        f"{'; '.join(c.evidence)}; a longer --tf will not change this"
+        for a, c in sorted(stuck.items())
     ]
+    if slow:
+        who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(slow.items()))
+        local = [r.local.rate for r in rows if r.agent in slow]
+        tf_next = suggested_tf(min(local)) if local else None
+        tf_next = tf_next if tf_next is not None and tf_next > tf else min(1e5, 4 * tf)
+        out.append(
+            f"not converged by t = {tf:g} s (end of the cross-check run): {who} of E_i (the "
+            "largest initial edge error of the agent and its ancestors); run with a longer --tf "
+            f"(e.g. --tf {tf_next:g}) to see the decay"
+        )
+    return out

@@ -151,7 +151,7 @@ class Candidate:
         return min(f.rate for f in self.followers)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)  # a short repr: bearcert.output.notebook (issue #29 item 9)
 class TuneResult:
     """The result of :func:`tune`: the original and the tuned spec and one row per follower.
 

@@ -278,7 +278,7 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
 
 
 # ----------------------------------------------------------------------------- certify
-def _follower_json(a) -> dict:
+def _follower_json(a, times=None) -> dict:
     rt = a.rate
     out = {
         "id": a.id,
@@ -310,9 +310,12 @@ def _follower_json(a) -> dict:
             {"edge": list(e.edge), "rate": e.rate, "constant": e.constant, "method": e.method}
             for e in v.envelopes
         ]
+    f = next((f for f in times.followers if f.agent == a.id), None) if times else None
+    if f is not None:  # the shape of a ``followers`` item of ``time_to_converge`` (issue #29)
         out["time_to_converge"] = {
             "definition": _TIME_DEFINITION,
-            "certified": {k: val for k, val in v.time_to_converge.items()},
+            "certified": f.certified,
+            "simulated": f.simulated,
         }
     return out
 
@@ -320,6 +323,9 @@ def _follower_json(a) -> dict:
 def certificate_json(cert, command: str | None = None) -> dict:
     """The JSON document of ``bearcert certify`` (fields documented in the README)."""
     from ..certificate.certify import REPLACED
+    from ..certificate.certtimes import certificate_times
+
+    times = certificate_times(cert)
 
     return document(
         "certificate",
@@ -331,13 +337,15 @@ def certificate_json(cert, command: str | None = None) -> dict:
             "spec": cert.spec.name,
             "spec_sha256": cert.spec.source_sha256,
             "window": cert.window,
-            "agents": [_follower_json(a) for a in cert.agents],
+            "time_to_converge": times_json(times),
+            "agents": [_follower_json(a, times) for a in cert.agents],
             "validated": None if cert.validated is None else cert.validated.to_json(),
             "assumptions": cert.assumptions,
             "replaced_formulas": [
                 {"check": c, "paper": p, "used": u, "why": w} for c, p, u, w in REPLACED
             ],
             "notes": list(cert.notes),
+            "next_steps": list(cert.next_steps),
             "reproduction": command or cert.command,
         },
     )
