@@ -219,7 +219,12 @@ def test_follower_figure_one_entry_per_edge_and_per_style(rep) -> None:
         overshoot_as_printed=3.0,
         rate=SimpleNamespace(tightened=0.01, as_printed=0.001),
     )
-    v = SimpleNamespace(followers={12}, envelope=lambda e, t: 5.0 * np.exp(-0.1 * t))
+    envs = tuple(SimpleNamespace(edge=(12, j), constant=5.0, rate=0.1) for j in NEIGHBORS[12])
+    v = SimpleNamespace(
+        followers={12: SimpleNamespace(envelopes=envs)},
+        pieces_t=(0.0, 1.0, 2.0),
+        pieces_bound={(12, j): (4.0, 3.0) for j in NEIGHBORS[12]},
+    )
     fig = figures.build_follower_figure(sim, a, v, "twelve")
     ax = fig.axes[0]
     texts = _texts(ax.get_legend())
@@ -227,12 +232,16 @@ def test_follower_figure_one_entry_per_edge_and_per_style(rep) -> None:
         "x~(12,10)",
         "x~(12,11)",
         "simulated (closed loop)",
-        "validated envelope",
+        "certified bound before t_entry (enclosure)",
+        "certified envelope after t_entry (validated)",
         "Theorem 3 tightened (unforced system)",
         "Theorem 3 as printed (unforced system)",
+        "t_entry: region entered",
+        "below the integrator's resolution",
     ]
-    assert {line.get_linestyle() for line in ax.lines} == {"-", "-.", "--", ":"}
+    curves = [line for line in ax.lines if len(set(line.get_xdata())) > 1]
+    assert {str(line.get_linestyle()) for line in curves} >= {"-", "-.", "--", ":"}
     assert "x~(i,j)" in ax.get_ylabel() and not AMBIGUOUS.search(" ".join(texts))
     _no_overlap(fig, ax.get_legend(), ax)
     v_none = figures.build_follower_figure(sim, a, None, "twelve")
-    assert "validated envelope" not in _texts(v_none.axes[0].get_legend())
+    assert not [t for t in _texts(v_none.axes[0].get_legend()) if "certified" in t]

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .graphfig import graph_figure  # noqa: F401  (re-exported: report.py, tests)
 from .io import write_atomic
 
 
@@ -223,111 +224,10 @@ def write_figures(rep, folder: str | Path, stem: str) -> list[Path]:
     return [e_path, u_path, t_path]
 
 
-def graph_figure(spec, folder: str | Path, stem: str) -> Path:
-    """The sensing graph as a PNG (Mermaid shows as raw code outside GitHub/GitLab): agents by
-    topological depth from the leader, arrows i -> j for "i senses j"."""
-    import networkx as nx
+def __getattr__(name: str):
+    """``build_follower_figure`` / ``validated_figures`` moved to :mod:`.followerfig`."""
+    if name in ("build_follower_figure", "validated_figures", "shown_followers"):
+        from . import followerfig
 
-    plt = _plt()
-    g = nx.DiGraph()
-    g.add_nodes_from(a.id for a in spec.agents)
-    g.add_edges_from((a.id, j) for a in spec.agents for j in a.neighbors)
-    leader = spec.leader.id
-    depth = {leader: 0}
-    for n in nx.topological_sort(g.reverse(copy=False)) if nx.is_directed_acyclic_graph(g) else []:
-        for m in g.predecessors(n):
-            depth[m] = max(depth.get(m, 0), depth.get(n, 0) + 1)
-    layers: dict[int, list[int]] = {}
-    for n in g.nodes:
-        layers.setdefault(depth.get(n, 0), []).append(n)
-    pos = {}
-    for d, nodes in layers.items():
-        for k, n in enumerate(sorted(nodes)):
-            pos[n] = (d, k - (len(nodes) - 1) / 2)
-    n = len(spec.agents)
-    fig, ax = plt.subplots(
-        figsize=(
-            min(12.0, 2.0 + 1.2 * len(layers)),
-            min(9.0, 2.0 + 0.5 * max(len(v) for v in layers.values())),
-        )
-    )
-    nx.draw_networkx(
-        g,
-        pos,
-        ax=ax,
-        node_color=["#f4a582" if v == leader else "#92c5de" for v in g.nodes],
-        node_size=500 if n <= 60 else 60,
-        with_labels=n <= 60,
-        font_size=8,
-        arrows=True,
-        arrowsize=10,
-    )
-    ax.set_title(f"{spec.name}: sensing graph (i -> j: agent i measures agent j; leader orange)")
-    ax.set_axis_off()
-    fig.tight_layout()
-    path = Path(folder) / f"{stem}-graph.png"
-    _save(fig, path)
-    plt.close(fig)
-    return path
-
-
-def build_follower_figure(sim, a, v, name: str):
-    """Follower ``a``'s figure (not saved): its simulated closed-loop edge errors, the validated
-    envelope (when ``v`` covers it) and the Theorem 3 envelopes (unforced system, grey) on a log
-    scale.  Colour = edge (one legend entry each), line style = kind (explained once)."""
-    from matplotlib.lines import Line2D
-
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8.4, 3.8), layout="constrained")
-    colour = _agent_colours(plt, list(a.neighbors))
-    kinds = {"simulated"}
-    for k, j in enumerate(a.neighbors):
-        err = np.maximum(sim.edge_error(a.id, j), 1e-16)
-        ax.semilogy(sim.t, err, color=colour[j], lw=1.5)
-        if v is not None and a.id in v.followers:
-            ax.semilogy(sim.t, v.envelope((a.id, j), sim.t), color=colour[j], lw=1.1, ls="-.")
-            kinds.add("validated")
-        x0 = float(err[0])
-        for kind, over, rate, ls in (
-            ("tightened", a.overshoot_tightened, a.rate.tightened, "--"),
-            ("as printed", a.overshoot_as_printed, a.rate.as_printed, ":"),
-        ):
-            if over is not None and rate is not None and k == 0:
-                ax.semilogy(sim.t, over * x0 * np.exp(-rate * sim.t), color="0.4", lw=0.9, ls=ls)
-                kinds.add(kind)
-    handles = [
-        Line2D([], [], color=colour[j], lw=2.0, label=_edge_label(a.id, j)) for j in a.neighbors
-    ]
-    handles += [
-        Line2D([], [], color="0.3", lw=1.2, ls=ls, label=text)
-        for kind, ls, text in (
-            ("simulated", "-", "simulated (closed loop)"),
-            ("validated", "-.", "validated envelope"),
-            ("tightened", "--", "Theorem 3 tightened (unforced system)"),
-            ("as printed", ":", "Theorem 3 as printed (unforced system)"),
-        )
-        if kind in kinds
-    ]
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("||x~(i,j)(t)|| (log scale)")
-    ax.set_title(f"{name}: follower {a.id}")
-    ax.grid(True, which="both", alpha=0.3)
-    _outside_legend(ax, handles)
-    return fig
-
-
-def validated_figures(cert, folder: str | Path, stem: str) -> list[Path]:
-    """One figure per follower (the first 12): see :func:`build_follower_figure`."""
-    sim = getattr(cert.sim, "closed", None)
-    if sim is None or not cert.agents:
-        return []
-    plt = _plt()
-    v = cert.validated if cert.validated is not None and cert.validated.ok else None
-    paths = []
-    for a in cert.agents[:12]:
-        fig = build_follower_figure(sim, a, v, cert.spec.name)
-        path = Path(folder) / f"{stem}-follower-{a.id}.png"
-        _save(fig, path)
-        plt.close(fig)
-        paths.append(path)
-    return paths
+        return getattr(followerfig, name)
+    raise AttributeError(name)

@@ -319,7 +319,9 @@ def certificate_markdown(cert: Certificate, command: str, figures: list[str]) ->
 
 def write_certificate_report(cert: Certificate, path: str | Path, command: str) -> list[Path]:
     """Write the report and its figures beside it; returns every path written."""
-    from .figures import graph_figure, validated_figures, write_figures
+    from .figures import write_figures
+    from .followerfig import validated_figures
+    from .graphfig import graph_figure
 
     path = Path(path)
     written: list[Path] = [graph_figure(cert.spec, path.parent, path.stem)]
