@@ -147,7 +147,9 @@ def build_follower_figure(sim, a, v, name: str, subtitle: str = ""):
             )  # fmt: skip
     if "entry" in kinds:
         handles.append(
-            Line2D([], [], color="0.2", ls="none", marker="|", ms=10, label="t_entry: region entered")
+            Line2D(
+                [], [], color="0.2", ls="none", marker="|", ms=10, label="t_entry: region entered"
+            )
         )
     if "floor" in kinds:
         handles.append(Patch(color="0.85", label="below the integrator's resolution"))

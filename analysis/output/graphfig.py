@@ -50,6 +50,7 @@ def layout(spec) -> dict[int, tuple[float, float]]:
     for d in sorted(layers):
         nodes = layers[d]
         if d > 0:
+
             def key(n: int) -> tuple[float, int]:
                 ys = [pos[j][1] for j in nb[n] if j in pos]
                 return (-float(np.mean(ys)) if ys else 0.0, n)  # rows run top to bottom
@@ -133,7 +134,6 @@ def build_graph_figure(spec):
     pos = layout(spec)
     n = len(spec.agents)
     cols = max(x for x, _ in pos.values()) + 1
-    rows = max(sum(1 for x, _ in pos.values() if x == c) for c in range(int(cols)))
     labelled = n <= LABELLED_MAX
     # node radius in layout steps: 500 pt^2 markers at 0.9 inch per step when labelled
     radius = 0.17 if labelled else 0.12
