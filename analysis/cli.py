@@ -234,13 +234,10 @@ def _command_line(args: argparse.Namespace) -> str:
 
 def cmd_certify(args: argparse.Namespace) -> int:
     from .certificate.certify import certify
-    from .errors import SpecError
     from .output.jsonout import certificate_json
     from .output.report import write_certificate_report
     from .output.text import certificate_text
 
-    if args.html and not args.report:
-        raise SpecError("--html", "needs --report PATH.md (the HTML page renders that report)")
     spec = _load(args)
     tf = _tf(args)
     command = _command_line(args)
@@ -256,17 +253,34 @@ def cmd_certify(args: argparse.Namespace) -> int:
         for path in write_certificate_report(cert, args.report, command):
             print(f"bearcert: wrote {path}", file=sys.stderr)
     if args.html:
-        from pathlib import Path
-
-        from .output.io import write_atomic
-        from .output.report import markdown_to_html
-
-        report = Path(args.report)
-        page = markdown_to_html(report.read_text("utf-8"), cert.spec.name, report.parent)
-        write_atomic(args.html, page)
-        print(f"bearcert: wrote {args.html}", file=sys.stderr)
+        _write_html(args, cert, command)
     _emit(args, certificate_json(cert, command), certificate_text(cert))
     return cert.exit_code
+
+
+def _write_html(args: argparse.Namespace, cert, command: str) -> None:
+    """The HTML page of the report: of ``--report``'s file when given, else of a report written
+    into a temporary folder (its figures inlined, the folder removed)."""
+    import tempfile
+    from pathlib import Path
+
+    from .output.html import markdown_to_html
+    from .output.io import write_atomic
+    from .output.report import write_certificate_report
+
+    def render(report: Path) -> str:
+        text = report.read_text("utf-8")
+        return markdown_to_html(text, cert.spec.name, report.parent, mermaid=args.mermaid)
+
+    if args.report:
+        page = render(Path(args.report))
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            report = Path(tmp) / (Path(args.html).stem + ".md")
+            write_certificate_report(cert, report, command)
+            page = render(report)
+    write_atomic(args.html, page)
+    print(f"bearcert: wrote {args.html}", file=sys.stderr)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -308,7 +322,14 @@ def _certify_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--html",
         metavar="PATH.html",
-        help="also render the report as one self-contained HTML page (figures inlined)",
+        help="render the report as one self-contained HTML page (figures inlined); "
+        "with or without --report",
+    )
+    p.add_argument(
+        "--mermaid",
+        action="store_true",
+        help="with --html: draw the sensing graph with mermaid.js (loaded from its CDN) as well "
+        "as the PNG",
     )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument(

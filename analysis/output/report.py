@@ -13,12 +13,21 @@ from pathlib import Path
 
 from ..certificate.certify import CERTIFIED, REPLACED, SUPPORTED, Certificate
 from ..model.trajectory import MOTIONS
+from .html import markdown_to_html  # noqa: F401  (re-exported for the CLI)
 from .io import write_atomic
+from .summary import (
+    certificate_times,
+    formation_time_line,
+    why_not_validated,
+    write_followers_csv,
+)
+from .wording import claim_line, mu_text, paper_refs, rate_text, shorten
 
 _MD_SPECIAL = re.compile(r"([\\`*_{}\[\]<>#|!~])")
 
 MERMAID_MAX_AGENTS = 40  # beyond this the graph is a figure only (Mermaid becomes unreadable)
 TABLE_MAX_ROWS = 30  # per-follower tables beyond this list the slowest followers first
+REASONS_MAX = 10  # reasons listed next to the verdict; the tables have every agent
 
 
 def md(text: object) -> str:
@@ -35,7 +44,7 @@ def _f(x) -> str:
         if x == 0:
             return "0"
         return f"{x:.4g}"
-    return str(x)
+    return paper_refs(str(x))
 
 
 def _table(head: list[str], rows: list[list]) -> list[str]:
@@ -68,11 +77,34 @@ def mermaid(cert: Certificate) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- sections
-def section_verdict(cert: Certificate) -> list[str]:
+NOTE_MAX_CHARS = 400  # a longer note (a list of every follower) is cut; the CSV has the rest
+
+
+def _note(n: str, csv_name: str | None) -> str:
+    if len(n) <= NOTE_MAX_CHARS:
+        return n
+    where = f"`{csv_name}` beside this report" if csv_name else "the JSON output"
+    return shorten(n, NOTE_MAX_CHARS) + f" (cut: {len(n)} characters; per follower in {where})"
+
+
+def not_proven(cert: Certificate) -> list:
+    """Claims the verdict rests on that are not proven: neither ``proven`` nor proven with a step
+    argued in prose (those are listed apart, :func:`section_argued`)."""
+    return [
+        r for r in cert.rests_on
+        if not r.id.startswith("hypothesis:") and r.status not in ("proven", "proven-by-argument")
+    ]  # fmt: skip
+
+
+def section_verdict(cert: Certificate, csv_name: str | None = None) -> list[str]:
     badge = cert.verdict.value.replace("_", " ")
     out = [f"# bearcert certificate: {md(cert.spec.name)}", "", f"## Verdict: **{badge}**", ""]
     if cert.reasons:
-        out += [f"- {md(r)}" for r in cert.reasons] + [""]
+        shown = list(cert.reasons[:REASONS_MAX])
+        out += [f"- {md(paper_refs(_note(r, csv_name)))}" for r in shown]
+        if len(cert.reasons) > len(shown):
+            out.append(f"- ... and {len(cert.reasons) - len(shown)} more (see the tables below)")
+        out.append("")
     if cert.verdict == CERTIFIED:
         out += [
             "Every hypothesis of Theorem 2 and of Theorem 3 (as used in Lemmas 2 and 3) holds for "
@@ -85,15 +117,53 @@ def section_verdict(cert: Certificate) -> list[str]:
             "or simulated evidence: the verdict is SUPPORTED, not CERTIFIED.",
             "",
         ]
-    claims = [r for r in cert.rests_on if not r.id.startswith("hypothesis:")]
-    if claims:
-        out += ["Claims of the paper the verdict rests on that are not proven:", ""]
-        out += [f"- `{r.id}`: {md(r.status)}, {md(r.evidence)} ({md(r.detail)})" for r in claims]
-        out.append("")
-    out += [f"- note: {md(n)}" for n in cert.notes]
+    times = certificate_times(cert)
+    if times is not None and _any_time(times):
+        out += [f"- time to converge: {md(formation_time_line(times))}", ""]
+    out += [f"- note: {md(paper_refs(_note(n, csv_name)))}" for n in cert.notes]
     if cert.notes:
         out.append("")
     return out
+
+
+def section_not_proven(cert: Certificate) -> list[str]:
+    """The claims of the paper the verdict rests on that are not proven (after the formation)."""
+    claims = not_proven(cert)
+    if not claims:
+        return []
+    out = ["## Claims the verdict rests on that are not proven", ""]
+    out += [f"- {md(claim_line(r, 400))}" for r in claims]
+    return out + [""]
+
+
+def _any_time(times) -> bool:
+    sim = times.formation_simulated or {}
+    return any(v is not None for v in [*times.formation_certified.values(), *sim.values()])
+
+
+def section_argued(cert: Certificate) -> list[str]:
+    """The claims the verdict uses that are proven with one step argued in prose."""
+    rows = [r for r in cert.rests_on if r.status == "proven-by-argument"]
+    if not rows:
+        return []
+    out = [
+        "## Claims proven with a step argued in prose",
+        "",
+        f"{len(rows)} claims of the paper that the verdict uses are machine-checked except for "
+        "one step argued in prose (`bearcert proofs` shows each proof):",
+        "",
+    ]
+    out += _table(
+        ["claim", "evidence", "the step argued in prose"],
+        [[r.id.removeprefix("claim: "), r.evidence, _argued_step(r.detail)] for r in rows],
+    )
+    return out + [""]
+
+
+def _argued_step(detail: str) -> str:
+    text = paper_refs(detail)
+    key = "by argument: "
+    return text[text.index(key) + len(key) :] if key in text else text
 
 
 def section_formation(cert: Certificate, figures: list[str]) -> list[str]:
@@ -126,22 +196,46 @@ def section_formation(cert: Certificate, figures: list[str]) -> list[str]:
 
 def section_hypotheses(cert: Certificate) -> list[str]:
     out = ["## Hypotheses and how each was checked", ""]
-    out += _table(
-        ["agent", "hypothesis", "status", "evidence", "checked by", "detail", "margin"],
-        [
-            [
-                h.agent if h.agent is not None else "all",
-                h.name,
-                h.status.value,
-                h.evidence.value + (" (check of the tool)" if h.tool_check else ""),
-                h.how,
-                h.detail,
-                h.margin,
-            ]
+    head = ["agent", "hypothesis", "status", "evidence", "checked by", "detail", "margin"]
+
+    def ev(h) -> str:
+        return h.evidence.value + (" (check of the tool)" if h.tool_check else "")
+
+    def margin(h):
+        # a PE level that is exactly 0 (closed form): its margin is 0, not the guard band
+        if h.margin is not None and h.detail.startswith("mu = 0:") and abs(h.margin) <= 1e-9:
+            return "0 (exact)"
+        return h.margin
+
+    followers = {h.agent for h in cert.hypotheses if h.agent is not None}
+    if len(followers) <= TABLE_MAX_ROWS:
+        rows = [
+            [h.agent if h.agent is not None else "all", h.name, h.status.value, ev(h), h.how,
+             h.detail, margin(h)]
             for h in cert.hypotheses
-        ],
-    )
-    return out + [""]
+        ]  # fmt: skip
+        return out + _table(head, rows) + [""]
+    # many followers: one row per (hypothesis, status, evidence), the smallest margin's detail
+    groups: dict[tuple, list] = {}
+    for h in cert.hypotheses:
+        groups.setdefault((h.name, h.status.value, ev(h), h.agent is None), []).append(h)
+    rows = []
+    for (name, status, evidence, _all), hs in groups.items():
+        worst = min(hs, key=lambda h: h.margin if h.margin is not None else float("inf"))
+        who = "all" if _all else f"{len(hs)} agents"
+        detail = (
+            worst.detail
+            if len(hs) == 1 or _all
+            else f"smallest margin: agent {worst.agent}, {worst.detail}"
+        )
+        rows.append([who, name, status, evidence, worst.how, detail, margin(worst)])
+    out += [
+        f"{len(followers)} followers: one row per hypothesis and outcome, with the follower of "
+        "the smallest margin; every follower's numbers are in the CSV beside this report and in "
+        "the JSON output.",
+        "",
+    ]
+    return out + _table(head, rows) + [""]
 
 
 def section_pe(cert: Certificate) -> list[str]:
@@ -154,7 +248,7 @@ def section_pe(cert: Certificate) -> list[str]:
          "gamma tight", "c lemma", "c tight", "lambda_Sigma"],
         [
             [
-                r.agent, ",".join(map(str, r.pe.neighbors)), r.pe.m, r.pe.level.lower,
+                r.agent, ",".join(map(str, r.pe.neighbors)), r.pe.m, mu_text(r.pe.level),
                 r.pe.level.window, r.pe.level.method, r.pe.lemma1.describe(), r.pe.gamma.paper,
                 r.pe.gamma.tight, r.pe.c.lemma, r.pe.c.tight, r.pe.lambda_sigma,
             ]
@@ -179,7 +273,7 @@ def section_rates(cert: Certificate) -> list[str]:
         rows.append(
             [a.id, rt.as_printed, a.overshoot_as_printed, rt.tightened, a.tightened_window,
              a.overshoot_tightened, rt.cascade_as_printed, rt.cascade, rt.validated,
-             rt.exact_local, rt.measured, ratio]
+             rate_text(rt.exact_local), rt.measured, ratio]
         )  # fmt: skip
     out += _table(
         ["agent", "Thm 3 as printed", "its overshoot", "Thm 3 tightened", "best window T* [s]",
@@ -188,7 +282,7 @@ def section_rates(cert: Certificate) -> list[str]:
         rows,
     )  # fmt: skip
     if left:
-        out += ["", f"({left} faster followers in the JSON output)"]
+        out += ["", f"({left} faster followers in the CSV beside this report)"]
     env_rows = [
         [a.id, a.cascade_envelope.constant, a.cascade_envelope.rate,
          a.cascade_envelope.max_simulated_ratio]
@@ -246,40 +340,72 @@ def section_validated(cert: Certificate) -> list[str]:
     return out + [""]
 
 
-def section_time_to_converge(cert: Certificate, simulated: dict) -> list[str]:
-    v = cert.validated
-    if not cert.agents:
+def section_time_to_converge(cert: Certificate) -> list[str]:
+    times = certificate_times(cert)
+    if times is None:
         return []
+    validated = cert.validated is not None and cert.validated.ok
+    source = (
+        "the validated route (unconditional)"
+        if validated
+        else "the cascade envelopes of Theorem 3 + the Proposition, conditional on hypothesis H "
+        f"({why_not_validated(cert)})"
+    )
     out = [
         "## Time to converge",
         "",
         "Time after which every edge error of the follower stays below 1% / 0.1% of its initial "
-        "value: certified (validated route) and simulated (closed loop, the cross-check run). "
-        "Slowest follower first.",
+        f"value: certified by {source}, and simulated (closed loop, the cross-check run; "
+        "evidence). Slowest follower first.",
         "",
     ]
-    rows = []
-    for a in cert.agents:
-        cert_t = v.followers[a.id].time_to_converge if v is not None and v.ok else {}
-        sim_t = simulated.get(a.id, {})
-        rows.append(
-            [a.id, cert_t.get("0.01"), sim_t.get("0.01"), cert_t.get("0.001"), sim_t.get("0.001")]
-        )
-    rows.sort(key=lambda r: -(r[3] or r[4] or 0))
+
+    def slowest_first(f) -> tuple:
+        # not reached / not certified counts as the slowest; ties broken by the other column
+        def neg(x: float | None) -> float:
+            return -float("inf") if x is None else -x
+
+        return (neg((f.simulated or {}).get("0.001")), neg(f.certified.get("0.001")), f.agent)
+
+    rows = [
+        [f.agent, f.certified.get("0.01"), (f.simulated or {}).get("0.01"),
+         f.certified.get("0.001"), (f.simulated or {}).get("0.001")]
+        for f in sorted(times.followers, key=slowest_first)
+    ]  # fmt: skip
+    rows, left = rows[:TABLE_MAX_ROWS], len(rows) - TABLE_MAX_ROWS
+    rows.append(
+        ["formation", times.formation_certified.get("0.01"),
+         (times.formation_simulated or {}).get("0.01"), times.formation_certified.get("0.001"),
+         (times.formation_simulated or {}).get("0.001")]
+    )  # fmt: skip
     out += _table(
         ["agent", "certified 1% [s]", "simulated 1% [s]", "certified 0.1% [s]",
          "simulated 0.1% [s]"],
         rows,
     )  # fmt: skip
-    out += ["", "(- : not certified by the validated route, or not reached within the run)", ""]
+    if left > 0:
+        out += ["", f"({left} faster followers in the CSV beside this report)"]
+    out += ["", "(- : not certified, or not reached within the run)", ""]
     return out
 
 
-def section_figures(figures: list[str]) -> list[str]:
+def section_figures(figures: list[str], cert: Certificate | None = None) -> list[str]:
+    from .followerfig import shown_followers
+
     shown = [f for f in figures if not f.endswith("-graph.png")]
     if not shown:
         return []
     out = ["## Figures", ""]
+    if cert is not None and any("-follower-" in f for f in shown):
+        agents, words = shown_followers(cert)
+        if words:
+            ids = ", ".join(str(a.id) for a in agents)
+            out += [
+                f"Follower figures: agents {ids}, the {len(agents)} slowest of "
+                f"{len(cert.agents)} followers by exact local rate (every follower's numbers "
+                "are in the CSV beside this report).",
+                "",
+            ]
     for f in shown:
         out += [f"![{md(f)}]({f})", ""]
     return out
@@ -290,35 +416,34 @@ def section_errata() -> list[str]:
     out += _table(["proofs check", "paper", "used instead", "why"], [list(x) for x in REPLACED])
     return out + [
         "",
-        "See `reports/proofs.md` (`bearcert proofs`) for the proofs and counterexamples.",
+        "Run `bearcert proofs` (or `bearcert proofs --report proofs.md`) for the proofs and the "
+        "counterexamples.",
         "",
     ]
 
 
-def simulated_times(cert: Certificate) -> dict[int, dict[str, float | None]]:
-    """Per follower, the simulated times to 1% / 0.1% from the closed-loop cross-check run."""
-    from ..certificate.times import simulated_times as _simulated_times
-
-    sim = getattr(cert.sim, "closed", None)
-    return {} if sim is None else _simulated_times(sim, cert.agents)
-
-
-def certificate_markdown(cert: Certificate, command: str, figures: list[str]) -> str:
-    out = section_verdict(cert)
+def certificate_markdown(
+    cert: Certificate, command: str, figures: list[str], csv_name: str | None = None
+) -> str:
+    """The report: the verdict, then the formation, then the evidence (see the module doc)."""
+    out = section_verdict(cert, csv_name)
     out += section_formation(cert, figures)
+    out += section_not_proven(cert)
     out += section_hypotheses(cert)
     out += section_validated(cert)
-    out += section_time_to_converge(cert, simulated_times(cert))
+    out += section_time_to_converge(cert)
     out += section_pe(cert)
     out += section_rates(cert)
-    out += section_figures(figures)
+    out += section_figures(figures, cert)
+    out += section_argued(cert)
     out += section_errata()
     out += ["---", "Reproduce: " + cert.reproduction(command), ""]
     return "\n".join(out)
 
 
 def write_certificate_report(cert: Certificate, path: str | Path, command: str) -> list[Path]:
-    """Write the report and its figures beside it; returns every path written."""
+    """Write the report and its figures beside it (and ``<stem>-followers.csv`` when the tables
+    show only the slowest followers); returns every path written."""
     from .figures import write_figures
     from .followerfig import validated_figures
     from .graphfig import graph_figure
@@ -328,34 +453,10 @@ def write_certificate_report(cert: Certificate, path: str | Path, command: str) 
     if cert.sim is not None:
         written += write_figures(cert.sim, path.parent, path.stem)
         written += validated_figures(cert, path.parent, path.stem)
-    figures = [p.name for p in written]
-    write_atomic(path, certificate_markdown(cert, command, figures))
+    csv_name = None
+    if len(cert.agents) > TABLE_MAX_ROWS:
+        written.append(write_followers_csv(cert, path.parent / f"{path.stem}-followers.csv"))
+        csv_name = written[-1].name
+    figures = [p.name for p in written if p.suffix == ".png"]
+    write_atomic(path, certificate_markdown(cert, command, figures, csv_name))
     return written + [path]
-
-
-def markdown_to_html(text: str, title: str, folder: Path | None = None) -> str:
-    """A self-contained HTML page of a Markdown report (python-markdown, tables extension);
-    figures found in ``folder`` are inlined as data URIs."""
-    if folder is not None:
-        import base64
-
-        def inline(m: re.Match) -> str:
-            p = Path(folder) / m.group(2)
-            if not p.is_file():
-                return m.group(0)
-            data = base64.b64encode(p.read_bytes()).decode("ascii")
-            return f"![{m.group(1)}](data:image/png;base64,{data})"
-
-        text = re.sub(r"!\[([^\]]*)\]\(([^)]+\.png)\)", inline, text)
-    import html
-
-    import markdown
-
-    body = markdown.markdown(text, extensions=["tables", "fenced_code"])
-    return (
-        "<!DOCTYPE html>\n<html><head><meta charset='utf-8'>"
-        f"<title>{html.escape(title)}</title>"
-        "<style>body{font-family:sans-serif;max-width:70em;margin:2em auto}"
-        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}</style>"
-        f"</head><body>\n{body}\n</body></html>\n"
-    )

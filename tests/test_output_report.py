@@ -1,0 +1,160 @@
+"""Issue #29 items 6, 12, 13, 14, 15: the HTML page, the report's organisation, the display of
+exact zeros, and the text output at scale.  Expected words come from the paper (equation
+numbers), from the spec, or from fakes built here; none is produced by the code under test."""
+
+from __future__ import annotations
+
+import html as html_mod
+import re
+from types import SimpleNamespace
+
+import pytest
+from bearcert.cli import main
+from bearcert.output import text, wording
+
+# a backslash escape of Markdown's specials left in the rendered page
+_ESCAPE = re.compile(r"\\[\\`*_{}\[\]<>#|!~]")
+
+
+def _visible(page: str) -> str:
+    """The page's text as a browser shows it (tags and inlined image data removed)."""
+    page = re.sub(r"<script.*?</script>", "", page, flags=re.S)
+    page = re.sub(r'src="data:image/png;base64,[^"]*"', 'src=""', page)
+    return html_mod.unescape(re.sub(r"<[^>]+>", "", page))
+
+
+@pytest.fixture(scope="module")
+def no_validated(tmp_path_factory):
+    """The paper's example with the validated route left out: cascade times only."""
+    d = tmp_path_factory.mktemp("nv")
+    argv = ["certify", "--example", "paper-pyramid", "--routes", "tightened,cascade", "--quiet",
+            "--tf", "20", "--report", str(d / "r.md"), "--html", str(d / "r.html")]  # fmt: skip
+    code = main(argv)
+    return SimpleNamespace(code=code, md=(d / "r.md").read_text(), page=(d / "r.html").read_text())
+
+
+def test_html_has_no_markdown_escapes_no_mermaid_source_no_latex_labels(no_validated) -> None:
+    page, shown = no_validated.page, _visible(no_validated.page)
+    assert "\\" in no_validated.md  # the Markdown does escape (kd \> 1/m, \|\|v\*\|\|)
+    assert not _ESCAPE.search(shown), _ESCAPE.search(shown).group(0)
+    assert "kd = 10 > 1/m = 1" in shown and "sup ||v*|| = 0.4" in shown
+    assert "graph LR" not in page and "-->|senses|" not in page and "mermaid" not in page
+    assert '<img alt="sensing graph" src="data:image/png;base64,' in page
+    assert "[eq:" not in shown and "eq:intL" not in shown
+    assert "in the proof of Theorem 3 (appendix)" in shown
+
+
+def test_html_without_report_and_with_mermaid(tmp_path) -> None:
+    out = tmp_path / "s.html"
+    argv = ["certify", "--example", "static-pyramid", "--quiet", "--html", str(out), "--mermaid"]
+    assert main(argv) == 1  # NOT_CERTIFIED: the page is still written
+    page = out.read_text()
+    assert '<pre class="mermaid">' in page and "mermaid.min.js" in page
+    assert "a2 --&gt;|senses| a1" in page  # the graph's source, escaped for HTML, for mermaid.js
+    assert "```" not in page and not _ESCAPE.search(_visible(page))
+    assert list(tmp_path.iterdir()) == [out]  # the report behind it went to a temporary folder
+
+
+def test_report_order_and_claims_not_proven(no_validated) -> None:
+    md = no_validated.md
+    heads = [line for line in md.splitlines() if line.startswith("## ")]
+    assert heads[0].startswith("## Verdict") and heads[1] == "## Formation"
+    section = md.split("## Claims the verdict rests on that are not proven", 1)[1].split("\n## ")[0]
+    items = [line for line in section.splitlines() if line.startswith("- ")]
+    # the two undecided claims of the cascade route, nothing that is proven
+    assert len(items) == 2 and all("undecided" in i for i in items)
+    assert not [i for i in items if "proven" in i.split(" - ")[0]]
+    assert "undecided (undecided" not in md
+    assert "reports/proofs.md" not in md and "bearcert proofs" in md
+    argued = md.split("## Claims proven with a step argued in prose", 1)[1]
+    assert "thm3.sigma" in argued
+
+
+def test_time_to_converge_uses_cascade_times_without_validated_route(no_validated) -> None:
+    md = no_validated.md
+    section = md.split("## Time to converge", 1)[1].split("\n## ")[0]
+    assert "cascade envelopes" in section and "hypothesis H" in section
+    assert "validated route was not run" in section
+    rows = [line for line in section.splitlines() if re.match(r"\| [0-9f]", line)]
+    assert [r.split(" | ")[0] for r in rows] == ["| 4", "| 3", "| 2", "| formation"]
+    for r in rows:  # every follower has a certified (cascade) time to 1% and to 0.1%
+        cells = [c.strip() for c in r.strip("|").split("|")]
+        assert cells[1] != "-" and cells[3] != "-"
+
+
+def test_certify_text_prints_time_to_converge(capsys) -> None:
+    main(["certify", "--example", "static-pyramid", "--quiet"])
+    out = capsys.readouterr().out
+    assert "time to converge (s)" in out and "formation" in out
+    assert "undecided (undecided" not in out
+    # rests_on lines end at a word (never cut mid-word), at most 100 characters after the dash
+    for line in out.splitlines():
+        if line.startswith("    - "):
+            assert len(line) <= 106 and (line.endswith(" ...") or not line.endswith("..."))
+
+
+# ----------------------------------------------------------------------------- exact zeros
+def test_exact_zero_pe_level_and_rates_are_shown_as_zero(capsys) -> None:
+    main(["pe", "--example", "static-pyramid"])
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if re.match(r"\s+[234] ", line)]
+    assert len(rows) == 3  # the table (the verdict lines start with "agent")
+    for r in rows:
+        assert "0 exact" in r and "-1e-10" not in r and "~0 (" in r
+    level = SimpleNamespace(method="closed-form", upper=0.0, lower=-1e-10)
+    assert wording.mu_text(level) == "0 (exact)"
+    assert wording.rate_text(-1.064e-16) == "0" and wording.rate_text(-0.0) == "0"
+    assert wording.rate_text(0.1548) == "0.1548"
+
+
+def test_simulate_without_envelope_says_none(capsys) -> None:
+    main(["simulate", "--example", "static-pyramid", "--tf", "3"])
+    out = capsys.readouterr().out
+    table = out.split("columns (rates in 1/s)")[0]
+    rows = [line for line in table.splitlines() if re.match(r"\s+[234] ", line)]
+    assert len(rows) == 3 and all(r.split()[1:3] == ["none", "-"] for r in rows)
+    assert "holds        0" not in out
+    for col in ("meas unf", "meas cl", "cert/meas", "exact loc", "rel diff", "est. err"):
+        assert re.search(rf"^\s+{re.escape(col.split('/')[0])}", out, re.M), col
+
+
+# ----------------------------------------------------------------------------- paper labels
+@pytest.mark.parametrize(
+    ("raw", "want"),
+    [
+        ("the integral estimate (eq. [eq:intL])",
+         "the integral estimate (in the proof of Theorem 3 (appendix))"),
+        ("the gain conditions after [eq:ui]; P_i > 0 in [eq:Ai_Pi]",
+         "the gain conditions after eq. (10); P_i > 0 in eq. (11)"),
+        ("Theorem 1 [thm:shape], eqs. [eq:observer], [eq:dot_p2]", "Theorem 1, eqs. (4), (5)"),
+    ],
+)  # fmt: skip
+def test_paper_labels_become_what_the_paper_prints(raw: str, want: str) -> None:
+    assert wording.paper_refs(raw) == want
+
+
+# ----------------------------------------------------------------------------- at scale
+def _rests(status: str, detail: str) -> SimpleNamespace:
+    return SimpleNamespace(id="claim: x.y", status=status, detail=detail)
+
+
+def test_claim_line_says_the_status_once_and_cuts_at_a_word() -> None:
+    r = _rests("undecided", "undecided (hypothesis H): " + "word " * 60)
+    line = wording.claim_line(r, 100)
+    assert line.startswith("x.y: undecided - hypothesis H: word")
+    assert line.count("undecided") == 1 and len(line) <= 100 and line.endswith("word ...")
+
+
+def test_check_text_does_not_print_300_ids_on_one_line() -> None:
+    from bearcert.certificate.check import run_check
+    from bearcert.spec import parse_spec
+
+    lines = ['name = "chain300"', "[motion]", "rotation = { axis = [0, 0, 1], rate = 0.4 }"]
+    for k in range(1, 301):
+        lines += ["[[agent]]", f"id = {k}", f"desired = [{k}, {k % 7}, {k % 3}]"]
+        if k > 1:
+            lines += [f"neighbors = [{k - 1}]", "kp = 3.0", "kd = 10.0"]
+    out = text.check_text(run_check(parse_spec("\n".join(lines) + "\n")))
+    order = next(line for line in out.splitlines() if line.startswith("order"))
+    assert len(order) < 140 and "300 agents" in order and order.split()[1:4] == ["1", "2", "3"]
+    assert len(out.splitlines()) < 40 and "299 followers, 0 failing" in out
