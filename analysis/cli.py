@@ -193,7 +193,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     spec = _load(args)
     rep = run_simulation(spec, _tf(args), _window(args, spec))
     if args.plot:
-        write_figures(rep, args.plot, spec.name)
+        for path in write_figures(rep, args.plot, spec.name):
+            print(f"bearcert: wrote {path}", file=sys.stderr)
     times = convergence_times(
         cascade_times(spec, rep.rates, rep.traj),
         simulated_times(rep.closed, spec.followers),

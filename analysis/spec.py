@@ -10,6 +10,7 @@ position in the file) while its id is not yet known.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import math
 import tomllib
@@ -228,16 +229,44 @@ def _check_keys(
 ) -> dict:
     if not isinstance(table, dict):
         raise SpecError(where, f"must be a table, got {_type_name(table)}")
+    errors = []
     for key in table:
         if key not in allowed:
-            raise SpecError(
-                f"{where}.{key}" if where else key,
-                f"unknown key; allowed keys: {', '.join(sorted(allowed))}",
+            close = difflib.get_close_matches(str(key), sorted(allowed), n=1, cutoff=0.7)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            errors.append(
+                SpecError(
+                    f"{where}.{key}" if where else key,
+                    f"unknown key; {hint}allowed keys: {', '.join(sorted(allowed))}",
+                )
             )
     for key in sorted(required):
         if key not in table:
-            raise SpecError(f"{where}.{key}" if where else key, "required key is missing")
+            errors.append(SpecError(f"{where}.{key}" if where else key, "required key is missing"))
+    if errors:
+        raise combined(errors)
     return table
+
+
+SHOWN_ERRORS = 5  # mistakes named in one message; the count says how many there are
+
+
+def combined(errors: list[SpecError]) -> SpecError:
+    """One SpecError for several mistakes (issue #29 item 15): the first names its field as
+    before, the others follow on the same line; ``.errors`` keeps them all."""
+    flat = [x for e in errors for x in getattr(e, "errors", [e])]
+    if len(flat) == 1:
+        return flat[0]
+    more = "; ".join(f"{e.field}: {e.problem}" for e in flat[1:SHOWN_ERRORS])
+    rest = len(flat) - SHOWN_ERRORS
+    tail = f"; and {rest} more" if rest > 0 else ""
+    err = SpecError(
+        flat[0].field,
+        f"{flat[0].problem} (and {len(flat) - 1} more mistake{'s' * (len(flat) > 2)}: "
+        f"{more}{tail})",
+    )
+    err.errors = flat  # type: ignore[attr-defined]
+    return err
 
 
 def _exact(v: Any, where: str) -> Fraction:
@@ -550,12 +579,28 @@ def parse_spec(text: str, source: str = "<spec>") -> Spec:
 def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
     if not isinstance(raw, dict):
         raise SpecError(source, f"must be a table of keys, got {_type_name(raw)}")
-    _check_keys(raw, "", {"name", "description", "motion", "agent"}, {"name", "agent"})
-    name = _string(raw["name"], "name", MAX_NAME)
-    if not name.strip():
-        raise SpecError("name", "must not be empty")
-    description = _string(raw.get("description", ""), "description", MAX_DESCRIPTION)
-    motion = _parse_motion(raw["motion"]) if "motion" in raw else Motion("similarity")
+    # several mistakes are reported at once: each part is checked, the errors collected
+    errors: list[SpecError] = []
+    try:
+        _check_keys(raw, "", {"name", "description", "motion", "agent"}, {"name", "agent"})
+    except SpecError as e:
+        errors.append(e)
+        if "agent" not in raw or "name" not in raw:
+            raise combined(errors) from None
+    try:
+        name = _string(raw["name"], "name", MAX_NAME)
+        if not name.strip():
+            raise SpecError("name", "must not be empty")
+    except SpecError as e:
+        errors.append(e)
+    try:
+        description = _string(raw.get("description", ""), "description", MAX_DESCRIPTION)
+    except SpecError as e:
+        errors.append(e)
+    try:
+        motion = _parse_motion(raw["motion"]) if "motion" in raw else Motion("similarity")
+    except SpecError as e:  # the agents depend on the motion: stop here
+        raise combined([*errors, e]) from None
     agents_raw = raw["agent"]
     if not isinstance(agents_raw, list):
         raise SpecError("agent", "must be an array of tables ([[agent]])")
@@ -568,17 +613,28 @@ def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
     agents: list[Agent] = []
     seen: dict[int, int] = {}
     for k, a in enumerate(agents_raw, start=1):
-        agent = _parse_agent(a, k, motion)
+        try:
+            agent = _parse_agent(a, k, motion)
+        except SpecError as e:
+            errors.append(e)
+            continue
         if agent.id in seen:
-            raise SpecError(
-                f"agent#{k}.id", f"duplicate id {agent.id} (also agent#{seen[agent.id]})"
+            errors.append(
+                SpecError(f"agent#{k}.id", f"duplicate id {agent.id} (also agent#{seen[agent.id]})")
             )
+            continue
         seen[agent.id] = k
         agents.append(agent)
+    # ids of every agent table, parsed or not (a neighbour that failed to parse is not unknown)
+    raw_ids = {a.get("id") for a in agents_raw if isinstance(a, dict)}
     for agent in agents:
         for q, j in enumerate(agent.neighbors):
-            if j not in seen:
-                raise SpecError(f"agent[{agent.id}].neighbors[{q}]", f"unknown agent id {j}")
+            if j not in seen and j not in raw_ids:
+                errors.append(
+                    SpecError(f"agent[{agent.id}].neighbors[{q}]", f"unknown agent id {j}")
+                )
+    if errors:
+        raise combined(errors)
     if not any(a.is_leader for a in agents):
         raise SpecError("agent", "no leader: every agent has neighbors (the leader has none)")
     _check_initial_bearings(motion, agents)

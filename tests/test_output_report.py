@@ -158,3 +158,87 @@ def test_check_text_does_not_print_300_ids_on_one_line() -> None:
     order = next(line for line in out.splitlines() if line.startswith("order"))
     assert len(order) < 140 and "300 agents" in order and order.split()[1:4] == ["1", "2", "3"]
     assert len(out.splitlines()) < 40 and "299 followers, 0 failing" in out
+
+
+# ----------------------------------------------------------------------------- small ones
+BAD_SPEC = """name = "bad"
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbours = [1]
+kp = 3.0
+kd = 10.0
+desired = [0, 1, 0]
+[[agent]]
+id = 3
+neighbors = [2]
+kp = -3.0
+kd = 10.0
+desired = [1, 1, 0]
+[[agent]]
+id = 4
+neighbors = [7]
+kp = 3.0
+kd = 10.0
+desired = [1, 1, 1]
+"""
+
+
+def test_several_spec_mistakes_at_once_with_did_you_mean(tmp_path, capsys) -> None:
+    p = tmp_path / "bad.toml"
+    p.write_text(BAD_SPEC)
+    assert main(["check", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "agent[2].neighbours: unknown key; did you mean 'neighbors'?" in err
+    assert "agent[3].kp: must be > 0, got -3" in err
+    assert "agent[4].neighbors[0]: unknown agent id 7" in err
+    assert "2 more mistakes" in err
+
+
+def test_time_bar_shows_for_a_small_formation() -> None:
+    from bearcert.model import progress
+
+    try:
+        progress.configure(force=True)
+        b = progress.time_bar("simulating", 30.0, 4)
+        assert type(b).__name__ == "_TimeBar"
+        b.close()
+        progress.configure(quiet=True)
+        assert type(progress.time_bar("simulating", 30.0, 4)).__name__ == "_NoBar"
+    finally:
+        progress.configure(quiet=False, force=False)
+
+
+def test_simulate_plot_says_which_files_it_wrote(tmp_path, capsys) -> None:
+    argv = ["simulate", "--example", "static-pyramid", "--tf", "2", "--plot", str(tmp_path)]
+    main(argv)
+    err = capsys.readouterr().err
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert len(written) == 3
+    for name in written:
+        assert f"bearcert: wrote {tmp_path / name}" in err
+
+
+def test_static_leader_is_visible_in_the_3d_figure() -> None:
+    import numpy as np
+    from bearcert.output import figures
+
+    t = np.linspace(0, 5, 20)
+    p = np.zeros((len(t), 3, 3))
+    p[:, 1, 0] = 1 + np.exp(-t)  # followers move, the leader (agent 1) stays at the origin
+    p[:, 2, 1] = 1 + np.exp(-t)
+    sim = SimpleNamespace(t=t, edges=[(2, 1), (3, 2)], ids=[1, 2, 3], p=p)
+    fig = figures.build_trajectory_figure(sim, p, "static")
+    ax = fig.axes[0]
+    stars = [ln for ln in ax.lines if ln.get_marker() == "*"]
+    assert len(stars) == 1
+    xs, ys, zs = stars[0].get_data_3d()
+    assert np.allclose(xs, 0) and np.allclose(ys, 0) and np.allclose(zs, 0)
+    assert all("[" in label for label in (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()))
+    legend = fig.legends[0]
+    leader = [h for h, t in zip(legend.legend_handles, legend.get_texts())
+              if t.get_text() == "agent 1 (leader)"]  # fmt: skip
+    assert leader and leader[0].get_marker() == "*"

@@ -86,8 +86,10 @@ class _TimeBar:
 
 
 def time_bar(desc: str, tf: float, size: int) -> _NoBar | _TimeBar:
-    """A bar over simulated time [0, tf] for a formation of ``size`` agents (off like :func:`bar`)."""
-    if not enabled(size):
+    """A bar over simulated time [0, tf] (off like :func:`bar`, but whatever the formation's
+    ``size``: a 4-agent cross-check run of 300 s takes tens of seconds too, issue #29 item 15)."""
+    del size  # kept in the signature for the callers
+    if not enabled(None):
         return _NoBar()
     try:
         return _TimeBar(desc, tf)

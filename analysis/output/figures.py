@@ -157,23 +157,33 @@ def build_trajectory_figure(sim, desired: np.ndarray, title: str):
     for i, j in sim.edges:
         a, b = sim.p[-1, idx[i]], sim.p[-1, idx[j]]
         ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="k", ls="-", lw=1.0)
+    for aid in sorted(leaders):  # a star at the leader's start and end: visible when it is static
+        k = idx[aid]
+        ends = sim.p[[0, -1], k]
+        ax.plot(
+            ends[:, 0], ends[:, 1], ends[:, 2], ls="none", marker="*", ms=11, color=colour[aid],
+            markeredgecolor="k", markeredgewidth=0.6,
+        )  # fmt: skip
     if many:
         handles = [Line2D([], [], color="tab:blue", lw=1.2, label=f"{len(sim.ids)} agents")]
     else:
         handles = [
             Line2D(
-                [], [], color=colour[a], lw=2.0, label=f"agent {a}" + " (leader)" * (a in leaders)
+                [], [], color=colour[a], lw=2.0, label=f"agent {a}" + " (leader)" * (a in leaders),
+                marker="*" if a in leaders else None, ms=9, markeredgecolor="k",
+                markeredgewidth=0.6,
             )
             for a in sim.ids
-        ]
+        ]  # fmt: skip
     handles += [
         Line2D([], [], color="0.3", lw=1.2, ls="-", label="trajectory p_i(t)"),
         Line2D([], [], color="0.3", lw=0.9, ls="--", label="desired trajectory p_i*(t)"),
         Line2D([], [], color="k", lw=1.0, label=f"sensing edges at t = {sim.t[-1]:.4g} s"),
     ]
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
+    # positions are in the spec's length unit (the spec declares none; times are in s)
+    ax.set_xlabel("x [spec length unit]", fontsize=8)
+    ax.set_ylabel("y [spec length unit]", fontsize=8)
+    ax.set_zlabel("z [spec length unit]", fontsize=8)
     ax.set_title(title)
     fig.legend(
         handles=handles,

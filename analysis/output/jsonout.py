@@ -309,6 +309,7 @@ def certificate_json(cert, command: str | None = None) -> dict:
     """The JSON document of ``bearcert certify`` (fields documented in the README)."""
     from ..certificate.certify import REPLACED
 
+    rows = [_follower_json(a) for a in cert.agents]
     return document(
         "certificate",
         {
@@ -319,7 +320,10 @@ def certificate_json(cert, command: str | None = None) -> dict:
             "spec": cert.spec.name,
             "spec_sha256": cert.spec.source_sha256,
             "window": cert.window,
-            "agents": [_follower_json(a) for a in cert.agents],
+            # "followers" as in pe / rates (issue #29 item 15); "agents", the same rows, is kept
+            # for one version so that scripts reading it keep working
+            "followers": rows,
+            "agents": rows,
             "validated": None if cert.validated is None else cert.validated.to_json(),
             "assumptions": cert.assumptions,
             "replaced_formulas": [
