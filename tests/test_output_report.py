@@ -242,3 +242,42 @@ def test_static_leader_is_visible_in_the_3d_figure() -> None:
     leader = [h for h, t in zip(legend.legend_handles, legend.get_texts())
               if t.get_text() == "agent 1 (leader)"]  # fmt: skip
     assert leader and leader[0].get_marker() == "*"
+
+
+# ----------------------------------------------------------------------------- report at scale
+@pytest.fixture(scope="module")
+def static_cert():
+    from bearcert import examples
+    from bearcert.certificate.certify import certify
+
+    return certify(examples.load("static-pyramid"), tf=5.0)
+
+
+def test_report_at_scale_summarises_and_writes_the_csv(static_cert, tmp_path, monkeypatch) -> None:
+    """With the table limit at 2 the 3 followers of static-pyramid count as 'many': one row per
+    hypothesis and outcome, the CSV beside the report, figures of the 2 slowest only, a long note
+    cut, and the cascade times not searched."""
+    import csv
+    import dataclasses
+
+    from bearcert.output import followerfig, report, summary
+
+    monkeypatch.setattr(report, "TABLE_MAX_ROWS", 2)
+    monkeypatch.setattr(followerfig, "FIGURES_MAX", 2)
+    monkeypatch.setattr(summary, "CASCADE_TIMES_MAX_FOLLOWERS", 2)
+    long_note = "not converged: " + ", ".join(f"agent {k} at 12.5%" for k in range(2, 20000))
+    cert = dataclasses.replace(static_cert, notes=(long_note,))
+    written = report.write_certificate_report(cert, tmp_path / "r.md", "bearcert certify x")
+    names = sorted(p.name for p in written)
+    assert "r-followers.csv" in names
+    assert len([n for n in names if "-follower-" in n]) == 2
+    md = (tmp_path / "r.md").read_text()
+    assert len(max(md.splitlines(), key=len)) < 2000 and "characters; per follower in" in md
+    hyp = md.split("## Hypotheses and how each was checked", 1)[1].split("\n## ")[0]
+    pe_rows = [line for line in hyp.splitlines() if "bearing PE" in line]
+    assert len(pe_rows) == 1 and pe_rows[0].startswith("| 3 agents |")
+    assert "0 (exact)" in pe_rows[0] and "-1e-10" not in pe_rows[0]
+    assert "Follower figures: agents" in md and "the 2 slowest of 3 followers" in md
+    rows = list(csv.reader((tmp_path / "r-followers.csv").read_text().splitlines()))
+    assert rows[0][0] == "agent" and sorted(int(r[0]) for r in rows[1:]) == [2, 3, 4]
+    assert "not computed here beyond 2 followers" in md

@@ -345,18 +345,21 @@ def section_time_to_converge(cert: Certificate) -> list[str]:
     if times is None:
         return []
     validated = cert.validated is not None and cert.validated.ok
-    source = (
-        "the validated route (unconditional)"
-        if validated
-        else "the cascade envelopes of Theorem 3 + the Proposition, conditional on hypothesis H "
-        f"({why_not_validated(cert)})"
-    )
+    if validated:
+        source = "by the validated route (unconditional)"
+    elif times.certified_from.startswith("none"):
+        source = times.certified_from
+    else:
+        source = (
+            "by the cascade envelopes of Theorem 3 + the Proposition, conditional on hypothesis H "
+            f"({why_not_validated(cert)})"
+        )
     out = [
         "## Time to converge",
         "",
         "Time after which every edge error of the follower stays below 1% / 0.1% of its initial "
-        f"value: certified by {source}, and simulated (closed loop, the cross-check run; "
-        "evidence). Slowest follower first.",
+        f"value. Certified: {source}. Simulated: the closed-loop cross-check run (evidence). "
+        "Slowest follower first.",
         "",
     ]
 

@@ -10,6 +10,7 @@ import io
 from pathlib import Path
 
 VALIDATED_FROM = "validated route (enclosure + exact Lyapunov certificate), unconditional"
+CASCADE_TIMES_MAX_FOLLOWERS = 30
 CASCADE_FROM = "cascade envelope (Theorem 3 + Proposition), conditional on hypothesis H"
 
 
@@ -18,7 +19,7 @@ def why_not_validated(cert) -> str:
     v = cert.validated
     if v is None:
         return "the validated route was not run (--routes)"
-    return f"the validated route did not apply: {v.summary}"
+    return f"the validated route did not apply: {v.summary.removeprefix('does not apply: ')}"
 
 
 def certificate_times(cert):
@@ -36,6 +37,14 @@ def certificate_times(cert):
     if v is not None and v.ok:
         certified = {f: dict(vf.time_to_converge) for f, vf in v.followers.items()}
         source = VALIDATED_FROM
+    elif len(cert.agents) > CASCADE_TIMES_MAX_FOLLOWERS:
+        # the rigorous first-time search costs ~0.5 s per follower: not for a display
+        certified = {}
+        source = (
+            f"none: {why_not_validated(cert)}, and the cascade times (conditional on hypothesis "
+            f"H) are not computed here beyond {CASCADE_TIMES_MAX_FOLLOWERS} followers "
+            "(`bearcert rates` gives them)"
+        )
     else:
         certified = cascade_times(cert.spec, list(cert.rates)) if cert.rates else {}
         source = f"{CASCADE_FROM}; {why_not_validated(cert)}"
@@ -59,6 +68,8 @@ def formation_time_line(times) -> str:
         s = times.formation_simulated
         nr = "not reached" if times.tf is None else f"not reached by {times.tf:g} s"
         line += f"; simulated 1%: {_s(s.get('0.01'), nr)}, 0.1%: {_s(s.get('0.001'), nr)}"
+    if times.certified_from.startswith("none"):
+        return line + f" (certified: {times.certified_from})"
     return line + f" (certified by the {times.certified_from})"
 
 
