@@ -5,6 +5,7 @@ and the 3D trajectories with the desired ones and the sensing edges.  Determinis
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +46,7 @@ def _edge_label(i: int, j: int) -> str:
     return f"x~({i},{j})"
 
 
-def _agent_colours(plt, ids: list[int]) -> dict[int, object]:
+def _agent_colours(plt, ids: list[int]) -> dict[int, Any]:
     """A distinct colour per agent: tab10 up to 10 agents; tab20 up to 20, its ten dark shades
     first so that neighbouring ids do not get two shades of one hue; then cycling."""
     if len(ids) <= 10:

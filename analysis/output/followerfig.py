@@ -18,6 +18,8 @@ Only what is drawn gets a legend entry.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .figures import _agent_colours, _edge_label, _outside_legend, _plt
@@ -41,7 +43,7 @@ def _resolved(err: np.ndarray, floor: np.ndarray) -> int:
     return int(below[0]) if len(below) else len(err)
 
 
-def _validated_parts(v, a) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float, object]]:
+def _validated_parts(v, a) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float, Any]]:
     """Per edge of follower ``a``: (piece times, enclosure bounds, entry time, envelope)."""
     if v is None or a.id not in v.followers:
         return {}
@@ -63,7 +65,7 @@ def build_follower_figure(sim, a, v, name: str, subtitle: str = ""):
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8.4, 3.8), layout="constrained")
-    colour = _agent_colours(plt, list(a.neighbors))
+    colour: dict[int, Any] = _agent_colours(plt, list(a.neighbors))
     parts = _validated_parts(v, a)
     entries = sorted({p[2] for p in parts.values()})
     t_end = float(sim.t[-1])
@@ -75,9 +77,9 @@ def build_follower_figure(sim, a, v, name: str, subtitle: str = ""):
     floors = []
     for k, j in enumerate(a.neighbors):
         err = np.asarray(sim.edge_error(a.id, j), dtype=float)
-        floor = resolution(sim, a.id, j)
-        floors.append(floor)
-        n = _resolved(err, floor)
+        edge_floor = resolution(sim, a.id, j)
+        floors.append(edge_floor)
+        n = _resolved(err, edge_floor)
         if n > 0:
             # a wide translucent band under the certified bounds, which can be as tight as it
             ax.semilogy(sim.t[:n], err[:n], color=colour[j], lw=3.0, alpha=0.45)
@@ -108,7 +110,7 @@ def build_follower_figure(sim, a, v, name: str, subtitle: str = ""):
                 ax.semilogy(grid, y, color="0.4", lw=0.9, ls=ls)
                 drawn += [float(y.min()), float(y.max())]
                 kinds.append(kind)
-    floor = np.max(floors, axis=0) if floors else None
+    floor: np.ndarray | None = np.max(floors, axis=0) if floors else None
     positive = [x for x in drawn if x > 0 and np.isfinite(x)]
     top = 3.0 * max(positive) if positive else 1.0
     bottom = min(positive) / 3.0 if positive else 1e-12
@@ -131,19 +133,19 @@ def build_follower_figure(sim, a, v, name: str, subtitle: str = ""):
     handles: list = [
         Line2D([], [], color=colour[j], lw=2.0, label=_edge_label(a.id, j)) for j in a.neighbors
     ]
-    text = {
+    text: dict[str, tuple[Any, str]] = {
         "simulated": ("-", "simulated (closed loop)"),
         "enclosure": ((0, (5, 1.5, 1, 1.5)), "certified bound before t_entry (enclosure)"),
         "validated": ("-.", "certified envelope after t_entry (validated)"),
         "tightened": ("--", "Theorem 3 tightened (unforced system)"),
         "as printed": (":", "Theorem 3 as printed (unforced system)"),
     }
-    for kind, (ls, label) in text.items():
+    for kind, (style, label) in text.items():
         if kind in kinds:
             wide = kind == "simulated"
             handles.append(
                 Line2D([], [], color="0.3", lw=3.0 if wide else 1.2, alpha=0.45 if wide else 1.0,
-                       ls=ls, label=label)
+                       ls=style, label=label)
             )  # fmt: skip
     if "entry" in kinds:
         handles.append(

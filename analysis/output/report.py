@@ -344,7 +344,7 @@ def section_time_to_converge(cert: Certificate) -> list[str]:
     times = certificate_times(cert)
     if times is None:
         return []
-    validated = cert.validated is not None and cert.validated.ok
+    validated = bool(getattr(cert.validated, "ok", False))
     if validated:
         source = "by the validated route (unconditional)"
     elif times.certified_from.startswith("none"):
