@@ -281,3 +281,18 @@ def test_report_at_scale_summarises_and_writes_the_csv(static_cert, tmp_path, mo
     rows = list(csv.reader((tmp_path / "r-followers.csv").read_text().splitlines()))
     assert rows[0][0] == "agent" and sorted(int(r[0]) for r in rows[1:]) == [2, 3, 4]
     assert "not computed here beyond 2 followers" in md
+
+
+def test_not_converged_note_names_at_most_ten_followers() -> None:
+    """Issue #29 item 12: the note listed every unconverged follower (~320,000 characters at
+    20,000 agents).  38 fake followers, follower k at (2 + 0.1 k)% of its initial error."""
+    import numpy as np
+    from bearcert.certificate.certify import _not_converged
+
+    edges = [(k, k - 1) for k in range(2, 20_000)]
+    err = {e: np.array([1.0, 0.02 + 1e-6 * e[0]]) for e in edges}
+    sim = SimpleNamespace(closed=SimpleNamespace(edges=edges, edge_error=lambda i, j: err[(i, j)]))
+    (note,) = _not_converged(sim, 30.0)
+    assert len(note) < 600 and note.count("agent ") == 10
+    assert "agent 19999 at" in note and "agent 2 at" not in note  # the furthest first
+    assert "10 furthest of the 19998 followers above 1%" in note

@@ -735,6 +735,9 @@ def _undecided_claims(validated) -> list[RestsOn]:
 AUTO_TF_MAX = 300.0  # s: the longest default cross-check run (about 20 s of simulation)
 
 
+NOTE_MAX_AGENTS = 10
+
+
 def _not_converged(sim, tf: float) -> list[str]:
     """Followers whose closed-loop error is still above 1% of its initial value at the end of the
     cross-check run (issue #15): said next to the verdict, with the --tf that would show more."""
@@ -751,9 +754,18 @@ def _not_converged(sim, tf: float) -> list[str]:
     worst = {}
     for i, r in slow:
         worst[i] = max(r, worst.get(i, 0.0))
-    who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(worst.items()))
+    # at most NOTE_MAX_AGENTS named, the furthest from converged first (issue #29 item 12: one
+    # note listed all 19,999 followers of a 20,000-agent formation)
+    named = sorted(worst.items(), key=lambda kv: (-kv[1], kv[0]))[:NOTE_MAX_AGENTS]
+    who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(named))
+    more = (
+        f" ({len(named)} furthest of the {len(worst)} followers above 1%)"
+        if len(worst) > len(named)
+        else ""
+    )
     return [
-        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial error; "
+        f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial "
+        f"error{more}; "
         f"run with a longer --tf (e.g. --tf {min(1e5, 4 * tf):g}) to see the decay"
     ]
 
