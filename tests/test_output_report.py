@@ -296,3 +296,11 @@ def test_not_converged_note_names_at_most_ten_followers() -> None:
     assert len(note) < 600 and note.count("agent ") == 10
     assert "agent 19999 at" in note and "agent 2 at" not in note  # the furthest first
     assert "10 furthest of the 19998 followers above 1%" in note
+
+
+def test_reason_with_exact_zero_level_says_margin_zero(capsys) -> None:
+    main(["certify", "--example", "static-pyramid", "--quiet", "--tf", "3"])
+    out = capsys.readouterr().out
+    reasons = [line for line in out.splitlines() if line.startswith("  - agent ")]
+    assert len(reasons) == 3
+    assert all("(margin 0, exact)" in r and "-1e-10" not in r for r in reasons)

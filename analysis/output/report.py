@@ -21,7 +21,7 @@ from .summary import (
     why_not_validated,
     write_followers_csv,
 )
-from .wording import claim_line, mu_text, paper_refs, rate_text, shorten
+from .wording import claim_line, mu_text, paper_refs, rate_text, reason_text, shorten
 
 _MD_SPECIAL = re.compile(r"([\\`*_{}\[\]<>#|!~])")
 
@@ -101,7 +101,7 @@ def section_verdict(cert: Certificate, csv_name: str | None = None) -> list[str]
     out = [f"# bearcert certificate: {md(cert.spec.name)}", "", f"## Verdict: **{badge}**", ""]
     if cert.reasons:
         shown = list(cert.reasons[:REASONS_MAX])
-        out += [f"- {md(paper_refs(_note(r, csv_name)))}" for r in shown]
+        out += [f"- {md(reason_text(_note(r, csv_name)))}" for r in shown]
         if len(cert.reasons) > len(shown):
             out.append(f"- ... and {len(cert.reasons) - len(shown)} more (see the tables below)")
         out.append("")

@@ -278,11 +278,11 @@ def certificate_text(cert) -> str:
     """What ``bearcert certify`` prints: the verdict line, reasons, what it rests on, the time to
     converge and a per-follower table (the slowest first when there are many)."""
     from .summary import certificate_times
-    from .wording import claim_line, paper_refs, shorten
+    from .wording import claim_line, paper_refs, reason_text, shorten
 
     lines = [f"{cert.verdict.value}: {cert.spec.name}"]
     for r in cert.reasons[:TEXT_MAX_REASONS]:
-        lines.append(f"  - {shorten(paper_refs(r), NOTE_MAX)}")
+        lines.append(f"  - {shorten(reason_text(r), NOTE_MAX)}")
     if len(cert.reasons) > TEXT_MAX_REASONS:
         lines.append(f"  - ... and {len(cert.reasons) - TEXT_MAX_REASONS} more (--json: 'reasons')")
     shown = [

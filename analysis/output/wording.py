@@ -68,6 +68,15 @@ def paper_refs(text: str) -> str:
 ROUNDING_ZERO = 1e-12
 
 
+_GUARD_MARGIN = re.compile(r"(mu = 0: .*)\(margin -1e-10\)")
+
+
+def reason_text(text: str) -> str:
+    """A reason line for display: paper labels resolved, and the margin of a PE level that is
+    exactly 0 said as such (the certificate stores the guard band below it, -1e-10)."""
+    return _GUARD_MARGIN.sub(r"\1(margin 0, exact)", paper_refs(text))
+
+
 def rate_text(x: float | None, digits: int = 4) -> str:
     """A rate (1/s): '-' for none, '0' for exactly zero up to float rounding (never -1.1e-16
     under a column called exact), else ``digits`` significant digits."""
