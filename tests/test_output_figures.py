@@ -224,3 +224,18 @@ def test_follower_figures_say_which_followers_they_show() -> None:
     assert words == f"one of the {followerfig.FIGURES_MAX} slowest of 30 followers"
     few, none = followerfig.shown_followers(SimpleNamespace(agents=agents[:3]))
     assert len(few) == 3 and none == ""
+
+
+def test_trajectory_colours_do_not_repeat_past_nine_agents() -> None:
+    from bearcert.output import figures
+    from matplotlib.colors import to_rgba
+
+    n = 15
+    t = np.linspace(0, 5, 10)
+    p = np.zeros((len(t), n, 3)) + np.arange(n)[None, :, None]
+    sim = SimpleNamespace(
+        t=t, edges=[(k, k - 1) for k in range(2, n + 1)], ids=list(range(1, n + 1)), p=p
+    )
+    fig = figures.build_trajectory_figure(sim, p, "fifteen")
+    handles = fig.legends[0].legend_handles[:n]
+    assert len({to_rgba(h.get_color()) for h in handles}) == n
