@@ -132,6 +132,9 @@ def _assumption3_simulated(model: Formation, tf: float, proven: set[int], closed
     )
 
 
+NOTE_MAX_AGENTS = 10  # followers named in a not-converged note (the rest are counted)
+
+
 def not_converged(sim: SimulationReport | None, tf: float, rows=()) -> list[str]:
     """Followers whose closed-loop error is still above 1% of E_i (times.py: the largest initial
     edge error of the agent and its ancestors) at the end of the cross-check run (issue #15), with
@@ -164,10 +167,17 @@ def not_converged(sim: SimulationReport | None, tf: float, rows=()) -> list[str]
     out = [
         f"agent {a} does not converge (error at t = {tf:g} s {100 * worst[a]:.3g}% of E_i): "
         f"{'; '.join(c.evidence)}; a longer --tf will not change this"
-        for a, c in sorted(stuck.items())
+        for a, c in sorted(stuck.items())[:NOTE_MAX_AGENTS]
     ]
+    if len(stuck) > NOTE_MAX_AGENTS:
+        out.append(f"... and {len(stuck) - NOTE_MAX_AGENTS} more followers that do not converge")
     if slow:
-        who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(slow.items()))
+        # at most NOTE_MAX_AGENTS named, the furthest from converged first (issue #29 item 12: one
+        # note listed all 19,999 followers of a 20,000-agent formation)
+        named = sorted(slow.items(), key=lambda kv: (-kv[1], kv[0]))[:NOTE_MAX_AGENTS]
+        who = ", ".join(f"agent {i} at {100 * r:.3g}%" for i, r in sorted(named))
+        if len(slow) > len(named):
+            who += f" ({len(named)} furthest of the {len(slow)} followers above 1%)"
         local = [r.local.rate for r in rows if r.agent in slow]
         tf_next = suggested_tf(min(local)) if local else None
         tf_next = tf_next if tf_next is not None and tf_next > tf else min(1e5, 4 * tf)

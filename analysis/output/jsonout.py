@@ -327,6 +327,7 @@ def certificate_json(cert, command: str | None = None) -> dict:
 
     times = certificate_times(cert)
 
+    rows = [_follower_json(a, times) for a in cert.agents]
     return document(
         "certificate",
         {
@@ -338,7 +339,10 @@ def certificate_json(cert, command: str | None = None) -> dict:
             "spec_sha256": cert.spec.source_sha256,
             "window": cert.window,
             "time_to_converge": times_json(times),
-            "agents": [_follower_json(a, times) for a in cert.agents],
+            # "followers" as in pe / rates (issue #29 item 15); "agents", the same rows, is kept
+            # for one version so that scripts reading it keep working
+            "followers": rows,
+            "agents": rows,
             "validated": None if cert.validated is None else cert.validated.to_json(),
             "assumptions": cert.assumptions,
             "replaced_formulas": [
