@@ -647,7 +647,9 @@ def _spec_from_raw(raw: Any, source: str, digest: str) -> Spec:
         seen[agent.id] = k
         agents.append(agent)
     # ids of every agent table, parsed or not (a neighbour that failed to parse is not unknown)
-    raw_ids = {a.get("id") for a in agents_raw if isinstance(a, dict)}
+    raw_ids = {
+        a["id"] for a in agents_raw if isinstance(a, dict) and isinstance(a.get("id"), int)
+    }
     for agent in agents:
         for q, j in enumerate(agent.neighbors):
             if j not in seen and j not in raw_ids:
