@@ -162,11 +162,14 @@ def test_pyramid_certified_time_to_converge_sound_and_within_3x(pyramid) -> None
     for f in cert.validated.followers.values():
         for e in f.envelopes:
             err = ref[e.edge]
+            # times relative to E_i, the largest initial edge error of i and its ancestors
+            level = max(ref[x][0] for x in ref if x[0] <= e.edge[0])  # the path 4 -> 3 -> 2 -> 1
+            assert e.level <= level * (1 + 1e-12) and e.level >= level * (1 - 1e-9)
             for frac, T in e.time_to.items():
                 assert T is not None
                 after = t >= T
-                assert np.all(err[after] <= float(frac) * err[0] * (1 + 1e-9)), (e.edge, frac)
-                above = np.nonzero(err > float(frac) * err[0])[0]
+                assert np.all(err[after] <= float(frac) * level * (1 + 1e-9)), (e.edge, frac)
+                above = np.nonzero(err > float(frac) * level)[0]
                 simulated = t[above[-1] + 1]
                 assert 3 * simulated >= T, (e.edge, frac, T, simulated)
 

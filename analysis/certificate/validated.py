@@ -256,6 +256,8 @@ def coincident_desired_agents(model: Formation) -> tuple[int, int] | None:
 
     seen: dict[tuple, int] = {}
     for ag in model.spec.agents:
+        if ag.desired is None:  # pragma: no cover - a similarity spec gives every p^0
+            continue
         key = tuple(Fraction(float(x)) for x in ag.desired)
         if key in seen:
             return seen[key], ag.id

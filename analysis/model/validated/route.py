@@ -426,6 +426,7 @@ def _assemble(data: _Data, subs: dict, entered: dict, enc, frac: float) -> Route
             edge_low[(min(e), max(e))] = low
             ev = env[e]
             spec_edge = (ids[e[0]], ids[e[1]])
+            times: dict[str, float | None]
             if i in data.on_desired:
                 times = {k: 0.0 for k in FRACTIONS}
             else:
