@@ -73,8 +73,9 @@ FLOAT_ROUNDING_GUARD = 1e-13
 # their verdicts with room to spare (see the measured counts in tests/test_validated_soundness.py).
 VALIDATED_MAX_PIECES = 20000
 # Wall-clock safety net of the validated route, seconds: never reached on a spec the work budget
-# admits (paper-pyramid: ~10 s); its expiry is a named CannotProveError (budget_reached=True).
-VALIDATED_WALL_SAFETY = 900.0
+# admits (paper-pyramid: ~10 s, lff-5 ~60 s on a quiet machine, 387 s at load 11 on 2 cores);
+# its expiry is a named CannotProveError (budget_reached=True).
+VALIDATED_WALL_SAFETY = 1800.0
 
 # Cross-check slack for the simulation's own global error: per component the integrator keeps its
 # local error below SIM_RTOL |y| + SIM_ATOL; the global error of an edge error (6 components) is

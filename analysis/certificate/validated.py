@@ -59,7 +59,8 @@ class ValidatedFollower:
     id: int
     rate: float  # slowest certified edge rate of this follower (1/s)
     envelopes: tuple[EdgeEnvelope, ...]
-    time_to_converge: dict[str, float | None]  # slowest over its edges
+    time_to_converge: dict[str, float | None]  # slowest over its edges, relative to E_i (times.py)
+    on_desired: bool = False  # E_i = 0: starts on the desired motion (times 0, error stays 0)
 
 
 @dataclass(frozen=True)
@@ -231,7 +232,8 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         for k in FRACTIONS:
             vals = [e.time_to[k] for e in envs]
             ttc[k] = None if any(v is None for v in vals) else max(vals)
-        followers[fid] = ValidatedFollower(fid, min(e.rate for e in envs), envs, ttc)
+        on = all(e.on_desired for e in envs)
+        followers[fid] = ValidatedFollower(fid, min(e.rate for e in envs), envs, ttc, on)
     return ValidatedCertificate(
         True,
         f"region entered at t = {result.t_entry:.4g} s",

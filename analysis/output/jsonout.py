@@ -309,6 +309,7 @@ def _follower_json(a) -> dict:
         ]
         out["time_to_converge"] = {
             "definition": _TIME_DEFINITION,
+            "starts_on_desired_motion": v.on_desired,
             "certified": {k: val for k, val in v.time_to_converge.items()},
         }
     return out

@@ -719,14 +719,17 @@ def certify_local(
         raise ValueError(f"B_i not Hurwitz (rate {rate})")
     if lam is None:
         lam = round_down_significant(Fraction(rate) * F(lam_frac))
+        if not (0 < lam < rate):
+            from ...errors import CannotProveError
+
+            raise CannotProveError(
+                "local certificate",
+                f"lambda = {lam_frac} x exact local rate {rate:.6g} rounds to {float(lam):.6g}, "
+                "not inside (0, rate)",
+            )
     lam = F(lam)
     if not (0 < lam < rate):
-        from ...errors import CannotProveError
-
-        raise CannotProveError(
-            "local certificate",
-            f"no rational rate 0 < lambda < exact local rate {rate:.6g} (lambda = {float(lam):.6g})",
-        )
+        raise ValueError("need 0 < lambda < exact rate")
     B, exact = build_B(kp, kd, ds, omega, axis)
     notes = []
     tried = [method] if method != "sdp" else ["sdp", "lyapunov"]
