@@ -314,6 +314,7 @@ def _follower_json(a, times=None) -> dict:
     if f is not None:  # the shape of a ``followers`` item of ``time_to_converge`` (issue #29)
         out["time_to_converge"] = {
             "definition": _TIME_DEFINITION,
+            "starts_on_desired_motion": None if v is None else v.on_desired,
             "certified": f.certified,
             "simulated": f.simulated,
         }
