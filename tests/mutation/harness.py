@@ -1,7 +1,9 @@
 """Apply one mutation to a temporary copy of the package and run the kernel tests on it.
 
-The copy is ``<tmp>/bearcert`` (``analysis/`` with ``proofs_check/`` inside, as installed), put
-first on PYTHONPATH of a fresh interpreter; the real files are never edited.  A snippet that is
+The copy is ``<tmp>/<name>/bearcert`` (``analysis/`` with ``proofs_check/`` inside, as installed),
+put first on ``sys.path`` of a forked child of one pre-loaded interpreter (forkrun.py); the real
+files are never edited, and each run records the files of the bearcert modules it imported (all
+must lie in its copy).  A snippet that is
 not found exactly once raises :class:`SnippetError` (a refactor must not silently disable a
 mutant).
 """
@@ -45,6 +47,8 @@ class RunResult:
     returncode: int
     output: str
     timed_out: bool = False
+    where: tuple[str, ...] = ()  # files of the bearcert modules the run imported
+    copy: str = ""  # the directory of the copy it was meant to import
 
 
 def copy_package(dest: Path) -> Path:
@@ -67,53 +71,76 @@ def apply(pkg: Path, m: Mutant) -> None:
     path.write_text(src.replace(m.old, m.new))
 
 
-def _env(tmp: Path) -> dict[str, str]:
+def _env() -> dict[str, str]:
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(tmp) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"  # half the start-up time; no plugin is needed
     env.pop("PYTEST_ADDOPTS", None)
     return env
 
 
-def run_tests(tmp: Path, nodes: list[str], timeout: float = TIMEOUT) -> RunResult:
-    """Run pytest on ``nodes`` (paths relative to the repository) against the copy in ``tmp``."""
-    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "--no-header", "-p", "no:cacheprovider"]
-    cmd += ["-W", "ignore::pytest.PytestUnraisableExceptionWarning", *nodes]
-    try:
-        p = subprocess.run(
-            cmd, cwd=ROOT, env=_env(tmp), capture_output=True, text=True, timeout=timeout
-        )
-    except subprocess.TimeoutExpired as exc:
-        out = (exc.stdout or b"") if isinstance(exc.stdout, bytes) else (exc.stdout or "")
-        return RunResult(-1, str(out)[-2000:], timed_out=True)
-    return RunResult(p.returncode, (p.stdout + p.stderr)[-4000:])
+BASELINE = "__baseline__"
+FORKRUN = Path(__file__).with_name("forkrun.py")
 
 
-def imported_from(tmp: Path) -> str:
-    """Where the subprocess imports bearcert from (must be the copy)."""
-    code = "import bearcert, bearcert.model.validated.route as r; print(r.__file__)"
-    p = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, env=_env(tmp), capture_output=True, text=True,
-        timeout=120,
-    )  # fmt: skip
-    return p.stdout.strip() or p.stderr.strip()
+def prepare(root: Path, m: Mutant | None) -> Path:
+    """A fresh copy of the package under ``root/<name>``, with ``m`` applied (None: unmutated)."""
+    d = root / (m.name if m is not None else BASELINE)
+    d.mkdir()
+    pkg = copy_package(d)
+    if m is not None:
+        apply(pkg, m)
+    return d
 
 
-def run_mutant(m: Mutant, test_files: dict[str, str]) -> RunResult:
-    """Copy, mutate, run the mutant's killers; ``test_files`` maps a test name to its file."""
-    with tempfile.TemporaryDirectory(prefix=f"bearcert-mut-{m.name}-") as d:
-        tmp = Path(d)
-        apply(copy_package(tmp), m)
-        nodes = [f"{test_files[k]}::{k}" for k in m.killers]
-        return run_tests(tmp, nodes)
+def run_jobs(
+    jobs: list[tuple[str, Path, list[str]]], workers: int, timeout: float = TIMEOUT
+) -> dict[str, RunResult]:
+    """Run (name, copy dir, pytest nodes) jobs, ``workers`` at a time, in forked children of one
+    pre-loaded interpreter (forkrun.py)."""
+    import json
+
+    if not jobs:
+        return {}
+    root = jobs[0][1].parent
+    spec = [{"name": n, "dir": str(d), "nodes": nodes} for n, d, nodes in jobs]
+    (root / "jobs.json").write_text(json.dumps(spec))
+    env = _env()  # each child puts its own copy first on sys.path
+    cmd = [sys.executable, str(FORKRUN), str(root / "jobs.json"), str(root / "out.json")]
+    cmd += [str(workers), str(timeout)]
+    total = timeout * (len(jobs) / workers + 1)
+    p = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=total)
+    if p.returncode != 0:
+        raise RuntimeError(f"forkrun failed (exit {p.returncode}): {p.stderr[-3000:]}")
+    raw = json.loads((root / "out.json").read_text())
+    dirs = {n: str(d) for n, d, _ in jobs}
+    return {
+        n: RunResult(v["rc"], v["output"], v["timed_out"], tuple(v["where"]), dirs[n])
+        for n, v in raw.items()
+    }
 
 
-def run_baseline(files: list[str]) -> tuple[RunResult, str]:
-    with tempfile.TemporaryDirectory(prefix="bearcert-mut-baseline-") as d:
-        tmp = Path(d)
-        copy_package(tmp)
-        return run_tests(tmp, files), imported_from(tmp)
+def run_all(
+    mutants: list[Mutant], test_files: dict[str, str], baseline_files: list[str], workers: int
+) -> dict[str, RunResult]:
+    """Baseline (unmutated copy, every kernel test) and every mutant's killers."""
+    with tempfile.TemporaryDirectory(prefix="bearcert-mut-") as d:
+        root = Path(d)
+        base = prepare(root, None)
+        jobs = [(BASELINE, base, list(baseline_files))]
+        for m in mutants:
+            nodes = [f"{test_files[k]}::{k}" for k in m.killers]
+            jobs.append((m.name, prepare(root, m), nodes))
+        return run_jobs(jobs, workers)
+
+
+def from_copy(r: RunResult) -> bool:
+    """Every bearcert module the run imported came from its own copy (and it imported some)."""
+    return bool(r.where) and all(w.startswith(r.copy + os.sep) for w in r.where)
+
+
+def all_from_copy(runs: dict[str, RunResult]) -> bool:
+    return all(from_copy(r) for r in runs.values() if not r.timed_out)
 
 
 def first_failure(output: str) -> str:
@@ -128,18 +155,17 @@ def first_failure(output: str) -> str:
 def main() -> int:
     """``python -m tests.mutation.harness``: run every mutant and print which test caught it."""
     import time
-    from concurrent.futures import ThreadPoolExecutor
 
     from .mutants import KNOWN_SURVIVORS, MUTANTS
-    from .test_mutation_kernel import _test_files, _workers
+    from .test_mutation_kernel import KERNEL_TESTS, _test_files, _workers
 
     todo = MUTANTS + ([m for m, _ in KNOWN_SURVIVORS] if "--all" in sys.argv else [])
-    files = _test_files()
     t0 = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=_workers()) as pool:
-        results = list(pool.map(lambda m: (m, run_mutant(m, files)), todo))
+    runs = run_all(todo, _test_files(), KERNEL_TESTS, _workers())
+    print(f"baseline: exit {runs[BASELINE].returncode}; copies imported: {all_from_copy(runs)}")
     survived = 0
-    for m, r in results:
+    for m in todo:
+        r = runs[m.name]
         caught = r.returncode == 1 and not r.timed_out
         survived += not caught
         verdict = first_failure(r.output) if caught else f"SURVIVED (exit {r.returncode})"
@@ -147,9 +173,7 @@ def main() -> int:
         if "-v" in sys.argv:
             errs = [ln for ln in r.output.splitlines() if ln.startswith("E ")][:2]
             print("    " + "\n    ".join(e[:150] for e in errs))
-    print(
-        f"{len(results) - survived} caught, {survived} survived, {time.perf_counter() - t0:.0f} s"
-    )
+    print(f"{len(todo) - survived} caught, {survived} survived, {time.perf_counter() - t0:.0f} s")
     return 1 if survived else 0
 
 

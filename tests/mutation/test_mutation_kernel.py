@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import re
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -36,24 +35,17 @@ def _workers() -> int:
 
 
 @pytest.fixture(scope="session")
-def baseline():
-    files = [f for f in KERNEL_TESTS if (harness.ROOT / f).exists()]
-    return harness.run_baseline(files)
-
-
-@pytest.fixture(scope="session")
-def mutant_results(request, baseline) -> dict[str, harness.RunResult]:
-    """Run every mutant selected in this session, in parallel, once."""
+def runs(request) -> dict[str, harness.RunResult]:
+    """The unmutated copy and every mutant selected in this session, each run once, two at a
+    time, in forked children of one pre-loaded interpreter."""
     wanted = {
         item.callspec.params["mutant"].name
         for item in request.session.items
         if hasattr(item, "callspec") and "mutant" in item.callspec.params
     }
-    files = _test_files()
     todo = [m for m in MUTANTS if m.name in wanted]
-    with ThreadPoolExecutor(max_workers=_workers()) as pool:
-        futures = {m.name: pool.submit(harness.run_mutant, m, files) for m in todo}
-        return {name: f.result() for name, f in futures.items()}
+    files = [f for f in KERNEL_TESTS if (harness.ROOT / f).exists()]
+    return harness.run_all(todo, _test_files(), files, _workers())
 
 
 def test_the_list_is_well_formed() -> None:
@@ -78,18 +70,19 @@ def test_every_snippet_is_found_exactly_once() -> None:
             )
 
 
-def test_unmutated_copy_passes_the_kernel_tests(baseline) -> None:
-    result, where = baseline
-    assert "bearcert-mut-baseline-" in where, f"the subprocess did not import the copy: {where}"
+def test_unmutated_copy_passes_the_kernel_tests(runs) -> None:
+    result = runs[harness.BASELINE]
+    assert harness.from_copy(result), f"not imported from the copy: {result.where}"
     assert not result.timed_out, "the unmutated kernel tests timed out"
     assert result.returncode == 0, result.output
 
 
 @pytest.mark.parametrize("mutant", MUTANTS, ids=lambda m: m.name)
-def test_mutant_is_caught(mutant: harness.Mutant, mutant_results, baseline) -> None:
-    assert baseline[0].returncode == 0, "the unmutated copy fails: no mutant result is meaningful"
-    r = mutant_results[mutant.name]
+def test_mutant_is_caught(mutant: harness.Mutant, runs) -> None:
+    assert runs[harness.BASELINE].returncode == 0, "the unmutated copy fails: no verdict"
+    r = runs[mutant.name]
     assert not r.timed_out, f"{mutant.name}: the kernel tests timed out (inconclusive)"
+    assert harness.from_copy(r), f"{mutant.name}: not imported from its copy: {r.where}"
     assert r.returncode == 1, (
         f"mutant {mutant.name} ({mutant.what}) survived {', '.join(mutant.killers)} "
         f"(pytest exit {r.returncode}):\n{r.output}"
