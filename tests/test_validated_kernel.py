@@ -79,11 +79,11 @@ def test_sqr_and_sqrt_contain_the_exact_result() -> None:
 def test_sum_covers_cancellation_exactly() -> None:
     v = np.array([1.0, 1e-17, -1.0, 3e-18])
     s = Interval.point(v).sum()
-    assert _inside(s, sum(map(fr, v)))
+    assert _inside(s, sum(map(fr, v), Fr(0)))
     M = np.array([[0.1, 0.2, 0.3, 1e16, -1e16], [1.0 / 3, 2.0 / 3, -1.0, 1e-20, 0.7]])
     S = Interval.point(M).sum(-1)
     for k in range(2):
-        assert _inside(S[k], sum(map(fr, M[k])))
+        assert _inside(S[k], sum(map(fr, M[k]), Fr(0)))
 
 
 def test_imatmul_contains_the_exact_product() -> None:
@@ -221,7 +221,9 @@ def _line_poly(y0: float, u0: float, kd: float, N: int) -> np.ndarray:
 
 
 def _poly_exact(A: np.ndarray, tau: Fr) -> list[Fr]:
-    return [sum(fr(A[m, c]) * tau**m for m in range(A.shape[0])) for c in range(A.shape[1])]
+    return [
+        sum((fr(A[m, c]) * tau**m for m in range(A.shape[0])), Fr(0)) for c in range(A.shape[1])
+    ]
 
 
 def test_defect_and_jump_bound_the_exact_integrated_defect() -> None:
@@ -230,8 +232,7 @@ def test_defect_and_jump_bound_the_exact_integrated_defect() -> None:
     S = _system(LINE)
     N, h, kd = 4, 1.0, 0.5
     A = _line_poly(0.1, 1.0, kd, N)
-    xnext = _poly_exact(A, Fr(1))
-    xnext = np.array([float(v) for v in xnext])
+    xnext = np.array([float(v) for v in _poly_exact(A, Fr(1))])
     xnext[3] += 1e-7
     eng = en._Engine(S, en._make_weight(None, 6), N, 4, 1.0, False, None)
     ev = eng.evaluate(A[None], np.array([0.0]), np.array([h]), xnext[None])
@@ -327,8 +328,8 @@ def test_weighted_log_norm_bound_covers_the_tube() -> None:
         return sym(mm(mm(Wx, X.jac(p)), Vx))
 
     p = _worst(pts, lambda q: np.max(np.linalg.eigvalsh(to_float(mu_w(q)))))
-    e = [sum(Wx[i][j] * (fr(p[j]) - fr(z0[j])) for j in range(6)) for i in range(6)]
-    assert sum(x * x for x in e) <= fr(rho) ** 2
+    we = [sum(Wx[i][j] * (fr(p[j]) - fr(z0[j])) for j in range(6)) for i in range(6)]
+    assert sum(x * x for x in we) <= fr(rho) ** 2
     lam0 = lmax_lower(mu_w(z0))
     assert lam0 > lmax_lower(sym(X.jac(z0))) + 1  # the weight matters
     assert fr(_mu(S, wd, Interval.point(z0), 0.0)) >= lam0

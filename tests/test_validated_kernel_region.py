@@ -14,6 +14,7 @@ from __future__ import annotations
 import itertools
 import math
 from fractions import Fraction as Fr
+from typing import Any
 
 import mpmath
 import numpy as np
@@ -253,9 +254,9 @@ def test_coupling_constant_bounds_an_exact_witness(chain) -> None:
     z_1 maximising the ratio (generalised eigenvector, then exact)."""
     c2, P1 = chain.certs[2], [list(r) for r in chain.certs[1].P]
     P2 = [list(r) for r in c2.P]
-    pi = [[Fr(1), 0, 0], [0, Fr(1), 0], [0, 0, Fr(0)]]
+    pi = [Fr(1), Fr(1), Fr(0)]  # diagonal of pi(e_z)
     M = [[Fr(0)] * 6 for _ in range(3)] + [
-        [c2.kp * pi[a][b] for b in range(3)] + [c2.kd * int(a == b) for b in range(3)]
+        [c2.kp * pi[a] * int(a == b) for b in range(3)] + [c2.kd * int(a == b) for b in range(3)]
         for a in range(3)
     ]
     A = mm(tr(M), mm(P2, M))
@@ -326,9 +327,9 @@ def test_combine_envelope_covers_pieces_and_post_bound(pieces) -> None:
 # ============================================================ route: region entry
 def test_beta_box_bounds_the_exact_sup_over_the_box() -> None:
     """sup_{z in box} z^T P z is attained at a vertex (convexity): 64 exact evaluations."""
-    L = [[Fr(3), 0, 0, 0, 0, 0], [Fr(-2), Fr(2), 0, 0, 0, 0], [Fr(1), Fr(-1), Fr(2), 0, 0, 0]]
-    L += [[Fr(-1), Fr(1), Fr(-1), Fr(1), 0, 0], [0, Fr(2), 0, Fr(-1), Fr(1), 0]]
-    L += [[Fr(1), 0, Fr(-1), 0, Fr(-2), Fr(1)]]
+    rows = [[3, 0, 0, 0, 0, 0], [-2, 2, 0, 0, 0, 0], [1, -1, 2, 0, 0, 0]]
+    rows += [[-1, 1, -1, 1, 0, 0], [0, 2, 0, -1, 1, 0], [1, 0, -1, 0, -2, 1]]
+    L = [[Fr(x) for x in r] for r in rows]  # P = L L^T > 0 with entries of both signs
     P = mm(L, tr(L))
     D = [[Fr(k + 1) if i == j else Fr(0) for j in range(6)] for i, k in enumerate(range(6))]
     lo = np.array([-0.3, 0.1, -0.2, -0.05, 0.2, -0.4])
@@ -345,10 +346,10 @@ def test_region_bounds_start_where_the_enclosure_entered_the_region(monkeypatch)
     from bearcert.model.formation import Formation as Model
     from bearcert.spec import parse_spec
 
-    seen = []
-    real_enclose, real_region = route.enclose, rg.CascadeRegion
+    seen: list[tuple[str, Any]] = []
+    real_enclose = route.enclose
 
-    class Recording(real_region):
+    class Recording(CascadeRegion):
         def __init__(self, *a, **k):
             super().__init__(*a, **k)
             seen.append(("region", self))
