@@ -128,10 +128,14 @@ def run_all(
         root = Path(d)
         base = prepare(root, None)
         jobs = [(BASELINE, base, list(baseline_files))]
+        stale: dict[str, RunResult] = {}
         for m in mutants:
             nodes = [f"{test_files[k]}::{k}" for k in m.killers]
-            jobs.append((m.name, prepare(root, m), nodes))
-        return run_jobs(jobs, workers)
+            try:
+                jobs.append((m.name, prepare(root, m), nodes))
+            except SnippetError as exc:  # reported by that mutant's test alone
+                stale[m.name] = RunResult(-2, str(exc))
+        return {**run_jobs(jobs, workers), **stale}
 
 
 def from_copy(r: RunResult) -> bool:

@@ -1,10 +1,13 @@
 """Issue #22 item 3: every listed weakening of the validated kernel makes a kernel test fail.
 
-Each mutant (tests/mutation/mutants.py) is applied to a temporary copy of the package; its
-``killers`` are run on the copy in a fresh interpreter (``-x``, with a timeout), and the mutant
-counts as caught only if pytest exits 1 (a test failed; not a collection or usage error).  The
-unmutated copy must pass every kernel test first (a mutant "caught" by a broken copy proves
-nothing).  The mutants run two at a time (the machine's two cores), each once per session.
+Each mutant (tests/mutation/mutants.py) is applied to its own temporary copy of the package and
+its ``killers`` are run on that copy (``pytest -x``, with a timeout) in a forked child of one
+pre-loaded interpreter (forkrun.py).  A mutant counts as caught only if pytest exits 1 (a test
+failed or errored; not a usage or collection error) and every bearcert module the run imported
+came from its copy.  The unmutated copy must pass every kernel test in the same way (a mutant
+"caught" by a broken copy proves nothing).  Two runs at a time (the machine's two cores;
+BEARCERT_MUTATION_WORKERS=1 for one), each once per session.  ``python -m
+tests.mutation.harness [-v] [--all]`` prints the test that catches each mutant.
 """
 
 from __future__ import annotations
@@ -23,10 +26,9 @@ KERNEL_TESTS = ["tests/test_validated_kernel.py", "tests/test_validated_kernel_r
 def _test_files() -> dict[str, str]:
     out: dict[str, str] = {}
     for f in KERNEL_TESTS:
-        path = harness.ROOT / f
-        if path.exists():
-            for name in re.findall(r"^def (test_\w+)\(", path.read_text(), flags=re.M):
-                out[name] = f
+        text = (harness.ROOT / f).read_text()
+        for name in re.findall(r"^def (test_\w+)\(", text, flags=re.M):
+            out[name] = f
     return out
 
 
@@ -44,8 +46,7 @@ def runs(request) -> dict[str, harness.RunResult]:
         if hasattr(item, "callspec") and "mutant" in item.callspec.params
     }
     todo = [m for m in MUTANTS if m.name in wanted]
-    files = [f for f in KERNEL_TESTS if (harness.ROOT / f).exists()]
-    return harness.run_all(todo, _test_files(), files, _workers())
+    return harness.run_all(todo, _test_files(), KERNEL_TESTS, _workers())
 
 
 def test_the_list_is_well_formed() -> None:
@@ -81,6 +82,8 @@ def test_unmutated_copy_passes_the_kernel_tests(runs) -> None:
 def test_mutant_is_caught(mutant: harness.Mutant, runs) -> None:
     assert runs[harness.BASELINE].returncode == 0, "the unmutated copy fails: no verdict"
     r = runs[mutant.name]
+    if r.returncode == -2:
+        raise harness.SnippetError(r.output)
     assert not r.timed_out, f"{mutant.name}: the kernel tests timed out (inconclusive)"
     assert harness.from_copy(r), f"{mutant.name}: not imported from its copy: {r.where}"
     assert r.returncode == 1, (
