@@ -1,17 +1,19 @@
 """Issue #22 item 3: every listed weakening of the validated kernel makes a kernel test fail.
 
-Each mutant (tests/mutation/mutants.py) is applied to a temporary copy of the package; its
-``killers`` are run on the copy in a fresh interpreter (``-x``, with a timeout), and the mutant
-counts as caught only if pytest exits 1 (a test failed; not a collection or usage error).  The
-unmutated copy must pass every kernel test first (a mutant "caught" by a broken copy proves
-nothing).  The mutants run two at a time (the machine's two cores), each once per session.
+Each mutant (tests/mutation/mutants.py) is applied to its own temporary copy of the package and
+its ``killers`` are run on that copy (``pytest -x``, with a timeout) in a forked child of one
+pre-loaded interpreter (forkrun.py).  A mutant counts as caught only if pytest exits 1 (a test
+failed or errored; not a usage or collection error) and every bearcert module the run imported
+came from its copy.  The unmutated copy must pass every kernel test in the same way (a mutant
+"caught" by a broken copy proves nothing).  Two runs at a time (the machine's two cores;
+BEARCERT_MUTATION_WORKERS=1 for one), each once per session.  ``python -m
+tests.mutation.harness [-v] [--all]`` prints the test that catches each mutant.
 """
 
 from __future__ import annotations
 
 import os
 import re
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -24,10 +26,9 @@ KERNEL_TESTS = ["tests/test_validated_kernel.py", "tests/test_validated_kernel_r
 def _test_files() -> dict[str, str]:
     out: dict[str, str] = {}
     for f in KERNEL_TESTS:
-        path = harness.ROOT / f
-        if path.exists():
-            for name in re.findall(r"^def (test_\w+)\(", path.read_text(), flags=re.M):
-                out[name] = f
+        text = (harness.ROOT / f).read_text()
+        for name in re.findall(r"^def (test_\w+)\(", text, flags=re.M):
+            out[name] = f
     return out
 
 
@@ -36,24 +37,16 @@ def _workers() -> int:
 
 
 @pytest.fixture(scope="session")
-def baseline():
-    files = [f for f in KERNEL_TESTS if (harness.ROOT / f).exists()]
-    return harness.run_baseline(files)
-
-
-@pytest.fixture(scope="session")
-def mutant_results(request, baseline) -> dict[str, harness.RunResult]:
-    """Run every mutant selected in this session, in parallel, once."""
+def runs(request) -> dict[str, harness.RunResult]:
+    """The unmutated copy and every mutant selected in this session, each run once, two at a
+    time, in forked children of one pre-loaded interpreter."""
     wanted = {
         item.callspec.params["mutant"].name
         for item in request.session.items
         if hasattr(item, "callspec") and "mutant" in item.callspec.params
     }
-    files = _test_files()
     todo = [m for m in MUTANTS if m.name in wanted]
-    with ThreadPoolExecutor(max_workers=_workers()) as pool:
-        futures = {m.name: pool.submit(harness.run_mutant, m, files) for m in todo}
-        return {name: f.result() for name, f in futures.items()}
+    return harness.run_all(todo, _test_files(), KERNEL_TESTS, _workers())
 
 
 def test_the_list_is_well_formed() -> None:
@@ -78,18 +71,21 @@ def test_every_snippet_is_found_exactly_once() -> None:
             )
 
 
-def test_unmutated_copy_passes_the_kernel_tests(baseline) -> None:
-    result, where = baseline
-    assert "bearcert-mut-baseline-" in where, f"the subprocess did not import the copy: {where}"
+def test_unmutated_copy_passes_the_kernel_tests(runs) -> None:
+    result = runs[harness.BASELINE]
+    assert harness.from_copy(result), f"not imported from the copy: {result.where}"
     assert not result.timed_out, "the unmutated kernel tests timed out"
     assert result.returncode == 0, result.output
 
 
 @pytest.mark.parametrize("mutant", MUTANTS, ids=lambda m: m.name)
-def test_mutant_is_caught(mutant: harness.Mutant, mutant_results, baseline) -> None:
-    assert baseline[0].returncode == 0, "the unmutated copy fails: no mutant result is meaningful"
-    r = mutant_results[mutant.name]
+def test_mutant_is_caught(mutant: harness.Mutant, runs) -> None:
+    assert runs[harness.BASELINE].returncode == 0, "the unmutated copy fails: no verdict"
+    r = runs[mutant.name]
+    if r.returncode == -2:
+        raise harness.SnippetError(r.output)
     assert not r.timed_out, f"{mutant.name}: the kernel tests timed out (inconclusive)"
+    assert harness.from_copy(r), f"{mutant.name}: not imported from its copy: {r.where}"
     assert r.returncode == 1, (
         f"mutant {mutant.name} ({mutant.what}) survived {', '.join(mutant.killers)} "
         f"(pytest exit {r.returncode}):\n{r.output}"
