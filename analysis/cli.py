@@ -102,6 +102,10 @@ def cmd_proofs(args: argparse.Namespace) -> int:
     results = run_checks(args.only, progress=(lambda cid: say(f"checking {cid}")) if say else None)
     if args.report:
         write_atomic(args.report, proofs_markdown(results, __version__))
+    if getattr(args, "export", None):
+        from .proofs_check.export import export_certificates
+
+        export_certificates(results, args.export)
     print(to_json(proofs_json(results)) if args.json else proofs_text(results))
     return EXIT_INTERNAL if any(r.outcome is None for r in results) else EXIT_OK
 
@@ -110,6 +114,12 @@ def _proofs_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--report", metavar="PATH.md", help="write the Markdown report (atomically)")
     p.add_argument("--only", nargs="+", metavar="ID", help="run only these check ids")
+    p.add_argument(
+        "--export",
+        metavar="DIR",
+        help="write per claim the exact certificates (re-checked by python -m "
+        "bearcert.proofs_check.recheck DIR)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 

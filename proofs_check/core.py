@@ -76,6 +76,8 @@ class Step:
     detail: str
     counterexample: dict[str, str] | None = None
     role: str = "claim"
+    # exact objects a checker needs (proofs_check/export.py writes them, recheck.py re-verifies)
+    certificate: dict[str, Any] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.status not in (PROVEN, REFUTED, UNDECIDED, NUMERIC):
@@ -326,6 +328,47 @@ def reduce_modulo(expr: sp.Expr, domain: Domain) -> sp.Expr:
     return _reduce(expr, domain)[0]
 
 
+def _polydict(e: sp.Expr, gens: Sequence[sp.Symbol]) -> list[list[Any]] | None:
+    """[[coefficient "p/q", [exponents]], ...] over QQ in ``gens``, or None (non-rational data)."""
+    try:
+        P = sp.Poly(e, *gens, domain="QQ")
+    except (sp.PolynomialError, sp.CoercionFailed, sp.GeneratorsError):
+        return None
+    return [[str(c), list(m)] for m, c in P.terms()]
+
+
+def _certificate(num, basis, quotients, cons, gens) -> Callable[[], dict[str, Any] | None]:
+    """Ideal membership of the numerator: num = sum_i q_i G_i, G a Groebner basis of ``cons``
+    (built lazily: only ``bearcert proofs --export`` pays for the conversion)."""
+    return lambda: _certificate_now(num, basis, quotients, cons, gens)
+
+
+def _certificate_now(num, basis, quotients, cons, gens) -> dict[str, Any] | None:
+    gens = list(gens) or [sp.Symbol("one")]  # a constant: one dummy generator
+    names = [str(g) for g in gens]
+    cert = {
+        "kind": "ideal-membership",
+        "gens": names,
+        "numerator": _polydict(num, gens),
+        "relations": [_polydict(c, gens) for c in cons],
+        "basis": [_polydict(g, gens) for g in basis],
+        "cofactors": [_polydict(q, gens) for q in quotients],
+    }
+    parts = [cert["numerator"], *cert["relations"], *cert["basis"], *cert["cofactors"]]
+    return cert if all(x is not None for x in parts) else None
+
+
+_LAST_CERT: list[Any] = []
+
+
+def _identities(certs: list) -> Callable[[], dict[str, Any] | None]:
+    def build() -> dict[str, Any] | None:
+        entries = [c() for c in certs]
+        return {"kind": "identities", "entries": entries} if all(entries) else None
+
+    return build
+
+
 def _reduce(expr: sp.Expr, domain: Domain) -> tuple[sp.Expr, str]:
     e, rels, atoms, note = atomize(sp.sympify(expr))
     if any(p.exp.is_negative for p in e.atoms(sp.Pow)):
@@ -335,13 +378,19 @@ def _reduce(expr: sp.Expr, domain: Domain) -> tuple[sp.Expr, str]:
     num = sp.expand(num)
     cons = domain.constraints() + rels
     if not cons or num == 0:
+        allg = sorted(num.free_symbols, key=sp.default_sort_key)
+        _LAST_CERT.append(_certificate(num, [], [], [], allg) if num == 0 else None)
         return num, note
     gens = sorted({s for y in domain.unit_vectors for s in y}, key=lambda s: s.name) + atoms
     gens += sorted({s for r in rels for s in r.free_symbols} - set(gens), key=sp.default_sort_key)
     others = sorted(num.free_symbols - set(gens), key=sp.default_sort_key)
     basis = sp.groebner(cons, *gens, order="grevlex")
-    _, rem = sp.reduced(num, list(basis.exprs), *gens, *others, order="grevlex")
-    return sp.expand(rem), note
+    quot, rem = sp.reduced(num, list(basis.exprs), *gens, *others, order="grevlex")
+    rem = sp.expand(rem)
+    _LAST_CERT.append(
+        _certificate(num, list(basis.exprs), quot, cons, [*gens, *others]) if rem == 0 else None
+    )
+    return rem, note
 
 
 # --------------------------------------------------------------------------- refutations
@@ -431,6 +480,7 @@ def decide_zero(
     if isinstance(exprs, sp.MatrixBase):
         exprs = list(exprs)
     exprs = _mutate([sp.sympify(e) for e in exprs])
+    _LAST_CERT.clear()
     red = [_reduce(e, domain) for e in exprs]
     notes = sorted({n for _, n in red if n})
     undeclared = sorted(
@@ -442,9 +492,13 @@ def decide_zero(
         else ""
     )
     if all(r == 0 for r, _ in red):
+        certs = list(_LAST_CERT)
+        _LAST_CERT.clear()
+        _LAST_CERT.append(_identities(certs) if all(certs) else None)
         note = " modulo y^T y = 1" if domain.unit_vectors else ""
         extra = f" ({'; '.join(notes)})" if notes else ""
         return PROVEN, None, f"all {len(exprs)} entries reduce to 0{note}{extra}"
+    _LAST_CERT.clear()
     bad = [e for e, (r, _) in zip(exprs, red) if r != 0]
     cex = find_counterexample(bad, domain)
     if cex is not None:
@@ -460,6 +514,11 @@ def decide_zero(
         f"{len(bad)} entries have a nonzero remainder but no exact counterexample was found"
         + dom_note,
     )
+
+
+def last_certificate() -> Any:
+    """The certificate of the last :func:`decide_zero` that proved its identities (else None)."""
+    return _LAST_CERT[0] if _LAST_CERT else None
 
 
 def matrix_identity(

@@ -40,6 +40,7 @@ from .core import (
     Domain,
     Step,
     decide_zero,
+    last_certificate,
     matrix_identity,
 )
 
@@ -51,7 +52,8 @@ def identity(
 ) -> Step:
     """Step: every expression in ``exprs`` vanishes on the domain."""
     st, cex, det = decide_zero(exprs, domain)
-    return Step(name, st, EV_IDENTITY, det + (f"; {note}" if note else ""), cex, role)
+    cert = last_certificate() if st == PROVEN else None
+    return Step(name, st, EV_IDENTITY, det + (f"; {note}" if note else ""), cex, role, cert)
 
 
 def matrix_eq(
@@ -64,7 +66,8 @@ def matrix_eq(
 ) -> Step:
     """Step: ``lhs == rhs`` entrywise on the domain."""
     st, cex, det = matrix_identity(lhs, rhs, domain)
-    return Step(name, st, EV_IDENTITY, det, cex, role)
+    cert = last_certificate() if st == PROVEN else None
+    return Step(name, st, EV_IDENTITY, det, cex, role, cert)
 
 
 def argument(name: str, text: str, *, fact: str, role: str = "claim") -> Step:
@@ -115,7 +118,8 @@ def from_result(
     name: str, result: tuple[str, dict | None, str], evidence: str, *, role: str = "claim"
 ) -> Step:
     st, cex, det = result
-    return Step(name, st, evidence, det, cex, role)
+    cert = last_certificate() if st == PROVEN and evidence == EV_IDENTITY else None
+    return Step(name, st, evidence, det, cex, role, cert)
 
 
 # ----------------------------------------------------------------------------- exact PSD
@@ -180,11 +184,59 @@ def ldl_psd(M) -> tuple[bool, list[sp.Rational], list[sp.Rational] | None]:
         elim.append(rest[j])
 
 
+def ldl_certificate(M) -> dict | None:
+    """P M P^T = L D L^T (L unit lower triangular, D >= 0 diagonal), exact rationals, with the
+    symmetric pivoting order; None when a zero pivot leaves a nonzero column (not PSD)."""
+    A = sp.Matrix(M).applyfunc(_q)
+    n = A.rows
+    order: list[int] = []
+    S = A.copy()
+    rest = list(range(n))
+    L = sp.zeros(n, n)
+    D = [sp.Integer(0)] * n
+    for k in range(n):
+        # largest remaining diagonal entry of the current Schur complement
+        j = max(rest, key=lambda r: S[r, r])
+        order.append(j)
+        rest.remove(j)
+        d = S[j, j]
+        D[k] = d
+        if d == 0:
+            if any(S[j, r] != 0 for r in rest):
+                return None
+            continue
+        for r in rest:
+            S_rj = S[r, j]
+            for c in rest:
+                S[r, c] -= S_rj * S[j, c] / d
+    # L from the pivot order: L[a, b] = (P A P^T) factor, recomputed by elimination in that order
+    Pm = A.extract(order, order)
+    L = sp.eye(n)
+    W = Pm.copy()
+    for k in range(n):
+        if W[k, k] == 0:
+            continue
+        for r in range(k + 1, n):
+            L[r, k] = W[r, k] / W[k, k]
+        for r in range(k + 1, n):
+            for c in range(k + 1, n):
+                W[r, c] -= L[r, k] * W[k, c]
+    Dd = [W[k, k] for k in range(n)]
+    return {
+        "kind": "ldl",
+        "matrix": [[str(v) for v in A.row(i)] for i in range(n)],
+        "order": order,
+        "L": [[str(v) for v in L.row(i)] for i in range(n)],
+        "D": [str(v) for v in Dd],
+    }
+
+
 def psd_rational(name: str, M, *, role: str = "claim", what: str = "M") -> Step:
     """Step: the rational symmetric matrix ``M`` is PSD (exact LDL^T)."""
     ok, piv, x = ldl_psd(M)
     if ok:
         pd = all(p > 0 for p in piv) and len(piv) == sp.Matrix(M).rows
+        cert = ldl_certificate(M)
         return Step(
             name,
             PROVEN,
@@ -193,13 +245,21 @@ def psd_rational(name: str, M, *, role: str = "claim", what: str = "M") -> Step:
             + ", ".join(str(p) if len(str(p)) < 24 else f"{float(p):.6g}" for p in piv),
             None,
             role,
+            cert,
         )
     A = sp.Matrix(M).applyfunc(_q)
     xv = sp.Matrix(x)
     val = (xv.T * A * xv)[0]
     assert val < 0  # the witness is evaluated here, exactly
     cex = {f"x{k + 1}": str(v) for k, v in enumerate(x)} | {"xMx": str(val)}
-    return Step(name, REFUTED, EV_LDL, f"{what} is not PSD: x^T {what} x = {val} < 0", cex, role)
+    cert = {
+        "kind": "psd-witness",
+        "matrix": [[str(v) for v in A.row(i)] for i in range(A.rows)],
+        "x": [str(v) for v in x],
+    }
+    return Step(
+        name, REFUTED, EV_LDL, f"{what} is not PSD: x^T {what} x = {val} < 0", cex, role, cert
+    )
 
 
 # ----------------------------------------------------------------------------- polynomials

@@ -156,3 +156,79 @@ def test_both_signs_of_the_rate_are_certified_against_quadrature() -> None:
     pos = certify_mu_rotation(d_list, axis, angle=Fraction(1, 2))
     neg = certify_mu_rotation(d_list, axis, angle=Fraction(-1, 2))
     assert abs(float(pos.mu_q) - float(neg.mu_q)) < 1e-9 and pos.proven and neg.proven
+
+
+# ---- exported certificates and their independent re-check (#28 item 7)
+EXPORT_IDS = ["proj.identities", "lemma2.gamma2", "lemmaA1.multi_neighbor", "lemmaA2.hypothesis"]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    d = tmp_path_factory.mktemp("certs")
+    assert main(["proofs", "--quiet", "--only", *EXPORT_IDS, "--export", str(d)]) == 0
+    return d
+
+
+def test_export_then_recheck_passes(exported, capsys) -> None:
+    from bearcert.proofs_check.recheck import main as recheck_main
+    from bearcert.proofs_check.recheck import recheck_dir
+
+    counts = recheck_dir(exported)
+    assert counts["claims"] == len(EXPORT_IDS)
+    assert counts["certificates"] >= 8 and counts["counterexamples"] >= 2
+    kinds = set()
+    for f in exported.glob("*.json"):
+        for st in json.loads(f.read_text()).get("steps", []):
+            if "certificate" in st:
+                kinds.add(st["certificate"]["kind"])
+    assert {"identities", "ldl", "psd-witness"} <= kinds
+    capsys.readouterr()
+    assert recheck_main([str(exported)]) == 0 and "recheck ok" in capsys.readouterr().out
+
+
+def _tamper(exported, tmp_path, claim: str, edit) -> object:
+    import shutil
+
+    d = tmp_path / "t"
+    shutil.copytree(exported, d)
+    f = d / f"{claim}.json"
+    rec = json.loads(f.read_text())
+    edit(rec)
+    f.write_text(json.dumps(rec))
+    return d
+
+
+@pytest.mark.parametrize(
+    ("claim", "kind"),
+    [
+        ("proj.identities", "identities"),
+        ("lemmaA1.multi_neighbor", "ldl"),
+        ("lemmaA2.hypothesis", "psd-witness"),
+    ],
+)
+def test_recheck_rejects_a_tampered_certificate(exported, tmp_path, claim: str, kind: str) -> None:
+    from bearcert.proofs_check.recheck import RecheckError, recheck_dir
+
+    def edit(rec) -> None:
+        st = next(s for s in rec["steps"] if s.get("certificate", {}).get("kind") == kind)
+        c = st["certificate"]
+        if kind == "identities":
+            c["entries"][0]["cofactors"][0][0][0] = "12345"  # one cofactor coefficient changed
+        elif kind == "ldl":
+            c["D"][-1] = "-1"
+        else:
+            c["x"] = ["0"] * len(c["x"])
+
+    with pytest.raises(RecheckError):
+        recheck_dir(_tamper(exported, tmp_path, claim, edit))
+
+
+def test_recheck_rejects_a_float_counterexample(exported, tmp_path) -> None:
+    from bearcert.proofs_check.recheck import RecheckError, recheck_dir
+
+    def edit(rec) -> None:
+        st = next(s for s in rec["steps"] if "counterexample" in s)
+        st["counterexample"]["kp"] = "3.0"
+
+    with pytest.raises(RecheckError, match="decimal"):
+        recheck_dir(_tamper(exported, tmp_path, "lemma2.gamma2", edit))

@@ -78,17 +78,18 @@ def _lemma2():
 
 def _chain_steps() -> list[Step]:
     """L non-increasing, the norm chain, the triangle inequality and the min/max glue, each checked."""
-    from ..core import proj, unit_vector
-    from ..steps import rule
+    from ..core import EV_IDENTITY, proj, unit_vector
+    from ..steps import from_result, rule
     from ._symbols import lyapunov_identity, lyapunov_matrices
 
     # L' = -x^T Q x along x' = -A x (m = 1: the first follower) and Q >= 0 by a sum of squares
     y = unit_vector("y")
     A, P, Q = lyapunov_matrices(1, proj(y))
     dom = Domain(unit_vectors=[y], positive=[kp, kd])
-    lyap = Step(
+    lyap = from_result(
         "L' = -x^T Q x along x' = -A x (A^T P + P A = Q, m = 1)",
-        *_first(lyapunov_identity(Q, A, P, dom)),
+        lyapunov_identity(Q, A, P, dom),
+        EV_IDENTITY,
     )
     c1, c2, c3 = kd - 1 / kd, kp / 2, kp / kd
     x = sp.Matrix(sp.symbols("x1:7", real=True))
@@ -136,13 +137,6 @@ def _chain_steps() -> list[Step]:
         f"with ||p*|| = min + u, max = ||p*|| + v (u, v > 0): the difference is {glue}",
     )
     return [lyap, q_sos, mono, chain, tri, last]
-
-
-def _first(res: tuple) -> tuple:
-    from ..core import EV_IDENTITY
-
-    st, cex, det = res
-    return st, EV_IDENTITY, det, cex
 
 
 @claim(

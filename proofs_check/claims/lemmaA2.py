@@ -154,6 +154,11 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
                 **{f"x{k + 1}": v for k, v in enumerate(x)},
                 "xQx": xQx,
             },
+            certificate={
+                "kind": "psd-witness",
+                "matrix": [[str(v) for v in Qn.row(i)] for i in range(Qn.rows)],
+                "x": [str(v) for v in x],
+            },
         )
     else:
         stated = Step("the stated hypothesis", UNDECIDED, EV_LDL, "no witness found")
