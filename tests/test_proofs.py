@@ -67,6 +67,11 @@ REQUIRED = [
     "thm3.tightened",
     "prop.cascade",
     "section5.gains",
+    # issue #28: the missing claims
+    "section5.relaxed_rigid",
+    "remark.static_not_pe",
+    "thm3.lambda_sigma",
+    "lemmaA1.statement",
 ]
 
 

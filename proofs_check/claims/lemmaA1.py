@@ -347,3 +347,31 @@ def _a1_multi():
         )
     )
     return finish(steps, "valid for the unforced system only (x~_ij the same for every neighbor)")
+
+
+@claim(
+    "lemmaA1.statement",
+    "Lemma A1 [lem:Matirx PE], statement (as used by Theorem 3: some gamma > 0 with Gamma >= gamma Sigma)",
+    "The Lemma's conclusion as stated (there is gamma > 0 with x^T Gamma x >= gamma x^T Sigma x on the manifold) survives "
+    "the erratum of lemmaA1.gamma: gamma = lambda_M min(1, min_t alpha(t)^2) > 0",
+    "lambda_M = (c1 c3 - c2^2)/(c1 + c3) > 0 when c1 c3 > c2^2; min(1, alpha^2) > 0 when inf alpha > 0 (lemma2.alpha_bound)",
+    "symbolic inequality",
+    "c1, c2, c3 > 0, c1 c3 > c2^2; alpha(t) >= alpha_min > 0",
+)
+def _a1_statement():
+    c1, c2, c3, g, a = sp.symbols("c1 c2 c3 g a", positive=True)
+    lm = lambda_M((g + c2**2) / c3, c2, c3)  # c1 = (g + c2^2)/c3 with g = c1 c3 - c2^2 > 0
+    lm_pos = sp.factor(sp.together(lm)).is_positive is True
+    steps = [
+        Step(
+            "lambda_M > 0 under c1 c3 > c2^2 (c1 = (g + c2^2)/c3, g > 0)",
+            PROVEN if lm_pos else UNDECIDED,
+            EV_SIGN,
+            f"lambda_M = {sp.factor(sp.together(lm))}",
+        ),
+        *min_factor_steps(role="claim"),
+    ]
+    return finish(
+        steps,
+        "the statement survives with gamma = lambda_M min(1, min alpha^2) > 0 (only the printed value of gamma is wrong)",
+    )

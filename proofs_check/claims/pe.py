@@ -99,3 +99,32 @@ def _pe_avg():
     return finish(
         steps, "A(0) is affine in the four harmonic averages, with symmetric coefficient matrices"
     )
+
+
+@claim(
+    "remark.static_not_pe",
+    "Section 3, the remark after Definition [def:relaxedLFF]: 'for the static case ... g_21 is not PE'",
+    "A constant bearing g is not PE: every window average of pi_g is pi_g, and g^T pi_g g = 0, so no mu > 0 works",
+    "(1/T) int_t^{t+T} pi_g = pi_g;  mu I <= pi_g  =>  mu = mu g^T g <= g^T pi_g g = 0",
+    "symbolic identity",
+    "g in S^2 constant (v_ij = 0), any T > 0",
+)
+def _static():
+    g = unit_vector("g")
+    t, tau = sp.symbols("t tau", real=True)
+    T = sp.Symbol("T", positive=True)
+    P = I3 - sp.Matrix(g) * sp.Matrix(g).T
+    avg = P.applyfunc(lambda e: sp.integrate(e, (tau, t, t + T)) / T)
+    mu = sp.Symbol("mu", positive=True)
+    gv = sp.Matrix(g)
+    d = Domain(unit_vectors=[g], real=[t], positive=[T, mu])
+    steps = [
+        identity("window average of the constant pi_g is pi_g", list(avg - P), d),
+        identity("g^T pi_g g = 0", (gv.T * P * gv)[0], d),
+        identity(
+            "g^T (pi_g - mu I) g = -mu < 0: mu I <= pi_g fails for every mu > 0",
+            (gv.T * (P - mu * I3) * gv)[0] + mu,
+            d,
+        ),
+    ]
+    return finish(steps, "a constant bearing has PE level 0 over every window")

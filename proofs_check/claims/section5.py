@@ -152,3 +152,63 @@ def _sec5_order():
         data={"local_rates": {str(k): v for k, v in rates.items()}, "edge_rates": edge_rate},
     )
     return out
+
+
+def _half_turn_average(d: sp.Matrix) -> sp.Matrix:
+    """(1/pi) int_0^pi pi(R(s)^T d) ds for R(s) the rotation about e_z (exact, sympy integrate)."""
+    s = sp.Symbol("s", real=True)
+    Rz = sp.Matrix([[sp.cos(s), -sp.sin(s), 0], [sp.sin(s), sp.cos(s), 0], [0, 0, 1]])
+    g = Rz.T * d / sp.sqrt((d.T * d)[0])
+    M = sp.eye(3) - g * g.T
+    return M.applyfunc(lambda e: sp.expand(sp.integrate(sp.expand(e), (s, 0, sp.pi)) / sp.pi))
+
+
+@claim(
+    "section5.relaxed_rigid",
+    "Section 5: 'the desired formation is not bearing rigid but relaxed bearing rigid' (Definition [def:relaxedLFF])",
+    "Every follower's desired bearing of the pyramid rotating about e_z is PE over the half-turn window T = pi/w: "
+    "mu_21 = mu_32 = 1/2 exactly, mu_43 > 0; with the similarity motion the formation is relaxed bearing rigid",
+    "A = (1/T) int_0^T pi(g_ij*(t)) dt = (1/pi) int_0^pi pi(R(s)^T d_ij) ds (every window: pe.rotation_window)",
+    "exact arithmetic",
+    "w != 0 (either sign: time reversal), T = pi/|w|; d_ij = p_j*(0) - p_i*(0) as in Section 5",
+)
+def _sec5_relaxed():
+    from ..steps import psd_rational
+
+    steps: list[Step] = []
+    levels = {}
+    for i, j in EDGES:
+        d = DESIRED[j] - DESIRED[i]
+        A = _half_turn_average(d)
+        name = f"x{i}{j}"
+        if d[2] == 0:  # in the rotation plane: A = diag(1/2, 1/2, 1), level exactly 1/2
+            st = psd_rational(f"{name}: A - I/2 >= 0 (A = {list(A)})", A - sp.eye(3) / 2, what="A - I/2")
+            singular = (A - sp.eye(3) / 2).det() == 0
+            steps.append(st)
+            steps.append(
+                Step(
+                    f"{name}: A - I/2 is singular, so mu_{i}{j} = 1/2 exactly",
+                    PROVEN if singular else UNDECIDED,
+                    EV_EXACT,
+                    f"det(A - I/2) = {(A - sp.eye(3) / 2).det()}",
+                )
+            )
+            levels[name] = "1/2"
+            continue
+        minors = [sp.expand(A[:k, :k].det()) for k in (1, 2, 3)]
+        signs = [exact_sign(mm)[0] for mm in minors]
+        ok = signs == [1, 1, 1]
+        steps.append(
+            Step(
+                f"{name}: A > 0 (leading principal minors > 0, Arb balls), so mu_{i}{j} > 0",
+                PROVEN if ok else UNDECIDED,
+                EV_EXACT,
+                "minors " + ", ".join(exact_sign(mm)[1] for mm in minors),
+            )
+        )
+        levels[name] = "> 0"
+    return finish(
+        steps,
+        "every follower's bearing is PE over a half turn: " + ", ".join(f"mu_{k[1:]} {v}" for k, v in levels.items()),
+        data={"levels": levels},
+    )

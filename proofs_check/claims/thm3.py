@@ -219,3 +219,42 @@ def _numeric():
         "in floating point)",
         data={"sup_ratio": q, "window": Tw},
     )
+
+
+@claim(
+    "thm3.lambda_sigma",
+    "Theorem 3 [thm:ES], the bound ||Sigma(t)|| <= lambda_Sigma with Sigma_i of eq. [eq:Qi_Sigmai]",
+    "lambda_Sigma = m_i bounds ||Sigma_i||, Sigma_i = blkdiag(sum_j pi_{g_ij*}, I); it is attained for m_i = 1 and "
+    "for coplanar bearings",
+    "x^T (m I - sum_j pi_j) x = sum_j (y_j^T x)^2 >= 0 and m - 1 >= 0; coplanar bearings: S n = m n",
+    "symbolic identity",
+    "y_j in S^2; m = 1, 2, 3 explicit; m >= 1",
+)
+def _lambda_sigma():
+    from ..core import proj, unit_vector
+    from ..steps import matrix_eq
+
+    x = sp.Matrix(sp.symbols("x1:4", real=True))
+    steps = []
+    for mm in (1, 2, 3):
+        ys = [unit_vector(f"y{k}_") for k in range(mm)]
+        S = sum((proj(y) for y in ys), sp.zeros(3))
+        sos = sum(((sp.Matrix(y).T * x)[0] ** 2 for y in ys), sp.Integer(0))
+        steps.append(
+            identity(
+                f"x^T (m I - S) x = sum_j (y_j^T x)^2 >= 0 (m = {mm}): S <= m I",
+                (x.T * (mm * sp.eye(3) - S) * x)[0] - sos,
+                Domain(unit_vectors=ys, real=list(x)),
+            )
+        )
+    th = sp.symbols("t1:4", real=True)
+    Sm = sum(
+        (proj(sp.Matrix([sp.cos(t), sp.sin(t), 0])) for t in th), sp.zeros(3)
+    )
+    n = sp.Matrix([0, 0, 1])
+    steps.append(matrix_eq("attained: coplanar bearings, S n = m n (m = 3)", Sm * n, 3 * n))
+    return finish(
+        steps,
+        "S <= m I, and the identity block is 1 <= m, so ||Sigma_i|| <= m: lambda_Sigma = m_i is a valid (and "
+        "for coplanar bearings the tight) bound",
+    )
