@@ -16,7 +16,7 @@ from bearcert.proofs_check.runner import load_claims
 
 REGISTRY = load_claims()
 NEVER_PROVEN = {"cascade.hypothesis_H", "thm3.numeric_sanity", "section5.rate_order"}
-NO_IDENTITY = {"section5.gains"}  # exact arithmetic only: its mutant is below
+NO_IDENTITY = {"section5.gains", "section5.relaxed_rigid"}  # exact arithmetic: mutants below
 ERRATA = {"lemma2.gamma2", "lemmaA1.gamma", "lemmaA2.factorisations", "lemmaA2.hypothesis"}
 ORDINARY = sorted(set(REGISTRY) - NEVER_PROVEN - NO_IDENTITY - ERRATA)
 
@@ -62,3 +62,12 @@ def test_by_design_unproven_claims_stay_unproven_under_mutation(cid: str) -> Non
     with mutation(0):
         out = REGISTRY[cid].run()
     assert out.status not in (PROVEN, ARGUED), cid
+
+
+def test_section5_relaxed_rigid_mutant() -> None:
+    import sympy as sp
+    from bearcert.proofs_check.claims.section5 import relaxed_rigid_outcome
+
+    assert relaxed_rigid_outcome().status == PROVEN
+    assert relaxed_rigid_outcome(sp.Rational(3, 5)).status == REFUTED  # above the level 1/2
+    assert relaxed_rigid_outcome(sp.Rational(2, 5)).status == UNDECIDED  # valid, but not exact

@@ -173,6 +173,14 @@ def _half_turn_average(d: sp.Matrix) -> sp.Matrix:
     "w != 0 (either sign: time reversal), T = pi/|w|; d_ij = p_j*(0) - p_i*(0) as in Section 5",
 )
 def _sec5_relaxed():
+    return relaxed_rigid_outcome()
+
+
+HALF = sp.Rational(1, 2)
+
+
+def relaxed_rigid_outcome(level: sp.Rational = HALF):
+    """section5.relaxed_rigid with the in-plane level claimed to be ``level`` (tests mutate it)."""
     from ..steps import psd_rational
 
     steps: list[Step] = []
@@ -182,18 +190,22 @@ def _sec5_relaxed():
         A = _half_turn_average(d)
         name = f"x{i}{j}"
         if d[2] == 0:  # in the rotation plane: A = diag(1/2, 1/2, 1), level exactly 1/2
-            st = psd_rational(f"{name}: A - I/2 >= 0 (A = {list(A)})", A - sp.eye(3) / 2, what="A - I/2")
-            singular = (A - sp.eye(3) / 2).det() == 0
+            st = psd_rational(
+                f"{name}: A - mu I >= 0, mu = {level} (A = {list(A)})",
+                A - level * sp.eye(3),
+                what="A - mu I",
+            )
+            singular = (A - level * sp.eye(3)).det() == 0
             steps.append(st)
             steps.append(
                 Step(
-                    f"{name}: A - I/2 is singular, so mu_{i}{j} = 1/2 exactly",
+                    f"{name}: A - mu I is singular, so mu_{i}{j} = {level} exactly",
                     PROVEN if singular else UNDECIDED,
                     EV_EXACT,
-                    f"det(A - I/2) = {(A - sp.eye(3) / 2).det()}",
+                    f"det(A - mu I) = {(A - level * sp.eye(3)).det()}",
                 )
             )
-            levels[name] = "1/2"
+            levels[name] = str(level)
             continue
         minors = [sp.expand(A[:k, :k].det()) for k in (1, 2, 3)]
         signs = [exact_sign(mm)[0] for mm in minors]
@@ -209,6 +221,7 @@ def _sec5_relaxed():
         levels[name] = "> 0"
     return finish(
         steps,
-        "every follower's bearing is PE over a half turn: " + ", ".join(f"mu_{k[1:]} {v}" for k, v in levels.items()),
+        "every follower's bearing is PE over a half turn: "
+        + ", ".join(f"mu_{k[1:]} {v}" for k, v in levels.items()),
         data={"levels": levels},
     )
