@@ -77,7 +77,7 @@ class Step:
     counterexample: dict[str, str] | None = None
     role: str = "claim"
     # exact objects a checker needs (proofs_check/export.py writes them, recheck.py re-verifies)
-    certificate: dict[str, Any] | None = field(default=None, compare=False, repr=False)
+    certificate: Any = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.status not in (PROVEN, REFUTED, UNDECIDED, NUMERIC):
@@ -337,10 +337,32 @@ def _polydict(e: sp.Expr, gens: Sequence[sp.Symbol]) -> list[list[Any]] | None:
     return [[str(c), list(m)] for m, c in P.terms()]
 
 
-def _certificate(num, basis, quotients, cons, gens) -> Callable[[], dict[str, Any] | None]:
+@dataclass(frozen=True)
+class _LazyCert:
     """Ideal membership of the numerator: num = sum_i q_i G_i, G a Groebner basis of ``cons``
-    (built lazily: only ``bearcert proofs --export`` pays for the conversion)."""
-    return lambda: _certificate_now(num, basis, quotients, cons, gens)
+    (built on call: only ``bearcert proofs --export`` pays for the conversion; picklable)."""
+
+    num: Any
+    basis: tuple
+    quotients: tuple
+    cons: tuple
+    gens: tuple
+
+    def __call__(self) -> dict[str, Any] | None:
+        return _certificate_now(self.num, self.basis, self.quotients, self.cons, self.gens)
+
+
+@dataclass(frozen=True)
+class _LazyIdentities:
+    certs: tuple
+
+    def __call__(self) -> dict[str, Any] | None:
+        entries = [c() for c in self.certs]
+        return {"kind": "identities", "entries": entries} if all(entries) else None
+
+
+def _certificate(num, basis, quotients, cons, gens) -> _LazyCert:
+    return _LazyCert(num, tuple(basis), tuple(quotients), tuple(cons), tuple(gens))
 
 
 def _certificate_now(num, basis, quotients, cons, gens) -> dict[str, Any] | None:
@@ -361,12 +383,8 @@ def _certificate_now(num, basis, quotients, cons, gens) -> dict[str, Any] | None
 _LAST_CERT: list[Any] = []
 
 
-def _identities(certs: list) -> Callable[[], dict[str, Any] | None]:
-    def build() -> dict[str, Any] | None:
-        entries = [c() for c in certs]
-        return {"kind": "identities", "entries": entries} if all(entries) else None
-
-    return build
+def _identities(certs: list) -> _LazyIdentities:
+    return _LazyIdentities(tuple(certs))
 
 
 def _reduce(expr: sp.Expr, domain: Domain) -> tuple[sp.Expr, str]:
