@@ -10,6 +10,7 @@ Nothing here rounds a float: a ``sympy.Float`` in an expression is taken at its 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from fractions import Fraction
 
 import sympy as sp
@@ -35,7 +36,7 @@ def _rational(q: sp.Rational) -> arb:
     return arb(fmpq(fmpz(int(q.p)), fmpz(int(q.q))))
 
 
-_UNARY = {
+_UNARY: dict[type, Callable[[arb], arb]] = {
     sp.sin: arb.sin,
     sp.cos: arb.cos,
     sp.tan: arb.tan,

@@ -368,7 +368,7 @@ def _certificate(num, basis, quotients, cons, gens) -> _LazyCert:
 def _certificate_now(num, basis, quotients, cons, gens) -> dict[str, Any] | None:
     gens = list(gens) or [sp.Symbol("one")]  # a constant: one dummy generator
     names = [str(g) for g in gens]
-    cert = {
+    cert: dict[str, Any] = {
         "kind": "ideal-membership",
         "gens": names,
         "numerator": _polydict(num, gens),

@@ -248,6 +248,7 @@ def psd_rational(name: str, M, *, role: str = "claim", what: str = "M") -> Step:
             cert,
         )
     A = sp.Matrix(M).applyfunc(_q)
+    assert x is not None  # ldl_psd returns a witness whenever it says "not PSD"
     xv = sp.Matrix(x)
     val = (xv.T * A * xv)[0]
     assert val < 0  # the witness is evaluated here, exactly
