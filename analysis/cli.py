@@ -107,10 +107,15 @@ def cmd_proofs(args: argparse.Namespace) -> int:
     results = run_checks(
         args.only,
         progress=(lambda cid: say(f"checking {cid}")) if say else None,
-        cache=not args.no_cache,
+        # an export needs the certificate objects of this run: never from the cache
+        cache=not (args.no_cache or getattr(args, "export", None)),
     )
     if args.report:
         write_atomic(args.report, proofs_markdown(results, __version__))
+    if getattr(args, "export", None):
+        from .proofs_check.export import export_certificates
+
+        export_certificates(results, args.export)
     cached = [r.check.id for r in results if getattr(r, "cached", False)]
     text = proofs_text(results)
     if cached:  # proofs_check/cache.py: say which results were not recomputed in this run
@@ -129,6 +134,12 @@ def _proofs_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--report", metavar="PATH.md", help="write the Markdown report (atomically)")
     p.add_argument("--only", nargs="+", metavar="ID", help="run only these check ids")
+    p.add_argument(
+        "--export",
+        metavar="DIR",
+        help="write per claim the exact certificates (re-checked by python -m "
+        "bearcert.proofs_check.recheck DIR)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument(
         "--no-cache",
