@@ -10,6 +10,7 @@ Budgets: cold <= 5x import sympy, warm <= 1.5x.  The cache used here is a tempor
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -23,6 +24,11 @@ def wall(cmd: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t0
 
 
+def cached_count(cmd: list[str], env: dict[str, str]) -> tuple[int, int]:
+    out = json.loads(subprocess.run(cmd, check=True, capture_output=True, env=env).stdout)
+    return sum(bool(c.get("cached")) for c in out["claims"]), len(out["claims"])
+
+
 def main() -> None:
     py = sys.executable
     proofs = [py, "-m", "bearcert.cli", "proofs", "--quiet", "--json"]
@@ -34,12 +40,16 @@ def main() -> None:
         nocache = wall(proofs + ["--no-cache"], env)
         cold = wall(proofs, env)  # empty cache: every claim checked, results stored
         warm = min(wall(proofs, env) for _ in range(3))
+        hits, total = cached_count(proofs, env)
     load1 = os.getloadavg()[0]
     print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after")
     print(f"import sympy: {base:.2f} s (best of 3)")
     print(f"proofs --no-cache: {nocache:.2f} s; ratio = {nocache / base:.1f} (budget 5)")
     print(f"proofs, cold cache (fills it): {cold:.2f} s; ratio = {cold / base:.1f} (budget 5)")
-    print(f"proofs, warm cache: {warm:.2f} s (best of 3); ratio = {warm / base:.2f} (budget 1.5)")
+    print(
+        f"proofs, warm cache: {warm:.2f} s (best of 3), {hits} of {total} results from the cache; "
+        f"ratio = {warm / base:.2f} (budget 1.5)"
+    )
 
 
 if __name__ == "__main__":
