@@ -36,7 +36,7 @@ the first one it certifies:
 3. the same with one more tuned follower kept at its original gains, deepest in the cascade first
    (at least one follower stays tuned).
 
-Each candidate's validated route gets ``CANDIDATE_BUDGET``; at most ``MAX_CANDIDATE_CHECKS``
+Each candidate's validated route gets ``CANDIDATE_PIECES``; at most ``MAX_CANDIDATE_CHECKS``
 are checked (a count: the same candidates on a quiet and on a loaded machine), and ``budget``
 seconds are a wall-clock safety net that stops the search before a candidate (named when it
 does).  A candidate that is not certified is reported with the route's one-line reason.
@@ -77,8 +77,14 @@ DEFAULT_DIGITS = 4
 _PENALTY_STEPS = 80  # samples of sup_t (a weighting, not a bound: sampling is enough)
 _STARTS = 6  # Nelder-Mead starts (the best grid points)
 _PENALTY_GRID = 21  # coarse grid per axis when the penalty is on (each point costs ~80 SVDs)
-DEFAULT_BUDGET = 60.0  # s: all validated checks of the candidates together (0: no check)
-CANDIDATE_BUDGET = 20.0  # s: one candidate's validated route (paper-pyramid certifies in ~8-15 s)
+# Issue #23: what decides is counted.  One candidate's validated route gets CANDIDATE_PIECES
+# enclosure pieces (its work budget; paper-pyramid's smooth-transient optimum needs 1,424, about
+# 8 s on a quiet machine, 57 s at a load of 12 on 2 cores: the same pieces, the same verdict).
+# The seconds are wall-clock safety nets only: CANDIDATE_BUDGET per candidate (passed to the route
+# as its ``wall``), DEFAULT_BUDGET for the search (checked before each candidate).
+CANDIDATE_PIECES = 4_000
+DEFAULT_BUDGET = 900.0  # s: safety net of all the checks together (0: no check)
+CANDIDATE_BUDGET = 300.0  # s: safety net of one candidate's validated route
 BACKOFF_WEIGHT = 3.0  # overshoot exponent of the back-off candidates (rate / overshoot^3)
 # relative slack under which tuned gains count as "on the margin boundary" (a heuristic that only
 # orders the candidates; soundness rests on the validated check of the candidate that is kept)
@@ -462,8 +468,9 @@ def tune(
     digits : int
         Significant digits of the written gains (2..12).
     budget : float, optional
-        Wall-clock seconds for the validated checks of the candidates (default
-        ``DEFAULT_BUDGET``; 0: no check, ``tuned`` is the optimum).
+        Wall-clock safety net (seconds) of the validated checks of the candidates (default
+        ``DEFAULT_BUDGET``; 0: no check, ``tuned`` is the optimum).  What decides is counted:
+        ``CANDIDATE_PIECES`` enclosure pieces per candidate, ``MAX_CANDIDATE_CHECKS`` candidates.
 
     Returns
     -------
@@ -648,8 +655,8 @@ def select_certified(
     wall-clock safety net ``budget`` (seconds) is reached.
 
     Deterministic (issue #23): ``check(proposal, seconds)`` returns (certified, reason,
-    time_to_converge) and is always given ``CANDIDATE_BUDGET`` (the validated route's own budget),
-    never "what is left"; the number of candidates is a count.  Wall time only stops the search
+    time_to_converge) and is always given ``CANDIDATE_BUDGET`` (the route's wall-clock safety
+    net; its work budget is CANDIDATE_PIECES), never "what is left"; the number of candidates is a count.  Wall time only stops the search
     as a safety net (``safety_reached``), before a candidate, never inside one."""
     start = clock()
     out: list[Candidate] = []
@@ -672,8 +679,9 @@ class _RateRow:  # what validated_group reads of certify's rate rows: the exact 
 
 
 def _validated_check(spec: Spec, proposal: _Proposal, seconds: float):
-    """The validated route on the spec with the proposal's gains, exactly as ``certify`` runs it
-    (:func:`bearcert.certificate.validated.validated_group`), with a wall-clock budget."""
+    """The validated route on the spec with the proposal's gains, as ``certify`` runs it
+    (:func:`bearcert.certificate.validated.validated_group`), with the work budget
+    CANDIDATE_PIECES and ``seconds`` of wall time as its safety net."""
     from .validated import validated_group
 
     model = as_formation(_spec_with(spec, proposal.followers))
@@ -681,7 +689,7 @@ def _validated_check(spec: Spec, proposal: _Proposal, seconds: float):
         _RateRow(local_rate(model.traj, a.id, float(a.gains[0]), float(a.gains[1])))
         for a in model.spec.followers
     ]
-    _hyps, cert = validated_group(model, rows, wall=seconds)
+    _hyps, cert = validated_group(model, rows, budget=CANDIDATE_PIECES, wall=seconds)
     if not cert.ok:
         return False, cert.summary, None
     times = [f.time_to_converge.get("0.001") for f in cert.followers.values()]

@@ -54,7 +54,7 @@ def tune_text(res: TuneResult) -> str:
 
 def tune_check_lines(res: TuneResult) -> list[str]:
     """Which candidate the validated route certified and why the others were rejected."""
-    out = [f"validated check ({res.budget:g} s budget): {res.check}"]
+    out = [f"validated check (work budget; {res.budget:g} s safety net): {res.check}"]
     for k, c in enumerate(res.candidates):
         mark = "certified" if c.certified else "rejected"
         ttc = f"; certified 0.1% in {c.time_to_converge:.4g} s" if c.time_to_converge else ""

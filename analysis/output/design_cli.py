@@ -27,8 +27,9 @@ def add_tune_args(p: argparse.ArgumentParser) -> None:
         "--plot", metavar="DIR", help="write the rate maps over (kp, kd) as PNG into DIR"
     )
     p.add_argument("--budget", type=float, default=None, metavar="SECONDS",
-                   help="seconds for the validated checks that back the gains off until they "
-                   "are certified (default 60; 0: no check)")  # fmt: skip
+                   help="wall-clock safety net (seconds) of the validated checks that back the "
+                   "gains off until they are certified (default 900; 0: no check; each "
+                   "candidate's check is a work budget, the same on any machine)")  # fmt: skip
     p.add_argument("--certify", action="store_true",
                    help="certify the tuned spec; the exit code is then its verdict's")  # fmt: skip
 
