@@ -104,8 +104,8 @@ class _Batch:
         by_id = {a.id: a for a in spec.agents}
         self.ei = np.array([idx[e.i] for e in traj.edges], dtype=int)
         self.ej = np.array([idx[e.j] for e in traj.edges], dtype=int)
-        self.kp = np.array([float(by_id[e.i].kp) for e in traj.edges])
-        self.kd = np.array([float(by_id[e.i].kd) for e in traj.edges])
+        self.kp = np.array([float(by_id[e.i].gains[0]) for e in traj.edges])
+        self.kd = np.array([float(by_id[e.i].gains[1]) for e in traj.edges])
         G = np.zeros((self.n, len(self.ei)))
         G[self.ei, np.arange(len(self.ei))] = 1.0
         self.G = G
@@ -376,6 +376,11 @@ def falsify(
     )
 
 
+def _vec(x: np.ndarray) -> tuple[float, float, float]:
+    """A 3-vector as the spec's position/velocity tuple."""
+    return (float(x[0]), float(x[1]), float(x[2]))
+
+
 def confirm(
     model: Formation, P: np.ndarray, V: np.ndarray, tf: float, threshold: float, radius: float
 ) -> Counterexample:
@@ -400,8 +405,8 @@ def confirm(
         agents.append(
             dataclasses.replace(
                 a,
-                position=tuple(float(x) for x in P[k]),
-                velocity=tuple(float(x) for x in V[k]),
+                position=_vec(P[k]),
+                velocity=_vec(V[k]),
             )
         )
     s2 = Spec(spec.name, spec.description, spec.motion, tuple(agents), spec.source_sha256)
@@ -424,8 +429,8 @@ def confirm(
     if res.diverged:
         kind = "diverges"
     ok = res.diverged or res.meeting is not None or best < threshold
-    pos = {a.id: tuple(float(x) for x in P[idx[a.id]]) for a in spec.followers}
-    vel = {a.id: tuple(float(x) for x in V[idx[a.id]]) for a in spec.followers}
+    pos = {a.id: _vec(P[idx[a.id]]) for a in spec.followers}
+    vel = {a.id: _vec(V[idx[a.id]]) for a in spec.followers}
     return Counterexample(
         float(radius), pos, vel, kind, pair, t_best, float(best), float(threshold), bool(ok)
     )

@@ -64,7 +64,8 @@ class ConvergenceTimes:
 
 
 def _slowest(values: list[float | None]) -> float | None:
-    return None if not values or any(v is None for v in values) else max(values)
+    known = [v for v in values if v is not None]
+    return None if not values or len(known) < len(values) else max(known)
 
 
 def reference_levels(x0: dict, neighbors: dict) -> dict:
@@ -196,6 +197,6 @@ def convergence_times(
     form_s = (
         None
         if simulated is None
-        else {k: _slowest([f.simulated.get(k) for f in rows]) for k in FRACTIONS}
+        else {k: _slowest([(f.simulated or {}).get(k) for f in rows]) for k in FRACTIONS}
     )
     return ConvergenceTimes(tuple(rows), form_c, form_s, certified_from, tf)
