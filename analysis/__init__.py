@@ -7,7 +7,9 @@ three dimensional space using bearing measurements".  Typical use::
 
     spec = bearcert.load_spec("formation.toml")          # or TOML text, or Spec.from_dict(...)
     cert = bearcert.certify(spec)
-    print(cert.verdict, [a.rate.validated for a in cert.agents])
+    cert                                                 # <Certificate name: CERTIFIED (exit 0), ...>
+    cert.to_pandas()                                     # one row per follower (needs pandas)
+    cert.to_dict()                                       # the ``certify --json`` document
     faster = bearcert.certify(spec.with_gains(kp=2, kd=6))
 
 The package is laid out as the pipeline runs: ``bearcert.model`` (the paper's objects, no text or
@@ -27,19 +29,23 @@ _PUBLIC = {
     "parse_spec": ("spec", "parse_spec"),
     "Spec": ("spec", "Spec"),
     "Agent": ("spec", "Agent"),
-    "Motion": ("spec", "Motion"),
+    "MotionSpec": ("spec", "MotionSpec"),
+    "Motion": ("spec", "MotionSpec"),  # the former name of MotionSpec (kept for scripts)
     "certify": ("certificate.certify", "certify"),
-    "Certificate": ("certificate.certify", "Certificate"),
-    "Hypothesis": ("certificate.certify", "Hypothesis"),
-    "FollowerRow": ("certificate.certify", "FollowerRow"),
-    "RateRow": ("certificate.certify", "RateRow"),
-    "RestsOn": ("certificate.certify", "RestsOn"),
+    "Certificate": ("certificate.results", "Certificate"),
+    "Hypothesis": ("certificate.results", "Hypothesis"),
+    "HypothesisKind": ("certificate.results", "HypothesisKind"),
+    "FollowerRow": ("certificate.results", "FollowerRow"),
+    "RateRow": ("certificate.results", "RateRow"),
+    "RestsOn": ("certificate.results", "RestsOn"),
+    "Route": ("status", "Route"),
     "Formation": ("model.formation", "Formation"),
     "Verdict": ("status", "Verdict"),
     "Status": ("status", "Status"),
     "Evidence": ("status", "Evidence"),
     "BearcertError": ("errors", "BearcertError"),
     "SpecError": ("errors", "SpecError"),
+    "CannotProveError": ("errors", "CannotProveError"),
     "examples": ("examples", None),
     "tune": ("certificate.tune", "tune"),
     "TuneResult": ("certificate.tune", "TuneResult"),
@@ -57,6 +63,10 @@ def __getattr__(name: str) -> Any:
 
     module, attr = _PUBLIC[name]
     mod = import_module(f"{__name__}.{module}")
+    if module.startswith("certificate."):
+        # the composition root: imports go output -> certificate, so the notebook methods of the
+        # results (repr, HTML, to_dict, to_pandas, plot) are attached here (issue #29 item 9)
+        import_module(f"{__name__}.output.notebook").install()
     value = mod if attr is None else getattr(mod, attr)
     globals()[name] = value
     return value

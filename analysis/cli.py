@@ -61,14 +61,19 @@ def cmd_examples(args: argparse.Namespace) -> int:
 
     rows = [(n, examples.load(n)) for n in examples.names()]
     if args.json:
+        from .output.jsonout import document
+
         _emit(
             args,
-            {
-                "examples": [
-                    {"name": n, "description": s.description, "agents": len(s.agents)}
-                    for n, s in rows
-                ]
-            },
+            document(
+                "examples",
+                {
+                    "examples": [
+                        {"name": n, "description": s.description, "agents": len(s.agents)}
+                        for n, s in rows
+                    ]
+                },
+            ),
             "",
         )
     else:
@@ -99,10 +104,24 @@ def cmd_proofs(args: argparse.Namespace) -> int:
     from .proofs_check.report import proofs_json, proofs_markdown, proofs_text
 
     say = _progress(args)
-    results = run_checks(args.only, progress=(lambda cid: say(f"checking {cid}")) if say else None)
+    results = run_checks(
+        args.only,
+        progress=(lambda cid: say(f"checking {cid}")) if say else None,
+        cache=not args.no_cache,
+    )
     if args.report:
         write_atomic(args.report, proofs_markdown(results, __version__))
-    print(to_json(proofs_json(results)) if args.json else proofs_text(results))
+    cached = [r.check.id for r in results if getattr(r, "cached", False)]
+    text = proofs_text(results)
+    if cached:  # proofs_check/cache.py: say which results were not recomputed in this run
+        from .proofs_check.cache import cache_dir
+
+        which = "all" if len(cached) == len(results) else ", ".join(cached)
+        text += (
+            f"\ncached: {len(cached)} of {len(results)} results ({which}) read from {cache_dir()}, "
+            "stored by an earlier run of the same code; --no-cache checks them again"
+        )
+    print(to_json(proofs_json(results)) if args.json else text)
     return EXIT_INTERNAL if any(r.outcome is None for r in results) else EXIT_OK
 
 
@@ -111,6 +130,12 @@ def _proofs_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--report", metavar="PATH.md", help="write the Markdown report (atomically)")
     p.add_argument("--only", nargs="+", metavar="ID", help="run only these check ids")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="check every claim again instead of reading results from the user cache "
+        "($XDG_CACHE_HOME/bearcert, or ~/.cache/bearcert)",
+    )
 
 
 def _window(args: argparse.Namespace, spec=None) -> float | None:
@@ -388,6 +413,27 @@ COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
 }
 
 
+# the library's parameters (tune, sweep, certify) named in a SpecError, and their flags: the
+# library raises with parameter names, only the command line speaks of flags
+LIBRARY_FLAGS = {
+    "budget": "--budget",
+    "objective": "--objective",
+    "weight": "--weight",
+    "margin": "--margin",
+    "grid": "--grid",
+    "digits": "--digits",
+    "agents": "--agent",
+    "agent": "--agent",
+    "kd_max": "--kd-max",
+    "ics": "--ics",
+    "radius": "--radius",
+    "seed": "--seed",
+    "tf": "--tf",
+    "n_workers": "--workers",
+    "routes": "--routes",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="bearcert",
@@ -409,7 +455,12 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("path", help="where to write the starter spec (.toml)")
             p.add_argument("--force", action="store_true", help="overwrite an existing file")
         elif name == "schema":
-            pass  # no options: prints analysis/spec.schema.json
+            p.add_argument(
+                "--output",
+                metavar="COMMAND",
+                help="print the JSON Schema of a command's --json output instead (examples, "
+                "check, pe, rates, simulate, certify, proofs, tune, sweep)",
+            )
         elif name == "proofs":
             _proofs_args(p)
         elif name == "report":
@@ -420,7 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-from .output import design_cli  # noqa: E402  (argparse only; the stages load lazily)
+from .output import design_cli, region_cli  # noqa: E402  (argparse only; the stages load lazily)
 
 STARTER = """# A bearcert formation spec (see the README's "Formation spec" section).
 name = "my-formation"
@@ -472,10 +523,23 @@ COMMANDS["init"] = (cmd_init, "write a commented starter spec")
 def cmd_schema(args: argparse.Namespace) -> int:
     from .schema import print_schema
 
+    if getattr(args, "output", None):
+        from .errors import SpecError
+        from .output.outschema import COMMAND_OF, KINDS, schema_text
+
+        kind = {v: k for k, v in COMMAND_OF.items()}.get(args.output, args.output)
+        if kind not in KINDS:
+            names = [COMMAND_OF.get(k, k) for k in KINDS]
+            raise SpecError("--output", f"unknown command {args.output!r} (one of {', '.join(names)})")
+        sys.stdout.write(schema_text(kind))
+        return EXIT_OK
     return print_schema()
 
 
-COMMANDS["schema"] = (cmd_schema, "print the JSON Schema (draft 2020-12) of the spec format")
+COMMANDS["schema"] = (
+    cmd_schema,
+    "print the JSON Schema (draft 2020-12) of the spec format, or of a command's --json output",
+)
 COMMANDS["tune"] = (
     design_cli.cmd_tune,
     "gains inside the admissible region that maximise the exact local rate",
@@ -484,10 +548,15 @@ COMMANDS["sweep"] = (
     design_cli.cmd_sweep,
     "certify over a gain grid and/or sampled initial conditions on dask.distributed",
 )
+COMMANDS["region"] = (
+    region_cli.cmd_region,
+    "how far off may the formation start: a certified and a falsified radius of initial states",
+)
 
 _EXTRA_ARGS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "tune": design_cli.add_tune_args,
     "sweep": design_cli.add_sweep_args,
+    "region": region_cli.add_region_args,
     "pe": _window_arg,
     "rates": _window_arg,
     "simulate": _sim_args,
@@ -518,8 +587,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure(quiet=bool(getattr(args, "quiet", False)))
     try:
         return COMMANDS[args.command][0](args)
-    except SpecError as exc:
-        print(f"bearcert: invalid input: {exc}", file=sys.stderr)
+    except SpecError as exc:  # a library parameter is named by its flag here (issue #23)
+        flag = LIBRARY_FLAGS.get(exc.field)
+        text = f"{flag}: {exc.problem}" if flag is not None else str(exc)
+        print(f"bearcert: invalid input: {text}", file=sys.stderr)
         return EXIT_INPUT
     except BearingUndefinedError as exc:
         print(f"bearcert: invalid input: {exc}", file=sys.stderr)

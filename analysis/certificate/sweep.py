@@ -22,14 +22,21 @@ import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from ..errors import BearcertError, CollisionError, SpecError
 from ..spec import Spec
-from ..status import Verdict
+from ..status import Verdict, parse_routes
 
-DEFAULT_ROUTES = ("tightened",)
+DEFAULT_ROUTES = None  # the routes certify runs by default (issue #29 item 8: same verdicts)
+VERDICT_ORDER = ("INVALID", "NOT_CERTIFIED", "INCONCLUSIVE", "SUPPORTED", "CERTIFIED")  # worst first
+
+
+def verdict_name(v) -> str:
+    """A point's verdict as its name (a Verdict or its string value)."""
+    return str(getattr(v, "value", v))
 
 
 @dataclass(frozen=True)
@@ -44,6 +51,17 @@ class SweepTask:
     radius: float
 
 
+class SweepVerdict(StrEnum):
+    """The verdict of one sweep point: a :class:`~bearcert.status.Verdict`'s value, or INVALID
+    when the point is not a valid spec (its own value, never mistaken for a verdict)."""
+
+    CERTIFIED = Verdict.CERTIFIED.value
+    SUPPORTED = Verdict.SUPPORTED.value
+    NOT_CERTIFIED = Verdict.NOT_CERTIFIED.value
+    INCONCLUSIVE = Verdict.INCONCLUSIVE.value
+    INVALID = "INVALID"
+
+
 @dataclass(frozen=True)
 class SweepPoint:
     """One point's results.  Rates in 1/s for the slowest follower; ``None`` where not computed."""
@@ -53,16 +71,19 @@ class SweepPoint:
     kd: float | None
     ic: int | None
     ic_radius: float | None
-    verdict: str  # a Verdict value, or "INVALID" (the point is not a valid spec)
+    verdict: SweepVerdict  # a Verdict's value, or INVALID (the point is not a valid spec)
     admissible: bool  # the gain inequalities of Section 4 (exact)
     exact_local: float | None
     certified: float | None  # tightened Theorem 3, slowest follower
     measured: float | None  # fitted on the simulated closed loop (simulation evidence)
     collision: bool
     detail: str = ""
+    # what the cross-check run says of convergence (bearcert.certificate.convergence): "decayed",
+    # "not yet converged" (the run is too short to tell), "not converging", or "" (no run)
+    convergence: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)  # a short repr: bearcert.output.notebook (issue #29 item 9)
 class SweepResult:
     """All points of a sweep, in task order (independent of the number of workers)."""
 
@@ -77,26 +98,41 @@ class SweepResult:
     tf: float
     routes: tuple[str, ...]
 
-    def share(self, *verdicts: str) -> float:
-        """Fraction of the points whose verdict is one of ``verdicts``."""
-        return sum(p.verdict in verdicts for p in self.points) / max(len(self.points), 1)
+    def share_of(self, *verdicts) -> float:
+        """Fraction of the points whose verdict is one of ``verdicts`` (Verdicts or names)."""
+        names = {verdict_name(v) for v in verdicts}
+        return sum(verdict_name(p.verdict) in names for p in self.points) / max(len(self.points), 1)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Number of points per verdict name, worst verdict first (every verdict listed)."""
+        out = {v: 0 for v in VERDICT_ORDER}
+        for p in self.points:
+            out[verdict_name(p.verdict)] = out.get(verdict_name(p.verdict), 0) + 1
+        return out
 
     @property
     def share_certified(self) -> float:
-        return self.share(Verdict.CERTIFIED.value)
+        """Fraction of the points that are CERTIFIED."""
+        return self.share_of(Verdict.CERTIFIED)
 
     @property
     def share_supported(self) -> float:
-        return self.share(Verdict.CERTIFIED.value, Verdict.SUPPORTED.value)
+        """Fraction of the points that are CERTIFIED or SUPPORTED."""
+        return self.share_of(Verdict.CERTIFIED, Verdict.SUPPORTED)
 
     @property
     def worst(self) -> SweepPoint | None:
-        """The point with the slowest measured rate (collisions and failed runs first)."""
+        """The slowest point: collisions first, then points that do not converge on evidence
+        (:mod:`.convergence`), then the slowest rate -- the measured one where the run decayed,
+        the exact local one where the run was too short to tell (issue #29 item 3)."""
         if not self.points:
             return None
 
         def key(p: SweepPoint):
-            return (not p.collision, p.measured is not None, p.measured or 0.0, p.index)
+            rate = p.exact_local if p.convergence == "not yet converged" else p.measured
+            return (not p.collision, p.convergence != "not converging", rate is not None,
+                    rate or 0.0, p.index)  # fmt: skip
 
         return min(self.points, key=key)
 
@@ -117,7 +153,11 @@ class SweepResult:
 
 
 def _converged(p: SweepPoint) -> bool:
-    return (not p.collision) and p.measured is not None and p.measured > 0
+    if p.collision or p.convergence == "not converging":
+        return False
+    if p.convergence == "not yet converged":  # too short a run is no evidence either way
+        return True
+    return p.measured is not None and p.measured > 0
 
 
 # ----------------------------------------------------------------------------- tasks
@@ -138,7 +178,7 @@ def make_tasks(
     kps: list[float | None] = list(kp) if kp else [None]
     kds: list[float | None] = list(kd) if kd else [None]
     icl: list[int | None] = list(range(ics)) if ics else [None]
-    out = []
+    out: list[SweepTask] = []
     for d in kds:
         for p in kps:
             for k in icl:
@@ -177,8 +217,8 @@ def _variant(spec: Spec, task: SweepTask, agent: int | None) -> tuple[Spec, floa
         agents.append(
             dataclasses.replace(
                 a,
-                position=tuple(float(x) for x in pos),
-                velocity=tuple(float(x) for x in vel),
+                position=(float(pos[0]), float(pos[1]), float(pos[2])),
+                velocity=(float(vel[0]), float(vel[1]), float(vel[2])),
             )
         )
     tag = hashlib.sha256(f"{s.source_sha256}/ic/{task.seed}/{task.ic}".encode()).hexdigest()
@@ -194,17 +234,18 @@ def evaluate_point(
     from ..model.simulate import measure_decay, simulate
     from ..status import Status
     from .certify import certify
+    from .results import HypothesisKind
 
     try:
         s, r = _variant(spec, task, agent)
         model = Formation(s)
         cert = certify(model, None, tf, routes=routes, command="bearcert sweep")
     except (SpecError, BearcertError) as exc:
-        return SweepPoint(task.index, task.kp, task.kd, task.ic, None, "INVALID", False, None,
+        return SweepPoint(task.index, task.kp, task.kd, task.ic, None, SweepVerdict.INVALID, False, None,
                           None, None, False, str(exc))  # fmt: skip
     admissible = bool(cert.check.ok)
     collision = any(
-        h.name.startswith("Assumption 3") and h.status is Status.FAILS for h in cert.hypotheses
+        h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS for h in cert.hypotheses
     )
     local = cert_rate = measured = None
     detail = ""
@@ -213,16 +254,22 @@ def evaluate_point(
             min(a.rate.exact_local for a in cert.agents if a.rate.exact_local is not None)
         )
         tight = [a.rate.tightened for a in cert.agents]
-        cert_rate = float(min(tight)) if all(t is not None for t in tight) else None
+        known = [t for t in tight if t is not None]
+        cert_rate = float(min(known)) if len(known) == len(tight) else None
         meas = [a.rate.measured for a in cert.agents]
-        measured = float(min(meas)) if meas and all(x is not None for x in meas) else None
+        seen = [x for x in meas if x is not None]
+        measured = float(min(seen)) if meas and len(seen) == len(meas) else None
     elif model.structure.leader_follower:  # gains outside the region: rates and a run anyway
         try:
             traj = model.traj
-            local = min(local_rate(traj, a.id, float(a.kp), float(a.kd)).rate for a in s.followers)
+            local = min(
+                local_rate(traj, a.id, float(a.gains[0]), float(a.gains[1])).rate
+                for a in s.followers
+            )
             sim = simulate(s, tf, traj=traj)
             fits = [measure_decay(sim.t, sim.edge_errors[:, k]).rate for k in range(len(sim.edges))]
-            measured = None if sim.diverged or any(f is None for f in fits) else min(fits)
+            fitted = [f for f in fits if f is not None]
+            measured = None if sim.diverged or len(fitted) < len(fits) else min(fitted)
             if sim.diverged:
                 detail = "the simulated state diverged"
         except CollisionError as exc:
@@ -232,10 +279,29 @@ def evaluate_point(
     if collision and not detail:
         detail = next(
             h.detail for h in cert.hypotheses
-            if h.name.startswith("Assumption 3") and h.status is Status.FAILS
+            if h.kind is HypothesisKind.COLLISION and h.status is Status.FAILS
         )  # fmt: skip
-    return SweepPoint(task.index, task.kp, task.kd, task.ic, r, cert.verdict.value, admissible,
-                      local, cert_rate, measured, collision, detail)  # fmt: skip
+    if not detail and cert.reasons and cert.verdict is not Verdict.CERTIFIED:
+        more = len(cert.reasons) - 1
+        detail = cert.reasons[0] + (f" (+{more} more)" if more else "")
+    return SweepPoint(task.index, task.kp, task.kd, task.ic, r, SweepVerdict(cert.verdict.value),
+                      admissible, local, cert_rate, measured, collision, detail,
+                      _convergence(cert))  # fmt: skip
+
+
+def _convergence(cert) -> str:
+    """The worst convergence call of the certificate's cross-check run ("" without a run)."""
+    from .convergence import Convergence, convergence_calls
+
+    sim = cert.sim
+    if sim is None or not cert.rates or getattr(sim, "closed", None) is None:
+        return ""
+    fitted = {c.agent: c.measured_closed for c in sim.checks}
+    calls = {c.call for c in convergence_calls(cert.rates, sim.closed, fitted).values()}
+    for worst in (Convergence.NOT_CONVERGING, Convergence.NOT_YET):
+        if worst in calls:
+            return worst.value
+    return Convergence.DECAYED.value
 
 
 # ----------------------------------------------------------------------------- running
@@ -259,7 +325,7 @@ def sweep(
     radius: float = 0.5,
     seed: int = 0,
     tf: float = 10.0,
-    routes: Sequence[str] = DEFAULT_ROUTES,
+    routes: Sequence[str] | None = DEFAULT_ROUTES,
     scheduler: str | None = None,
     n_workers: int | None = None,
     client=None,
@@ -281,8 +347,9 @@ def sweep(
         Number of sampled initial conditions, their largest displacement radius, and the seed.
     tf : float
         Length of each point's cross-check simulation (s).
-    routes : sequence of str
-        Certificate routes passed to :func:`certify` (default: the Theorem 3 routes only).
+    routes : sequence of str, optional
+        Certificate routes passed to :func:`certify` (default: the ones ``certify`` runs, the
+        validated route included, so that a point's verdict is ``certify``'s).
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:port``); default an embedded
         LocalCluster (processes, ``n_workers`` workers, one thread each).
@@ -300,17 +367,22 @@ def sweep(
     SweepResult
     """
     if agent is not None and (agent not in {a.id for a in spec.followers}):
-        raise SpecError("--agent", f"{agent} is not a follower id of this spec")
+        raise SpecError("agent", f"{agent} is not a follower id of this spec")
     if not (isinstance(ics, int) and 0 <= ics <= 100000):
-        raise SpecError("--ics", f"must be an integer in 0..100000, got {ics!r}")
+        raise SpecError("ics", f"must be an integer in 0..100000, got {ics!r}")
     if not (0 < radius <= 1e3):
-        raise SpecError("--radius", f"must be in (0, 1e3], got {radius!r}")
+        raise SpecError("radius", f"must be in (0, 1e3], got {radius!r}")
     if not (isinstance(seed, int) and 0 <= seed < 2**63):
-        raise SpecError("--seed", f"must be a non-negative integer, got {seed!r}")
+        raise SpecError("seed", f"must be a non-negative integer, got {seed!r}")
     if not (0 < tf <= 1e4):
-        raise SpecError("--tf", f"must be in (0, 1e4] seconds, got {tf!r}")
+        raise SpecError("tf", f"must be in (0, 1e4] seconds, got {tf!r}")
     if n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= 256):
-        raise SpecError("--workers", f"must be an integer in 1..256, got {n_workers!r}")
+        raise SpecError("n_workers", f"must be an integer in 1..256, got {n_workers!r}")
+    if routes is None:  # the same routes as certify (issue #29 item 8)
+        from ..status import ROUTES
+
+        routes = ROUTES
+    parse_routes(routes)  # an unknown route is an error here, not an INVALID point each
     routes = tuple(routes)
     tasks = make_tasks(kp, kd, ics, radius, seed)
     if serial:

@@ -20,6 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..status import Evidence
 from ..tolerances import PE_EIGEN_GUARD as GUARD
 from ..tolerances import PE_QUADRATURE_MAX_SAMPLES
 from .geometry import proj, rotation
@@ -44,6 +45,9 @@ class PELevel:
     coverage: str
     guard: float
     validated: bool = False  # True when ``lower`` is proven by ball arithmetic (not a float)
+    # quadrature only: how the bound on the integrand's derivative behind the trapezoid error was
+    # obtained (VALIDATED: proven by ball arithmetic; NUMERIC: from samples); None otherwise
+    derivative_bound: Evidence | None = None
 
     @property
     def pe(self) -> bool:
@@ -166,9 +170,11 @@ def pe_quadrature(
         from ..errors import NumericResolutionError
 
         raise NumericResolutionError(
-            f"PE window T = {window:.3g} s is too short for a span of {span:.4g} s: the quadrature "
+            "PE level mu_i (Definition 1, quadrature)",
+            f"window T = {window:.3g} s is too short for a span of {span:.4g} s: the quadrature "
             f"would need {n_starts + per_window:.3g} samples (limit {PE_QUADRATURE_MAX_SAMPLES:.3g}); "
-            "use a longer --window"
+            "use a longer window",
+            agent,
         )
     ts = np.arange(n_starts + per_window + 1) * h
     F = proj(traj.bearings(ts, edges)).sum(axis=1)  # (N, 3, 3)
@@ -181,6 +187,7 @@ def pe_quadrature(
         # trapezoid error of a function with ||F'|| <= L: <= L h^2 / 4 per step, L h / 4 for the
         # window average (operator norm, so for its eigenvalues too); L proven by ball arithmetic
         quad_err, how = lip * h / 4.0, f"derivative bound {lip:.3g} proven"
+        dev = Evidence.VALIDATED
     else:
         # bound on ||F''|| <= sum_j (2||g''|| + 2||g'||^2), ||g'|| <= ||p'||/r, ||g''|| <= ||p''||/r + 3||p'||^2/r^2
         pr, vr, ar = traj.relative_states(ts, edges, 3)  # this follower's edges only
@@ -191,6 +198,7 @@ def pe_quadrature(
         g2 = ddp / r + 3 * g1**2
         f2 = 1.1 * float(np.max(np.sum(2 * g2 + 2 * g1**2, axis=1)))
         quad_err, how = h * h * f2 / 12.0, "derivative bound sampled"
+        dev = Evidence.NUMERIC
     lip_err = (m / window) * (h / 2)  # ||A(t) - A(s)|| <= m |t - s| / T since 0 <= F <= m I
     guard = GUARD * max(1, m)
     lower = float(vals[k]) - quad_err - lip_err - guard
@@ -208,6 +216,7 @@ def pe_quadrature(
         "quadrature",
         coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} ({how})",
         guard,
+        derivative_bound=dev,
     )
 
 
@@ -227,7 +236,7 @@ def pe_validated(
 ):
     """The rigorous PE level of an expression motion with a proven period (exprproof.PEProof:
     interval Riemann sums over a cover of one period, Definition 1), or None for other motions.
-    Cached by the motion; :func:`pe_level` returns it (validated) once it is proven."""
+    Recorded by the motion (``motion.proofs``); :func:`proven_level` returns it as the level."""
     proof = getattr(traj.motion, "pe_proof", None)
     if proof is None:
         return None
@@ -255,25 +264,23 @@ def proven_level(
     (within the motion's budget): validated when the proof holds, else the quadrature (one
     evaluation either way); the closed form for rotations."""
     edges = edges if edges is not None else traj.edges_of(agent)
-    if traj.rotation is None:
-        pe_validated(traj, agent, window, edges)  # proves and caches; pe_level then reads it
-    return pe_level(traj, agent, window, edges)
+    if traj.rotation is not None:
+        return pe_closed_form(traj, agent, window, edges)
+    quad = pe_quadrature(traj, agent, window, edges=edges)
+    return _validated_level(traj, agent, window, edges, quad)
 
 
 def pe_level(
     traj: DesiredTrajectory, agent: int, window: float, edges: list[Edge] | None = None
 ) -> PELevel:
-    """The best available method: closed form for similarity motions, else quadrature.
+    """Closed form for similarity motions, else the quadrature (numeric evidence; see
+    :func:`proven_level` for the proven level of an expression motion).
     ``edges`` restricts the sum to some of the agent's edges (default: all of N_i)."""
     if traj.rotation is not None:
         return pe_closed_form(traj, agent, window, edges)
-    quad = pe_quadrature(traj, agent, window, edges=edges)
-    cached = getattr(traj.motion, "_proofs", None)
-    edges_ = edges if edges is not None else traj.edges_of(agent)
-    key = ("pe", agent, tuple(e.j for e in edges_), float(window))
-    if cached is not None and cached.get(key) is not None:  # proven before: the proof stands
-        return _validated_level(traj, agent, window, edges_, quad)
-    return quad
+    # the quadrature only (issue #23): a proven level is what :func:`proven_level` returns,
+    # explicitly; this function never reads proofs run before it (no order dependence)
+    return pe_quadrature(traj, agent, window, edges=edges)
 
 
 def closed_form_levels(

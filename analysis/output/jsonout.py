@@ -177,6 +177,13 @@ def _t3(x: Theorem3 | None) -> dict | None:
     }
 
 
+_TIME_DEFINITION = (
+    "seconds after which every edge error ||x~_ij(t)|| of the follower stays below the fraction "
+    "of E_i, the largest initial edge error ||x~_kl(0)|| of the follower and its ancestors "
+    "(0 when E_i = 0: the follower starts on the desired motion)"
+)
+
+
 def times_json(t) -> dict | None:
     """A :class:`bearcert.certificate.times.ConvergenceTimes` (seconds; null: not certified, or
     not reached by tf), followers slowest first."""
@@ -184,6 +191,7 @@ def times_json(t) -> dict | None:
         return None
     return {
         "fractions": {"0.01": "1%", "0.001": "0.1%"},
+        "definition": _TIME_DEFINITION,
         "certified_from": t.certified_from,
         "tf": t.tf,
         "formation": {"certified": t.formation_certified, "simulated": t.formation_simulated},
@@ -237,6 +245,9 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
             "tf": rep.tf,
             "time_to_converge": times_json(times),
             "samples": int(rep.closed.t.size),
+            "closest_approach": (  # every pair of agents, closed loop (issue #22.1)
+                rep.closed.closest.as_dict() if getattr(rep.closed, "closest", None) else None
+            ),
             "followers": [
                 {
                     "id": c.agent,
@@ -267,7 +278,7 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
 
 
 # ----------------------------------------------------------------------------- certify
-def _follower_json(a) -> dict:
+def _follower_json(a, times=None) -> dict:
     rt = a.rate
     out = {
         "id": a.id,
@@ -299,8 +310,12 @@ def _follower_json(a) -> dict:
             {"edge": list(e.edge), "rate": e.rate, "constant": e.constant, "method": e.method}
             for e in v.envelopes
         ]
+    f = next((f for f in times.followers if f.agent == a.id), None) if times else None
+    if f is not None:  # the shape of a ``followers`` item of ``time_to_converge`` (issue #29)
         out["time_to_converge"] = {
-            "certified": {k: val for k, val in v.time_to_converge.items()},
+            "definition": _TIME_DEFINITION,
+            "certified": f.certified,
+            "simulated": f.simulated,
         }
     return out
 
@@ -308,8 +323,11 @@ def _follower_json(a) -> dict:
 def certificate_json(cert, command: str | None = None) -> dict:
     """The JSON document of ``bearcert certify`` (fields documented in the README)."""
     from ..certificate.certify import REPLACED
+    from ..certificate.certtimes import certificate_times
 
-    rows = [_follower_json(a) for a in cert.agents]
+    times = certificate_times(cert)
+
+    rows = [_follower_json(a, times) for a in cert.agents]
     return document(
         "certificate",
         {
@@ -320,6 +338,7 @@ def certificate_json(cert, command: str | None = None) -> dict:
             "spec": cert.spec.name,
             "spec_sha256": cert.spec.source_sha256,
             "window": cert.window,
+            "time_to_converge": times_json(times),
             # "followers" as in pe / rates (issue #29 item 15); "agents", the same rows, is kept
             # for one version so that scripts reading it keep working
             "followers": rows,
@@ -330,6 +349,7 @@ def certificate_json(cert, command: str | None = None) -> dict:
                 {"check": c, "paper": p, "used": u, "why": w} for c, p, u, w in REPLACED
             ],
             "notes": list(cert.notes),
+            "next_steps": list(cert.next_steps),
             "reproduction": command or cert.command,
         },
     )

@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 from ..certificate.certify import CERTIFIED, REPLACED, SUPPORTED, Certificate
+from ..certificate.results import RestsOnKind, RestsOnStatus
 from ..model.trajectory import MOTIONS
 from .html import markdown_to_html  # noqa: F401  (re-exported for the CLI)
 from .io import write_atomic
@@ -92,7 +93,8 @@ def not_proven(cert: Certificate) -> list:
     argued in prose (those are listed apart, :func:`section_argued`)."""
     return [
         r for r in cert.rests_on
-        if not r.id.startswith("hypothesis:") and r.status not in ("proven", "proven-by-argument")
+        if r.kind is RestsOnKind.CLAIM
+        and r.status not in (RestsOnStatus.PROVEN, RestsOnStatus.PROVEN_BY_ARGUMENT)
     ]  # fmt: skip
 
 
@@ -143,7 +145,7 @@ def _any_time(times) -> bool:
 
 def section_argued(cert: Certificate) -> list[str]:
     """The claims the verdict uses that are proven with one step argued in prose."""
-    rows = [r for r in cert.rests_on if r.status == "proven-by-argument"]
+    rows = [r for r in cert.rests_on if r.status is RestsOnStatus.PROVEN_BY_ARGUMENT]
     if not rows:
         return []
     out = [
@@ -155,7 +157,7 @@ def section_argued(cert: Certificate) -> list[str]:
     ]
     out += _table(
         ["claim", "evidence", "the step argued in prose"],
-        [[r.id.removeprefix("claim: "), r.evidence, _argued_step(r.detail)] for r in rows],
+        [[r.id, r.evidence, _argued_step(r.detail)] for r in rows],
     )
     return out + [""]
 
@@ -322,8 +324,10 @@ def section_validated(cert: Certificate) -> list[str]:
         return out + [f"Fell back to the Theorem 3 routes: {md(v.summary)}.", ""]
     out += [
         f"The real closed loop, from this spec's initial condition, enters a certified invariant "
-        f"region at t = {v.t_entry:.4g} s (validated enclosure up to then); every edge length stays "
-        f">= {v.min_distance:.4g} for all t >= 0 (Assumption 3 for all t). Envelopes "
+        f"region at t = {v.t_entry:.4g} s (validated enclosure up to then); no two agents collide: "
+        f"the distance between every pair of agents stays >= {v.min_distance:.4g} for all t >= 0 "
+        f"(closest: agents {md(str(v.closest_pair))}; Assumption 3 for all t, collisions only: "
+        "occlusion is not checked). Envelopes "
         "`||x~_ij(t)|| <= constant * exp(-rate * t)` hold for all t >= 0:",
         "",
     ]
@@ -357,8 +361,10 @@ def section_time_to_converge(cert: Certificate) -> list[str]:
     out = [
         "## Time to converge",
         "",
-        "Time after which every edge error of the follower stays below 1% / 0.1% of its initial "
-        f"value. Certified: {source}. Simulated: the closed-loop cross-check run (evidence). "
+        "Time after which every edge error of the follower stays below 1% / 0.1% of E_i, the "
+        "largest initial edge error of the follower and its ancestors (0 s when E_i = 0: the "
+        "follower starts on the desired motion). "
+        f"Certified: {source}. Simulated: the closed-loop cross-check run (evidence). "
         "Slowest follower first.",
         "",
     ]

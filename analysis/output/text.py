@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..certificate.convergence import Convergence, report_calls
 from .wording import mu_text, rate_text, sdp_text
 
 TEXT_MAX_ROWS = 20  # per-follower rows printed; past this the slowest (smallest margin) first
@@ -179,8 +180,9 @@ def times_text(t: ConvergenceTimes, max_rows: int | None = None) -> list[str]:
     if sim:
         head += f" {'simulated 1%':>20} {'simulated 0.1%':>20}"
     lines = [
-        "time to converge (s): every edge error of the follower below 1% / 0.1% of its initial "
-        "value from then on; slowest follower first",
+        "time to converge (s): every edge error of the follower below 1% / 0.1% of E_i from then "
+        "on (E_i: the largest initial edge error of the follower and its ancestors; 0 s when E_i = 0, "
+        "the follower starts on the desired motion); slowest follower first",
         head,
     ]
     followers = t.followers if max_rows is None else t.followers[:max_rows]
@@ -232,38 +234,29 @@ def simulation_text(rep: SimulationReport, times: ConvergenceTimes | None = None
         "  certified  Theorem 3 tightened rate;  cert/meas = certified / meas unf",
         "  est. err   final error of the bearing-only position estimator (Theorem 1)",
     ]
-    stuck = not_decaying(rep)
-    if stuck:
+    closest = getattr(rep.closed, "closest", None)
+    if closest is not None:  # every pair of agents, not only the sensing edges (issue #22.1)
+        lines.append(f"{closest.describe()} (closed loop, simulation evidence)")
+    calls = report_calls(rep)
+    if calls:
         lines.append("")
-        for aid, (ratio, rate) in stuck.items():
-            lines.append(
-                f"NOT CONVERGING: agent {aid}: its closed-loop error at t = {rep.tf:g} s is "
-                f"{ratio:.3g} x its initial value (fitted rate {_g(rate)} 1/s); 'holds' above "
-                "refers only to the certified envelopes of the unforced run"
-            )
+        for c in calls.values():
+            tag = "NOT CONVERGING" if c.call is Convergence.NOT_CONVERGING else "not converged yet"
+            lines.append(f"{tag}: {c.describe(rep.tf)}")
+        lines.append("('holds' above refers only to the certified envelopes of the unforced run)")
     if times is not None:
         lines += [""] + times_text(times, TEXT_MAX_ROWS)
     return "\n".join(lines)
 
 
 def not_decaying(rep) -> dict[int, tuple[float, float | None]]:
-    """Followers whose closed-loop edge error has not decayed: the largest error over the last
-    tenth of the run is above half the initial one, or the fitted tail rate is not positive."""
-    out = {}
-    closed = rep.closed
-    tail = closed.t >= 0.9 * closed.t[-1]
-    for c in rep.checks:
-        cols = [k for k, (i, _j) in enumerate(closed.edges) if i == c.agent]
-        if not cols:
-            continue
-        err = closed.edge_errors[:, cols].max(axis=1)
-        x0 = float(err[0])
-        if x0 <= 1e-12:
-            continue
-        ratio = float(err[tail].max()) / x0
-        if ratio > 0.5 or (c.measured_closed is not None and c.measured_closed <= 0):
-            out[c.agent] = (ratio, c.measured_closed)
-    return out
+    """Followers whose closed-loop error does not converge on evidence that supports it (issue #29
+    item 3; :mod:`bearcert.certificate.convergence`): agent -> (tail/initial error, fitted rate)."""
+    return {
+        a: (c.ratio, c.fitted_rate)
+        for a, c in report_calls(rep).items()
+        if c.call is Convergence.NOT_CONVERGING
+    }
 
 
 def _g(x) -> str:
@@ -277,6 +270,7 @@ def _g(x) -> str:
 def certificate_text(cert) -> str:
     """What ``bearcert certify`` prints: the verdict line, reasons, what it rests on, the time to
     converge and a per-follower table (the slowest first when there are many)."""
+    from ..certificate.results import RestsOnKind, RestsOnStatus
     from .summary import certificate_times
     from .wording import claim_line, paper_refs, reason_text, shorten
 
@@ -286,9 +280,11 @@ def certificate_text(cert) -> str:
     if len(cert.reasons) > TEXT_MAX_REASONS:
         lines.append(f"  - ... and {len(cert.reasons) - TEXT_MAX_REASONS} more (--json: 'reasons')")
     shown = [
-        r for r in cert.rests_on if r.status != "proven-by-argument" and r.id.startswith("claim:")
+        r
+        for r in cert.rests_on
+        if r.status is not RestsOnStatus.PROVEN_BY_ARGUMENT and r.kind is RestsOnKind.CLAIM
     ]
-    prose = [r for r in cert.rests_on if r.status == "proven-by-argument"]
+    prose = [r for r in cert.rests_on if r.status is RestsOnStatus.PROVEN_BY_ARGUMENT]
     if shown:
         lines.append("  rests on claims that are not proven:")
         lines += [f"    - {claim_line(r, 100)}" for r in shown]
@@ -299,6 +295,8 @@ def certificate_text(cert) -> str:
         )
     for n in cert.notes:
         lines.append(f"  note: {shorten(paper_refs(n), NOTE_MAX)}")
+    for n in cert.next_steps:
+        lines.append(f"  next: {n}")
     if cert.agents:
         agents = list(cert.agents)
         left = 0

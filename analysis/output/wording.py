@@ -112,14 +112,14 @@ def claim_line(r, width: int = 100) -> str:
     """One ``rests_on`` entry: ``id: status - detail``, the status said once (details often start
     with it: "undecided (hypothesis H): ..."), shortened at a word boundary to ``width``."""
     detail = paper_refs(r.detail).strip()
-    status = r.status
+    status = getattr(r.status, "value", r.status)  # a RestsOnStatus (StrEnum) or a string
     for prefix in (f"{status} ", f"{status}: ", f"{status}, "):
         if detail.startswith(prefix):
             detail = detail[len(prefix) :].lstrip(" :,")
     if detail.startswith("(") and ")" in detail:  # "(hypothesis H): text" -> "hypothesis H: text"
         close = detail.index(")")
         detail = detail[1:close] + detail[close + 1 :]
-    head = f"{r.id.removeprefix('claim: ')}: {status}"
+    head = f"{r.id}: {status}"
     line = f"{head} - {detail}" if detail else head
     return textwrap.shorten(line, width=width, placeholder=" ...")
 
