@@ -78,14 +78,6 @@ VALIDATED_TIME_BUDGET = 60.0
 # (30 s); 10 leaves two orders of headroom for longer runs.  Evidence, like the cross-check itself.
 SIM_GLOBAL_ERROR_FACTOR = 10.0
 
-# Largest formation the validated route attempts: the enclosure's log-norm bound needs a dense
-# eigen-decomposition of a (6F x 6F) interval matrix per piece, and the exact cascade bounds of a
-# deep cascade grow in number of terms: beyond this the route takes minutes (bench_validated).
-VALIDATED_MAX_FOLLOWERS = 8
-# ... and the largest sum over followers of their ancestor counts (itself included): paper-pyramid
-# has 6, lff-5 has 10; a deep 7-follower cascade (28) took 159 s in bench_validated.
-VALIDATED_MAX_CASCADE = 12
-
 # ----------------------------------------------------------------------------- expression motions
 # (analysis/model/exprproof.py, issue #16: rigorous Assumption 1 / Definition 1 steps)
 # Candidates for the exact period behind a float declared period: rational multiples p/q pi and

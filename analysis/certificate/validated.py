@@ -30,7 +30,7 @@ import numpy as np
 from ..model.formation import Formation
 from ..model.validated.route import EdgeResult as EdgeEnvelope
 from ..status import Evidence, Status
-from ..tolerances import VALIDATED_MAX_CASCADE, VALIDATED_MAX_FOLLOWERS, VALIDATED_TIME_BUDGET
+from ..tolerances import VALIDATED_TIME_BUDGET
 
 FRACTIONS = ("0.01", "0.001")
 
@@ -105,35 +105,7 @@ def applicable(model: Formation) -> str | None:
         return "time-varying scale: the rotating-frame system is not autonomous"
     if not model.structure.leader_follower:
         return "not a leader-follower structure"
-    followers = len(model.spec.agents) - 1
-    if followers > VALIDATED_MAX_FOLLOWERS:
-        return (
-            f"{followers} followers: the enclosure of a {6 * followers}-dimensional system is "
-            f"beyond the route's size limit ({VALIDATED_MAX_FOLLOWERS} followers)"
-        )
-    depth = _cascade_size(model)
-    if depth > VALIDATED_MAX_CASCADE:
-        return (
-            f"the cascade is too deep for the exact comparison bounds (sum of the followers' "
-            f"ancestor counts {depth} > {VALIDATED_MAX_CASCADE})"
-        )
     return None
-
-
-def _cascade_size(model: Formation) -> int:
-    """Sum over followers of the number of followers each one depends on (itself included): the
-    number of exponential-polynomial comparison bounds the route builds."""
-    leader = model.spec.leader.id
-    anc: dict[int, set[int]] = {}
-    for a in model.order:
-        if a == leader:
-            continue
-        s = {a}
-        for j in model.by_id[a].neighbors:
-            if j != leader:
-                s |= anc[j]
-        anc[a] = s
-    return sum(len(s) for s in anc.values())
 
 
 def validated_group(model: Formation, rows, *, budget: float | None = None):

@@ -17,11 +17,13 @@ from fractions import Fraction
 
 import numpy as np
 
+from ...errors import CannotProveError
+from . import compose as cp
 from . import region as rg
 from .enclosure import enclose, lyapunov_weight
 from .system import FormationSystem
 
-LAMBDA_FRACTIONS = (0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
+LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
 T_MAX = 3000.0  # s: longest enclosure attempted (the time budget usually ends it first)
 
 
@@ -117,13 +119,6 @@ def _beta_box(P, lo: np.ndarray, hi: np.ndarray) -> Fraction:
     return rg.sqrt_up(v)
 
 
-def _betas(data: _Data, certs, lo, hi) -> dict:
-    return {
-        i: _beta_box(certs[i].P, lo[6 * (i - 1) : 6 * i], hi[6 * (i - 1) : 6 * i])
-        for i in data.form.followers
-    }
-
-
 def run(model, *, budget: float = 60.0) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller); ``budget`` bounds the wall-clock time of the enclosure."""
@@ -138,11 +133,11 @@ def run(model, *, budget: float = 60.0) -> RouteResult:
             break
         try:
             certs = rg.certify_formation(data.form, {i: frac for i in data.form.followers})
-            reg = rg.CascadeRegion(data.form, certs)
-        except (ValueError, ArithmeticError) as exc:
+            loc = cp.prepare(data.form, certs)
+        except CannotProveError as exc:
             best = best or _fail(f"no local certificate at {frac} x the exact rate ({exc})")
             continue
-        res = _attempt(data, certs, reg, frac, budget - (time.perf_counter() - start))
+        res = _attempt(data, loc, frac, budget - (time.perf_counter() - start))
         if res.ok:
             return res
         best = res
@@ -151,98 +146,87 @@ def run(model, *, budget: float = 60.0) -> RouteResult:
     return best or _fail("no local certificate could be verified")
 
 
-def _ancestors(form: rg.Formation, i: int) -> tuple[int, ...]:
-    """Follower i and every follower it depends on, in topological order."""
-    need, stack = {i}, [i]
-    while stack:
-        for j in form.parents[stack.pop()]:
-            if j != rg.LEADER and j not in need:
-                need.add(j)
-                stack.append(j)
-    return tuple(k for k in form.followers if k in need)
+def _box(Z) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of a point (float vector) or an interval box (lo/hi attributes)."""
+    if hasattr(Z, "lo") and hasattr(Z, "hi"):
+        return np.asarray(Z.lo, dtype=float), np.asarray(Z.hi, dtype=float)
+    z = np.asarray(Z, dtype=float)
+    return z, z
 
 
-def _sub_region(form: rg.Formation, certs, i: int):
-    """The cascade region of follower i and its ancestors only: once they are inside it, follower
-    i's bounds hold for all later t whatever the other followers do (they do not influence i)."""
-    keep = _ancestors(form, i)
-    sub = rg.Formation(
-        keep,
-        {k: form.parents[k] for k in keep},
-        {k: form.kp[k] for k in keep},
-        {k: form.kd[k] for k in keep},
-        {e: form.d[e] for e in form.d if e[0] in keep},
-        form.s,
-        form.omega,
-        form.axis,
-    )
-    return keep, rg.CascadeRegion(sub, {k: certs[k] for k in keep})
-
-
-def _attempt(data: _Data, certs, reg, frac: float, budget: float) -> RouteResult:
-    if budget <= 1.0:
-        return _fail("time budget exhausted before the enclosure")
+def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
+    """One attempt at one lambda fraction: per-follower entry along the topological order
+    (compose.try_enter) at piece ends of the whole-system enclosure, then the edge envelopes."""
     form = data.form
-    subs = {i: _sub_region(form, certs, i) for i in form.followers}
-    # inside(beta) holds whenever every beta_k <= alpha_i (the bounds are monotone in beta)
-    alpha = {i: r.max_scale({k: Fraction(1) for k in keep}) for i, (keep, r) in subs.items()}
-    entered: dict[int, tuple[int, dict]] = {}  # follower -> (piece end index, betas there)
+    entered: dict[int, cp.Entered] = {}  # follower -> its entry record (compose.py)
+    why: dict[int, str] = {}
     ends = [0]
-    absP = {i: np.abs(np.array([[float(x) for x in row] for row in certs[i].P])) for i in certs}
-    alpha_f = {i: float(a) for i, a in alpha.items()}
+    absP = {i: np.abs(np.array([[float(x) for x in r] for r in loc[i].cert.P])) for i in loc}
+    screen = {i: 0.999 * float(min(loc[i].margin.values())) / float(loc[i].gy) for i in loc}
 
-    def stop(_t, box) -> bool:
-        ends[0] += 1
-        lo, hi = np.asarray(box.lo), np.asarray(box.hi)
+    def test(k: int, t: float, lo: np.ndarray, hi: np.ndarray) -> bool:
         m = np.maximum(np.abs(lo), np.abs(hi))
-        # a float screen (never decisive: the exact Fraction bound below decides)
-        quick = {
-            i: float(np.sqrt(m[6 * (i - 1) : 6 * i] @ absP[i] @ m[6 * (i - 1) : 6 * i]))
-            for i in form.followers
-        }
-        ready = [
-            i
-            for i, (keep, _r) in subs.items()
-            if i not in entered and max(quick[k] for k in keep) <= 0.999 * alpha_f[i]
-        ]
-        if ready:
-            betas = _betas(data, certs, lo, hi)
-            for i in ready:
-                if max(betas[k] for k in subs[i][0]) <= alpha[i]:
-                    entered[i] = (ends[0], betas)
-        return len(entered) == len(subs)
+        for i in form.followers:  # topological order: parents are decided first
+            if i in entered or any(j != rg.LEADER and j not in entered for j in form.parents[i]):
+                continue
+            zi = m[6 * (i - 1) : 6 * i]
+            if float(np.sqrt(zi @ absP[i] @ zi)) > screen[i]:  # float screen, never decisive
+                why[i] = "beta too large for its caps"
+                continue
+            sl = slice(6 * (i - 1), 6 * i)
+            b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
+            res = cp.try_enter(i, k, Fraction(t), b, form, loc, entered)
+            if isinstance(res, str):
+                why[i] = res
+            else:
+                entered[i] = res
+        return len(entered) == len(form.followers)
 
-    W = lyapunov_weight(data.system)
-    enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=budget)
-    if enc.status != "stopped":
-        reached = float(enc.t[-1]) if len(enc.t) else 0.0
-        missing = [data.ids[i] for i in form.followers if i not in entered]
-        return _fail(
-            f"the enclosure did not reach the certified region ({enc.status}; t = {reached:.4g} s; "
-            f"followers {missing} not inside)"
-        )
-    t_all = [Fraction(float(x)) for x in enc.t]
+    lo0, hi0 = _box(data.Z0)
+    t_all = [Fraction(0)]
+    if test(0, 0.0, lo0, hi0):
+        bounds = np.zeros((0, len(data.system.edge_list())))
+        dist_enc = bounds
+        t_end, t_floats = 0.0, (0.0,)
+    else:
+        if budget <= 1.0:
+            return _fail("time budget exhausted before the enclosure")
+
+        def stop(t, box) -> bool:
+            ends[0] += 1
+            return test(ends[0], t, np.asarray(box.lo), np.asarray(box.hi))
+
+        W = lyapunov_weight(data.system)
+        enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=budget)
+        if enc.status != "stopped":
+            reached = float(enc.t[-1]) if len(enc.t) else 0.0
+            missing = [i for i in form.followers if i not in entered]
+            first = missing[0]
+            return _fail(
+                f"the enclosure did not reach the certified region ({enc.status}; t = "
+                f"{reached:.4g} s; followers {[data.ids[i] for i in missing]} not inside; "
+                f"follower {data.ids[first]}: {why.get(first, 'a parent has not entered')})"
+            )
+        t_all = [Fraction(float(x)) for x in enc.t]
+        bounds = np.asarray(enc.edge_error_bounds())
+        dist_enc = np.asarray(enc.min_distance_bounds())
+        t_end, t_floats = float(enc.t[-1]), tuple(float(x) for x in enc.t)
     sys_edges = [(e.i, e.j) for e in data.system.edge_list()]
-    bounds = np.asarray(enc.edge_error_bounds())
-    dist_enc = np.asarray(enc.min_distance_bounds())
     ids = data.ids
     followers: dict[int, list[EdgeResult]] = {}
     pieces_bound = {}
     dmin = float("inf")
     for i in form.followers:
-        k_i, betas = entered[i]
-        keep, sub = subs[i]
-        verdict = sub.inside({k: betas[k] for k in keep})
-        if not verdict:
-            return _fail(f"region test failed for follower {ids[i]}: {verdict.reason}")
-        t0 = t_all[k_i]
-        post = sub.edge_post_bounds({k: betas[k] for k in keep})
+        ei = entered[i]
+        k_i = ei.k
         mine = [e for e in form.edges() if e[0] == i]
         cols = [sys_edges.index(e) for e in mine]
+        post = {(i, j): cp.edge_post(ei, j, loc, entered) for (_i, j) in mine}
         pieces = bounds[:k_i, cols]
-        env = rg.combine(t_all[: k_i + 1], pieces.tolist(), mine, post, t0, data.x0)
-        dmin = min(dmin, float(dist_enc[:k_i, cols].min()))
-        dmin = min(dmin, min(float(verdict.min_distance[e]) for e in mine))
+        env = rg.combine(t_all[: k_i + 1], pieces.tolist(), mine, post, ei.t, data.x0)
+        if k_i > 0:
+            dmin = min(dmin, float(dist_enc[:k_i, cols].min()))
+        dmin = min(dmin, min(float(v) for v in cp.min_distance(ei, loc).values()))
         for c, e in enumerate(mine):
             ev = env[e]
             spec_edge = (ids[e[0]], ids[e[1]])
@@ -251,7 +235,7 @@ def _attempt(data: _Data, certs, reg, frac: float, budget: float) -> RouteResult
                     spec_edge,
                     float(ev.r),
                     float(ev.C),
-                    f"validated enclosure to t = {float(t0):.4g} s, then the exact cascade "
+                    f"validated enclosure to t = {float(ei.t):.4g} s, then the compositional "
                     f"comparison (lambda = {frac:g} x exact local rate)",
                     float(data.x0[e]),
                     {"0.01": _t(ev.T, Fraction(1, 100)), "0.001": _t(ev.T, Fraction(1, 1000))},
@@ -260,14 +244,13 @@ def _attempt(data: _Data, certs, reg, frac: float, budget: float) -> RouteResult
             pieces_bound[spec_edge] = tuple(float(x) for x in pieces[:, c])
     if not dmin > 0:
         return _fail("the distance bound is not positive (no proof of Assumption 3)")
-    t_entry = float(enc.t[-1])
     return RouteResult(
         True,
-        f"every follower inside its certified region by t = {t_entry:.4g} s",
+        f"every follower inside its certified region by t = {t_end:.4g} s",
         {f: FollowerResult(tuple(es)) for f, es in followers.items()},
-        t_entry,
+        t_end,
         dmin,
-        tuple(float(x) for x in enc.t),
+        t_floats,
         pieces_bound,
         frac,
     )
