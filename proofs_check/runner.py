@@ -24,6 +24,7 @@ CLAIM_MODULES = (
     "section5",
     "rotating",  # rotating-frame equations used by the validated route (issue #12)
     "validated",
+    "compositional",  # the compositional validated route (issue #24)
 )
 
 

@@ -60,9 +60,11 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "rotating.linear_form",
     "rotating.cap_norm",
     "rotating.cap_angle",
-    "validated.integral_bound",
-    "validated.resonant_bound",
-    "validated.first_exit",
+    "compositional.comparison",
+    "compositional.peak",
+    "compositional.invariance",
+    "compositional.cap_young",
+    "compositional.coupling",
 ]
 
 # the part of DEPENDS_ON_FOR_CERTIFY that the validated route replaces where it succeeds
@@ -266,5 +268,31 @@ KNOWN: dict[str, tuple[str, str, str]] = {
         "proven-by-argument",
         "argument",
         "proven, 1 step by argument: first-exit-time argument",
+    ),
+    "compositional.comparison": (
+        "proven-by-argument",
+        "argument, exact arithmetic, symbolic identity",
+        "proven, 1 step by argument: scalar comparison lemma",
+    ),
+    "compositional.peak": (
+        "proven-by-argument",
+        "argument, symbolic identity",
+        "proven, 1 step by argument: sign of f'",
+    ),
+    "compositional.invariance": (
+        "proven-by-argument",
+        "argument",
+        "proven, 2 steps by argument: first-exit-time argument, one follower; induction along the "
+        "topological order and global existence",
+    ),
+    "compositional.cap_young": (
+        "proven-by-argument",
+        "argument, symbolic identity",
+        "proven, 1 step by argument: norm bound",
+    ),
+    "compositional.coupling": (
+        "proven-by-argument",
+        "argument, symbolic identity",
+        "proven, 1 step by argument: triangle inequality",
     ),
 }

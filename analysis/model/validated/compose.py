@@ -42,8 +42,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from ...errors import CannotProveError
+from . import region as rg
 from .lyapunov import F, LocalCertificate, _prec, arb_upper, round_up_short, sqrt_down, to_arb
-from .region import LEADER, ExpPoly, Formation, coupling_constant, output_gain
+from .region import LEADER, ExpPoly, Formation
 
 EPS = Fraction(1, 10)  # default relative rate loss of a follower with follower parents
 _DEN = 10**15  # denominators of the rounded-up constants
@@ -148,10 +149,10 @@ def prepare(form: Formation, certs: dict) -> dict:
             if j in fol:
                 if j not in out:
                     raise ValueError("followers not in topological order")
-                L[j] = coupling_constant(c, out[j].cert)
+                L[j] = rg.coupling_constant(c, out[j].cert)
             dist[j] = form.s * sqrt_down(sum(x * x for x in form.d[(i, j)]))
             margin[j] = dist[j] * c.sin_caps[k]
-        out[i] = Local(c, output_gain(c.P, "y"), output_gain(c.P, "z"), L, margin, dist)
+        out[i] = Local(c, rg.output_gain(c.P, "y"), rg.output_gain(c.P, "z"), L, margin, dist)
     return out
 
 

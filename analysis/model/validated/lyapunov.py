@@ -1,4 +1,4 @@
-"""Local Lyapunov certificate and bearing cap per follower (MATH.md steps 1 and 2).
+"""Local Lyapunov certificate and bearing cap per follower (docs/validated.md steps 1 and 2).
 
 Paper: Tang, Cunha, Hamel, Silvestre, "Formation control of a leader-follower structure in 3-D
 using bearing measurements".  The paper proves local exponential stability of each follower's
@@ -46,6 +46,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
+
+from ...errors import CannotProveError
 
 try:  # python-flint for ball arithmetic (irrational K) and rigorous elementary functions
     import flint
@@ -260,7 +262,7 @@ def omega_K(omega, axis, *, use_arb=False):
 
 
 def build_B(kp, kd, ds: Sequence, omega, axis, *, use_arb: bool | None = None):
-    """B_i (6x6) of MATH.md. Returns (B, exact) where B is a Fraction matrix when exact, else an
+    """B_i (6x6) of docs/validated.md. Returns (B, exact) where B is a Fraction matrix when exact, else an
     arb-ball matrix (also when use_arb=True is forced)."""
     kp, kd = F(kp), F(kd)
     m = len(ds)
@@ -457,7 +459,7 @@ def gen_eig_upper(D, P) -> Fraction:
         if is_positive_definite(M):
             return nu
         nu = nu * Fraction(1001, 1000) + Fraction(1, 10**9)
-    raise RuntimeError("gen_eig_upper failed")
+    raise CannotProveError("generalized eigenvalue bound", "no verified upper bound nu with nu P - D > 0")
 
 
 def lmax_upper(A) -> Fraction:
@@ -472,7 +474,7 @@ def lmin_lower(A) -> Fraction:
     Af = mfloat(A)
     lf = float(np.min(np.linalg.eigvalsh(Af)))
     if lf <= 0:
-        raise ValueError("matrix not positive definite")
+        raise CannotProveError("lambda_min lower bound", "matrix not positive definite in floats")
     ell = round_down_short(Fraction(lf) * Fraction(1 - 1e-6), 10**12)
     for _ in range(60):
         if ell > 0 and is_positive_definite(
@@ -480,7 +482,7 @@ def lmin_lower(A) -> Fraction:
         ):
             return ell
         ell = ell / 2
-    raise RuntimeError("lmin_lower failed")
+    raise CannotProveError("lambda_min lower bound", "no verified ell > 0 with A - ell I > 0")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -518,10 +520,13 @@ def propose_P_sdp(
     prob = cp.Problem(cp.Maximize(t), cons)
     try:
         prob.solve(solver="CLARABEL")
-    except Exception:
-        prob.solve(solver="SCS", eps=1e-9, max_iters=200000)
+    except cp.error.SolverError:
+        try:
+            prob.solve(solver="SCS", eps=1e-9, max_iters=200000)
+        except cp.error.SolverError as exc:
+            raise CannotProveError("local certificate", f"SDP solvers failed ({exc})") from exc
     if P.value is None:
-        raise RuntimeError(f"SDP failed: {prob.status}")
+        raise CannotProveError("local certificate", f"SDP failed: {prob.status}")
     Pv = 0.5 * (P.value + P.value.T)
     return Pv
 
@@ -588,7 +593,7 @@ def propose_eps(Nf: np.ndarray, Pf: np.ndarray):
 
 @dataclass(frozen=True)
 class LocalCertificate:
-    """Verified local certificate of one follower (MATH.md steps 1-2).
+    """Verified local certificate of one follower (docs/validated.md steps 1-2).
 
     lambda_, P, q0: verified  P > 0,  -(B^T P + P B + 2 lambda_ P) - q0 I > 0.
     cap_eps, cap_rho2: verified  N - cap_eps P_u P_u^T - (cap_rho2/cap_eps) E^T E > 0, hence the
@@ -649,7 +654,7 @@ class LocalCertificate:
             raise ValueError("can only decrease lambda")
         c = LocalCertificate(**{**self.__dict__, "lambda_": lam})
         if not c.reverify():  # pragma: no cover - cannot happen mathematically
-            raise RuntimeError("re-verification failed after lowering lambda")
+            raise CannotProveError("local certificate", "re-verification failed after lowering lambda")
         return c
 
 
@@ -700,9 +705,13 @@ def certify_local(
     Bf = build_B_float(kp, kd, ds, omega, axis)
     rate = exact_rate_float(Bf)
     if rate <= 0:
-        raise ValueError(f"B_i not Hurwitz (rate {rate})")
+        raise CannotProveError("local certificate", f"B_i not Hurwitz (exact local rate {rate:.3g})")
     if lam is None:
         lam = round_down_short(Fraction(rate) * F(lam_frac), 10**6)
+        if lam <= 0:
+            raise CannotProveError(
+                "local certificate", f"lambda = {lam_frac} x rate {rate:.3g} rounds to 0"
+            )
     lam = F(lam)
     if not (0 < lam < rate):
         raise ValueError("need 0 < lambda < exact rate")
@@ -721,10 +730,10 @@ def certify_local(
                 B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, notes
             )
             return cert
-        except Exception as e:  # try the next method
+        except CannotProveError as e:  # try the next method
             last_err = e
             notes.append(f"{meth} failed: {e}")
-    raise RuntimeError(f"no certificate: {last_err}")
+    raise CannotProveError("local certificate", f"no certificate ({last_err})")
 
 
 def _finish(B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, notes):
@@ -734,7 +743,7 @@ def _finish(B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, 
     Nf = mfloat(N)
     nmin = float(np.min(np.linalg.eigvalsh(0.5 * (Nf + Nf.T))))
     if nmin <= 0:
-        raise RuntimeError("proposed P does not satisfy the LMI even in floats")
+        raise CannotProveError("local certificate", "proposed P fails the LMI even in floats")
     q0 = round_down_short(Fraction(nmin) * Fraction(9, 10), 10**12)
     v = None
     for _ in range(20):
@@ -743,7 +752,7 @@ def _finish(B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, 
             break
         q0 /= 2
     if not v:
-        raise RuntimeError("local verification failed: " + v.reason)
+        raise CannotProveError("local certificate", "verification failed: " + v.reason)
     Pf = mfloat(Pexact)
     m = len(ds)
     if meth == "norm":
@@ -758,11 +767,11 @@ def _finish(B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, 
         rho2 = rho * rho
         vc = verify_cap(B, Pexact, lam, eps, rho2)
         if not vc:
-            raise RuntimeError("norm cap verification failed")
+            raise CannotProveError("cap", "norm cap verification failed")
     else:
         eps_f, sig_f, rho2_f = propose_eps(Nf, Pf)
         if not (sig_f > 0):
-            raise RuntimeError("no positive cap")
+            raise CannotProveError("cap", "no positive cap")
         eps = Fraction(eps_f).limit_denominator(10**12)
         if eps <= 0:
             eps = Fraction(eps_f)
@@ -774,7 +783,7 @@ def _finish(B, Bf, P, lam, kp, kd, ds, s, omega, axis, rate, meth, cap_weights, 
                 break
             sig = sig * Fraction(9, 10)
         if not vc:
-            raise RuntimeError("cap verification failed")
+            raise CannotProveError("cap", "cap verification failed")
         rho2 = sig * eps
     rho = sqrt_down(rho2)
     sin_caps = _split_caps(rho, kp, m, cap_weights)

@@ -1,11 +1,12 @@
-"""Coupled cascade loop, certified region and per-edge envelopes (MATH.md steps 3 and 5).
+"""Formation data, coupling constants, output gains, exact exponential polynomials and the
+per-edge envelopes of the validated route (docs/validated.md, steps 3a and 5).
 
 Paper: Tang, Cunha, Hamel, Silvestre (bearing leader-follower formation control in 3-D).
 The paper proves exponential stability of each edge error x~_ij (Theorem 2 "thm:fullstate",
 via Lemmas 1-2 and appendix Theorem 3 "thm:ES"), with cascade rates as in the appendix
 Proposition ("prop:rate"), all under Assumption 3 (no collision, bearings well defined).  Here
 the existential statements are replaced by explicit, machine-checked constants, for the
-rotating-frame error coordinates z_i = (y_i, u_i) of MATH.md.
+rotating-frame error coordinates z_i = (y_i, u_i) of docs/validated.md.
 
 Notation.  beta_i = ||z_i||_{P_i} = sqrt(z_i^T P_i z_i), with (P_i, lambda_i) of a verified
 LocalCertificate (vpkg.lyapunov).  Leader: z_0 = 0.  For follower i,
@@ -18,31 +19,16 @@ M_i(G) = B_i with pi(q_ij/|q_ij|) in place of pi(d_ij/|d_ij|)   (exact: F(Z) = M
     <= sqrt(kp^2/a + kd^2) sqrt(a|y_j|^2 + |u_j|^2)   (Cauchy-Schwarz, any a > 0)
     <= sqrt(kp^2/a + kd^2) sqrt(nu_j(a)) beta_j,  with nu_j(a) P_j - diag(aI, I) > 0 verified.
     L_ij := sqrt_up(mu_i (kp^2/a + kd^2) nu_j(a)),  a chosen in floats to make L_ij small.
-(b) Comparison.  While every bearing is inside its cap, the verified cap LMI gives
+(b) Comparison.  While every bearing of follower i is inside its cap, the verified cap LMI gives
         d/dt V_i <= -2 lambda_i V_i + 2 beta_i sum_j ||c_ij||_{P_i}
-    hence D+ beta_i <= -lambda_i beta_i + sum_j L_ij beta_j (also at beta_i = 0), and by the
-    scalar comparison lemma, inductively along the topological order (L_ij >= 0),
-        beta_i(t0 + tau) <= w_i(tau),  w_i = b_i e^{-lambda_i tau} + sum_j L_ij (e^{-lambda_i .} * w_j)(tau).
-    w_i is computed EXACTLY as a finite sum  sum_k c_k tau^{n_k} e^{-mu_k tau}  with rational
-    c_k, mu_k (class ExpPoly; ties lambda_i = mu are handled by the exact tau^{n+1}/(n+1) rule).
-    To keep the exact formula well conditioned, lambda_i is lowered (never raised: a smaller
-    lambda keeps both verified LMIs valid, re-verified) so that each parent rate mu either equals
-    lambda_i or differs from it by >= sep*lambda_i.
-(c) Region test.  |y_i| <= gy_i beta_i, gy_i = sqrt_up(nu), nu P_i - diag(I, 0) > 0 verified
-    (this is at least as tight as 1/sqrt(lambda_min(P_i))).  For every edge (i, j) we bound
-    rigorously  S_ij >= sup_{tau >= 0} (gy_i w_i(tau) + gy_j w_j(tau))  (arb interval
-    branch-and-bound on [0, A] plus a positive-term tail bound on [A, inf)) and require
-        S_ij < s |d_ij| sin_cap_ij     (strict; |d_ij| bounded below by a rational sqrt).
-    FIRST-EXIT-TIME ARGUMENT (prose, not machine-checked): let T* = sup{T >= t0: on [t0, T] the
-    solution exists and every |y_j - y_i| <= s|d_ij| sin_cap_ij}.  At t0 the bound holds with
-    strict inequality.  On [t0, T*) every bearing q_ij is within angle theta_ij of d_ij
-    (|q - s d| <= s|d| sin theta  =>  angle <= theta), so the cap LMI and (b) apply and
-    |y_j - y_i| <= |y_i| + |y_j| <= gy_i w_i + gy_j w_j <= S_ij < s|d_ij| sin_cap_ij.  If T* were
-    finite, by continuity this strict bound holds at T* and on a neighbourhood after it (and
-    the solution extends since F is smooth where all q_ij != 0 and z stays bounded),
-    contradicting maximality.  Hence T* = inf: the bounds hold for all t >= t0, and every distance
-    |q_ij(t)| >= s|d_ij| - S_ij > 0 (Assumption 3 holds for t >= t0).
-(d) Edge envelopes.  ||x~_ij(t0+tau)|| = ||z_j - z_i|| <= gz_i w_i(tau) + gz_j w_j(tau),
+    (Cauchy-Schwarz in the P_i inner product), hence D+ beta_i <= -lambda_i beta_i + sum_j L_ij
+    beta_j (also at beta_i = 0).  How this is integrated along the topological order, the
+    region's invariance and the entry test are in :mod:`.compose` (one single exponential per
+    follower, claims compositional.*).
+(c) Output gains.  |y_i| <= gy_i beta_i, gy_i = sqrt_up(nu), nu P_i - diag(I, 0) > 0 verified
+    (at least as tight as 1/sqrt(lambda_min(P_i))); the cap test is s|d_ij| sin_cap_ij >
+    gy_i sup beta_i + gy_j sup beta_j (compose.try_enter).
+(d) Edge envelopes.  ||x~_ij(t0+tau)|| = ||z_j - z_i|| <= gz_i beta_i + gz_j beta_j,
     gz = sqrt_up(nu), nu P - I > 0 verified (|z| <= ||z||_P / sqrt(lambda_min P)).
 (e) combine(): pieces on [0, t0] from the validated enclosure plus (d) give
     ||x~_ij(t)|| <= C_ij e^{-r_ij t} for all t >= 0 and certified times to frac*||x~_ij(0)||.
@@ -55,7 +41,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -70,53 +56,11 @@ from .lyapunov import (
     lmax_upper,
     mfloat,
     round_up_short,
-    sqrt_down,
     sqrt_up,
     to_arb,
 )
 
 LEADER = 0
-
-# Steps of the certificate with their evidence kind (for bearcert's report).
-EVIDENCE_STEPS = (
-    {
-        "step": "1 local certificate P_i > 0, B_i^T P_i + P_i B_i + 2 lambda_i P_i <= -q0 I",
-        "paper": "Lemma 1/2, Theorem 2 (thm:fullstate), appendix Theorem 3 (thm:ES)",
-        "evidence": "exact rational (rational K) / validated numerics (arb) (irrational K)",
-    },
-    {
-        "step": "2 cap: LMI holds for every bearing within theta_ij of d_ij (Young/Petersen bound)",
-        "paper": "Assumption 3 (bearings well defined); linearisation of eq. (ui)",
-        "evidence": "exact rational / validated numerics (arb); the identities "
-        "||pi(g)-pi(d)|| = sin(angle) and the Young inequality are prose (standard)",
-    },
-    {
-        "step": "3a coupling constants L_ij, output gains gy_i, gz_i",
-        "paper": "Theorem 2 proof (bounded B_km), appendix Proposition (prop:rate)",
-        "evidence": "exact rational (PD tests) + exact integer square-root upper bounds",
-    },
-    {
-        "step": "3b cascade comparison beta_i <= w_i (sum of tau^n e^{-mu tau}, exact rationals)",
-        "paper": "appendix Proposition (prop:rate), Khalil Thm 4.9-type argument",
-        "evidence": "exact rational formula; comparison lemma is prose (standard)",
-    },
-    {
-        "step": "3c region test sup(gy_i w_i + gy_j w_j) < s |d_ij| sin_cap_ij",
-        "paper": "Assumption 3 (no collision) made a theorem for t >= t0",
-        "evidence": "validated numerics (arb interval branch-and-bound)",
-    },
-    {
-        "step": "3c first-exit-time argument (bounds valid for all t >= t0, distances > 0)",
-        "paper": "Assumption 3",
-        "evidence": "argument in prose (region.py module docstring)",
-    },
-    {
-        "step": "5 envelopes C_ij e^{-r_ij t} for all t >= 0 and times to 1% / 0.1%",
-        "paper": "Theorem 2 (ES of x~_ij), Theorem 3 bound form",
-        "evidence": "validated numerics (arb) over rigorous enclosure pieces + (3d)",
-    },
-)
-
 
 # ----------------------------------------------------------------------------------------------
 # exact exponential polynomials  f(tau) = sum c tau^n e^{-mu tau}
@@ -187,25 +131,6 @@ class ExpPoly:
 
     def rates(self):
         return {mu for (n, mu) in self.terms}
-
-    def conv(self, lam) -> ExpPoly:
-        """Exact  g(tau) = int_0^tau exp(-lam (tau - s)) f(s) ds."""
-        lam = F(lam)
-        out = {}
-
-        def add(n, mu, c):
-            out[(n, mu)] = out.get((n, mu), Fraction(0)) + c
-
-        for (n, mu), c in self.terms.items():
-            d = mu - lam
-            if d == 0:
-                add(n + 1, lam, c / (n + 1))
-            else:
-                nf = math.factorial(n)
-                add(0, lam, c * nf / d ** (n + 1))
-                for k in range(n + 1):
-                    add(k, mu, -c * Fraction(nf, math.factorial(k)) / d ** (n + 1 - k))
-        return ExpPoly(out)
 
     def shift_rate(self, r) -> ExpPoly:
         """f(tau) * exp(r tau)."""
@@ -388,7 +313,7 @@ def single_exponential(f: ExpPoly, r=None, backoff=Fraction(1, 20)):
 @dataclass(frozen=True)
 class Formation:
     """followers: ids in topological order; parents[i]: tuple of neighbour ids (LEADER = 0);
-    kp[i], kd[i]; d[(i, j)] = p*_j(0) - p*_i(0); s, omega, axis common (MATH.md)."""
+    kp[i], kd[i]; d[(i, j)] = p*_j(0) - p*_i(0); s, omega, axis common (docs/validated.md)."""
 
     followers: tuple
     parents: dict
@@ -447,25 +372,6 @@ def certify_formation(form: Formation, lam_fracs=None, **kw) -> dict:
     }
 
 
-def choose_lambdas(form: Formation, beta_shape_fn, fracs=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95), **kw):
-    """Try a common fraction of the exact rate for all followers (candidates fracs) and return
-    a list of (frac, certs, region) ordered as tried.  beta_shape_fn(region) -> dict of beta
-    (the caller's notion of the state to be covered); entries where region.inside() holds are
-    usable.  This only orders candidates; every returned region is rigorous on its own."""
-    out = []
-    for fr in fracs:
-        certs = certify_formation(form, {i: fr for i in form.followers}, **kw)
-        reg = CascadeRegion(form, certs)
-        out.append((fr, certs, reg, reg.inside(beta_shape_fn(reg))))
-    return out
-
-
-def lambda_candidates_for(cert: LocalCertificate, fracs=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95)):
-    from .lyapunov import lambda_candidates
-
-    return lambda_candidates(cert.exact_rate_float, fracs)
-
-
 # ----------------------------------------------------------------------------------------------
 # the region
 # ----------------------------------------------------------------------------------------------
@@ -506,189 +412,6 @@ def coupling_constant(cert_i: LocalCertificate, cert_j: LocalCertificate) -> Fra
         a = Fraction(1)
     nu = gen_eig_upper(_diag_block(a, Fraction(1)), Pj)
     return sqrt_up(mu * (kp * kp / a + kd * kd) * nu)
-
-
-@dataclass
-class RegionVerdict:
-    ok: bool
-    reason: str
-    sup_bounds: dict = field(default_factory=dict)  # edge -> S_ij (rational upper bound)
-    margins: dict = field(default_factory=dict)  # edge -> s|d| sin cap (rational lower bd)
-    min_distance: dict = field(default_factory=dict)  # edge -> rational lower bound of |q_ij|
-
-    def __bool__(self):
-        return self.ok
-
-
-def _snap_rate(lam: Fraction, parent_rates, sep: Fraction) -> Fraction:
-    def good(x):
-        return all(mu == x or abs(mu - x) >= sep * x for mu in parent_rates)
-
-    cands = sorted({lam} | {mu for mu in parent_rates if 0 < mu <= lam}, reverse=True)
-    for x in cands:
-        if good(x):
-            return x
-    x = lam
-    for _ in range(200):
-        x = x * (1 - sep / 2)
-        if good(x):
-            return x
-    raise RuntimeError("rate snapping failed")
-
-
-class CascadeRegion:
-    """Certified region and post-t0 bounds for a whole formation (MATH.md steps 3, 5).
-
-    region = CascadeRegion(formation, certs)        # certs: dict follower -> LocalCertificate
-    region.inside(beta_t0) -> RegionVerdict (bool-able, .reason)
-    region.comparison(beta_t0) -> {i: ExpPoly w_i(tau)},  beta_i(t0 + tau) <= w_i(tau)
-    region.edge_post_bounds(beta_t0) -> {(i,j): ExpPoly},  ||x~_ij(t0+tau)|| <= f_ij(tau)
-    region.follower_single_exp(beta_t0) -> {i: (C_i, r_i)},  beta_i(t0+tau) <= C_i e^{-r_i tau}
-    region.max_scale(beta_shape) -> largest (rational, strict) alpha with inside(alpha*shape).
-    Attributes: lam (effective rates), L (coupling constants), gy, gz (output gains).
-    """
-
-    def __init__(self, form: Formation, certs: dict, *, sep=Fraction(1, 10)):
-        self.form = form
-        self.sep = F(sep)
-        self.certs = {}
-        self.lam = {}
-        self.rates = {}
-        self.L = {}
-        self.gy = {}
-        self.gz = {}
-        self.margin = {}
-        fol = set(form.followers)
-        for i in form.followers:
-            c = certs[i]
-            self._check_cert(i, c)
-            for j in form.parents[i]:
-                if j != LEADER and j not in self.certs:
-                    raise ValueError("followers not in topological order")
-            prates = set()
-            for j in form.parents[i]:
-                if j in fol:
-                    prates |= self.rates[j]
-            lam = _snap_rate(c.lambda_, prates, self.sep)
-            if lam != c.lambda_:
-                c = c.with_lambda(lam)  # re-verified exactly
-            self.certs[i] = c
-            self.lam[i] = lam
-            self.rates[i] = prates | {lam}
-            self.gy[i] = output_gain(c.P, "y")
-            self.gz[i] = output_gain(c.P, "z")
-            for k, j in enumerate(form.parents[i]):
-                dd = sum(x * x for x in form.d[(i, j)])
-                self.margin[(i, j)] = form.s * sqrt_down(dd) * c.sin_caps[k]
-                if j in fol:
-                    self.L[(i, j)] = coupling_constant(c, self.certs[j])
-
-    def _check_cert(self, i, c: LocalCertificate):
-        f = self.form
-        ds = tuple(tuple(F(x) for x in f.d[(i, j)]) for j in f.parents[i])
-        if (
-            c.kp != f.kp[i]
-            or c.kd != f.kd[i]
-            or tuple(c.ds) != ds
-            or c.omega != f.omega
-            or tuple(c.axis) != tuple(f.axis)
-        ):
-            raise ValueError(f"certificate of follower {i} does not match the formation data")
-        if not c.reverify():
-            raise ValueError(f"certificate of follower {i} fails re-verification")
-
-    def evidence(self):
-        return {i: c.evidence for i, c in self.certs.items()}
-
-    # ---- (b) comparison ----------------------------------------------------------------------
-    def comparison(self, beta_t0: dict) -> dict:
-        w = {}
-        for i in self.form.followers:
-            b = F(beta_t0[i])
-            if b < 0:
-                raise ValueError("beta must be >= 0")
-            wi = ExpPoly.exp(b, self.lam[i])
-            for j in self.form.parents[i]:
-                if j == LEADER:
-                    continue
-                wi = wi + w[j].conv(self.lam[i]).scale(self.L[(i, j)])
-            w[i] = wi
-        return w
-
-    def _edge_combo(self, w, gains, i, j):
-        f = w[i].scale(gains[i])
-        if j != LEADER:
-            f = f + w[j].scale(gains[j])
-        return f
-
-    # ---- (c) region test ---------------------------------------------------------------------
-    def inside(self, beta_t0: dict) -> RegionVerdict:
-        """True iff the certified bounds started from beta_t0 keep every edge strictly inside
-        its cap for all t >= t0 (module docstring (c); first-exit-time argument in prose)."""
-        w = self.comparison(beta_t0)
-        sups, mins = {}, {}
-        bad = []
-        for i, j in self.form.edges():
-            h = self._edge_combo(w, self.gy, i, j)
-            S = h.sup_upper(0)
-            sups[(i, j)] = S
-            mg = self.margin[(i, j)]
-            dd = sum(x * x for x in self.form.d[(i, j)])
-            mins[(i, j)] = self.form.s * sqrt_down(dd) - S
-            if not mg > S:
-                bad.append(
-                    f"edge {(i, j)}: sup |y_j - y_i| bound {float(S):.4g} >= cap margin "
-                    f"{float(mg):.4g}"
-                )
-        ok = not bad
-        reason = (
-            (
-                "all edges stay strictly inside their caps for all t >= t0 "
-                "(first-exit-time argument); distances bounded away from 0"
-            )
-            if ok
-            else "; ".join(bad)
-        )
-        return RegionVerdict(ok, reason, sups, dict(self.margin), mins)
-
-    def max_scale(self, beta_shape: dict) -> Fraction:
-        """Largest alpha (rational, rounded down) such that inside(alpha * beta_shape) holds
-        strictly; uses linearity of w in beta.  The returned alpha is re-checked."""
-        w = self.comparison(beta_shape)
-        alpha = None
-        for i, j in self.form.edges():
-            S = self._edge_combo(w, self.gy, i, j).sup_upper(0)
-            if S > 0:
-                a = self.margin[(i, j)] / S
-                alpha = a if alpha is None else min(alpha, a)
-        if alpha is None:
-            return Fraction(10**12)
-        alpha = Fraction(math.floor(alpha * Fraction(999, 1000) * 10**9), 10**9)
-        if not self.inside({k: alpha * F(v) for k, v in beta_shape.items()}):
-            alpha = alpha * Fraction(9, 10)
-        return alpha
-
-    # ---- (d) edge envelopes ------------------------------------------------------------------
-    def edge_post_bounds(self, beta_t0: dict) -> dict:
-        w = self.comparison(beta_t0)
-        return {(i, j): self._edge_combo(w, self.gz, i, j) for (i, j) in self.form.edges()}
-
-    def follower_single_exp(self, beta_t0: dict, backoff=Fraction(1, 20)) -> dict:
-        w = self.comparison(beta_t0)
-        return {i: single_exponential(w[i], backoff=backoff) for i in self.form.followers}
-
-    def edge_single_exp(self, beta_t0: dict, backoff=Fraction(1, 20)) -> dict:
-        return {
-            e: single_exponential(f, backoff=backoff)
-            for e, f in self.edge_post_bounds(beta_t0).items()
-        }
-
-
-def beta_upper(P, z) -> Fraction:
-    """Rigorous upper bound of sqrt(z^T P z) for exact (Fraction) z and rational P."""
-    z = [F(x) for x in z]
-    v = sum(z[a] * F(P[a][b]) * z[b] for a in range(6) for b in range(6))
-    return sqrt_up(v)
 
 
 # ----------------------------------------------------------------------------------------------

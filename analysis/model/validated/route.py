@@ -196,8 +196,14 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
             ends[0] += 1
             return test(ends[0], t, np.asarray(box.lo), np.asarray(box.hi))
 
-        W = lyapunov_weight(data.system)
-        enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=budget)
+        from threadpoolctl import threadpool_limits
+
+        # single-threaded BLAS: the enclosure's batched (6F x 6F) eigh / products are ~25x slower
+        # with OpenBLAS threads on a loaded machine (measured at F = 30), and one thread makes
+        # the float proposals (hence the pieces) independent of the machine's thread count
+        with threadpool_limits(limits=1, user_api="blas"):
+            W = lyapunov_weight(data.system)
+            enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=budget)
         if enc.status != "stopped":
             reached = float(enc.t[-1]) if len(enc.t) else 0.0
             missing = [i for i in form.followers if i not in entered]
