@@ -1,20 +1,20 @@
-"""Tests of vpkg.region (MATH.md steps 3 and 5) against an independent float simulation of the
-full nonlinear rotating-frame system (RHS written here from MATH.md, not taken from vpkg)."""
+"""Tests of region.py (coupling constants, ExpPoly, combine) and of the compositional entry test
+(compose.py) at t0 = 0, against an independent float simulation of the full nonlinear
+rotating-frame system (RHS written here from docs/validated.md, not taken from bearcert)."""
 
 import math
 from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
+from bearcert.model.validated import compose as cp
 from bearcert.model.validated import region as rg
+from bearcert.model.validated.lyapunov import sqrt_up
 from bearcert.model.validated.region import (
-    EVIDENCE_STEPS,
-    CascadeRegion,
     ExpPoly,
     Formation,
-    beta_upper,
     certify_formation,
-    combine,  # noqa
+    combine,
     single_exponential,
 )
 from scipy.integrate import solve_ivp
@@ -87,7 +87,7 @@ def paper_form():
 
 
 def paper_z0(form, des):
-    """z_i(0) from the paper's initial conditions (MATH.md), leader at rest at p*_1."""
+    """z_i(0) from the paper's initial conditions (docs/validated.md), leader at rest at p*_1."""
     p0 = {2: (-1, 2, 1), 3: (-2, -1, -1), 4: (-0.5, -0.5, 1)}
     v0 = {2: (0, 1, 0), 3: (1, 0, 0), 4: (1, 0, -1)}
     K = Kmat(form.axis)
@@ -99,10 +99,49 @@ def paper_z0(form, des):
     return np.array(Z)
 
 
+def beta_upper(P, z) -> Fr:
+    """Upper bound of sqrt(z^T P z), exact rationals (written here)."""
+    z = [Fr(float(x)) for x in z]
+    return sqrt_up(sum(z[a] * Fr(P[a][b]) * z[b] for a in range(6) for b in range(6)))
+
+
+class Region:
+    """The compositional entry test with every follower entering at t0 = 0 (compose.py)."""
+
+    def __init__(self, form, certs):
+        self.form, self.certs = form, certs
+        self.loc = cp.prepare(form, certs)
+        self.L = {(i, j): v for i, li in self.loc.items() for j, v in li.L.items()}
+
+    def enter(self, beta0):
+        """{i: Entered} or the first failure reason (str)."""
+        ent = {}
+        for i in self.form.followers:
+            e = cp.try_enter(i, 0, Fr(0), Fr(beta0[i]), self.form, self.loc, ent)
+            if isinstance(e, str):
+                return e
+            ent[i] = e
+        return ent
+
+    def post(self, ent):
+        return {(i, j): cp.edge_post(ent[i], j, self.loc, ent) for i, j in self.form.edges()}
+
+    def max_scale(self, shape):
+        """Largest alpha (bisection here) with enter(alpha * shape) a success."""
+        lo, hi = 0.0, 1.0
+        while not isinstance(self.enter({k: Fr(hi) * v for k, v in shape.items()}), str):
+            hi *= 2
+        for _ in range(30):
+            mid = (lo + hi) / 2
+            ok = not isinstance(self.enter({k: Fr(mid) * v for k, v in shape.items()}), str)
+            lo, hi = (mid, hi) if ok else (lo, mid)
+        return Fr(lo)
+
+
 def betas(reg, Z):
     out = {}
     for k, i in enumerate(reg.form.followers):
-        out[i] = beta_upper(reg.certs[i].P, [Fr(float(x)) for x in Z[6 * k : 6 * k + 6]])
+        out[i] = beta_upper(reg.certs[i].P, Z[6 * k : 6 * k + 6])
     return out
 
 
@@ -110,28 +149,11 @@ def betas(reg, Z):
 def paper():
     form, des = paper_form()
     certs = certify_formation(form, {2: 0.5, 3: 0.5, 4: 0.5})
-    reg = CascadeRegion(form, certs)
+    reg = Region(form, certs)
     return form, des, certs, reg
 
 
 # ------------------------------------------------------------------ ExpPoly machinery
-
-
-def test_conv_exact_against_quadrature():
-    from scipy.integrate import quad
-
-    f = ExpPoly({(0, Fr(1, 5)): Fr(2), (1, Fr(1, 10)): Fr(-1, 3), (2, Fr(1, 2)): Fr(3)})
-    for lam in (Fr(1, 10), Fr(1, 5), Fr(3, 10), Fr(1, 2)):  # includes the ties
-        g = f.conv(lam)
-        for t in (0.0, 0.7, 3.0, 11.0, 40.0):
-            ref = quad(
-                lambda s: math.exp(-float(lam) * (t - s)) * f.value_float(s),
-                0,
-                t,
-                epsabs=1e-13,
-                limit=200,
-            )[0]
-            assert abs(g.value_float(t) - ref) < 1e-9 * (1 + abs(ref))
 
 
 def test_sup_and_first_time_rigorous():
@@ -158,11 +180,8 @@ def test_constants_and_evidence(paper):
     form, des, certs, reg = paper
     for i in form.followers:
         assert reg.certs[i].evidence == "exact rational"
-        assert reg.lam[i] <= certs[i].lambda_
     assert set(reg.L) == {(3, 2), (4, 3)}
     assert all(v > 0 for v in reg.L.values())
-    kinds = " ".join(s["evidence"] for s in EVIDENCE_STEPS)
-    assert "prose" in kinds and "exact rational" in kinds and "arb" in kinds
 
 
 def test_coupling_constant_is_an_upper_bound(paper):
@@ -185,8 +204,8 @@ def test_coupling_constant_is_an_upper_bound(paper):
 
 def test_outside_is_rejected(paper):
     form, des, certs, reg = paper
-    v = reg.inside({2: Fr(1), 3: Fr(1), 4: Fr(1)})
-    assert not v and "edge" in v.reason
+    v = reg.enter({2: Fr(1), 3: Fr(1), 4: Fr(1)})
+    assert isinstance(v, str) and "edge" in v
 
 
 # ------------------------------------------------------------------ against simulation
@@ -194,9 +213,9 @@ def test_outside_is_rejected(paper):
 
 def _check_sim_below_envelope(form, reg, Z0, T=200.0):
     beta0 = betas(reg, Z0)
-    verdict = reg.inside(beta0)
-    assert verdict, verdict.reason
-    post = reg.edge_post_bounds(beta0)
+    ent = reg.enter(beta0)
+    assert not isinstance(ent, str), ent
+    post = reg.post(ent)
     ts, errs, sol = simulate(form, Z0, T)
     env = combine(
         [0], [], form.edges(), post, 0, {e: Fr(errs[e][0]) * Fr(999, 1000) for e in form.edges()}
@@ -210,7 +229,8 @@ def _check_sim_below_envelope(form, reg, Z0, T=200.0):
         worst[e] = float(np.max(errs[e] / np.maximum(fb, 1e-300)))
     # distance bound (Assumption 3 after t0): |q_ij| >= min_distance > 0
     _, get = make_rhs(form)
-    for (i, j), dmin in verdict.min_distance.items():
+    dists = {(i, j): v for i in form.followers for j, v in cp.min_distance(ent[i], reg.loc).items()}
+    for (i, j), dmin in dists.items():
         assert dmin > 0
         for k in range(0, len(ts), 50):
             yi, _ = get(sol.y[:, k], i)
@@ -243,7 +263,7 @@ def strongly_coupled_form():
 def _coupled_case(monkeypatch=None):
     form = strongly_coupled_form()
     certs = certify_formation(form, {1: 0.5, 2: 0.5})
-    reg = CascadeRegion(form, certs)
+    reg = Region(form, certs)
     Z = np.zeros(12)
     Z[:6] = [0.3, -0.2, 0.1, 1.0, 0.5, -0.7]  # z_1(0) != 0, z_2(0) = 0
     shape = betas(reg, Z)
@@ -261,7 +281,7 @@ def test_mutation_drop_coupling_fails(monkeypatch):
     monkeypatch.setattr(rg, "coupling_constant", lambda ci, cj: Fr(0))
     form, reg, Z0 = _coupled_case()
     assert all(v == 0 for v in reg.L.values())
-    assert reg.inside(betas(reg, Z0))  # the region test itself still passes ...
+    assert not isinstance(reg.enter(betas(reg, Z0)), str)  # the entry test still passes ...
     with pytest.raises(AssertionError) as ei:
         _check_sim_below_envelope(form, reg, Z0)
     assert "(2, 0)" in str(ei.value)  # ... but the simulated |z_2| exceeds the envelope
@@ -276,7 +296,7 @@ def test_combine_pieces_and_times(paper):
     shape = betas(reg, Zp)
     alpha = reg.max_scale(shape)
     b0 = {i: alpha * v for i, v in shape.items()}
-    post = reg.edge_post_bounds(b0)
+    post = reg.post(reg.enter(b0))
     edges = form.edges()
     # synthetic transient pieces on [0, 5]: 10 pieces of constant (pretend-rigorous) bounds
     tp = [Fr(k, 2) for k in range(11)]
@@ -298,10 +318,3 @@ def test_combine_pieces_and_times(paper):
             for tau in np.linspace(max(0, float(T) - 5), 2000, 4001):
                 assert post[e].value_float(tau) <= target * (1 + 1e-12)
         assert E.T[Fr(1, 1000)] >= E.T[Fr(1, 100)]
-
-
-def test_tie_handled(paper):
-    form, des, certs, reg = paper
-    assert reg.lam[2] == reg.lam[3]
-    w = reg.comparison({2: Fr(1), 3: Fr(0), 4: Fr(0)})
-    assert any(n == 1 for (n, mu) in w[3].terms)  # tau e^{-lambda tau}

@@ -4,16 +4,21 @@ nonlinear, coupled closed loop from the spec's own initial condition, and Assump
 For a similarity motion with constant scale the desired bearings are g*_ij(t) = R(t)^T g*_ij(0),
 and in coordinates rotating with R(t) the whole formation's error system is autonomous,
 Z' = F(Z) = M(G) Z with the current projectors (claims ``rotating.*`` in proofs_check).  The
-route chains four rigorous steps (see :data:`STEPS` for each step's evidence):
+route chains the steps of ``docs/validated.md`` (numbered as there; :data:`STEPS` gives each
+step's evidence):
 
-1. a local certificate per follower and for the whole formation (rational P > 0 with
-   B^T P + P B + 2 lambda P < 0, verified exactly, or in arb balls when the axis is irrational);
-2. caps of bearings around the desired ones on which that inequality still holds;
-3. a validated enclosure (interval arithmetic with outward rounding, a posteriori Taylor defect
-   bound and a logarithmic-norm Gronwall estimate) of the true solution from Z(0) until it
-   enters the certified region, bounding every distance away from 0 on the way;
-4. the region's invariance (first-exit-time argument, prose) and the cascade comparison, which
-   give per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0.
+1. the rotating-frame error equations;
+2. a local certificate per follower (rational P > 0 with B^T P + P B + 2 lambda P < 0, verified
+   exactly, or in arb balls when the axis is irrational) and caps of bearings on which that
+   inequality still holds;
+3. coupling constants and output gains (exact);
+4. the compositional comparison: one envelope C_i exp(-r_i t) per follower along the topological
+   order (model/validated/compose.py);
+5. invariance of each follower's caps after its entry time (first exit time, induction along the
+   topological order, prose: claim ``compositional.invariance``);
+6. a validated enclosure (interval arithmetic with outward rounding) of the true solution from
+   Z(0) until every follower has entered, bounding every edge length away from 0 on the way;
+7. per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0 and certified times.
 
 Where a step cannot be completed (time-varying scale, expression motion, no positive local rate,
 the enclosure does not reach the region within its budget) the route says so in one line and
@@ -35,12 +40,14 @@ from ..tolerances import VALIDATED_TIME_BUDGET
 FRACTIONS = ("0.01", "0.001")
 
 STEPS = (
-    ("rotating-frame error equations and F(Z) = M(G) Z exactly", "exact (symbolic, proofs_check)"),
-    ("local certificate: P > 0, B^T P + P B + 2 lambda P < 0", "exact rational / arb"),
-    ("cap: the same inequality for every bearing in the cap", "exact rational / arb"),
-    ("enclosure of the true solution on [0, t_entry]", "validated numerics (interval arithmetic)"),
-    ("region invariance for t >= t_entry (first exit time)", "argument in prose"),
-    ("cascade comparison bounds (explicit exponential polynomials)", "exact rational / arb"),
+    ("1 rotating-frame error equations and F(Z) = M(G) Z exactly", "exact (symbolic, proofs_check)"),
+    ("2a local certificate: P > 0, B^T P + P B + 2 lambda P < 0", "exact rational / arb"),
+    ("2b cap: the same inequality for every bearing in the cap", "exact rational / arb"),
+    ("3 coupling constants L_ij and output gains", "exact rational"),
+    ("4 compositional comparison: one exponential envelope per follower", "exact rational / arb"),
+    ("5 invariance of each follower's caps after its entry (first exit time)", "argument in prose"),
+    ("6 enclosure of the true solution until each follower's entry", "validated numerics"),
+    ("7 per-edge envelopes for all t >= 0 and certified times", "exact rational / arb"),
 )
 
 
@@ -149,7 +156,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
                 fid,
                 Status.HOLDS,
                 Evidence.VALIDATED,
-                "validated route (enclosure + exact Lyapunov certificate + cascade comparison)",
+                "validated route (enclosure + exact Lyapunov certificate + compositional comparison)",
                 f"||x~_ij(t)|| <= C exp(-{f.rate:.4g} t) for all t >= 0",
                 f.rate,
             )

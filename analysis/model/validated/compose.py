@@ -140,7 +140,9 @@ def prepare(form: Formation, certs: dict) -> dict:
     for i in form.followers:
         c = certs[i]
         ds = tuple(tuple(F(x) for x in form.d[(i, j)]) for j in form.parents[i])
-        if c.kp != form.kp[i] or c.kd != form.kd[i] or tuple(c.ds) != ds:
+        if (c.kp, c.kd, tuple(c.ds), c.s, c.omega, tuple(c.axis)) != (
+            form.kp[i], form.kd[i], ds, form.s, form.omega, tuple(form.axis)
+        ):  # fmt: skip
             raise ValueError(f"certificate of follower {i} does not match the formation data")
         if not c.reverify():
             raise CannotProveError("local certificate", "fails re-verification", i)

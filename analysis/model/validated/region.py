@@ -56,6 +56,7 @@ from .lyapunov import (
     lmax_upper,
     mfloat,
     round_up_short,
+    sqrt_down,  # noqa: F401 - re-exported (route._build)
     sqrt_up,
     to_arb,
 )
