@@ -4,7 +4,7 @@ nonlinear, coupled closed loop from the spec's own initial condition, and Assump
 For a similarity motion with constant scale the desired bearings are g*_ij(t) = R(t)^T g*_ij(0),
 and in coordinates rotating with R(t) the whole formation's error system is autonomous,
 Z' = F(Z) = M(G) Z with the current projectors (claims ``rotating.*`` in proofs_check).  The
-route chains the steps of ``docs/validated.md`` (numbered as there; :data:`STEPS` gives each
+route chains the steps of the docs/validated note (numbered as there; :data:`STEPS` gives each
 step's evidence):
 
 1. the rotating-frame error equations;
@@ -143,9 +143,9 @@ def _hypotheses(result: ValidatedCertificate) -> list:
             None,
             Status.HOLDS,
             Evidence.VALIDATED,
-            "validated enclosure on [0, t_entry], certified invariant region afterwards",
+            "validated enclosure until each follower's entry, its caps proven invariant afterwards",
             f"every edge length >= {result.min_distance:.4g} for all t >= 0 "
-            f"(region entered at t = {result.t_entry:.4g} s)",
+            f"(every follower entered by t = {result.t_entry:.4g} s)",
             result.min_distance,
         )
     ]
@@ -175,7 +175,7 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         followers[fid] = ValidatedFollower(fid, min(e.rate for e in envs), envs, ttc)
     return ValidatedCertificate(
         True,
-        f"region entered at t = {result.t_entry:.4g} s",
+        f"every follower entered its certified caps by t = {result.t_entry:.4g} s",
         followers,
         result.t_entry,
         result.min_distance,

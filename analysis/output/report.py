@@ -227,8 +227,9 @@ def section_validated(cert: Certificate) -> list[str]:
     if not v.ok:
         return out + [f"Fell back to the Theorem 3 routes: {md(v.summary)}.", ""]
     out += [
-        f"The real closed loop, from this spec's initial condition, enters a certified invariant "
-        f"region at t = {v.t_entry:.4g} s (validated enclosure up to then); every edge length stays "
+        f"The real closed loop, from this spec's initial condition, has every follower inside "
+        f"caps proven invariant by t = {v.t_entry:.4g} s (validated enclosure up to each "
+        f"follower's entry, the compositional comparison after it); every edge length stays "
         f">= {v.min_distance:.4g} for all t >= 0 (Assumption 3 for all t). Envelopes "
         "`||x~_ij(t)|| <= constant * exp(-rate * t)` hold for all t >= 0:",
         "",

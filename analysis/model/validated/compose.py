@@ -1,9 +1,9 @@
 """Compositional validated certificate: one single-exponential envelope per follower, built along
 the topological order, at a cost that depends on the follower's in-degree only (issue #24).
 
-The mathematics is in ``docs/validated.md`` (section "Compositional comparison"); the claims are
+The mathematics is in the docs/validated note (sections 4 and 5); the claims are
 ``compositional.comparison``, ``compositional.peak`` and ``compositional.invariance`` in
-``proofs_check/claims/compositional.py``.  Notation as in :mod:`.region`: beta_i = ||z_i||_{P_i},
+proofs_check's claims module ``compositional``.  Notation as in :mod:`.region`: beta_i = ||z_i||_{P_i},
 (P_i, lambda_i) a verified local certificate, L_ij the coupling constants (region.py (a)), gy_i,
 gz_i the output gains (region.py (c), (d)), margin_ij = s |d_ij| sin(cap_ij) (rational lower bound).
 

@@ -1,4 +1,4 @@
-"""Validated enclosure of the solution of Z' = F(Z) (docs/validated.md, step 4 "Transient").
+"""Validated enclosure of the solution of Z' = F(Z) (docs/validated note, section 6).
 
 Method (a-posteriori Taylor defect + logarithmic-norm Gronwall bound)
 --------------------------------------------------------------------
@@ -63,7 +63,7 @@ solution of Z' = F(Z) from every Z(0) in the given box exists on [0, t[-1]],
 Z(t) in [piece_lo[k], piece_hi[k]] for t in [t[k], t[k+1]],
 ||Z(t) - x~(t)||_W <= radius[k] there, Z(t[k]) in [node_lo[k], node_hi[k]],
 Z(t[-1]) in [end_lo, end_hi]; hence the bounds of :meth:`Enclosure.edge_error_bounds`
-(||x~_ij|| = ||(y_j - y_i, u_j - u_i)||, docs/validated.md) and of
+(||x~_ij|| = ||(y_j - y_i, u_j - u_i)||, docs/validated note) and of
 :meth:`Enclosure.min_distance_bounds` (|q_ij| = actual distance |p_j - p_i| > 0:
 no collision).  For status "failed: ..." the same holds on the pieces returned.
 """

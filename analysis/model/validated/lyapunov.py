@@ -1,4 +1,4 @@
-"""Local Lyapunov certificate and bearing cap per follower (docs/validated.md steps 1 and 2).
+"""Local Lyapunov certificate and bearing cap per follower (docs/validated note, section 2).
 
 Paper: Tang, Cunha, Hamel, Silvestre, "Formation control of a leader-follower structure in 3-D
 using bearing measurements".  The paper proves local exponential stability of each follower's
@@ -262,7 +262,7 @@ def omega_K(omega, axis, *, use_arb=False):
 
 
 def build_B(kp, kd, ds: Sequence, omega, axis, *, use_arb: bool | None = None):
-    """B_i (6x6) of docs/validated.md. Returns (B, exact) where B is a Fraction matrix when exact, else an
+    """B_i (6x6) of the docs/validated note, section 2. Returns (B, exact) where B is a Fraction matrix when exact, else an
     arb-ball matrix (also when use_arb=True is forced)."""
     kp, kd = F(kp), F(kd)
     m = len(ds)
@@ -593,7 +593,7 @@ def propose_eps(Nf: np.ndarray, Pf: np.ndarray):
 
 @dataclass(frozen=True)
 class LocalCertificate:
-    """Verified local certificate of one follower (docs/validated.md steps 1-2).
+    """Verified local certificate of one follower (docs/validated note, section 2).
 
     lambda_, P, q0: verified  P > 0,  -(B^T P + P B + 2 lambda_ P) - q0 I > 0.
     cap_eps, cap_rho2: verified  N - cap_eps P_u P_u^T - (cap_rho2/cap_eps) E^T E > 0, hence the

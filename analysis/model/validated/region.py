@@ -1,12 +1,12 @@
 """Formation data, coupling constants, output gains, exact exponential polynomials and the
-per-edge envelopes of the validated route (docs/validated.md, steps 3a and 5).
+per-edge envelopes of the validated route (docs/validated note, sections 3 and 7).
 
 Paper: Tang, Cunha, Hamel, Silvestre (bearing leader-follower formation control in 3-D).
 The paper proves exponential stability of each edge error x~_ij (Theorem 2 "thm:fullstate",
 via Lemmas 1-2 and appendix Theorem 3 "thm:ES"), with cascade rates as in the appendix
 Proposition ("prop:rate"), all under Assumption 3 (no collision, bearings well defined).  Here
 the existential statements are replaced by explicit, machine-checked constants, for the
-rotating-frame error coordinates z_i = (y_i, u_i) of docs/validated.md.
+rotating-frame error coordinates z_i = (y_i, u_i) of the docs/validated note, section 1.
 
 Notation.  beta_i = ||z_i||_{P_i} = sqrt(z_i^T P_i z_i), with (P_i, lambda_i) of a verified
 LocalCertificate (vpkg.lyapunov).  Leader: z_0 = 0.  For follower i,
@@ -314,7 +314,7 @@ def single_exponential(f: ExpPoly, r=None, backoff=Fraction(1, 20)):
 @dataclass(frozen=True)
 class Formation:
     """followers: ids in topological order; parents[i]: tuple of neighbour ids (LEADER = 0);
-    kp[i], kd[i]; d[(i, j)] = p*_j(0) - p*_i(0); s, omega, axis common (docs/validated.md)."""
+    kp[i], kd[i]; d[(i, j)] = p*_j(0) - p*_i(0); s, omega, axis common (docs/validated note)."""
 
     followers: tuple
     parents: dict
@@ -454,7 +454,7 @@ def combine(
     t_pieces: K+1 increasing endpoints 0 = t_0 < ... < t_K = t0 (floats converted exactly)
     piece_bounds: K x E array, piece_bounds[k][e] >= max_{t in [t_k, t_{k+1}]} ||x~_e(t)||
         (rigorous, e.g. Enclosure.edge_error_bounds()); columns ordered as `edges`.
-    post: edge -> ExpPoly f_e with ||x~_e(t0 + tau)|| <= f_e(tau) (CascadeRegion.edge_post_bounds)
+    post: edge -> ExpPoly f_e with ||x~_e(t0 + tau)|| <= f_e(tau) (compose.edge_post)
     x0_norms: edge -> LOWER bound of ||x~_e(0)|| (the 1%/0.1% targets are frac * this).
     rates: optional edge -> r_e (default: slowest rate of f_e, see single_exponential).
     Returns edge -> EdgeEnvelope(C, r, T) with

@@ -184,6 +184,7 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
 
     lo0, hi0 = _box(data.Z0)
     t_all = [Fraction(0)]
+    t_floats: tuple[float, ...]
     if test(0, 0.0, lo0, hi0):
         bounds = np.zeros((0, len(data.system.edge_list())))
         dist_enc = bounds

@@ -1,16 +1,15 @@
-"""The formation error system of docs/validated.md in the rotating frame.
+"""The formation error system (docs/validated note, section 1) in the rotating frame.
 
 State ``Z = (y_1, u_1, y_2, u_2, ..., y_F, u_F)`` in R^{6F}; the leader is
 agent 0 with ``y_0 = u_0 = 0``.  With ``omega_vec = w a`` (``a = axis/|axis|``,
-so ``w K y = omega_vec x y``), the ODE (docs/validated.md, "Rotating-frame error
-coordinates") is
+so ``w K y = omega_vec x y``), the ODE (docs/validated note, section 1) is
 
     y_i' = w K y_i + u_i
     u_i' = w K u_i + sum_{j in N_i} [ h_ij(q_ij) + kd_i (u_j - u_i) ]
     q_ij = s d_ij + y_j - y_i
     h_ij(q) = kp_i pi(q)(y_j - y_i) = -s kp_i (d_ij - q (q.d_ij)/(q.q))
 
-(the last identity is docs/validated.md's ``pi(q)(y_j - y_i) = -s pi(q) d_ij``).  The
+(the last identity is the docs/validated note's ``pi(q)(y_j - y_i) = -s pi(q) d_ij``).  The
 right-hand side is rational in Z, defined iff every q_ij != 0.
 
 Jacobian (derived by hand, checked against finite differences in the tests):
@@ -20,7 +19,7 @@ with ``a = q.d``, ``b = q.q``, ``c = a/b``,
           = s kp [ c I + q (d - 2 c q)^T / b ],
 
 and ``dq/dy_j = I``, ``dq/dy_i = -I``.  At Z = 0 (q = s d) this is
-``kp pi(d/|d|)``, which reproduces docs/validated.md's constant matrix B.
+``kp pi(d/|d|)``, which reproduces the docs/validated note's constant matrix B.
 
 Data are kept exactly (Fractions; floats are taken as their exact binary
 value, strings/Decimals are parsed exactly) and as rigorous float interval
@@ -111,7 +110,7 @@ class _Consts:
 
 
 class FormationSystem:
-    """Formation error system Z' = F(Z) (docs/validated.md), any number of followers/neighbours.
+    """Formation error system Z' = F(Z) (docs/validated note, section 1), any number of followers/neighbours.
 
     Parameters
     ----------
@@ -460,7 +459,7 @@ class FormationSystem:
         return self.jac_interval(Interval.point(np.asarray(Z, dtype=np.float64))).mid()
 
     def linearisation(self):
-        """Constant matrix B = dF/dZ(0) from docs/validated.md's block formula (float)."""
+        """Constant matrix B = dF/dZ(0) from the docs/validated note's block formula (float)."""
         n = self.n
         Bm = np.zeros((n, n))
         om = self._cf.om
@@ -505,7 +504,7 @@ class FormationSystem:
     def initial_state(self, positions, velocities, base=None, as_interval=False):
         """Z(0) from absolute positions/velocities of agents 0..F (0 = leader).
 
-        docs/validated.md: e_i(0) = (p_i - p_0) - s (b_i - b_0), y_i(0) = e_i(0) (R(0) = I),
+        docs/validated note: e_i(0) = (p_i - p_0) - s (b_i - b_0), y_i(0) = e_i(0) (R(0) = I),
         u_i(0) = e_i'(0) = (v_i - v_0) + w s K (b_i - b_0), where b are the desired
         shape points p*(0) (default: derived from d, see :meth:`base_shape`).
         Computed in exact rationals and arb (128 bits); returns the float
