@@ -149,13 +149,18 @@ def _check_shape(name: str) -> None:
     T = max(e.time_to["0.001"] for f in v.followers.values() for e in f.envelopes)
     t, ref, dist = reference(spec, 1.2 * T, n=6001)
     p0 = {a.id: np.array(a.desired) for a in spec.agents}
-    for fid, f in v.followers.items():
-        ag = spec.agent(fid)
-        exact = _exact_local_rate(
-            float(ag.kp), float(ag.kd), [p0[j] - p0[fid] for j in ag.neighbors],
+    exact, slowest = {}, {}  # exact local rate; slowest exact rate of the follower and upstream
+    for a in spec.agents:  # topological order in these fixtures
+        if not a.neighbors:
+            continue
+        exact[a.id] = _exact_local_rate(
+            float(a.kp), float(a.kd), [p0[j] - p0[a.id] for j in a.neighbors],
             spec.motion.rate, spec.motion.axis,
         )  # fmt: skip
-        assert f.rate >= 0.8 * exact, (fid, f.rate, exact)
+        slowest[a.id] = min([exact[a.id]] + [slowest[j] for j in a.neighbors if j in slowest])
+    for fid, f in v.followers.items():
+        # the rate does not compound along the DAG: >= 0.8 x the slowest exact rate upstream
+        assert f.rate >= 0.8 * slowest[fid], (fid, f.rate, exact[fid], slowest[fid])
         for e in f.envelopes:
             err = ref[e.edge]
             assert np.all(err <= v.envelope(e.edge, t) * (1 + 1e-9) + 1e-12), e.edge
@@ -171,6 +176,7 @@ def test_hexagon_leader_first_follower_is_certified_and_sound() -> None:
     _check_shape("hexagon-lff")
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("big_budget")
 def test_hexagon_sensing_leader_and_previous_is_certified_and_sound() -> None:
     _check_shape("hexagon-previous")

@@ -11,6 +11,7 @@ values, i.e. exactly as every other stage of bearcert reads the spec.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -218,37 +219,30 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
         bounds = np.asarray(enc.edge_error_bounds())
         dist_enc = np.asarray(enc.min_distance_bounds())
         t_end, t_floats = float(enc.t[-1]), tuple(float(x) for x in enc.t)
-    sys_edges = [(e.i, e.j) for e in data.system.edge_list()]
-    ids = data.ids
+    assignments = [entered]
+    if len(t_all) > 1:
+        # second proofs: each follower entering at the last piece end instead (its b there is the
+        # enclosure's tight box), with its parents' records from the first proof (proven, entered
+        # earlier); each edge keeps the sharper of its two envelopes
+        K = len(t_all) - 1
+        late = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])
+        if late:
+            assignments.append(late)
+    chosen: dict[tuple[int, int], tuple[EdgeResult, tuple[float, ...]]] = {}
+    d_fol: dict[int, float] = {}  # follower -> best lower bound of its edge lengths, all t >= 0
+    for recs in assignments:
+        envs, d_a = _assemble(data, loc, recs, entered, t_all, bounds, dist_enc, frac)
+        for i, d in d_a.items():  # each is a rigorous lower bound of the same quantity
+            d_fol[i] = max(d_fol.get(i, -math.inf), d)
+        for e, (er, pb) in envs.items():
+            if e not in chosen or _slower(chosen[e][0], er):
+                chosen[e] = (er, pb)
     followers: dict[int, list[EdgeResult]] = {}
     pieces_bound = {}
-    dmin = float("inf")
-    for i in form.followers:
-        ei = entered[i]
-        k_i = ei.k
-        mine = [e for e in form.edges() if e[0] == i]
-        cols = [sys_edges.index(e) for e in mine]
-        post = {(i, j): cp.edge_post(ei, j, loc, entered) for (_i, j) in mine}
-        pieces = bounds[:k_i, cols]
-        env = rg.combine(t_all[: k_i + 1], pieces.tolist(), mine, post, ei.t, data.x0)
-        if k_i > 0:
-            dmin = min(dmin, float(dist_enc[:k_i, cols].min()))
-        dmin = min(dmin, min(float(v) for v in cp.min_distance(ei, loc).values()))
-        for c, e in enumerate(mine):
-            ev = env[e]
-            spec_edge = (ids[e[0]], ids[e[1]])
-            followers.setdefault(ids[i], []).append(
-                EdgeResult(
-                    spec_edge,
-                    float(ev.r),
-                    float(ev.C),
-                    f"validated enclosure to t = {float(ei.t):.4g} s, then the compositional "
-                    f"comparison (lambda = {frac:g} x exact local rate)",
-                    float(data.x0[e]),
-                    {"0.01": _t(ev.T, Fraction(1, 100)), "0.001": _t(ev.T, Fraction(1, 1000))},
-                )
-            )
-            pieces_bound[spec_edge] = tuple(float(x) for x in pieces[:, c])
+    for e, (er, pb) in chosen.items():
+        followers.setdefault(e[0], []).append(er)
+        pieces_bound[e] = pb
+    dmin = min(d_fol.values())
     if not dmin > 0:
         return _fail("the distance bound is not positive (no proof of Assumption 3)")
     return RouteResult(
@@ -261,6 +255,69 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
         pieces_bound,
         frac,
     )
+
+
+def _enter_late(data: _Data, loc: dict, entered: dict, k: int, t: Fraction, lo, hi) -> dict:
+    """follower -> its record entering at the last piece end t (box [lo, hi]), each with its
+    parents' records ``entered`` (every parent entered at or before t); followers that do not
+    pass there are left out."""
+    out: dict[int, cp.Entered] = {}
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    for i in data.form.followers:
+        if entered[i].t == t:
+            continue  # the same proof
+        sl = slice(6 * (i - 1), 6 * i)
+        b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
+        res = cp.try_enter(i, k, t, b, data.form, loc, entered)
+        if not isinstance(res, str):
+            out[i] = res
+    return out
+
+
+def _assemble(
+    data: _Data, loc: dict, recs: dict, entered: dict, t_all, bounds, dist_enc, frac: float
+):
+    """Per-edge envelopes (spec edge -> (EdgeResult, enclosure piece bounds before the entry)) of
+    the followers in ``recs`` (their entry records; parents' records in ``entered``) and the
+    rigorous lower bound of each one's edge lengths for all t >= 0 (follower -> bound)."""
+    form, ids = data.form, data.ids
+    sys_edges = [(e.i, e.j) for e in data.system.edge_list()]
+    out: dict[tuple[int, int], tuple[EdgeResult, tuple[float, ...]]] = {}
+    dmin: dict[int, float] = {}
+    for i in form.followers:
+        if i not in recs:
+            continue
+        ei = recs[i]
+        k_i = ei.k
+        mine = [e for e in form.edges() if e[0] == i]
+        cols = [sys_edges.index(e) for e in mine]
+        post = {(i, j): cp.edge_post(ei, j, loc, entered) for (_i, j) in mine}
+        pieces = bounds[:k_i, cols]
+        env = rg.combine(t_all[: k_i + 1], pieces.tolist(), mine, post, ei.t, data.x0)
+        d_i = min(float(v) for v in cp.min_distance(ei, loc).values())
+        if k_i > 0:
+            d_i = min(d_i, float(dist_enc[:k_i, cols].min()))
+        dmin[i] = d_i
+        for c, e in enumerate(mine):
+            ev = env[e]
+            spec_edge = (ids[e[0]], ids[e[1]])
+            er = EdgeResult(
+                spec_edge,
+                float(ev.r),
+                float(ev.C),
+                f"validated enclosure to t = {float(ei.t):.4g} s, then the compositional "
+                f"comparison (lambda = {frac:g} x exact local rate)",
+                float(data.x0[e]),
+                {"0.01": _t(ev.T, Fraction(1, 100)), "0.001": _t(ev.T, Fraction(1, 1000))},
+            )
+            out[spec_edge] = (er, tuple(float(x) for x in pieces[:, c]))
+    return out, dmin
+
+
+def _slower(a: EdgeResult, b: EdgeResult) -> bool:
+    """True when b's certified time to 0.1% is strictly earlier than a's (None: never)."""
+    ta, tb = a.time_to["0.001"], b.time_to["0.001"]
+    return tb is not None and (ta is None or tb < ta)
 
 
 def _t(T: dict, frac: Fraction) -> float | None:
