@@ -186,3 +186,52 @@ def test_hexagon_sensing_leader_and_previous_is_certified_and_sound() -> None:
 @pytest.mark.usefixtures("big_budget")
 def test_random_dag_of_8_followers_is_certified_and_sound() -> None:
     _check_shape("random-dag-8")
+
+
+def _two_followers():
+    """Follower 1 senses the leader, follower 2 senses follower 1 (a 2-chain on the x axis)."""
+    form, certs, _cert = _line_chain(2)
+    return form, cp.prepare(form, certs)
+
+
+def test_entry_test_counts_the_parent_sup_and_the_parent_decay() -> None:
+    form, loc = _two_followers()
+    l1, l2 = loc[1], loc[2]
+    # parent at rest far inside (b = 0.9 of what its own cap allows), child exactly at rest
+    b1 = Fr(9, 10) * l1.margin[0] / l1.gy
+    e1 = cp.try_enter(1, 0, Fr(0), b1, form, loc, {})
+    assert not isinstance(e1, str) and e1.peak == b1  # leader-only follower: peak = b, r = lambda
+    # the child's caps see the parent (its sup and its input): at t = 0 they are not invariant
+    e2 = cp.try_enter(2, 0, Fr(0), Fr(0), form, loc, {1: e1})
+    assert isinstance(e2, str) and "(2, 1)" in e2
+    # later, the parent's envelope has decayed: c_1 = C_1 e^{-r_1 t} (rounded up, never below)
+    t = Fr(60)
+    e2 = cp.try_enter(2, 0, t, Fr(0), form, loc, {1: e1})
+    c_true = float(e1.C) * math.exp(-float(e1.r) * 60)
+    assert not isinstance(e2, str)
+    assert c_true <= float(e2.c[1]) <= c_true * (1 + 1e-9)
+    assert e2.S[1] >= l1.gy * min(e1.peak, e2.c[1])  # the parent's term is in the cap bound
+    assert l2.L[1] * e2.c[1] <= e2.K and e2.r < e2.lam
+    # a parent that entered after the child's time is a programming error, not a proof
+    with pytest.raises(ValueError):
+        cp.try_enter(2, 0, Fr(-1), Fr(0), form, loc, {1: e1})
+
+
+def test_child_bound_holds_on_the_scalar_comparison_system() -> None:
+    """The worst case of the comparison, D+ beta_2 = -lambda beta_2 + L beta_1(t), beta_1 its own
+    envelope: the solution stays below w_2 (compose.post_bound) and below peak_2."""
+    form, loc = _two_followers()
+    e1 = cp.try_enter(1, 0, Fr(0), Fr(1, 10**4), form, loc, {})
+    e2 = cp.try_enter(2, 0, Fr(0), Fr(1, 10**5), form, loc, {1: e1})
+    assert not isinstance(e2, str)
+    lam, L = float(e2.lam), float(loc[2].L[1])
+    C1, r1 = float(e1.C), float(e1.r)
+    tau = np.linspace(0, 300, 3001)
+    sol = solve_ivp(
+        lambda t, v: [-lam * v[0] + L * C1 * math.exp(-r1 * t)], (0, 300), [float(e2.b)],
+        t_eval=tau, method="DOP853", rtol=1e-11, atol=1e-16,
+    )  # fmt: skip
+    w = np.array([e2.w().value_float(t) for t in tau])
+    assert np.all(sol.y[0] <= w * (1 + 1e-8) + 1e-15)
+    assert sol.y[0].max() <= float(e2.peak) * (1 + 1e-9)
+    assert np.all(sol.y[0] <= float(e2.C) * np.exp(-float(e2.r) * tau) * (1 + 1e-9))
