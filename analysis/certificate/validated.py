@@ -4,18 +4,23 @@ nonlinear, coupled closed loop from the spec's own initial condition, and Assump
 For a similarity motion with constant scale the desired bearings are g*_ij(t) = R(t)^T g*_ij(0),
 and in coordinates rotating with R(t) the whole formation's error system is autonomous,
 Z' = F(Z) = M(G) Z with the current projectors (claims ``rotating.*`` in proofs_check).  The
-route chains four rigorous steps (see :data:`STEPS` for each step's evidence):
+route chains the steps of the docs/validated note (numbered as there; :data:`STEPS` gives each
+step's evidence):
 
-1. a local certificate per follower and for the whole formation (rational P > 0 with
-   B^T P + P B + 2 lambda P < 0, verified exactly, or in arb balls when the axis is irrational);
-2. caps of bearings around the desired ones on which that inequality still holds;
-3. a validated enclosure (interval arithmetic with outward rounding, a posteriori Taylor defect
-   bound and a logarithmic-norm Gronwall estimate) of the true solution from Z(0) until it
-   enters the certified region, bounding every distance away from 0 on the way;
-4. the region's invariance (first-exit-time argument, prose) and the cascade comparison, which
-   give per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0;
-5. Assumption 3 between EVERY pair of agents, not only along sensing edges (issue #22.1):
-   ||p_a - p_b|| >= s||p^0_a - p^0_b|| - |y_a| - |y_b| from the per-agent bounds of steps 3-4
+1. the rotating-frame error equations;
+2. a local certificate per follower (rational P > 0 with B^T P + P B + 2 lambda P < 0, verified
+   exactly, or in arb balls when the axis is irrational) and caps of bearings on which that
+   inequality still holds;
+3. coupling constants and output gains (exact);
+4. the compositional comparison: one envelope C_i exp(-r_i t) per follower along the topological
+   order (model/validated/compose.py);
+5. invariance of each follower's caps after its entry time (first exit time, induction along the
+   topological order, prose: claim ``compositional.invariance``);
+6. a validated enclosure (interval arithmetic with outward rounding) of the true solution from
+   Z(0) until every follower has entered, bounding every edge length away from 0 on the way;
+7. per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0 and certified times;
+8. Assumption 3 between EVERY pair of agents, not only along sensing edges (issue #22.1):
+   ||p_a - p_b|| >= s||p^0_a - p^0_b|| - |y_a| - |y_b| from the per-agent bounds of steps 4-6
    (model/validated/pairs.py).  Occlusion (line of sight) is NOT checked, and every output says so.
 
 Where a step cannot be completed (time-varying scale, expression motion, no positive local rate,
@@ -33,18 +38,19 @@ import numpy as np
 from ..model.formation import Formation
 from ..model.validated.route import EdgeResult as EdgeEnvelope
 from ..status import Evidence, Status
-from ..tolerances import VALIDATED_MAX_CASCADE, VALIDATED_MAX_FOLLOWERS
 
 FRACTIONS = ("0.01", "0.001")
 
 STEPS = (
-    ("rotating-frame error equations and F(Z) = M(G) Z exactly", "exact (symbolic, proofs_check)"),
-    ("local certificate: P > 0, B^T P + P B + 2 lambda P < 0", "exact rational / arb"),
-    ("cap: the same inequality for every bearing in the cap", "exact rational / arb"),
-    ("enclosure of the true solution on [0, t_entry]", "validated numerics (interval arithmetic)"),
-    ("region invariance for t >= t_entry (first exit time)", "argument in prose"),
-    ("cascade comparison bounds (explicit exponential polynomials)", "exact rational / arb"),
-    ("no collision between any two agents (every pair, k-d tree screen)", "validated numerics"),
+    ("1 rotating-frame error equations and F(Z) = M(G) Z exactly", "exact (symbolic, proofs_check)"),
+    ("2a local certificate: P > 0, B^T P + P B + 2 lambda P < 0", "exact rational / arb"),
+    ("2b cap: the same inequality for every bearing in the cap", "exact rational / arb"),
+    ("3 coupling constants L_ij and output gains", "exact rational"),
+    ("4 compositional comparison: one exponential envelope per follower", "exact rational / arb"),
+    ("5 invariance of each follower's caps after its entry (first exit time)", "argument in prose"),
+    ("6 enclosure of the true solution until each follower's entry", "validated numerics"),
+    ("7 per-edge envelopes for all t >= 0 and certified times", "exact rational / arb"),
+    ("8 no collision between any two agents (every pair, k-d tree screen)", "validated numerics"),
     ("occlusion (line of sight of each sensing edge)", "not checked"),
 )
 
@@ -129,35 +135,7 @@ def applicable(model: Formation) -> str | None:
         return "time-varying scale: the rotating-frame system is not autonomous"
     if not model.structure.leader_follower:
         return "not a leader-follower structure"
-    followers = len(model.spec.agents) - 1
-    if followers > VALIDATED_MAX_FOLLOWERS:
-        return (
-            f"{followers} followers: the enclosure of a {6 * followers}-dimensional system is "
-            f"beyond the route's size limit ({VALIDATED_MAX_FOLLOWERS} followers)"
-        )
-    depth = _cascade_size(model)
-    if depth > VALIDATED_MAX_CASCADE:
-        return (
-            f"the cascade is too deep for the exact comparison bounds (sum of the followers' "
-            f"ancestor counts {depth} > {VALIDATED_MAX_CASCADE})"
-        )
     return None
-
-
-def _cascade_size(model: Formation) -> int:
-    """Sum over followers of the number of followers each one depends on (itself included): the
-    number of exponential-polynomial comparison bounds the route builds."""
-    leader = model.spec.leader.id
-    anc: dict[int, set[int]] = {}
-    for a in model.order:
-        if a == leader:
-            continue
-        s = {a}
-        for j in model.by_id[a].neighbors:
-            if j != leader:
-                s |= anc[j]
-        anc[a] = s
-    return sum(len(s) for s in anc.values())
 
 
 def validated_group(
@@ -201,10 +179,10 @@ def _hypotheses(result: ValidatedCertificate) -> list:
             None,
             Status.HOLDS,
             Evidence.VALIDATED,
-            "validated enclosure on [0, t_entry], certified invariant region afterwards; every "
-            "pair of agents from the per-agent error bounds (k-d tree screen)",
+            "validated enclosure until each follower's entry, its caps proven invariant afterwards; "
+            "every pair of agents from the per-agent error bounds (k-d tree screen)",
             f"no collision between any two agents: min distance >= {result.min_distance:.6g} "
-            f"for all t >= 0 (closest: agents {a} and {b}; region entered at "
+            f"for all t >= 0 (closest: agents {a} and {b}; every follower entered by "
             f"t = {result.t_entry:.4g} s); occlusion not checked",
             result.min_distance,
             kind=HypothesisKind.COLLISION,
@@ -217,7 +195,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
                 fid,
                 Status.HOLDS,
                 Evidence.VALIDATED,
-                "validated route (enclosure + exact Lyapunov certificate + cascade comparison)",
+                "validated route (enclosure + exact Lyapunov certificate + compositional comparison)",
                 f"||x~_ij(t)|| <= C exp(-{f.rate:.4g} t) for all t >= 0",
                 f.rate,
                 kind=HypothesisKind.CONVERGENCE,
@@ -238,7 +216,7 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         followers[fid] = ValidatedFollower(fid, min(e.rate for e in envs), envs, ttc, on)
     return ValidatedCertificate(
         True,
-        f"region entered at t = {result.t_entry:.4g} s",
+        f"every follower entered its certified caps by t = {result.t_entry:.4g} s",
         followers,
         result.t_entry,
         result.min_distance,

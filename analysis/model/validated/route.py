@@ -15,6 +15,7 @@ initial state.  Assumption 3 is certified for EVERY pair of agents (:mod:`.pairs
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -22,13 +23,14 @@ from fractions import Fraction
 import numpy as np
 
 from ...errors import CannotProveError
+from . import compose as cp
 from . import pairs
 from . import region as rg
 from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem
 
-LAMBDA_FRACTIONS = (0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
+LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
@@ -238,13 +240,6 @@ def _beta_box(P, lo: np.ndarray, hi: np.ndarray) -> Fraction:
     return rg.sqrt_up(v)
 
 
-def _betas(data: _Data, certs, lo, hi) -> dict:
-    return {
-        i: _beta_box(certs[i].P, lo[6 * (i - 1) : 6 * i], hi[6 * (i - 1) : 6 * i])
-        for i in data.form.followers
-    }
-
-
 def run(
     model, *, budget: int | None = None, wall: float | None = None, data: _Data | None = None
 ) -> RouteResult:
@@ -275,12 +270,12 @@ def run(
             break
         try:
             certs = rg.certify_formation(data.form, {i: frac for i in data.form.followers})
-            reg = rg.CascadeRegion(data.form, certs)
-        except (ValueError, ArithmeticError, CannotProveError) as exc:
+            loc = cp.prepare(data.form, certs)
+        except CannotProveError as exc:
             best = best or _fail(f"no local certificate at {frac} x the exact rate ({exc})")
             continue
         try:
-            res = _attempt(data, certs, reg, frac, (budget, meter, deadline))
+            res = _attempt(data, loc, frac, (budget, meter, deadline))
         except CannotProveError as exc:
             best = _fail(f"{exc} (lambda = {frac:g} x exact local rate)", meter[0])
             if exc.budget_reached:
@@ -303,60 +298,215 @@ def _ancestors(form: rg.Formation, i: int) -> tuple[int, ...]:
     return tuple(k for k in form.followers if k in need)
 
 
-def _sub_region(form: rg.Formation, certs, i: int):
-    """The cascade region of follower i and its ancestors only: once they are inside it, follower
-    i's bounds hold for all later t whatever the other followers do (they do not influence i)."""
-    keep = _ancestors(form, i)
-    sub = rg.Formation(
-        keep,
-        {k: form.parents[k] for k in keep},
-        {k: form.kp[k] for k in keep},
-        {k: form.kd[k] for k in keep},
-        {e: form.d[e] for e in form.d if e[0] in keep},
-        form.s,
-        form.omega,
-        form.axis,
-    )
-    return keep, rg.CascadeRegion(sub, {k: certs[k] for k in keep})
+def _box(Z) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of a point (float vector) or an interval box (lo/hi attributes)."""
+    if hasattr(Z, "lo") and hasattr(Z, "hi"):
+        return np.asarray(Z.lo, dtype=float), np.asarray(Z.hi, dtype=float)
+    z = np.asarray(Z, dtype=float)
+    return z, z
 
 
-def _attempt(data: _Data, certs, reg, frac: float, budget: tuple) -> RouteResult:
+def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
+    """One attempt at one lambda fraction: per-follower entry along the topological order
+    (compose.try_enter) at piece ends of the whole-system enclosure, then the edge envelopes."""
     form = data.form
-    subs = {i: _sub_region(form, certs, i) for i in form.followers}
-    # inside(beta) holds whenever every beta_k <= alpha_i (the bounds are monotone in beta)
-    alpha = {i: r.max_scale({k: Fraction(1) for k in keep}) for i, (keep, r) in subs.items()}
-    entered: dict[int, tuple[int, dict]] = {}  # follower -> (piece end index, betas there)
+    entered: dict[int, cp.Entered] = {}  # follower -> its entry record (compose.py)
+    why: dict[int, str] = {}
     ends = [0]
-    absP = {i: np.abs(np.array([[float(x) for x in row] for row in certs[i].P])) for i in certs}
-    alpha_f = {i: float(a) for i, a in alpha.items()}
+    absP = {i: np.abs(np.array([[float(x) for x in r] for r in loc[i].cert.P])) for i in loc}
+    screen = {i: 0.999 * float(min(loc[i].margin.values())) / float(loc[i].gy) for i in loc}
 
-    def stop(_t, box) -> bool:
-        ends[0] += 1
-        lo, hi = np.asarray(box.lo), np.asarray(box.hi)
+    def test(k: int, t: float, lo: np.ndarray, hi: np.ndarray) -> bool:
         m = np.maximum(np.abs(lo), np.abs(hi))
-        # a float screen (never decisive: the exact Fraction bound below decides)
-        quick = {
-            i: float(np.sqrt(m[6 * (i - 1) : 6 * i] @ absP[i] @ m[6 * (i - 1) : 6 * i]))
-            for i in form.followers
-        }
-        ready = [
-            i
-            for i, (keep, _r) in subs.items()
-            if i not in entered and max(quick[k] for k in keep) <= 0.999 * alpha_f[i]
-        ]
-        if ready:
-            betas = _betas(data, certs, lo, hi)
-            for i in ready:
-                if max(betas[k] for k in subs[i][0]) <= alpha[i]:
-                    entered[i] = (ends[0], betas)
-        return len(entered) == len(subs)
+        for i in form.followers:  # topological order: parents are decided first
+            if i in entered or any(j != rg.LEADER and j not in entered for j in form.parents[i]):
+                continue
+            zi = m[6 * (i - 1) : 6 * i]
+            if float(np.sqrt(zi @ absP[i] @ zi)) > screen[i]:  # float screen, never decisive
+                why[i] = "beta too large for its caps"
+                continue
+            sl = slice(6 * (i - 1), 6 * i)
+            b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
+            res = cp.try_enter(i, k, Fraction(t), b, form, loc, entered)
+            if isinstance(res, str):
+                why[i] = res
+            else:
+                entered[i] = res
+        return len(entered) == len(form.followers)
 
-    W = lyapunov_weight(data.system)
-    enc = _enclose(data, W, stop, budget)
-    missing = [data.ids[i] for i in form.followers if i not in entered]
-    if missing:  # pragma: no cover - "stopped" means every follower entered
-        raise CannotProveError("enclosure", f"followers {missing} not inside their regions")
-    return _assemble(data, subs, entered, enc, frac)
+    lo0, hi0 = _box(data.Z0)
+    t_all = [Fraction(0)]
+    t_floats: tuple[float, ...]
+    if test(0, 0.0, lo0, hi0):
+        bounds = np.zeros((0, len(data.system.edge_list())))
+        dist_enc = bounds
+        t_end, t_floats = 0.0, (0.0,)
+        piece_lo = piece_hi = np.zeros((0, len(lo0)))
+        work = 0
+    else:
+        def stop(t, box) -> bool:
+            ends[0] += 1
+            return test(ends[0], t, np.asarray(box.lo), np.asarray(box.hi))
+
+        from threadpoolctl import threadpool_limits
+
+        # single-threaded BLAS: the enclosure's batched (6F x 6F) eigh / products are ~25x slower
+        # with OpenBLAS threads on a loaded machine (measured at F = 30), and one thread makes
+        # the float proposals (hence the pieces) independent of the machine's thread count
+        with threadpool_limits(limits=1, user_api="blas"):
+            W = lyapunov_weight(data.system)
+            try:
+                enc = _enclose(data, W, stop, budget)
+            except CannotProveError as exc:
+                missing = [i for i in form.followers if i not in entered]
+                if not missing:  # pragma: no cover - every follower entered: "stopped"
+                    raise
+                first = missing[0]
+                raise CannotProveError(
+                    exc.step,
+                    f"{exc.detail}; followers {[data.ids[i] for i in missing]} not inside; "
+                    f"follower {data.ids[first]}: {why.get(first, 'a parent has not entered')}",
+                    data.ids[first],
+                    budget_reached=exc.budget_reached,
+                ) from None
+        t_all = [Fraction(float(x)) for x in enc.t]
+        bounds = np.asarray(enc.edge_error_bounds())
+        dist_enc = np.asarray(enc.min_distance_bounds())
+        t_end, t_floats = float(enc.t[-1]), tuple(float(x) for x in enc.t)
+        piece_lo, piece_hi, work = enc.piece_lo, enc.piece_hi, enc.work
+    assignments = [entered]
+    if len(t_all) > 1:
+        # second proofs: each follower entering at the last piece end instead (its b there is the
+        # enclosure's tight box), with its parents' records from the first proof (proven, entered
+        # earlier); each edge keeps the sharper of its two envelopes
+        K = len(t_all) - 1
+        late = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])
+        if late:
+            assignments.append(late)
+    chosen: dict[tuple[int, int], tuple[EdgeResult, tuple[float, ...]]] = {}
+    d_fol: dict[int, float] = {}  # follower -> best lower bound of its edge lengths, all t >= 0
+    e_low: dict[tuple[int, int], Fraction] = {}  # region edge -> best lower bound, all t >= 0
+    for recs in assignments:
+        envs, d_a, e_a = _assemble(data, loc, recs, entered, t_all, bounds, dist_enc, frac)
+        for i, d in d_a.items():  # each is a rigorous lower bound of the same quantity
+            d_fol[i] = max(d_fol.get(i, -math.inf), d)
+        for e, d in e_a.items():
+            e_low[e] = max(e_low.get(e, d), d)
+        for e, (er, pb) in envs.items():
+            if e not in chosen or _slower(chosen[e][0], er):
+                chosen[e] = (er, pb)
+    followers: dict[int, list[EdgeResult]] = {}
+    pieces_bound = {}
+    for e, (er, pb) in chosen.items():
+        followers.setdefault(e[0], []).append(er)
+        pieces_bound[e] = pb
+    if not min(d_fol.values()) > 0:
+        raise CannotProveError("Assumption 3", "the edge-length bound is not positive")
+    # every pair of agents, not only the sensing edges (issue #22.1, pairs.py): before t_end the
+    # enclosure's boxes, after it each follower's envelope (its first proof, valid for t >= t_i)
+    after = [Fraction(0)] * len(data.ids)
+    for i, ei in entered.items():
+        tail = ei.C * cp._exp_up(-ei.r * Fraction(t_end))
+        after[i] = loc[i].gy * min(ei.peak, tail)
+    edge_low = {(min(e), max(e)): d for e, d in e_low.items()}
+    pb = pairs.min_pair_distance(data.desired, piece_lo, piece_hi, after, edge_low)
+    closest = (data.ids[pb.pair[0]], data.ids[pb.pair[1]])
+    if not pb.distance > 0:
+        raise CannotProveError(
+            "Assumption 3 (every pair)",
+            f"no positive lower bound of the distance between agents {closest[0]} and {closest[1]}",
+        )
+    return RouteResult(
+        True,
+        f"every follower inside caps proven invariant by t = {t_end:.4g} s",
+        {f: FollowerResult(tuple(es)) for f, es in followers.items()},
+        t_end,
+        _down(pb.distance),
+        t_floats,
+        pieces_bound,
+        frac,
+        closest,
+        pb.checked,
+        work,
+    )
+
+
+def _enter_late(data: _Data, loc: dict, entered: dict, k: int, t: Fraction, lo, hi) -> dict:
+    """follower -> its record entering at the last piece end t (box [lo, hi]), each with its
+    parents' records ``entered`` (every parent entered at or before t); followers that do not
+    pass there are left out."""
+    out: dict[int, cp.Entered] = {}
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    for i in data.form.followers:
+        if entered[i].t == t:
+            continue  # the same proof
+        sl = slice(6 * (i - 1), 6 * i)
+        b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
+        res = cp.try_enter(i, k, t, b, data.form, loc, entered)
+        if not isinstance(res, str):
+            out[i] = res
+    return out
+
+
+def _assemble(
+    data: _Data, loc: dict, recs: dict, entered: dict, t_all, bounds, dist_enc, frac: float
+):
+    """Per-edge envelopes (spec edge -> (EdgeResult, enclosure piece bounds before the entry)) of
+    the followers in ``recs`` (their entry records; parents' records in ``entered``), the
+    rigorous lower bound of each one's edge lengths for all t >= 0 (follower -> bound) and per
+    region edge (edge -> bound); rates rounded down, constants and times up."""
+    form, ids = data.form, data.ids
+    sys_edges = [(e.i, e.j) for e in data.system.edge_list()]
+    out: dict[tuple[int, int], tuple[EdgeResult, tuple[float, ...]]] = {}
+    dmin: dict[int, float] = {}
+    elow: dict[tuple[int, int], Fraction] = {}
+    for i in form.followers:
+        if i not in recs:
+            continue
+        ei = recs[i]
+        k_i = ei.k
+        mine = [e for e in form.edges() if e[0] == i]
+        cols = [sys_edges.index(e) for e in mine]
+        post = {(i, j): cp.edge_post(ei, j, loc, entered) for (_i, j) in mine}
+        pieces = bounds[:k_i, cols]
+        # certified times relative to E_i (certificate/times.py, issue #22.4 / #29.2)
+        env = rg.combine(
+            t_all[: k_i + 1], pieces.tolist(), mine, post, ei.t, {e: data.level[i] for e in mine}
+        )
+        md = cp.min_distance(ei, loc)
+        for c, e in enumerate(mine):
+            low = md[e[1]]
+            if k_i > 0:
+                low = min(low, Fraction(float(dist_enc[:k_i, cols[c]].min())))
+            elow[e] = low
+        dmin[i] = float(min(elow[e] for e in mine))
+        for c, e in enumerate(mine):
+            ev = env[e]
+            spec_edge = (ids[e[0]], ids[e[1]])
+            times: dict[str, float | None]
+            if i in data.on_desired:  # E_i = 0: the error stays 0 for all t
+                times = {k: 0.0 for k in FRACTIONS}
+            else:
+                times = {k: _t(ev.T, Fraction(k)) for k in FRACTIONS}
+            er = EdgeResult(
+                spec_edge,
+                _down(ev.r),
+                _up(ev.C),
+                f"validated enclosure to t = {float(ei.t):.4g} s, then the compositional "
+                f"comparison (lambda = {frac:g} x exact local rate)",
+                _down(data.x0[e]),
+                times,
+                _down(data.level[i]),
+                i in data.on_desired,
+            )
+            out[spec_edge] = (er, tuple(float(x) for x in pieces[:, c]))
+    return out, dmin, elow
+
+
+def _slower(a: EdgeResult, b: EdgeResult) -> bool:
+    """True when b's certified time to 0.1% is strictly earlier than a's (None: never)."""
+    ta, tb = a.time_to["0.001"], b.time_to["0.001"]
+    return tb is not None and (ta is None or tb < ta)
 
 
 # ------------------------------------------------------- work budget (issue #22, deterministic)
@@ -391,84 +541,6 @@ def _enclose(data: _Data, W, stop, budget: tuple):
             "enclosure", f"did not reach the certified region by t = {T_MAX:g} s"
         )
     raise CannotProveError("enclosure", f"{enc.status.removeprefix('failed: ')} at {where}")
-
-
-# --------------------------------------------- assembly: envelopes, times, every pair (#22)
-def _assemble(data: _Data, subs: dict, entered: dict, enc, frac: float) -> RouteResult:
-    """Per-edge envelopes and certified times (relative to E_i, times.py) and the rigorous
-    minimum distance over EVERY pair of agents (pairs.py), every number rounded in the safe
-    direction (rates and distances down, constants and times up)."""
-    form, ids = data.form, data.ids
-    t_all = [Fraction(float(x)) for x in enc.t]
-    t_end = t_all[-1]
-    sys_edges = [(e.i, e.j) for e in data.system.edge_list()]
-    bounds = np.asarray(enc.edge_error_bounds())
-    dist_enc = np.asarray(enc.min_distance_bounds())
-    followers: dict[int, list[EdgeResult]] = {}
-    pieces_bound = {}
-    edge_low: dict[tuple[int, int], Fraction] = {}
-    after = [Fraction(0)] * len(ids)  # sup_{t >= t_end} |y_a(t)|, leader 0
-    for i in form.followers:
-        k_i, betas = entered[i]
-        keep, sub = subs[i]
-        b_i = {k: betas[k] for k in keep}
-        verdict = sub.inside(b_i)
-        if not verdict:
-            raise CannotProveError("region test", verdict.reason, ids[i])
-        t0 = t_all[k_i]
-        post = sub.edge_post_bounds(b_i)
-        after[i] = sub.gy[i] * sub.comparison(b_i)[i].sup_upper(t_end - t0)
-        mine = [e for e in form.edges() if e[0] == i]
-        cols = [sys_edges.index(e) for e in mine]
-        pieces = bounds[:k_i, cols]
-        env = rg.combine(
-            t_all[: k_i + 1], pieces.tolist(), mine, post, t0, {e: data.level[i] for e in mine}
-        )
-        for c, e in enumerate(mine):
-            low = min(Fraction(float(dist_enc[:k_i, cols[c]].min())), verdict.min_distance[e])
-            edge_low[(min(e), max(e))] = low
-            ev = env[e]
-            spec_edge = (ids[e[0]], ids[e[1]])
-            times: dict[str, float | None]
-            if i in data.on_desired:
-                times = {k: 0.0 for k in FRACTIONS}
-            else:
-                times = {k: _t(ev.T, Fraction(k)) for k in FRACTIONS}
-            followers.setdefault(ids[i], []).append(
-                EdgeResult(
-                    spec_edge,
-                    _down(ev.r),
-                    _up(ev.C),
-                    f"validated enclosure to t = {float(t0):.4g} s, then the exact cascade "
-                    f"comparison (lambda = {frac:g} x exact local rate)",
-                    _down(data.x0[e]),
-                    times,
-                    _down(data.level[i]),
-                    i in data.on_desired,
-                )
-            )
-            pieces_bound[spec_edge] = tuple(float(x) for x in pieces[:, c])
-    pb = pairs.min_pair_distance(data.desired, enc.piece_lo, enc.piece_hi, after, edge_low)
-    closest = (ids[pb.pair[0]], ids[pb.pair[1]])
-    if not pb.distance > 0:
-        raise CannotProveError(
-            "Assumption 3 (every pair)",
-            f"no positive lower bound of the distance between agents {closest[0]} and {closest[1]}",
-        )
-    t_entry = float(enc.t[-1])
-    return RouteResult(
-        True,
-        f"every follower inside its certified region by t = {t_entry:.4g} s",
-        {f: FollowerResult(tuple(es)) for f, es in followers.items()},
-        t_entry,
-        _down(pb.distance),
-        tuple(float(x) for x in enc.t),
-        pieces_bound,
-        frac,
-        closest,
-        pb.checked,
-        enc.work,
-    )
 
 
 def _down(x: Fraction) -> float:
