@@ -241,7 +241,12 @@ def _beta_box(P, lo: np.ndarray, hi: np.ndarray) -> Fraction:
 
 
 def run(
-    model, *, budget: int | None = None, wall: float | None = None, data: _Data | None = None
+    model,
+    *,
+    budget: int | None = None,
+    wall: float | None = None,
+    data: _Data | None = None,
+    fractions: tuple[float, ...] = LAMBDA_FRACTIONS,
 ) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
@@ -255,7 +260,8 @@ def run(
     budget = VALIDATED_MAX_PIECES if budget is None else int(budget)
     deadline = time.perf_counter() + (VALIDATED_WALL_SAFETY if wall is None else float(wall))
     try:
-        # ``data``: a prebuilt problem, e.g. with a box of initial states (certificate/region.py)
+        # ``data``: a prebuilt problem, e.g. with a box of initial states (certificate/region.py);
+        # ``fractions``: the lambda fractions tried, best rate first
         data = _build(model) if data is None else data
     except ValueError as exc:  # FormationSystem's data checks (e.g. a zero desired edge)
         return _fail(f"could not build the rotating-frame system ({exc})")
@@ -265,7 +271,7 @@ def run(
         return _fail(f"agents {a} and {b} have the same desired point: they meet as t -> inf")
     best = None
     meter = [0]  # enclosure work units used so far
-    for frac in LAMBDA_FRACTIONS:
+    for frac in fractions:
         if meter[0] >= budget:
             break
         try:
