@@ -35,17 +35,23 @@ from ..model.formation import Formation, as_formation
 from .falsify import Falsification, falsify
 
 AROUND = ("desired", "initial")
-BISECTION_STEPS = 6  # runs of the validated route after the first success (work budget)
-HALVINGS = 6  # at most this many halvings of the radius before the first success
+BISECTION_STEPS = 5  # runs of the validated route after the first success (work budget)
+HALVINGS = 5  # at most this many halvings of the radius before the first success
+ROUTE_FRACTIONS = (0.5,)  # lambda / exact local rate: the largest caps (a set needs room, not rate)
+ROUTE_BUDGET = 600  # enclosure pieces per run of the route from a box (work units)
 
 
 @dataclass(frozen=True)
 class RouteRun:
-    """One validated-route run from the box of radius ``radius``."""
+    """One validated-route run from the box of radius ``radius``; ``envelopes``: spec edge ->
+    (rate, constant) of ||x~_ij(t)|| <= constant exp(-rate t), valid for EVERY initial state of
+    the box, when the run succeeded; ``min_distance``: every pair's certified distance."""
 
     radius: float
     ok: bool
     detail: str
+    envelopes: tuple[tuple[tuple[int, int], float, float], ...] = ()
+    min_distance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,13 @@ class RegionResult:
         if self.r_cert is None or self.r_fals is None or self.r_fals <= 0:
             return None
         return self.r_cert / self.r_fals
+
+    @property
+    def certified_run(self) -> RouteRun | None:
+        """The successful route run at the largest certified radius (its envelopes hold for every
+        initial state of the ball of radius r_cert)."""
+        ok = [r for r in self.runs if r.ok]
+        return max(ok, key=lambda r: r.radius) if ok else None
 
     @property
     def limiting(self) -> str | None:
@@ -119,8 +132,16 @@ def certified_radius(
     runs: list[RouteRun] = []
 
     def attempt(r: float) -> bool:
-        res = route.run(model, budget=budget, data=_initial_set(model, around, r))
-        runs.append(RouteRun(r, bool(res.ok), res.summary))
+        res = route.run(
+            model,
+            budget=ROUTE_BUDGET if budget is None else budget,
+            data=_initial_set(model, around, r),
+            fractions=ROUTE_FRACTIONS,
+        )
+        env = tuple(
+            (e.edge, e.rate, e.constant) for f in res.followers.values() for e in f.envelopes
+        )
+        runs.append(RouteRun(r, bool(res.ok), res.summary, env, res.min_distance))
         return bool(res.ok)
 
     good, bad = None, None
