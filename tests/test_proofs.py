@@ -436,3 +436,21 @@ def test_frobenius_upper_bound_is_an_upper_bound() -> None:
         s = _frobenius_upper(M)
         f2 = sum((x * x for row in M for x in row), fmpq(0))
         assert s * s >= f2 and float(s) <= 1.01 * float(f2) ** 0.5 + 1e-12
+
+
+def test_no_counterexample_of_any_claim_is_a_float(results) -> None:
+    """#28: every counterexample of every claim and step is exact text (rational or Arb ball)."""
+    from fractions import Fraction
+
+    seen = 0
+    for cid, r in results.items():
+        for cex in [r.outcome.counterexample] + [s.counterexample for s in r.outcome.steps]:
+            for k, v in (cex or {}).items():
+                seen += 1
+                assert isinstance(v, str), (cid, k, v)
+                if v.startswith("["):
+                    assert "+/-" in v, (cid, k, v)
+                elif k != "shape_mismatch":
+                    assert not any(ch in v for ch in ".eE"), (cid, k, v)
+                    Fraction(v)
+    assert seen >= 20
