@@ -139,3 +139,30 @@ def test_simulate_cli_reports_the_closest_pair(capsys) -> None:
     assert len(c["agents"]) == 2 and c["distance"] > 0 and 0 <= c["t"] <= 4
     assert main(["simulate", "--example", "lff-5", "--tf", "4"]) == 0
     assert "closest approach of any two agents" in capsys.readouterr().out
+
+
+def test_rigid_rotation_keeps_the_candidate_set() -> None:
+    """200 points rotating rigidly about z (w = 0.4 rad/s): every distance is constant, so the
+    closest pair is the one at t = 0 (brute force here); in the frame of the rotation the agents do
+    not move, so the k-d tree candidate set is built once and kept for every step."""
+    from bearcert.model.geometry import rotation
+
+    rng = np.random.default_rng(5)
+    x0 = rng.normal(size=(200, 3)) * 5.0
+    w, axis = 0.4, np.array([0.0, 0.0, 1.0])
+    ts = np.linspace(0.0, 10.0, 201)
+
+    def state(t: float) -> tuple[np.ndarray, np.ndarray]:
+        rt = rotation(axis, np.array([w * t]))[0].T  # R(t)^T, R(t) = exp(w t [a]x)
+        p = x0 @ rt.T
+        return p, -w * np.cross(axis, p)  # d/dt R^T x0 = -w [a]x R^T x0
+
+    tr = ClosestTracker(list(range(200)), [], (axis, w))
+    tr.start(0.0, state(0.0)[0])
+    for t0, t1 in zip(ts[:-1], ts[1:], strict=True):
+        (p0, v0), (p1, v1) = state(float(t0)), state(float(t1))
+        tr.step(float(t0), float(t1), p0, v0, p1, v1)
+    d = np.linalg.norm(x0[:, None] - x0[None], axis=-1)[np.triu_indices(200, 1)]
+    res = tr.result()
+    assert abs(res.distance - d.min()) <= REL_TOL * d.min()
+    assert tr.refreshes == 1  # one ball query for 200 steps

@@ -10,8 +10,9 @@ P_a'(s) = 6 s (1 - s) (p1 - p0) + (3s^2 - 4s + 1) h v0 + (3s^2 - 2s) h v1,
 ||P_a'(s)|| <= L_a = 1.5 ||p1 - p0|| + h ||v0|| + h ||v1||.  So a pair whose
 distance dips below the current minimum ``best`` somewhere in the step is closer than
 ``best + L_a + L_b <= best + 2 max_a L_a`` at the step's end: only those pairs are candidates
-(a scipy ``cKDTree.query_pairs`` ball query above :data:`BRUTE_FORCE_AGENTS` agents, all pairs
-below), and each candidate's minimum over the step is found exactly on its interpolant (the real
+(all pairs below :data:`BRUTE_FORCE_AGENTS` agents; above, a scipy ``cKDTree`` ball query kept
+across steps with a proven drift margin, the agents' motion measured in the frame of the desired
+rotation: ``_motion_bound``, ``_candidates``), and each candidate's minimum over the step is found exactly on its interpolant (the real
 roots of d/ds ||D(s)||^2, degree 5) where it may beat the current minimum by more than
 :data:`REL_TOL` of it.  The recorded minimum is within REL_TOL (relative) of the minimum of the
 interpolant, the integrator's own approximation of the run: simulation evidence, not proof.
@@ -31,6 +32,7 @@ BRUTE_FORCE_AGENTS = 48
 REL_TOL = 1e-3
 _GRID = 16
 _S = np.linspace(0.0, 1.0, _GRID + 1)
+_EMPTY = np.zeros(0, dtype=np.intp)
 
 
 @dataclass(frozen=True)
@@ -87,7 +89,14 @@ class ClosestTracker:
 
     ``ids``: spec ids in state order; ``edges``: the sensing edges as (i, j) spec ids."""
 
-    def __init__(self, ids: list[int], edges: list[tuple[int, int]]) -> None:
+    def __init__(
+        self,
+        ids: list[int],
+        edges: list[tuple[int, int]],
+        rotation: tuple[np.ndarray, float] | None = None,
+    ) -> None:
+        """``rotation``: (unit axis a, rate w) of the desired motion R(t) = exp(w t [a]x), used
+        only to measure the agents' motion in the desired frame above BRUTE_FORCE_AGENTS."""
         self.ids = ids
         self.n = len(ids)
         self._edges = {frozenset(e) for e in edges}
@@ -98,6 +107,15 @@ class ClosestTracker:
         self.refined = 0  # candidate pairs whose exact minimum was computed
         if self.n <= BRUTE_FORCE_AGENTS:
             self._iu, self._ju = np.triu_indices(self.n, 1)
+        self.refreshes = 0  # k-d tree queries after the first sample (work units)
+        self._pairs: tuple[np.ndarray, np.ndarray] | None = None  # k-d tree candidates
+        self._drift = np.zeros(self.n)
+        self._radius = 0.0
+        axis = np.zeros(3) if rotation is None else np.asarray(rotation[0], dtype=float)
+        self._w = 0.0 if rotation is None else float(rotation[1])
+        self._k = np.array(
+            [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
+        )  # [a]x
 
     def start(self, t: float, p: np.ndarray) -> None:
         """The closest pair at the first sample (one nearest-neighbour query)."""
@@ -117,7 +135,7 @@ class ClosestTracker:
     def _set(self, d: float, a: int, b: int, t: float) -> None:
         if d < self.best:
             a, b = min(a, b), max(a, b)
-            self.best, self.pair, self.t = d, (a, b), t
+            self.best, self.pair, self.t = float(d), (a, b), float(t)
 
     def step(
         self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray
@@ -127,37 +145,73 @@ class ClosestTracker:
             return
         h = t1 - t0
         dp = p1 - p0
-        # quick screen: P_a'(s) = 6 s (1 - s) dp_a + (3s^2 - 4s + 1) h v0_a + (3s^2 - 2s) h v1_a, so
-        # ||P_a'|| <= lmax = sqrt(3) (1.5 max|dp| + h max|v0| + h max|v1|) for every agent, and no
-        # pair can beat ``best`` in this step unless it is closer than best + 2 lmax at its end
-        lmax = math.sqrt(3.0) * (
-            1.5 * float(np.abs(dp).max()) + h * (float(np.abs(v0).max()) + float(np.abs(v1).max()))
-        )
+        c1, hv1 = h * v0, h * v1
         if self.n <= BRUTE_FORCE_AGENTS:
+            # quick screen: P_a'(s) = 6 s (1 - s) dp_a + (3s^2 - 4s + 1) h v0_a + (3s^2 - 2s) h v1_a,
+            # so ||P_a'|| <= lmax = sqrt(3) (1.5 max|dp| + h max|v0| + h max|v1|) for every agent:
+            # no pair beats ``best`` in this step unless closer than best + 2 lmax at its end
+            lmax = math.sqrt(3.0) * (
+                1.5 * float(np.abs(dp).max()) + float(np.abs(c1).max()) + float(np.abs(hv1).max())
+            )
             iu, ju = self._iu, self._ju
             d1 = _norms(p1[ju] - p1[iu])
             if float(d1.min()) - 2.0 * lmax >= self.best:
                 return
-        c1, hv1 = h * v0, h * v1
-        c2 = 3.0 * dp - 2.0 * c1 - hv1
-        c3 = -2.0 * dp + c1 + hv1
-        lip = 1.5 * _norms(dp) + _norms(c1) + _norms(hv1)  # per agent, in units of s
-        if self.n <= BRUTE_FORCE_AGENTS:
+            lip = 1.5 * _norms(dp) + _norms(c1) + _norms(hv1)  # per agent, in units of s
             keep = d1 - lip[iu] - lip[ju] < self.best
             a, b = iu[keep], ju[keep]
-        else:
-            from scipy.spatial import cKDTree
-
-            radius = self.best + 2.0 * min(float(lip.max()), lmax)
-            found = cKDTree(p1).query_pairs(radius, output_type="ndarray")
-            if not found.size:
+        c2 = 3.0 * dp - 2.0 * c1 - hv1
+        c3 = -2.0 * dp + c1 + hv1
+        if self.n > BRUTE_FORCE_AGENTS:
+            m = self._motion_bound(h, p0, c1, c2, c3)
+            a, b = self._candidates(p1, m)
+            if not a.size:
                 return
-            a, b = found[:, 0], found[:, 1]
-            keep = _norms(p1[b] - p1[a]) - lip[a] - lip[b] < self.best
+            keep = _norms(p1[b] - p1[a]) - m[a] - m[b] < self.best
             a, b = a[keep], b[keep]
         if not a.size:
             return
         self._refine(t0, h, a, b, p0[b] - p0[a], c1[b] - c1[a], c2[b] - c2[a], c3[b] - c3[a])
+
+    def _motion_bound(
+        self, h: float, p0: np.ndarray, c1: np.ndarray, c2: np.ndarray, c3: np.ndarray
+    ) -> np.ndarray:
+        """Per agent, M_a (units of s) bounding the path length over the step of
+        Q_a(t) = exp(w t [a]x) (P_a(t) - Pbar(t)), the agent's position relative to the centroid in
+        the frame of the desired rotation (Pbar: the mean of the interpolants).
+
+        Distances do not change under a rigid motion applied to both agents, so
+        d_ab(t) = ||Q_b(t) - Q_a(t)||.  With E = P_a - Pbar (a cubic in s) and theta = w h,
+        ||dQ_a/ds|| = ||E'(s) + theta a x E(s)||, a cubic whose monomial coefficients f_k bound it
+        by M_a = sum_k ||f_k||: a formation rotating rigidly, as the desired one does, has M ~ 0
+        where the inertial bound L_a is ~ w h |p_a|."""
+        e = [c - c.mean(axis=0) for c in (p0, c1, c2, c3)]
+        f = [e[1], 2.0 * e[2], 3.0 * e[3]]
+        th = self._w * h
+        if th != 0.0:
+            kt = self._k.T * th  # x @ kt = theta a x x
+            f = [f[0] + e[0] @ kt, f[1] + e[1] @ kt, f[2] + e[2] @ kt, e[3] @ kt]
+        return sum(_norms(x) for x in f)
+
+    def _candidates(self, p1: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs that may come closer than ``best`` in this step, kept across steps.
+
+        At a refresh (the step's end t_r, drifts reset to 0) the set is every pair closer than
+        best + 2R, R = max(best / 2, 2 max_a M_a), from one k-d tree ball query.  In a later step
+        ending at t, d_ab >= d_ab(t_r) - drift_a - drift_b over the step, drift_a = the sum of M_a
+        since t_r (this step included), so a pair outside the set stays at least ``best`` apart
+        while max drift <= R (``best`` only decreases); beyond that the set is rebuilt."""
+        if self._pairs is not None and float((self._drift + m).max()) <= self._radius:
+            self._drift += m
+            return self._pairs
+        from scipy.spatial import cKDTree
+
+        self._radius = max(0.5 * self.best, 2.0 * float(m.max()))
+        self._drift = np.zeros(self.n)
+        found = cKDTree(p1).query_pairs(self.best + 2.0 * self._radius, output_type="ndarray")
+        self.refreshes += 1
+        self._pairs = (found[:, 0], found[:, 1]) if found.size else (_EMPTY, _EMPTY)
+        return self._pairs
 
     def _refine(
         self,

@@ -434,7 +434,16 @@ def _simulate(
     d_old, w_old = rel(0.0, y0)
     # the closest approach of every pair of agents (Assumption 3 concerns all pairs, not only the
     # sensing edges; closest.py): tracked in the real loop only
-    pairs = None if unforced else ClosestTracker(traj_.ids, [(e.i, e.j) for e in traj_.edges])
+    rot = traj_.rotation
+    pairs = (
+        None
+        if unforced
+        else ClosestTracker(
+            traj_.ids,
+            [(e.i, e.j) for e in traj_.edges],
+            None if rot is None else (rot.axis, rot.rate),
+        )
+    )
     if pairs is not None:
         pairs.start(0.0, y0[:n3].reshape(sys_.n, 3))
     y_old = y0
