@@ -1,4 +1,6 @@
-"""Closest approach of every pair of agents along a simulated run (issue #22.1, Assumption 3).
+"""Distances along a simulated run between solver steps: the closest approach of every pair of
+agents (issue #22.1, Assumption 3) and the first meeting of a sensing edge
+(:func:`hermite_min_distance`).
 
 The paper's Assumption 3 is "no inter-agent collisions and occlusions occur": it concerns every
 pair of agents, not only the sensing edges.  :class:`ClosestTracker` keeps, during the run, the
@@ -245,3 +247,74 @@ class ClosestTracker:
             return None
         i, j = self.ids[self.pair[0]], self.ids[self.pair[1]]
         return ClosestApproach(i, j, self.t, self.best, frozenset((i, j)) in self._edges)
+
+
+# ----------------------------------------------------------------------------- sensing edges
+def hermite_min_distance(
+    D0: np.ndarray,
+    V0: np.ndarray,
+    D1: np.ndarray,
+    V1: np.ndarray,
+    h: float,
+    threshold: float,
+    grid: int = 4,
+) -> tuple[float, float, int] | None:
+    """First s in [0, 1] where the cubic Hermite interpolant D(s) of relative positions
+    (D(0) = D0, D(1) = D1, D'(0) = h V0, D'(1) = h V1; one row per edge) is shorter than
+    ``threshold``, as (distance, s, edge); None when no edge gets that close.
+
+    Cannot miss a dip between samples: on [0, 1], ||D'(s)|| <= L = ||c1|| + 2||c2|| + 3||c3|| (the
+    monomial coefficients), so min ||D|| >= min over a grid of spacing 1/grid minus L/(2 grid).
+    Only edges whose bound is below the threshold are refined, exactly: the real roots in [0, 1]
+    of d/ds ||D(s)||^2 (degree 5) and of ||D(s)||^2 - threshold^2 (degree 6)."""
+    nrm = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731
+    # quick screen (the common case, issue #27): D'(s) = 6 s (1 - s) (D1 - D0) + (3s^2 - 4s + 1) h V0
+    # + (3s^2 - 2s) h V1, so ||D'|| <= L = sqrt(3) (1.5 max|D1 - D0| + h max|V0| + h max|V1|) (max
+    # over components) on [0, 1], and ||D(s)|| >= max(||D0|| - L s, ||D1|| - L (1 - s)) >=
+    # (||D0|| + ||D1|| - L) / 2: when every edge passes, no edge can get that close
+    lmax = math.sqrt(3.0) * (
+        1.5 * float(np.abs(D1 - D0).max()) + h * (float(np.abs(V0).max()) + float(np.abs(V1).max()))
+    )
+    if float(np.min(nrm(D0) + nrm(D1))) - lmax >= 2.0 * threshold:
+        return None
+    c0, c1 = D0, V0 * h
+    c2 = 3.0 * (D1 - D0) - 2.0 * c1 - V1 * h
+    c3 = 2.0 * (D0 - D1) + c1 + V1 * h
+    lip = nrm(c1) + 2.0 * nrm(c2) + 3.0 * nrm(c3)
+    ss = np.linspace(0.0, 1.0, grid + 1)
+    dmin = np.full(len(D0), np.inf)
+    for sv in ss:
+        dmin = np.minimum(dmin, nrm(c0 + sv * (c1 + sv * (c2 + sv * c3))))
+    cand = np.nonzero(dmin - lip / (2.0 * grid) < threshold)[0]
+    best: tuple[float, float, int] | None = None
+    for k in cand:
+        # ||D(s)||^2 = sum_q (c0 + c1 s + c2 s^2 + c3 s^3)_q^2 as a polynomial in s (low order first)
+        coef = np.zeros(7)
+        cs = (c0[k], c1[k], c2[k], c3[k])
+        for a in range(4):
+            for b in range(4):
+                coef[a + b] += float(cs[a] @ cs[b])
+        poly = np.polynomial.Polynomial(coef)
+        pts = list(np.linspace(0.0, 1.0, 65))  # a fine grid besides the stationary points
+        for r in poly.deriv().roots():
+            if abs(r.imag) < 1e-7 and -1e-12 <= r.real <= 1.0 + 1e-12:
+                pts.append(min(max(float(r.real), 0.0), 1.0))
+        thr2 = threshold * threshold
+        if min(poly(x) for x in pts) >= thr2:
+            continue
+        if poly(0.0) < thr2:
+            s_first = 0.0
+        else:  # the first crossing: the smallest root of ||D||^2 = threshold^2 in [0, 1]
+            crossings = [
+                float(r.real)
+                for r in (poly - thr2).roots()
+                if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1.0 + 1e-12
+            ]
+            s_first = (
+                min(max(min(crossings), 0.0), 1.0)
+                if crossings
+                else min(x for x in pts if poly(x) < thr2)
+            )
+        if best is None or s_first < best[1]:
+            best = (float(np.sqrt(max(poly(s_first), 0.0))), s_first, int(k))
+    return best
