@@ -32,7 +32,8 @@ def _rot_T(axis, w, t):
 
 def reference(spec, tf: float, n: int = 4001, *, pairs: bool = False):
     """Independent closed-loop simulation; returns t, {edge: ||x~_ij(t)||} and the distances
-    {(i, j): ||p_j(t) - p_i(t)||} of every edge (``pairs``: of every pair of agents).  The
+    {(i, j): ||p_j(t) - p_i(t)||} of every edge (``pairs``: of every pair of agents, and
+    {(i, j, k): distance of agent k to the segment p_i p_j} for every edge (i, j) and k != i, j).  The
     constant translation c is subtracted exactly (Fractions) before integrating: the dynamics
     are invariant under it, and a translation of 1e6 would otherwise cost 1e-10 of resolution."""
     from fractions import Fraction
@@ -104,6 +105,15 @@ def reference(spec, tf: float, n: int = 4001, *, pairs: bool = False):
         out[(i, j)] = np.sqrt(np.sum(dp**2 + dv**2, axis=1))
     which = [(a, b) for q, a in enumerate(ids) for b in ids[q + 1 :]] if pairs else edges
     dist = {(i, j): np.linalg.norm(p[:, k[j]] - p[:, k[i]], axis=1) for i, j in which}
+    if pairs:
+        for i, j in edges:
+            d = p[:, k[j]] - p[:, k[i]]
+            for c in ids:
+                if c in (i, j):
+                    continue
+                w = p[:, k[c]] - p[:, k[i]]
+                lam = np.clip(np.sum(w * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+                dist[(i, j, c)] = np.linalg.norm(w - lam[:, None] * d, axis=1)
     return t, out, dist
 
 

@@ -70,8 +70,11 @@ ATOL = 1e-12  # the reference's own resolution (solve_ivp atol 1e-13), whatever 
 def _check_claims(spec: bearcert.Spec, res: route.RouteResult, tf: float) -> None:
     """Every envelope, every certified time and the pair distance against the reference."""
     t, err, dist = reference(spec, tf, n=8001, pairs=True)
-    sim_min = min(float(d.min()) for d in dist.values())
+    sim_min = min(float(d.min()) for key, d in dist.items() if len(key) == 2)
     assert res.min_distance <= sim_min, (res.min_distance, sim_min)
+    sight = [float(d.min()) for key, d in dist.items() if len(key) == 3]
+    if sight:  # line of sight: no third agent closer to a sensing segment than certified
+        assert res.sight_radius is not None and res.sight_radius <= min(sight)
     levels = {}
     for fol in res.followers.values():
         for e in fol.envelopes:
@@ -166,6 +169,7 @@ def test_mirror_certified_pair_distance_holds() -> None:
     res = _run(spec)
     assert res.ok, res.summary
     assert res.closest_pair == (2, 3) and res.min_distance > 0
+    assert res.sight_radius is not None and res.sight_radius > 0  # certified, checked below
     _check_claims(spec, res, 200.0)
 
 
@@ -209,6 +213,7 @@ def test_paper_pyramid_keeps_its_validated_numbers() -> None:
     for f, ref in ((2, 0.1238), (3, 0.1176), (4, 0.03649)):
         assert abs(rates[f] - ref) <= 5e-4 * ref, (f, rates[f])
     assert 0.634 <= res.min_distance <= 0.6345
+    assert res.sight_radius is not None and res.sight_radius > 0
 
 
 # ----------------------------------------------------------------------------- times

@@ -16,7 +16,9 @@ route chains four rigorous steps (see :data:`STEPS` for each step's evidence):
    give per-edge envelopes ||x~_ij(t)|| <= C exp(-r t) for all t >= 0;
 5. Assumption 3 between EVERY pair of agents, not only along sensing edges (issue #22.1):
    ||p_a - p_b|| >= s||p^0_a - p^0_b|| - |y_a| - |y_b| from the per-agent bounds of steps 3-4
-   (model/validated/pairs.py).  Occlusion (line of sight) is NOT checked, and every output says so.
+   (model/validated/pairs.py), and a line-of-sight bound per sensing edge (no third agent within
+   a stated radius of the segment p_i p_j, for all t); when that bound is not positive every
+   output says "occlusion not certified".
 
 Where a step cannot be completed (time-varying scale, expression motion, no positive local rate,
 the enclosure does not reach the region within its budget) the route says so in one line and
@@ -45,12 +47,16 @@ STEPS = (
     ("region invariance for t >= t_entry (first exit time)", "argument in prose"),
     ("cascade comparison bounds (explicit exponential polynomials)", "exact rational / arb"),
     ("no collision between any two agents (every pair, k-d tree screen)", "validated numerics"),
-    ("occlusion (line of sight of each sensing edge)", "not checked"),
+    ("line of sight of each sensing edge (time-global bound)", "validated numerics"),
 )
 
 ASSUMPTION3 = (
-    "Assumption 3 for all t >= 0, collisions (every pair of agents apart; every bearing defined; "
-    "occlusion not checked) on the real closed loop"
+    "Assumption 3 for all t >= 0, collisions (every pair of agents apart; every bearing defined) "
+    "on the real closed loop"
+)
+SIGHT = (
+    "Assumption 3 for all t >= 0, occlusions (line of sight of every sensing edge: no third agent "
+    "within the stated radius of the segment p_i p_j) on the real closed loop"
 )
 
 
@@ -80,6 +86,24 @@ class ValidatedCertificate:
     closest_pair: tuple[int, int] | None = None  # spec ids of the pair attaining min_distance
     pairs_checked: int = 0  # pairs given a time-resolved check (the others are farther)
     work: int = 0  # enclosure pieces evaluated (the deterministic work budget's unit)
+    sight_radius: float | None = None  # line of sight (route.RouteResult); <= 0: not certified
+    sight_edge: tuple[int, int] | None = None
+    sight_agent: int | None = None
+
+    def occlusion(self) -> str:
+        """What is certified about occlusions, in words."""
+        r = self.sight_radius
+        if not self.ok:
+            return "not certified"
+        if r is None:
+            return "no third agent: no occlusion possible"
+        if r <= 0:
+            return "not certified (the line-of-sight bound is not positive)"
+        i, j = self.sight_edge or (None, None)
+        return (
+            f"certified: no third agent within {r:.6g} of the segment p_i p_j of any sensing edge "
+            f"for all t >= 0 (closest: agent {self.sight_agent} to edge ({i},{j}))"
+        )
 
     def to_json(self) -> dict:
         return {
@@ -92,7 +116,10 @@ class ValidatedCertificate:
                 "collisions": "certified for every pair of agents, all t >= 0"
                 if self.ok
                 else "not certified",
-                "occlusion": "not checked",
+                "occlusion": self.occlusion(),
+                "line_of_sight_radius": self.sight_radius,
+                "line_of_sight_edge": list(self.sight_edge) if self.sight_edge else None,
+                "line_of_sight_agent": self.sight_agent,
             },
             "pairs_checked": self.pairs_checked,
             "work": self.work,
@@ -205,10 +232,23 @@ def _hypotheses(result: ValidatedCertificate) -> list:
             "pair of agents from the per-agent error bounds (k-d tree screen)",
             f"no collision between any two agents: min distance >= {result.min_distance:.6g} "
             f"for all t >= 0 (closest: agents {a} and {b}; region entered at "
-            f"t = {result.t_entry:.4g} s); occlusion not checked",
+            f"t = {result.t_entry:.4g} s); occlusion: {result.occlusion()}",
             result.min_distance,
         )
     ]
+    r = result.sight_radius
+    if r is not None and r > 0:
+        hyps.append(
+            Hypothesis(
+                SIGHT,
+                None,
+                Status.HOLDS,
+                Evidence.VALIDATED,
+                "per-agent error bounds of the route, time-global (pairs.line_of_sight)",
+                result.occlusion(),
+                r,
+            )
+        )
     for fid, f in result.followers.items():
         hyps.append(
             Hypothesis(
@@ -246,6 +286,9 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         result.closest_pair,
         result.pairs_checked,
         result.work,
+        result.sight_radius,
+        result.sight_edge,
+        result.sight_agent,
     )
 
 

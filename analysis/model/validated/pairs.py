@@ -25,8 +25,10 @@ pair is farther than d_nn + 2 max E - E_a - E_b >= d_nn >= the closest checked p
 the minimum over the checked pairs is the minimum over all pairs (the floor of the unchecked
 pairs is also returned and taken into the minimum, so no convergence argument is needed).
 
-Line of sight (no third agent close to a segment p_i p_j) is NOT checked here; the route says
-"occlusion not checked" wherever it states Assumption 3.
+Line of sight (:func:`line_of_sight`): for every sensing edge (i, j) and third agent k, a
+rigorous lower bound of dist(p_k(t), segment p_i(t) p_j(t)) for all t, from the same per-agent
+bounds (time-global, conservative).  A positive radius certifies that no agent comes within it
+of any sensing line of sight; agents are points, so "occlusion" means "within that radius".
 """
 
 from __future__ import annotations
@@ -40,7 +42,14 @@ import numpy as np
 from .interval import Interval
 from .lyapunov import sqrt_down
 
-__all__ = ["PairsBound", "coincident_desired", "min_pair_distance", "position_error_bounds"]
+__all__ = [
+    "PairsBound",
+    "SightBound",
+    "coincident_desired",
+    "line_of_sight",
+    "min_pair_distance",
+    "position_error_bounds",
+]
 
 Point = tuple[Fraction, Fraction, Fraction]
 # relative guard of the float k-d tree screen: it only selects pairs, and a selected pair's bound
@@ -177,3 +186,100 @@ def _pair_bounds(desired, piece_lo, piece_hi, after, cand: np.ndarray, known) ->
         if extra is not None:
             out[n] = max(out[n], Fraction(extra))
     return out
+
+
+# ----------------------------------------------------------------------------- line of sight
+@dataclass(frozen=True)
+class SightBound:
+    """Rigorous lower bound ``radius`` of the distance, for all t >= 0, from every agent k to
+    the segment p_i p_j of every sensing edge (i, j) with k != i, j, attained (as a bound) by
+    ``edge`` and ``agent`` (internal numbers); None when there is no third agent."""
+
+    radius: Fraction | None
+    edge: tuple[int, int] | None
+    agent: int | None
+
+
+def _segment_distance_down(k: Point, i: Point, j: Point) -> Fraction:
+    """Exact-rational lower bound of the distance from point k to the segment [i, j]."""
+    d = [Fraction(j[c]) - Fraction(i[c]) for c in range(3)]
+    w = [Fraction(k[c]) - Fraction(i[c]) for c in range(3)]
+    dd = sum(x * x for x in d)
+    lam = min(max(sum(a * b for a, b in zip(w, d)) / dd, Fraction(0)), Fraction(1))
+    r = [w[c] - lam * d[c] for c in range(3)]
+    return sqrt_down(sum(x * x for x in r))
+
+
+def _segment_distance_float(k: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Float distance from points k to segments [i, j] (arrays (..., 3)); a screen only."""
+    d = j - i
+    w = k - i
+    dd = np.maximum(np.sum(d * d, axis=-1), 1e-300)
+    lam = np.clip(np.sum(w * d, axis=-1) / dd, 0.0, 1.0)
+    return np.linalg.norm(w - lam[..., None] * d, axis=-1)
+
+
+def line_of_sight(
+    desired: Sequence[Point],
+    edges: Sequence[tuple[int, int]],
+    piece_lo: np.ndarray,
+    piece_hi: np.ndarray,
+    after: Sequence[Fraction],
+) -> SightBound:
+    """Line of sight of every sensing edge (Assumption 3, occlusions), for all t >= 0.
+
+    With p_a = R^T (s b_a + y_a) (module docstring), on a piece where y_a lies in a box of centre
+    c_a and half-width norm r_a, the segment p_i p_j is within max(r_i, r_j) (Hausdorff) of the
+    segment between the centres, so for every third agent k
+        dist(p_k, [p_i, p_j]) >= dist(s b_k + c_k, [s b_i + c_i, s b_j + c_j]) - r_k - max(r_i, r_j)
+    (exact rationals on the pieces a float screen puts within 1e-9 of the smallest value: the
+    float evaluation of a point-segment distance errs by far less than 1e-9 of the coordinates),
+    and for t >= t_end the same with the desired points and ``after`` (sup |y_a|, t >= t_end).
+    Every third agent is checked against every sensing edge: O(E n K), fine at the route's size
+    limit (VALIDATED_MAX_FOLLOWERS)."""
+    A = len(desired)
+    trip = [(i, j, k) for i, j in edges for k in range(A) if k not in (i, j)]
+    if not trip:
+        return SightBound(None, None, None)
+    K = int(piece_lo.shape[0])
+    best: tuple[Fraction, tuple[int, int], int] | None = None
+    if K:
+        lo = np.asarray(piece_lo, float).reshape(K, -1, 2, 3)[:, :, 0, :]
+        hi = np.asarray(piece_hi, float).reshape(K, -1, 2, 3)[:, :, 0, :]
+        zero = np.zeros((K, 1, 3))
+        lo, hi = np.concatenate([zero, lo], axis=1), np.concatenate([zero, hi], axis=1)
+        base = np.array([[float(x) for x in p] for p in desired])
+        cen = base[None] + 0.5 * (lo + hi)
+        rad = 0.5 * np.linalg.norm(hi - lo, axis=-1)
+        scale = float(np.abs(cen).max()) + float(rad.max()) + 1.0
+    for i, j, k in trip:
+        post = _segment_distance_down(desired[k], desired[i], desired[j])
+        cand = [post - max(Fraction(after[i]), Fraction(after[j])) - Fraction(after[k])]
+        if K:
+            f = _segment_distance_float(cen[:, k], cen[:, i], cen[:, j])
+            f = f - rad[:, k] - np.maximum(rad[:, i], rad[:, j])
+            for q in np.nonzero(f <= f.min() + 1e-9 * scale)[0]:
+                cand.append(_piece_sight(desired, lo[q], hi[q], i, j, k))
+        lb = min(cand)
+        if best is None or lb < best[0]:
+            best = (lb, (i, j), k)
+    assert best is not None
+    return SightBound(best[0], best[1], best[2])
+
+
+def _piece_sight(desired, lo: np.ndarray, hi: np.ndarray, i: int, j: int, k: int) -> Fraction:
+    """Exact lower bound of dist(p_k, [p_i, p_j]) over one piece (boxes lo/hi of y per agent)."""
+    from .lyapunov import sqrt_up
+
+    def centre(a: int) -> tuple:
+        return tuple(
+            Fraction(desired[a][c]) + (Fraction(float(lo[a, c])) + Fraction(float(hi[a, c]))) / 2
+            for c in range(3)
+        )
+
+    def radius(a: int) -> Fraction:
+        h = [(Fraction(float(hi[a, c])) - Fraction(float(lo[a, c]))) / 2 for c in range(3)]
+        return sqrt_up(sum(x * x for x in h))
+
+    d = _segment_distance_down(centre(k), centre(i), centre(j))
+    return d - radius(k) - max(radius(i), radius(j))

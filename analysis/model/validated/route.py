@@ -9,8 +9,10 @@ rounding, and the envelopes are assembled with upward rounding (:func:`region.co
 numbers taken exactly (issue #22.2): the desired RELATIVE vectors s (p^0_j - p^0_i) and the
 initial errors are formed in exact rationals / arb balls from them, never from rounded absolute
 positions c(0) + s p^0, and the enclosure starts from an interval box that contains the exact
-initial state.  Assumption 3 is certified for EVERY pair of agents (:mod:`.pairs`); occlusion
-(line of sight) is not checked.  Exported numbers are rounded in the safe direction.
+initial state.  Assumption 3 is certified for EVERY pair of agents (:mod:`.pairs`), and the line
+of sight of every sensing edge is bounded (no third agent within a stated radius; a bound that
+is not positive is reported as "occlusion not certified").  Exported numbers are rounded in the
+safe direction.
 """
 
 from __future__ import annotations
@@ -70,6 +72,11 @@ class RouteResult:
     closest_pair: tuple[int, int] | None = None  # spec ids of the pair attaining min_distance
     pairs_checked: int = 0  # pairs given the time-resolved check (pairs.py)
     work: int = 0  # enclosure pieces evaluated (the work budget's unit)
+    # line of sight (pairs.line_of_sight): no third agent within sight_radius of the segment of
+    # any sensing edge, all t (rounded down; <= 0: not certified; None: no third agent)
+    sight_radius: float | None = None
+    sight_edge: tuple[int, int] | None = None  # spec ids of the edge attaining it
+    sight_agent: int | None = None  # spec id of the third agent attaining it
 
 
 def _fail(why: str, work: int = 0) -> RouteResult:
@@ -452,6 +459,7 @@ def _assemble(data: _Data, subs: dict, entered: dict, enc, frac: float) -> Route
             "Assumption 3 (every pair)",
             f"no positive lower bound of the distance between agents {closest[0]} and {closest[1]}",
         )
+    sight = pairs.line_of_sight(data.desired, form.edges(), enc.piece_lo, enc.piece_hi, after)
     t_entry = float(enc.t[-1])
     return RouteResult(
         True,
@@ -465,6 +473,9 @@ def _assemble(data: _Data, subs: dict, entered: dict, enc, frac: float) -> Route
         closest,
         pb.checked,
         enc.work,
+        None if sight.radius is None else _down(sight.radius),
+        None if sight.edge is None else (ids[sight.edge[0]], ids[sight.edge[1]]),
+        None if sight.agent is None else ids[sight.agent],
     )
 
 
