@@ -254,8 +254,12 @@ def _validated_envelope_is_sound(f) -> None:
         200.0,
         max(40.0, max(e.time_to["0.01"] or 0 for f_ in v.followers.values() for e in f_.envelopes)),
     )
-    t, ref, dist = reference(spec, tf, n=1501)
+    t, ref, dist = reference(spec, tf, n=1501, pairs=True)
     for fol in v.followers.values():
         for e in fol.envelopes:
             assert np.all(ref[e.edge] <= v.envelope(e.edge, t) * (1 + 1e-9) + 1e-12), e.edge
-    assert min(float(d.min()) for d in dist.values()) >= v.min_distance
+    # every pair of agents (#22.1), and every third agent off every sensing segment
+    assert min(float(d.min()) for key, d in dist.items() if len(key) == 2) >= v.min_distance
+    sight = [float(d.min()) for key, d in dist.items() if len(key) == 3]
+    if sight and v.sight_radius is not None:
+        assert min(sight) >= v.sight_radius
