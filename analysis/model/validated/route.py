@@ -372,8 +372,9 @@ def _enclose(data: _Data, W, stop, budget: tuple):
     left = limit - meter[0]
     wall = deadline - time.perf_counter()
     if left <= 0 or wall <= 0:
+        which = "work budget" if left <= 0 else "wall-clock safety net"
         raise CannotProveError(
-            "enclosure", "budget used up before the enclosure", budget_reached=True
+            "enclosure", f"{which} used up before the enclosure", budget_reached=True
         )
     enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
     meter[0] += enc.work
