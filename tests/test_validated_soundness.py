@@ -70,8 +70,11 @@ ATOL = 1e-12  # the reference's own resolution (solve_ivp atol 1e-13), whatever 
 def _check_claims(spec: bearcert.Spec, res: route.RouteResult, tf: float) -> None:
     """Every envelope, every certified time and the pair distance against the reference."""
     t, err, dist = reference(spec, tf, n=8001, pairs=True)
-    sim_min = min(float(d.min()) for d in dist.values())
+    sim_min = min(float(d.min()) for key, d in dist.items() if len(key) == 2)
     assert res.min_distance <= sim_min, (res.min_distance, sim_min)
+    sight = [float(d.min()) for key, d in dist.items() if len(key) == 3]
+    if sight:  # line of sight: no third agent closer to a sensing segment than certified
+        assert res.sight_radius is not None and res.sight_radius <= min(sight)
     levels = {}
     for fol in res.followers.values():
         for e in fol.envelopes:
@@ -166,6 +169,7 @@ def test_mirror_certified_pair_distance_holds() -> None:
     res = _run(spec)
     assert res.ok, res.summary
     assert res.closest_pair == (2, 3) and res.min_distance > 0
+    assert res.sight_radius is not None and res.sight_radius > 0  # certified, checked below
     _check_claims(spec, res, 200.0)
 
 
@@ -209,6 +213,7 @@ def test_paper_pyramid_keeps_its_validated_numbers() -> None:
     for f, ref in ((2, 0.1238), (3, 0.1176), (4, 0.03649)):
         assert abs(rates[f] - ref) <= 5e-4 * ref, (f, rates[f])
     assert 0.634 <= res.min_distance <= 0.6345
+    assert res.sight_radius is not None and res.sight_radius > 0
 
 
 # ----------------------------------------------------------------------------- times
@@ -290,3 +295,19 @@ def test_enclosure_bugs_propagate_and_work_is_counted() -> None:
         enclose(S, Z0, 1.0, stop=broken)
     enc = enclose(S, Z0, 50.0, max_work=5)
     assert enc.status == "failed: work budget reached" and enc.work == 5
+
+
+def test_not_converged_note_is_relative_to_ancestors() -> None:
+    """#29.2: followers shifted by one common offset: edge (3, 2) starts at 1e-17 (float noise)
+    and falls to 1e-7; the note once said 'agent 3 at 3.15e+10% of the initial error'."""
+    from types import SimpleNamespace
+
+    from bearcert.certificate.certify import _not_converged
+
+    t = np.linspace(0.0, 120.0, 1201)
+    errors = {(2, 1): np.exp(-0.2 * t), (3, 2): 1e-17 + 1e-7 * (1 - np.exp(-t))}
+    closed = SimpleNamespace(edges=list(errors), edge_error=lambda i, j: errors[(i, j)])
+    assert _not_converged(SimpleNamespace(closed=closed), 120.0) == []  # both below 1% of E_i = 1
+    errors[(2, 1)] = np.exp(-0.01 * t)  # agent 2 at 30% of E_2 = 1 by t = 120 s
+    (note,) = _not_converged(SimpleNamespace(closed=closed), 120.0)
+    assert "agent 2 at 30.1%" in note and "agent 3" not in note

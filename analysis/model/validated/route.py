@@ -9,8 +9,10 @@ rounding, and the envelopes are assembled with upward rounding (:func:`region.co
 numbers taken exactly (issue #22.2): the desired RELATIVE vectors s (p^0_j - p^0_i) and the
 initial errors are formed in exact rationals / arb balls from them, never from rounded absolute
 positions c(0) + s p^0, and the enclosure starts from an interval box that contains the exact
-initial state.  Assumption 3 is certified for EVERY pair of agents (:mod:`.pairs`); occlusion
-(line of sight) is not checked.  Exported numbers are rounded in the safe direction.
+initial state.  Assumption 3 is certified for EVERY pair of agents (:mod:`.pairs`), and the line
+of sight of every sensing edge is bounded (no third agent within a stated radius; a bound that
+is not positive is reported as "occlusion not certified").  Exported numbers are rounded in the
+safe direction.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from .system import FormationSystem
 
 LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
+# line-of-sight bound (edge, third agent, enclosure piece) triples evaluated at most (work units)
+SIGHT_MAX_TRIPLES = 20_000_000
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
 
@@ -72,6 +76,12 @@ class RouteResult:
     closest_pair: tuple[int, int] | None = None  # spec ids of the pair attaining min_distance
     pairs_checked: int = 0  # pairs given the time-resolved check (pairs.py)
     work: int = 0  # enclosure pieces evaluated (the work budget's unit)
+    # line of sight (pairs.line_of_sight): no third agent within sight_radius of the segment of
+    # any sensing edge, all t (rounded down; <= 0: not certified; None: no third agent)
+    sight_radius: float | None = None
+    sight_edge: tuple[int, int] | None = None  # spec ids of the edge attaining it
+    sight_agent: int | None = None  # spec id of the third agent attaining it
+    sight_checked: bool = True  # False: beyond SIGHT_MAX_TRIPLES, the line of sight not checked
 
 
 def _fail(why: str, work: int = 0) -> RouteResult:
@@ -422,6 +432,12 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
             "Assumption 3 (every pair)",
             f"no positive lower bound of the distance between agents {closest[0]} and {closest[1]}",
         )
+    # line of sight of every sensing edge (pairs.line_of_sight, O(E n K)): only where that is
+    # affordable; beyond it the outputs say "occlusion not checked"
+    sight = pairs.SightBound(None, None, None)
+    sight_checked = len(form.edges()) * len(data.ids) * max(1, len(piece_lo)) <= SIGHT_MAX_TRIPLES
+    if sight_checked:
+        sight = pairs.line_of_sight(data.desired, form.edges(), piece_lo, piece_hi, after)
     return RouteResult(
         True,
         f"every follower inside caps proven invariant by t = {t_end:.4g} s",
@@ -434,6 +450,10 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         closest,
         pb.checked,
         work,
+        None if sight.radius is None else _down(sight.radius),
+        None if sight.edge is None else (data.ids[sight.edge[0]], data.ids[sight.edge[1]]),
+        None if sight.agent is None else data.ids[sight.agent],
+        sight_checked,
     )
 
 
@@ -524,8 +544,9 @@ def _enclose(data: _Data, W, stop, budget: tuple):
     left = limit - meter[0]
     wall = deadline - time.perf_counter()
     if left <= 0 or wall <= 0:
+        which = "work budget" if left <= 0 else "wall-clock safety net"
         raise CannotProveError(
-            "enclosure", "budget used up before the enclosure", budget_reached=True
+            "enclosure", f"{which} used up before the enclosure", budget_reached=True
         )
     enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
     meter[0] += enc.work
