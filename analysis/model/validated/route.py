@@ -219,19 +219,19 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
         bounds = np.asarray(enc.edge_error_bounds())
         dist_enc = np.asarray(enc.min_distance_bounds())
         t_end, t_floats = float(enc.t[-1]), tuple(float(x) for x in enc.t)
-    assignments = [entered]
+    assignments = [(entered, entered)]
     if len(t_all) > 1:
         # second proofs: each follower entering at the last piece end instead (its b there is the
         # enclosure's tight box), with its parents' records from the first proof (proven, entered
         # earlier); each edge keeps the sharper of its two envelopes
         K = len(t_all) - 1
-        late = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])
+        late, best = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])
         if late:
-            assignments.append(late)
+            assignments.append((late, best))
     chosen: dict[tuple[int, int], tuple[EdgeResult, tuple[float, ...]]] = {}
     d_fol: dict[int, float] = {}  # follower -> best lower bound of its edge lengths, all t >= 0
-    for recs in assignments:
-        envs, d_a = _assemble(data, loc, recs, entered, t_all, bounds, dist_enc, frac)
+    for recs, parents_recs in assignments:
+        envs, d_a = _assemble(data, loc, recs, parents_recs, t_all, bounds, dist_enc, frac)
         for i, d in d_a.items():  # each is a rigorous lower bound of the same quantity
             d_fol[i] = max(d_fol.get(i, -math.inf), d)
         for e, (er, pb) in envs.items():
@@ -257,21 +257,27 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: float) -> RouteResult:
     )
 
 
-def _enter_late(data: _Data, loc: dict, entered: dict, k: int, t: Fraction, lo, hi) -> dict:
-    """follower -> its record entering at the last piece end t (box [lo, hi]), each with its
-    parents' records ``entered`` (every parent entered at or before t); followers that do not
-    pass there are left out."""
-    out: dict[int, cp.Entered] = {}
+def _enter_late(
+    data: _Data, loc: dict, entered: dict, k: int, t: Fraction, lo, hi
+) -> tuple[dict, dict]:
+    """Second proofs at the last piece end t (box [lo, hi]), in topological order: (late, best)
+    with late[i] follower i's record entering at t (left out where the test fails there) and
+    best[i] the record (first proof or late) whose envelope is smaller at t; each late record
+    uses its parents' records in ``best`` (all proven, entered at or before t), so a follower
+    whose first proof is already at t is proven again with its parents' sharper records."""
+    late: dict[int, cp.Entered] = {}
+    best = dict(entered)
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     for i in data.form.followers:
-        if entered[i].t == t:
-            continue  # the same proof
         sl = slice(6 * (i - 1), 6 * i)
         b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
-        res = cp.try_enter(i, k, t, b, data.form, loc, entered)
-        if not isinstance(res, str):
-            out[i] = res
-    return out
+        res = cp.try_enter(i, k, t, b, data.form, loc, best)
+        if isinstance(res, str):
+            continue
+        late[i] = res
+        if res.r == entered[i].r and res.C < entered[i].C:  # same rate: compare the constants
+            best[i] = res
+    return late, best
 
 
 def _assemble(
