@@ -12,6 +12,7 @@ from __future__ import annotations
 import shlex
 
 from ..status import Status, Verdict
+from .kinds import HypothesisKind
 
 
 def spec_argument(command: str) -> str:
@@ -34,7 +35,7 @@ def next_steps(cert) -> tuple[str, ...]:
     out: list[str] = []
     gains = sorted(
         {h.agent for h in cert.hypotheses
-         if h.status is Status.FAILS and h.name.startswith("gain condition") and h.agent is not None}
+         if h.status is Status.FAILS and h.kind is HypothesisKind.GAIN_CONDITION and h.agent is not None}
     )  # fmt: skip
     if gains:
         out.append(
@@ -43,10 +44,10 @@ def next_steps(cert) -> tuple[str, ...]:
             "local rate) and writes a spec to certify"
         )
     for h in cert.hypotheses:
-        if h.status is Status.FAILS and h.name.startswith("bearing PE") and h.agent is not None:
+        if h.status is Status.FAILS and h.kind is HypothesisKind.PE and h.agent is not None:
             out.append(_pe_advice(cert.spec, h.agent))
     if any(
-        h.status is Status.FAILS and h.name.startswith("Assumption 3") for h in cert.hypotheses
+        h.status is Status.FAILS and h.kind is HypothesisKind.COLLISION for h in cert.hypotheses
     ):
         out.append(
             "the simulated closed loop meets a collision or an occlusion (Assumption 3): start the "
@@ -54,7 +55,7 @@ def next_steps(cert) -> tuple[str, ...]:
         )
     weak_a3 = [
         h for h in cert.hypotheses
-        if h.status is Status.HOLDS and h.name.startswith("Assumption 3") and not h.rigorous
+        if h.status is Status.HOLDS and h.kind is HypothesisKind.COLLISION and not h.rigorous
         and not h.tool_check
     ]  # fmt: skip
     if weak_a3 and cert.verdict is Verdict.SUPPORTED:

@@ -10,62 +10,30 @@ read the kinds and statuses, never the text.  This module is imported by every s
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 from .. import __version__
 from ..spec import Spec
 from ..status import Evidence, Status, Verdict
 from .check import CheckResult
+from .kinds import HypothesisKind, RestsOnKind, RestsOnStatus
+
+__all__ = [
+    "CascadeEnvelopeRow",
+    "Certificate",
+    "FollowerRow",
+    "Hypothesis",
+    "HypothesisKind",
+    "RateRow",
+    "RestsOn",
+    "RestsOnKind",
+    "RestsOnStatus",
+]
 
 if TYPE_CHECKING:
     from .ratecert import FollowerRates
     from .simcert import SimulationReport
     from .validated import ValidatedCertificate, ValidatedFollower
-
-
-class HypothesisKind(StrEnum):
-    """What a :class:`Hypothesis` is (its identity; the ``name`` is display text only).
-
-    Several hypotheses may share a kind (Assumption 3 is established in closed form for followers
-    of the leader, by the validated route, or along the simulated run)."""
-
-    STRUCTURE = "structure"  # Definition 2 / Assumption 2
-    GAIN_CONDITION = "gain condition"  # Section 4: kd > 1/m, kp < 4/m - 4/(kd^2 m^3)
-    NUMERIC_STEP = "numeric step"  # a float step of Theorem 3 that could not be resolved
-    PERIODICITY = "periodicity"  # Assumption 1 "for all t" via one declared period
-    BOUNDED_MOTION = "bounded motion"  # Assumption 1: sup ||v*||, sup ||u*||
-    BEARINGS_DEFINED = "bearings defined"  # Assumption 1: p_ij* != 0
-    SANITY = "sanity"  # computed quantities that cannot be what they are (Assumption 1)
-    PE = "bearing PE"  # Definition 1
-    GAMMA = "gamma"  # Lemma A1
-    THEOREM3_CONDITION2 = "theorem 3 condition 2"  # Lemma A2
-    COLLISION = "collision"  # Assumption 3 (no collision or occlusion)
-    CONVERGENCE = "convergence"  # Theorem 2 without hypothesis H (validated route)
-    SIMULATED_CONVERGENCE = "simulated convergence"  # the cross-check run reached its horizon
-    CROSS_CHECK = "cross-check"  # simulation vs certified envelopes (a check of the tool)
-
-
-class RestsOnKind(StrEnum):
-    """Whether a :class:`RestsOn` entry is a hypothesis of this certificate or a claim of
-    proofs_check (``bearcert proofs``)."""
-
-    HYPOTHESIS = "hypothesis"
-    CLAIM = "claim"
-
-
-class RestsOnStatus(StrEnum):
-    """Status of a :class:`RestsOn` entry: a hypothesis's :class:`~bearcert.status.Status` or a
-    claim's effective status (proofs_check.core.STATUSES)."""
-
-    HOLDS = "holds"
-    FAILS = "fails"
-    UNDECIDED = "undecided"
-    PROVEN = "proven"
-    PROVEN_BY_ARGUMENT = "proven-by-argument"
-    REFUTED = "refuted"
-    NUMERIC = "numeric"
-    ERROR = "error"  # a claim whose check raised (recomputed statuses only)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import html
 from typing import Any
 
-from .notebook import finite, html_table
+from .htmltable import finite, html_table
 
 
 def certificate_summary(cert) -> str:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures import _agent_colours, _edge_label, _outside_legend, _plt
+from .figstyle import _agent_colours, _edge_label, _outside_legend, _plt
 
 # how far past the last entry time the axis runs when the validated route entered late
 _PAST_ENTRY = 1.15
@@ -177,7 +177,7 @@ def validated_figures(cert, folder, stem: str) -> list:
     """One figure per shown follower (:func:`shown_followers`), ``<stem>-follower-<id>.png``."""
     from pathlib import Path
 
-    from .figures import _save
+    from .figstyle import _save
 
     sim = getattr(cert.sim, "closed", None)
     if sim is None or not cert.agents:

@@ -123,7 +123,7 @@ def build_graph_figure(spec):
     """The sensing-graph figure (not saved); returns (figure, positions, bends)."""
     import networkx as nx
 
-    from .figures import _plt
+    from .figstyle import _plt
 
     plt = _plt()
     g = nx.DiGraph()
@@ -189,7 +189,7 @@ def build_graph_figure(spec):
 
 def graph_figure(spec, folder: str | Path, stem: str) -> Path:
     """Write ``<stem>-graph.png`` into ``folder`` (see :func:`build_graph_figure`)."""
-    from .figures import _plt, _save
+    from .figstyle import _plt, _save
 
     fig, _pos, _bends = build_graph_figure(spec)
     path = Path(folder) / f"{stem}-graph.png"
