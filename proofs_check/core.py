@@ -74,7 +74,7 @@ class Step:
     status: str
     evidence: str
     detail: str
-    counterexample: dict[str, str] | None = None
+    counterexample: dict[str, Any] | None = None  # values: exact numbers or text
     role: str = "claim"
     # exact objects a checker needs (proofs_check/export.py writes them, recheck.py re-verifies)
     certificate: Any = field(default=None, compare=False, repr=False)
@@ -143,7 +143,7 @@ class Outcome:
 
     status: str
     detail: str
-    counterexample: dict[str, str] | None = None
+    counterexample: dict[str, Any] | None = None  # values: exact numbers or text
     correction: str | None = None
     correction_status: str | None = None
     data: dict[str, Any] = field(default_factory=dict)

@@ -236,7 +236,7 @@ def certify_mu_rotation(
         M0 = _add(
             M0, [[(1 if i == j else 0) - d[i] * d[j] / dd for j in range(3)] for i in range(3)]
         )
-    n2 = sum(x * x for x in a)
+    n2 = sum((x * x for x in a), fmpq(0))
     # (C0, C1, S1h, C2, S2h) are linear in M0 with a map fixed by the axis: computed once per axis
     # and applied as one exact fmpq_mat product (45 x 9 times 9 x 1)
     L = _coefficient_map(tuple(_to_fraction(x) for x in a))
@@ -249,9 +249,11 @@ def certify_mu_rotation(
         base = M0
     else:
         base = C0
-        key = (
-            ("pi", Fraction(angle_over_pi)) if angle_over_pi is not None else ("rad", Fraction(angle))
-        )
+        if angle_over_pi is not None:
+            key = ("pi", Fraction(angle_over_pi))
+        else:
+            assert angle is not None  # one of the two is given (checked above)
+            key = ("rad", Fraction(angle))
         fs = _harmonic_boxes(key, _to_fraction(n2))
         terms = [
             (Mk, lo, hi)
@@ -280,7 +282,7 @@ def certify_mu_rotation(
     delta = fmpq(0)
     for Mk, lo, hi in terms:
         delta += (hi - lo) / 2 * _frobenius_upper(Mk)
-    how = []
+    how: list[str] = []
 
     def ok(mu: fmpq) -> bool:
         # strictly positive definite (exact rational pivots) implies PSD; only when that fails is

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from .core import Outcome
 
@@ -35,7 +36,7 @@ class Result:
 
     def as_dict(self) -> dict:
         c, o = self.check, self.outcome
-        out = {
+        out: dict[str, Any] = {
             "id": c.id,
             "paper_ref": c.paper_ref,
             "statement": c.statement,

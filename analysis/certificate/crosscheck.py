@@ -106,6 +106,7 @@ def numerical_error_bound(
     if sim.agent_scale is not None:  # kept by every run, with or without stored states
         per_t = sim.agent_scale[:, k]
     else:
+        assert sim.p is not None and sim.v is not None  # a run without agent_scale keeps states
         per_t = np.maximum(np.abs(sim.p[:, k]).max(axis=-1), np.abs(sim.v[:, k]).max(axis=-1))
     scale = np.maximum.accumulate(per_t)
     return np.sqrt(6.0) * SIM_GLOBAL_ERROR_FACTOR * (rtol * scale + atol)

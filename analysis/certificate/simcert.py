@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..model.formation import Formation
-from ..model.simulate import SimResult, measure_decay, simulate
+from ..model.simulate import Meeting, SimResult, measure_decay, simulate
 from ..spec import Spec
 from ..tolerances import SIM_STORE_STATES_MAX_AGENTS
 from .crosscheck import FollowerCheck, cross_check
@@ -24,9 +24,7 @@ class SimulationReport:
     estimator_final: dict[int, float]
     estimator_rate: dict[int, float | None]
     traj: object = None  # the model's DesiredTrajectory (figures reuse it)
-    unforced_meeting: object = (
-        None  # Meeting when the unforced run stopped at one (not Assumption 3)
-    )
+    unforced_meeting: Meeting | None = None  # when the unforced run stopped at one (not A3)
 
     @property
     def notes(self) -> list[str]:
@@ -125,6 +123,7 @@ def run_simulation(
     final, rate = {}, {}
     if estimator:
         est_err = closed.estimator_error  # ||p^_i - p_i|| (K, n), recorded during the run
+        assert est_err is not None  # recorded when the run has the estimator
         leader = spec.leader.id
         for k, aid in enumerate(closed.ids):
             if aid == leader:

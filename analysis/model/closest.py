@@ -74,7 +74,7 @@ def _cubic_min(
             coef[a + b] += float(cs[a] @ cs[b])
     poly = np.polynomial.Polynomial(coef)
     pts = [0.0, 1.0]
-    for r in poly.deriv().roots():
+    for r in map(complex, poly.deriv().roots()):
         if abs(r.imag) < 1e-7 and 0.0 <= r.real <= 1.0:
             pts.append(float(r.real))
     vals = [poly(x) for x in pts]

@@ -103,7 +103,7 @@ class SmallLoop:
             blocks[4][2], blocks[4][0] = Si, -Sj
         elif self.estimator:  # eq. [eq:observer]: S_i p^ - S_j p^
             blocks[4][2] = Si - Sj
-        op = np.block(blocks)
+        op: np.ndarray = np.block(blocks)
         self.op = op
         # the right-hand side's rows: p_rel, k_p p*_ij, (the estimator difference), and the part of
         # u that is linear in the state, u* + sign G (k_d v~ - k_p p*_ij) (the rest of eq. [eq:ui]

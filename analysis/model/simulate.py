@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -118,8 +119,8 @@ class ClosedLoop:
         self.ei = np.array([idx[e.i] for e in self.traj.edges], dtype=int)
         self.ej = np.array([idx[e.j] for e in self.traj.edges], dtype=int)
         by_id = {a.id: a for a in spec.agents}
-        self.kp = np.array([float(by_id[e.i].kp) for e in self.traj.edges])
-        self.kd = np.array([float(by_id[e.i].kd) for e in self.traj.edges])
+        self.kp = np.array([float(by_id[e.i].gains[0]) for e in self.traj.edges])
+        self.kd = np.array([float(by_id[e.i].gains[1]) for e in self.traj.edges])
         self.leader = idx[spec.leader.id]
         from scipy.sparse import csr_matrix
 
@@ -162,6 +163,7 @@ class ClosedLoop:
                     nrm = float(np.sqrt(dp @ dp + dv @ dv))
                     if nrm > best_n:
                         best, best_n = (dp, dv), nrm
+                assert best is not None  # a follower has a neighbour
                 p[i], v[i] = ps[i] - best[0], vs[i] - best[1]  # x~_ij = -(d_i) when j is exact
         parts = [p.ravel(), v.ravel()]
         if self.estimator:
@@ -285,7 +287,7 @@ def hermite_min_distance(
                 coef[a + b] += float(cs[a] @ cs[b])
         poly = np.polynomial.Polynomial(coef)
         pts = list(np.linspace(0.0, 1.0, 65))  # a fine grid besides the stationary points
-        for r in poly.deriv().roots():
+        for r in map(complex, poly.deriv().roots()):
             if abs(r.imag) < 1e-7 and -1e-12 <= r.real <= 1.0 + 1e-12:
                 pts.append(min(max(float(r.real), 0.0), 1.0))
         thr2 = threshold * threshold
@@ -296,7 +298,7 @@ def hermite_min_distance(
         else:  # the first crossing: the smallest root of ||D||^2 = threshold^2 in [0, 1]
             crossings = [
                 float(r.real)
-                for r in (poly - thr2).roots()
+                for r in map(complex, (poly - thr2).roots())
                 if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1.0 + 1e-12
             ]
             s_first = (
@@ -397,7 +399,7 @@ def _simulate(
     # a uniform grid has a known size: preallocate (no list of rows stacked at the end, which
     # would hold every sample twice); the solver's steps as samples grow by doubling
     cap = samples if samples is not None else 256
-    buf = {
+    buf: dict[str, Any] = {
         "t": np.empty(cap),
         "err": np.empty((cap, n_edges)),
         "scale": np.empty((cap, sys_.n)),

@@ -246,7 +246,7 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
             "time_to_converge": times_json(times),
             "samples": int(rep.closed.t.size),
             "closest_approach": (  # every pair of agents, closed loop (issue #22.1)
-                rep.closed.closest.as_dict() if getattr(rep.closed, "closest", None) else None
+                rep.closed.closest.as_dict() if rep.closed.closest is not None else None
             ),
             "followers": [
                 {

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import html
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .htmltable import _cell, finite, html_table  # noqa: F401  (re-exported: certview, tests)
 
@@ -31,6 +31,12 @@ PANDAS_MISSING = (
 class ResultDisplay:
     """The methods :func:`install` gives a result class; ``_document``, ``table`` and
     ``summary`` come from the class's view (:data:`VIEWS`)."""
+
+    if TYPE_CHECKING:  # supplied by the view (install); declared for the type checker only
+
+        def _document(self) -> Any: ...
+        def summary(self) -> str: ...
+        def table(self) -> list[dict[str, Any]]: ...
 
     def to_dict(self) -> dict[str, Any]:
         """The command's ``--json`` document as plain Python values (``json.loads`` of it)."""

@@ -140,6 +140,7 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
     psd, _piv, x = ldl_psd(Qn)
     holds = cv["c3"] * cv["c5"] > cv["c4"] ** 2
     if not psd and holds:
+        assert x is not None  # ldl_psd returns a witness when the matrix is not PSD
         xv = sp.Matrix(x)
         xQx = (xv.T * Qn * xv)[0]
         stated = Step(
