@@ -18,6 +18,7 @@ an edge closer than ``collision_distance``) stops the run with the agents and th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -117,8 +118,8 @@ class ClosedLoop:
         self.ei = np.array([idx[e.i] for e in self.traj.edges], dtype=int)
         self.ej = np.array([idx[e.j] for e in self.traj.edges], dtype=int)
         by_id = {a.id: a for a in spec.agents}
-        self.kp = np.array([float(by_id[e.i].kp) for e in self.traj.edges])
-        self.kd = np.array([float(by_id[e.i].kd) for e in self.traj.edges])
+        self.kp = np.array([float(by_id[e.i].gains[0]) for e in self.traj.edges])
+        self.kd = np.array([float(by_id[e.i].gains[1]) for e in self.traj.edges])
         self.leader = idx[spec.leader.id]
         from scipy.sparse import csr_matrix
 
@@ -161,6 +162,7 @@ class ClosedLoop:
                     nrm = float(np.sqrt(dp @ dp + dv @ dv))
                     if nrm > best_n:
                         best, best_n = (dp, dv), nrm
+                assert best is not None  # a follower has a neighbour
                 p[i], v[i] = ps[i] - best[0], vs[i] - best[1]  # x~_ij = -(d_i) when j is exact
         parts = [p.ravel(), v.ravel()]
         if self.estimator:
@@ -326,7 +328,7 @@ def _simulate(
     # a uniform grid has a known size: preallocate (no list of rows stacked at the end, which
     # would hold every sample twice); the solver's steps as samples grow by doubling
     cap = samples if samples is not None else 256
-    buf = {
+    buf: dict[str, Any] = {
         "t": np.empty(cap),
         "err": np.empty((cap, n_edges)),
         "scale": np.empty((cap, sys_.n)),
