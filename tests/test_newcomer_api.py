@@ -112,6 +112,8 @@ def test_suggested_tf_is_ten_time_constants_rounded_up() -> None:
 
 
 def test_simulate_short_run_of_the_hexagon_is_not_called_not_converging(tmp_path, capsys) -> None:
+    # 10 s = 0.3 time constants of the exact local rate 0.0296 1/s: no evidence either way (this
+    # hexagon's closed loop in fact meets a collision at t = 63 s; --tf 340 says so)
     rc = main(["simulate", _write(tmp_path, HEXAGON), "--tf", "10"])
     out = capsys.readouterr().out
     assert "NOT CONVERGING" not in out and rc == 0

@@ -801,7 +801,7 @@ def _not_converged(sim, tf: float, rows) -> list[str]:
         tf_next = tf_next if tf_next is not None and tf_next > tf else min(1e5, 4 * tf)
         out.append(
             f"not converged by t = {tf:g} s (end of the cross-check run): {who} of the initial "
-            f"error; run with a longer --tf (e.g. --tf {tf_next:g}) to see the decay"
+            f"error; run with a longer --tf (e.g. --tf {tf_next:g}) to tell whether it decays"
         )
     return out
 

@@ -133,7 +133,7 @@ def classify(
         tf_next = min(TF_MAX, 4 * tf)
     advice = (
         f"the run is too short to tell (exact local rate {local_rate:.4g} 1/s): run with "
-        f"--tf {tf_next:g} ({tf_next * local_rate:.3g} time constants) to see the decay"
+        f"--tf {tf_next:g} ({tf_next * local_rate:.3g} time constants) to tell whether it decays"
         if tf_next is not None and local_rate is not None
         else "the run is too short to tell: run with a longer --tf"
     )
