@@ -184,6 +184,6 @@ def not_converged(sim: SimulationReport | None, tf: float, rows=()) -> list[str]
         out.append(
             f"not converged by t = {tf:g} s (end of the cross-check run): {who} of E_i (the "
             "largest initial edge error of the agent and its ancestors); run with a longer --tf "
-            f"(e.g. --tf {tf_next:g}) to see the decay"
+            f"(e.g. --tf {tf_next:g}) to tell whether it decays"
         )
     return out
