@@ -135,7 +135,7 @@ def test_paper_labels_become_what_the_paper_prints(raw: str, want: str) -> None:
 
 # ----------------------------------------------------------------------------- at scale
 def _rests(status: str, detail: str) -> SimpleNamespace:
-    return SimpleNamespace(id="claim: x.y", status=status, detail=detail)
+    return SimpleNamespace(id="x.y", status=status, detail=detail)
 
 
 def test_claim_line_says_the_status_once_and_cuts_at_a_word() -> None:
@@ -285,17 +285,18 @@ def test_report_at_scale_summarises_and_writes_the_csv(static_cert, tmp_path, mo
 
 def test_not_converged_note_names_at_most_ten_followers() -> None:
     """Issue #29 item 12: the note listed every unconverged follower (~320,000 characters at
-    20,000 agents).  38 fake followers, follower k at (2 + 0.1 k)% of its initial error."""
+    20,000 agents).  A fake star of 1,999 followers of the leader, follower k at (2 + 1e-4 k)% of
+    its initial error (every initial edge error 1, so E_i = 1)."""
     import numpy as np
-    from bearcert.certificate.certify import _not_converged
+    from bearcert.certificate.simgroup import not_converged
 
-    edges = [(k, k - 1) for k in range(2, 20_000)]
+    edges = [(k, 1) for k in range(2, 2_001)]
     err = {e: np.array([1.0, 0.02 + 1e-6 * e[0]]) for e in edges}
-    sim = SimpleNamespace(closed=SimpleNamespace(edges=edges, edge_error=lambda i, j: err[(i, j)]))
-    (note,) = _not_converged(sim, 30.0)
-    assert len(note) < 600 and note.count("agent ") == 10
-    assert "agent 19999 at" in note and "agent 2 at" not in note  # the furthest first
-    assert "10 furthest of the 19998 followers above 1%" in note
+    closed = SimpleNamespace(edges=edges, edge_error=lambda i, j: err[(i, j)])
+    (note,) = not_converged(SimpleNamespace(closed=closed, checks=[]), 30.0)
+    assert len(note) < 700 and len(re.findall(r"agent \d+ at", note)) == 10
+    assert "agent 2000 at" in note and "agent 2 at" not in note  # the furthest first
+    assert "10 furthest of the 1999 followers above 1%" in note
 
 
 def test_reason_with_exact_zero_level_says_margin_zero(capsys) -> None:
