@@ -105,6 +105,10 @@ def test_exact_zero_pe_level_and_rates_are_shown_as_zero(capsys) -> None:
     assert wording.mu_text(level) == "0 (exact)"
     assert wording.rate_text(-1.064e-16) == "0" and wording.rate_text(-0.0) == "0"
     assert wording.rate_text(0.1548) == "0.1548"
+    note = "its exact local rate is -1.11e-16 1/s: the linearised loop; rate 2.5e-05 1/s"
+    assert wording.reason_text(note) == (
+        "its exact local rate is 0 1/s: the linearised loop; rate 2.5e-05 1/s"
+    )
 
 
 def test_simulate_without_envelope_says_none(capsys) -> None:

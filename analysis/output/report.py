@@ -122,7 +122,7 @@ def section_verdict(cert: Certificate, csv_name: str | None = None) -> list[str]
     times = certificate_times(cert)
     if times is not None and _any_time(times):
         out += [f"- time to converge: {md(formation_time_line(times))}", ""]
-    out += [f"- note: {md(paper_refs(_note(n, csv_name)))}" for n in cert.notes]
+    out += [f"- note: {md(reason_text(_note(n, csv_name)))}" for n in cert.notes]
     if cert.notes:
         out.append("")
     return out

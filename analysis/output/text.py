@@ -272,7 +272,7 @@ def certificate_text(cert) -> str:
     converge and a per-follower table (the slowest first when there are many)."""
     from ..certificate.results import RestsOnKind, RestsOnStatus
     from .summary import certificate_times
-    from .wording import claim_line, paper_refs, reason_text, shorten
+    from .wording import claim_line, reason_text, shorten
 
     lines = [f"{cert.verdict.value}: {cert.spec.name}"]
     for r in cert.reasons[:TEXT_MAX_REASONS]:
@@ -294,7 +294,7 @@ def certificate_text(cert) -> str:
             "(listed in --json 'rests_on' and in the report)"
         )
     for n in cert.notes:
-        lines.append(f"  note: {shorten(paper_refs(n), NOTE_MAX)}")
+        lines.append(f"  note: {shorten(reason_text(n), NOTE_MAX)}")
     for n in cert.next_steps:
         lines.append(f"  next: {n}")
     if cert.agents:

@@ -71,10 +71,17 @@ ROUNDING_ZERO = 1e-12
 _GUARD_MARGIN = re.compile(r"(mu = 0: .*)\(margin -1e-10\)")
 
 
+# a rate in a sentence whose magnitude is float rounding of an exact 0 (|x| < 1e-12: exponent
+# -13 or below), e.g. "its exact local rate is -1.11e-16 1/s"
+_ROUNDED_RATE = re.compile(r"-?\d(?:\.\d+)?e-(?:1[3-9]|[2-9]\d|\d{3}) 1/s")
+
+
 def reason_text(text: str) -> str:
-    """A reason line for display: paper labels resolved, and the margin of a PE level that is
-    exactly 0 said as such (the certificate stores the guard band below it, -1e-10)."""
-    return _GUARD_MARGIN.sub(r"\1(margin 0, exact)", paper_refs(text))
+    """A reason or note for display: paper labels resolved, the margin of a PE level that is
+    exactly 0 said as such (the certificate stores the guard band below it, -1e-10), and a rate
+    that is 0 up to float rounding written 0 (as :func:`rate_text` does in the tables)."""
+    text = _GUARD_MARGIN.sub(r"\1(margin 0, exact)", paper_refs(text))
+    return _ROUNDED_RATE.sub("0 1/s", text)
 
 
 def rate_text(x: float | None, digits: int = 4) -> str:
