@@ -53,6 +53,7 @@ def _comparison():
             "scalar comparison lemma",
             "Khalil, Nonlinear Systems (3rd ed.), Lemma 3.4 (comparison lemma; the Dini-derivative form of "
             "its proof): D+ beta <= -lambda beta + K e^{-r tau} and beta(0) <= w(0) give beta <= w on [0, T)",
+            fact="comparison lemma (Khalil, Nonlinear Systems, 3rd ed., Lemma 3.4)",
         ),
         identity(
             "e^{r tau} w(tau) = x b + (1 - x) K/(lambda - r) with x = e^{-(lambda - r) tau}",
@@ -116,6 +117,8 @@ def _peak():
             "x^{p-1} > 0 on (0, 1]; the factor p B + (p + 1)(b - B) x is affine in x, positive at x = 0, and "
             "decreasing with its root x* when b < B (nondecreasing when b >= B): so f increases on (0, min(1, x*)] "
             "and decreases after; the maximum over (0, 1] is f(min(1, x*)), i.e. b = f(1) when x* >= 1 or b >= B",
+            fact="a differentiable function is nondecreasing where f' >= 0 and nonincreasing where f' <= 0 "
+            "(mean value theorem)",
         ),
     ]
     return finish(steps, "identities machine-checked; the monotonicity reading of f' is prose")
@@ -144,6 +147,7 @@ def _invariance():
                 "compositional.comparison, beta_i <= w_i; hence |y_j - y_i| <= gy_i peak_i + gy_j sup beta_j = S_ij < margin on "
                 "[t_i, T*). If T* < T_max, continuity gives the strict bound at T* and beyond it, contradicting maximality; so "
                 "the bounds hold on [t_i, T_max)",
+                fact="continuity of the solution and of the bounds (first-exit-time argument, Khalil Sec. 3.3)",
             ),
             argument(
                 "induction along the topological order and global existence",
@@ -151,6 +155,8 @@ def _invariance():
                 "holds on [t_i, T_max) when i is treated; before its entry time each follower is inside the validated "
                 "enclosure. Every z_i is then bounded and every |q_ij| bounded away from 0 on [0, T_max), a compact subset of "
                 "the domain of the smooth F, so T_max = oo (standard continuation of solutions)",
+                fact="continuation of solutions of a locally Lipschitz ODE that stay in a compact set "
+                "(Khalil, Nonlinear Systems, 3rd ed., Thm 3.3)",
             ),
         ],
         "prose (first exit time + induction on the topological order), labelled as such",
@@ -179,7 +185,9 @@ def _cap_young():
                 ),
             ),
             argument(
-                "norm bound", "|a^T X c| <= |a| ||X||_2 |c| (Cauchy-Schwarz and the operator norm)"
+                "norm bound",
+                "|a^T X c| <= |a| ||X||_2 |c| (Cauchy-Schwarz and the operator norm)",
+                fact="Cauchy-Schwarz inequality and the definition of the operator 2-norm",
             ),
         ],
         "the square completion is machine-checked; the norm bound is prose",
@@ -201,6 +209,7 @@ def _coupling():
             argument(
                 "triangle inequality",
                 "|kp pi y + kd u| <= kp |pi y| + kd |u| <= kp Y + kd U, as ||pi||_2 <= 1",
+                fact="triangle inequality; an orthogonal projector has 2-norm <= 1",
             ),
             identity(
                 "(kp^2/a + kd^2)(a Y^2 + U^2) - (kp Y + kd U)^2 = (kp U/sqrt(a) - kd sqrt(a) Y)^2",
