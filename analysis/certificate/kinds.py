@@ -24,6 +24,7 @@ class HypothesisKind(StrEnum):
     GAMMA = "gamma"  # Lemma A1
     THEOREM3_CONDITION2 = "theorem 3 condition 2"  # Lemma A2
     COLLISION = "collision"  # Assumption 3 (no collision or occlusion)
+    OCCLUSION = "occlusion"  # Assumption 3, line of sight of the sensing edges (validated route)
     CONVERGENCE = "convergence"  # Theorem 2 without hypothesis H (validated route)
     SIMULATED_CONVERGENCE = "simulated convergence"  # the cross-check run reached its horizon
     CROSS_CHECK = "cross-check"  # simulation vs certified envelopes (a check of the tool)

@@ -70,6 +70,8 @@ no collision).  For status "failed: ..." the same holds on the pieces returned.
 
 from __future__ import annotations
 
+from typing import Any
+
 import math
 import time
 from collections.abc import Callable
@@ -129,6 +131,7 @@ def _wnorm_upper(wd: WeightData, M):
     """Upper bound of || |W| M ||_2 along the last axis for nonneg float M (..., n)."""
     if wd.identity:
         return _norm2_upper_rows(M)
+    assert wd.absW is not None  # a non-identity weight carries |W|
     WM = imatmul(Interval.point(M)[..., None, :], wd.absW.T)[..., 0, :]
     return Interval(np.maximum(WM.lo, 0.0), WM.hi).sqr().sum(-1).sqrt().hi
 
@@ -185,7 +188,7 @@ class Enclosure:
     t_reached: float
     elapsed: float
     order: int
-    system: object = field(repr=False, compare=False, default=None)
+    system: Any = field(repr=False, compare=False, default=None)  # the FormationSystem
     work: int = 0  # pieces evaluated, accepted or rejected (the unit of ``max_work``)
 
     @property

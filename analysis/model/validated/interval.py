@@ -257,7 +257,7 @@ class Interval:
         lo = np.broadcast_to(self.lo, arr.shape)
         hi = np.broadcast_to(self.hi, arr.shape)
         for idx in np.ndindex(arr.shape):
-            v = Fraction(arr[idx])
+            v = Fraction(arr[idx])  # type: ignore[call-overload]  # object array of exact numbers
             l, h = float(lo[idx]), float(hi[idx])
             if np.isnan(l) or np.isnan(h):
                 out[idx] = False
@@ -412,6 +412,8 @@ def _as_interval(x) -> Interval:
 
 def imatmul_elementwise(A, B) -> Interval:
     """Enclosure of A @ B by elementwise interval products and a rigorous sum (slow, simple)."""
+    Ae: Interval | np.ndarray
+    Be: Interval | np.ndarray
     if isinstance(A, Interval):
         Ae = A[..., :, :, None]
     else:

@@ -53,9 +53,9 @@ try:  # python-flint for ball arithmetic (irrational K) and rigorous elementary 
     import flint
     from flint import arb, fmpq
 except Exception:  # pragma: no cover
-    flint = None
-    arb = None
-    fmpq = None
+    flint = None  # type: ignore[assignment]
+    arb = None  # type: ignore[assignment,misc]
+    fmpq = None  # type: ignore[assignment,misc]
 
 EVIDENCE_EXACT = "exact rational"
 EVIDENCE_ARB = "validated numerics (arb)"
@@ -285,7 +285,7 @@ def build_B(kp, kd, ds: Sequence, omega, axis, *, use_arb: bool | None = None):
     S = mzeros(3)
     for d in ds:
         S = madd(S, projector(d))
-    a_exact = exact_sqrt(sum(F(x) ** 2 for x in axis)) is not None
+    a_exact = exact_sqrt(sum((F(x) ** 2 for x in axis), Fraction(0))) is not None
     arbmode = (not a_exact) if use_arb is None else use_arb
     wK, exact = omega_K(omega, axis, use_arb=arbmode)
     conv = to_arb if arbmode else F
@@ -349,7 +349,7 @@ def is_positive_definite(M) -> PDResult:
     piv = []
     for k in range(n):
         p = A[k][k]
-        pf = float(p.mid()) if use_arb else float(p)
+        pf = float(p.mid()) if use_arb else float(p)  # type: ignore[union-attr]
         piv.append(pf)
         if not (p > 0):
             return PDResult(False, ev, tuple(piv), f"pivot {k} not certainly positive ({pf:.3e})")
@@ -551,7 +551,7 @@ def rationalize_P(Pf: np.ndarray, den: int = 10**9):
     """Normalise (max |entry| = 1) and round to Fractions with denominator den, exactly symmetric."""
     s = float(np.max(np.abs(Pf)))
     Pn = Pf / s
-    P = [[None] * 6 for _ in range(6)]
+    P: list[list[Fraction]] = [[Fraction(0)] * 6 for _ in range(6)]
     for i in range(6):
         for j in range(i, 6):
             v = rationalize(0.5 * (Pn[i, j] + Pn[j, i]), den)
@@ -734,7 +734,7 @@ def certify_local(
     if not (0 < lam < rate):
         raise ValueError("need 0 < lambda < exact rate")
     B, exact = build_B(kp, kd, ds, omega, axis)
-    notes = []
+    notes: list[str] = []
     tried = [method] if method != "sdp" else ["sdp", "lyapunov"]
     last_err = None
     for meth in tried:

@@ -193,7 +193,7 @@ class ExpPoly:
             if c <= 0:
                 continue
             if mu < 0 or (mu == 0 and n > 0):
-                return None  # unbounded
+                return None  # type: ignore[return-value]  # unbounded: callers test for None
             if mu == 0:
                 tot += c
             elif n == 0:
@@ -233,7 +233,7 @@ class ExpPoly:
             A = 2 * A
         tail = self.tail_upper(A)
         grid = [start + (A - start) * Fraction(k, 128) for k in range(129)]
-        heap = []
+        heap: list[tuple] = []
         cnt = 0
         for a, b in zip(grid[:-1], grid[1:]):
             u = self.upper_on(a, b)
@@ -479,7 +479,7 @@ def combine(
             C = max(C, pb[k][e_idx] * _exp_up(r * ts[k + 1]))
         C = round_up_short(C, 10**12)
         x0 = F(x0_norms[e])
-        T = {}
+        T: dict[Fraction, Fraction | None] = {}
         for fr in fracs:
             target = F(fr) * x0
             if target <= 0:
