@@ -137,7 +137,9 @@ def test_pyramid_is_certified_with_assumption3_for_all_t(pyramid) -> None:
     _spec, cert, _ref = pyramid
     assert cert.verdict is Verdict.CERTIFIED, cert.reasons
     a3 = [h for h in cert.hypotheses if h.name.startswith("Assumption 3 for all t")]
-    assert len(a3) == 1 and a3[0].status is Status.HOLDS and a3[0].evidence is Evidence.VALIDATED
+    # one row for collisions (every pair) and one for occlusions (line of sight), #22.1
+    assert [h.name.split(",")[1].split()[0] for h in a3] == ["collisions", "occlusions"]
+    assert all(h.status is Status.HOLDS and h.evidence is Evidence.VALIDATED for h in a3)
     assert not [r for r in cert.rests_on if "hypothesis_H" in r.id]  # replaced by the route
 
 
@@ -247,7 +249,7 @@ def _validated_envelope_is_sound(f) -> None:
     if not model.structure.leader_follower:
         return
     _, rows = analyse_rates(spec, model=model)
-    _hyps, v = validated_group(model, rows)
+    _hyps, v = validated_group(model, rows, budget=2000)  # work units (paper-pyramid: 1272)
     if not v.ok:
         return
     tf = min(
