@@ -70,12 +70,11 @@ no collision).  For status "failed: ..." the same holds on the pieces returned.
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
