@@ -1,4 +1,4 @@
-"""Unit tests of the validated route's certificate, region and route bounds (issue #22 item 3):
+"""Unit tests of the validated route's certificate, per-follower and route bounds (issue #22 item 3):
 square-root bounds, the exact positive-definiteness test, the local certificate and cap checks
 (lyapunov.py), the region test, output gains, coupling constants, exponential-polynomial bounds
 and envelopes (region.py) and the region-entry bound (route.py).
@@ -19,12 +19,13 @@ from typing import Any
 import mpmath
 import numpy as np
 import pytest
+from bearcert.model.validated import compose as cp
 from bearcert.model.validated import lyapunov as ly
 from bearcert.model.validated import region as rg
 from bearcert.model.validated import route
-from bearcert.model.validated.region import CascadeRegion, ExpPoly, Formation
+from bearcert.model.validated.region import ExpPoly, Formation
 
-from .exact import arb_bounds, arb_of, fr, inv, mm, prec, quad, rayleigh, sqrt_hi, sqrt_lo, tr
+from .exact import arb_bounds, arb_of, fr, inv, mm, prec, quad, rayleigh, sqrt_lo, tr
 from .helpers import two_agent_spec
 
 W = Fr(2, 5)
@@ -149,20 +150,20 @@ def test_cap_split_keeps_the_sum_of_sines_within_rho(cert_sdp) -> None:
     assert s * s <= cert_sdp.cap_rho2
 
 
-# ============================================================ region constants and test
+# ============================================================ per-follower constants, entry test
 def _one(d=(0, -1, 0)) -> Formation:
     des = {0: (0, 0, 0), 1: tuple(-Fr(x) for x in d)}
     return Formation.from_positions(des, {1: (0,)}, 3, 10, 1, W, EZ, followers=(1,))
 
 
-def _region(form: Formation) -> CascadeRegion:
+def _prepared(form: Formation) -> tuple[Formation, dict, dict]:
     certs = rg.certify_formation(form, {i: 0.5 for i in form.followers}, method="lyapunov")
-    return CascadeRegion(form, certs)
+    return form, certs, cp.prepare(form, certs)
 
 
 @pytest.fixture(scope="module")
 def one():
-    return _region(_one())
+    return _prepared(_one())
 
 
 def _gain_lower(P, block: slice) -> Fr:
@@ -176,83 +177,91 @@ def _gain_lower(P, block: slice) -> Fr:
 def test_output_gains_bound_the_exact_sup(one) -> None:
     """|y| <= gy ||z||_P and |z| <= gz ||z||_P: gy^2 >= lambda_max((P^{-1})_yy), gz^2 >=
     lambda_max(P^{-1}); also for a P whose y-block of P^{-1} is the large one."""
+    _form, certs, loc = one
     skew = [
         [Fr(1, 100) if i == j and i < 3 else Fr(int(i == j)) for j in range(6)] for i in range(6)
     ]
     skew[0][3] = skew[3][0] = Fr(1, 200)
-    for P in (one.certs[1].P, skew):
+    for P in (certs[1].P, skew):
         assert rg.output_gain(P, "y") ** 2 >= _gain_lower(P, slice(0, 3))
         assert rg.output_gain(P, "z") ** 2 >= _gain_lower(P, slice(0, 6))
-    assert one.gy[1] == rg.output_gain(one.certs[1].P, "y")
+    assert loc[1].gy ** 2 >= _gain_lower(certs[1].P, slice(0, 3))
+    assert loc[1].gz ** 2 >= _gain_lower(certs[1].P, slice(0, 6))
 
 
-def _cap_distance(reg: CascadeRegion, e) -> Fr:
+def _cap_distance(form: Formation, certs: dict, e) -> Fr:
     """s |d| sin_cap, |d| rational here."""
-    i, _ = e
-    dd = sum(x * x for x in reg.form.d[e])
-    k = reg.form.parents[i].index(e[1])
+    i, j = e
+    dd = sum(x * x for x in form.d[e])
+    k = form.parents[i].index(j)
     r = math.isqrt(dd.numerator)
     assert Fr(r * r, 1) == dd  # |d| = 1 in these cases
-    return reg.form.s * r * reg.certs[i].sin_caps[k]
+    return form.s * r * certs[i].sin_caps[k]
 
 
-def test_region_rejects_a_ball_that_leaves_the_cap_at_t0(one) -> None:
+def test_entry_rejects_a_ball_that_leaves_the_cap_at_t0(one) -> None:
     """beta with beta * g_true = 1.25 x (s |d| sin_cap): some state of the ball has
-    |y_j - y_i| beyond the cap distance already at t0, so the region test must fail."""
-    cap = _cap_distance(one, (1, 0))
-    g2 = _gain_lower(one.certs[1].P, slice(0, 3))
+    |y_j - y_i| beyond the cap distance already at t0, so the entry test must fail."""
+    form, certs, loc = one
+    cap = _cap_distance(form, certs, (1, 0))
+    g2 = _gain_lower(certs[1].P, slice(0, 3))
     b = Fr(5, 4) * cap / sqrt_lo(g2)  # b^2 g2 >= (1.25 cap)^2
-    assert not one.inside({1: b})
-    assert one.inside({1: cap / (2 * sqrt_lo(g2) + 1)})  # non-vacuity: a ball well inside
-
-
-def test_max_scale_is_inside_and_nearly_largest(one) -> None:
-    alpha = one.max_scale({1: Fr(1)})
-    assert one.inside({1: alpha})
-    assert not one.inside({1: 2 * alpha})
-
-
-def test_margins_and_distances_rounded_down() -> None:
-    form = _one(d=(1, 1, 0))  # |d| = sqrt(2), irrational
-    reg = _region(form)
-    e = (1, 0)
-    dd = Fr(2)
-    s2 = reg.certs[1].sin_caps[0] ** 2
-    assert reg.margin[e] ** 2 <= dd * s2
-    v = reg.inside({1: Fr(1, 1000)})
-    assert v and (v.min_distance[e] + v.sup_bounds[e]) ** 2 <= dd
+    assert isinstance(cp.try_enter(1, 0, Fr(0), b, form, loc, {}), str)
+    inside = cp.try_enter(1, 0, Fr(0), cap / (2 * sqrt_lo(g2) + 1), form, loc, {})
+    assert not isinstance(inside, str)  # non-vacuity: a ball well inside
 
 
 @pytest.fixture(scope="module")
 def chain():
     des = {0: (0, 0, 0), 1: (0, 1, 0), 2: (1, 1, 0)}
     form = Formation.from_positions(des, {1: (0,), 2: (1,)}, 3, 10, 1, W, EZ, followers=(1, 2))
-    return _region(form)
+    return _prepared(form)
 
 
-def test_edge_bound_includes_both_ends(chain) -> None:
-    """sup over tau of the bound on |y_1 - y_2| >= its value at tau = 0 >= b1 g1 + b2 g2 (the
-    worst states of the two balls point in opposite directions)."""
-    b = {1: Fr(1, 100), 2: Fr(1, 300)}
-    v = chain.inside(b)
-    lo = sum(b[i] * sqrt_lo(_gain_lower(chain.certs[i].P, slice(0, 3))) for i in (1, 2))
-    assert v.sup_bounds[(2, 1)] >= lo
+B_CHAIN = {1: Fr(1, 1000), 2: Fr(1, 3000)}
+T_CHAIN = Fr(60)  # the child enters later, once the parent's envelope has decayed
+
+
+def _chain_entered(chain) -> tuple[dict, dict]:
+    """The two entry records and beta's exact bounds at the child's entry time: b_2 and the
+    parent's envelope c_1* = C_1 e^{-r_1 t} (arb, rounded down)."""
+    form, _certs, loc = chain
+    e1 = cp.try_enter(1, 0, Fr(0), B_CHAIN[1], form, loc, {})
+    assert not isinstance(e1, str), e1
+    e2 = cp.try_enter(2, 0, T_CHAIN, B_CHAIN[2], form, loc, {1: e1})
+    assert not isinstance(e2, str), e2
+    with prec(200):
+        c1 = arb_bounds(arb_of(e1.C) * (-arb_of(e1.r * T_CHAIN)).exp())[0]
+    return {1: e1, 2: e2}, {1: c1, 2: B_CHAIN[2]}
+
+
+def test_cap_bound_includes_both_ends(chain) -> None:
+    """S_21 >= sup |y_1 - y_2| over the two balls at t_2 = b1 g1 + b2 g2 (the worst states of
+    the two balls point in opposite directions), g_i^2 = lambda_max((P_i^{-1})_yy) (exact), and
+    the distance bound is s|d| - S (s|d| = 1 here)."""
+    _form, certs, loc = chain
+    E, b = _chain_entered(chain)
+    lo = sum(b[i] * sqrt_lo(_gain_lower(certs[i].P, slice(0, 3))) for i in (1, 2))
+    assert E[2].S[1] >= lo
+    assert cp.min_distance(E[2], loc)[1] <= 1 - lo
 
 
 def test_edge_envelope_at_t0_bounds_the_worst_initial_states(chain) -> None:
-    """f_21(0) >= sup ||z_1 - z_2|| over the two balls = b1 g1 + b2 g2, g_i^2 =
+    """f_21(0) >= sup ||z_1 - z_2|| over the two balls at t_2 = b1 g1 + b2 g2, g_i^2 =
     lambda_max(P_i^{-1}); f(0) is the sum of the tau^0 coefficients (exact)."""
-    b = {1: Fr(1, 100), 2: Fr(1, 300)}
-    f = chain.edge_post_bounds(b)[(2, 1)]
+    _form, certs, loc = chain
+    E, b = _chain_entered(chain)
+    f = cp.edge_post(E[2], 1, loc, E)
     f0 = sum(c for (n, _mu), c in f.terms.items() if n == 0)
-    lo = sum(b[i] * sqrt_lo(_gain_lower(chain.certs[i].P, slice(0, 6))) for i in (1, 2))
+    lo = sum(b[i] * sqrt_lo(_gain_lower(certs[i].P, slice(0, 6))) for i in (1, 2))
     assert f0 >= lo
 
 
 def test_coupling_constant_bounds_an_exact_witness(chain) -> None:
     """L_21 >= ||[0; kp pi y_1 + kd u_1]||_{P_2} / ||z_1||_{P_1} for pi = pi(e_z), at the
     z_1 maximising the ratio (generalised eigenvector, then exact)."""
-    c2, P1 = chain.certs[2], [list(r) for r in chain.certs[1].P]
+    _form, certs, loc = chain
+    c2, P1 = certs[2], [list(r) for r in certs[1].P]
     P2 = [list(r) for r in c2.P]
     pi = [Fr(1), Fr(1), Fr(0)]  # diagonal of pi(e_z)
     M = [[Fr(0)] * 6 for _ in range(3)] + [
@@ -264,7 +273,8 @@ def test_coupling_constant_bounds_an_exact_witness(chain) -> None:
 
     _, V = sla.eigh(ly.mfloat(A), ly.mfloat(P1))
     z = [fr(x) for x in V[:, -1]]
-    assert chain.L[(2, 1)] ** 2 >= quad(A, z) / quad(P1, z)
+    assert loc[2].L[1] ** 2 >= quad(A, z) / quad(P1, z)
+    assert rg.coupling_constant(c2, certs[1]) == loc[2].L[1]
 
 
 # ============================================================ exponential polynomials
@@ -285,15 +295,6 @@ def test_first_time_below_is_not_early() -> None:
     with prec(200):
         lo, hi = arb_bounds(arb_of(Fr(100)).log())
     assert hi <= T <= lo + Fr(3, 100)
-
-
-def test_convolution_matches_the_closed_form() -> None:
-    e2 = ExpPoly.exp(1, 2)
-    assert e2.conv(1).terms == {(0, Fr(1)): Fr(1), (0, Fr(2)): Fr(-1)}
-    t1 = ExpPoly({(1, Fr(1)): Fr(1)})  # int_0^t e^{-(t-s)} s e^{-s} ds = t^2 e^{-t}/2
-    assert t1.conv(1).terms == {(2, Fr(1)): Fr(1, 2)}
-    t2 = ExpPoly({(1, Fr(2)): Fr(1)})  # = e^{-t} - (t + 1) e^{-2t}
-    assert t2.conv(1).terms == {(0, Fr(1)): Fr(1), (0, Fr(2)): Fr(-1), (1, Fr(2)): Fr(-1)}
 
 
 def test_single_exponential_dominates_a_polynomial_factor() -> None:
@@ -339,38 +340,45 @@ def test_beta_box_bounds_the_exact_sup_over_the_box() -> None:
         assert route._beta_box(M, lo, hi) ** 2 >= best
 
 
-def test_region_bounds_start_where_the_enclosure_entered_the_region(monkeypatch) -> None:
-    """The cascade bounds are claimed from the node whose enclosure box gives the betas: at the
-    node the route reports as its entry (len(pieces_bound)), the exact sup of beta over the
-    enclosure box must already be inside the region the route used."""
+def test_entry_records_are_measured_where_they_are_claimed(monkeypatch) -> None:
+    """Every entry record the route makes (first and second proofs) is claimed at the piece end
+    whose enclosure box gave its b: t = t_k of the enclosure, and b^2 >= the exact sup of z^T P z
+    over the box at node k (a vertex: convexity), so w and the envelope start where beta was
+    measured."""
     from bearcert.model.formation import Formation as Model
     from bearcert.spec import parse_spec
 
-    seen: list[tuple[str, Any]] = []
-    real_enclose = route.enclose
+    recs: list[Any] = []
+    encs: list[Any] = []
+    locs: list[dict] = []
+    real_enclose, real_try, real_prepare = route.enclose, cp.try_enter, cp.prepare
 
-    class Recording(CascadeRegion):
-        def __init__(self, *a, **k):
-            super().__init__(*a, **k)
-            seen.append(("region", self))
+    def prepare(*a, **k):
+        locs.append(real_prepare(*a, **k))
+        return locs[-1]
 
     def enclose(*a, **k):
         enc = real_enclose(*a, **k)
-        seen.append(("enc", enc))
+        encs.append(enc)
         return enc
 
+    def try_enter(*a, **k):
+        res = real_try(*a, **k)
+        if not isinstance(res, str):
+            recs.append(res)
+        return res
+
     monkeypatch.setattr(route, "enclose", enclose)
-    monkeypatch.setattr(rg, "CascadeRegion", Recording)
+    monkeypatch.setattr(cp, "try_enter", try_enter)
+    monkeypatch.setattr(cp, "prepare", prepare)
     spec = parse_spec(two_agent_spec(position="[0.1, 1.1, 0]", velocity="[0, 0, 0]"))
     res = route.run(Model(spec), budget=60)
     assert res.ok, res.summary
-    k_enc = max(i for i, (kind, _) in enumerate(seen) if kind == "enc")
-    enc = seen[k_enc][1]
-    reg = [obj for kind, obj in seen[:k_enc] if kind == "region"][-1]
-    k = len(res.pieces_bound[(2, 1)])
-    assert k >= 5  # enough pieces before entry for the check to bite
-    assert res.pieces_t[k] == enc.t[k]
-    P = reg.certs[1].P
-    vert = itertools.product(*zip(enc.node_lo[k], enc.node_hi[k]))
-    beta2 = max(quad([list(r) for r in P], [fr(x) for x in v]) for v in vert)
-    assert reg.inside({1: sqrt_hi(beta2)})
+    enc = encs[-1]
+    assert len(res.pieces_bound[(2, 1)]) >= 5  # enough pieces before entry for the check to bite
+    assert recs and all(e.k >= 5 for e in recs)
+    for e in recs:  # the successful attempt is the last one prepared
+        assert e.t == fr(enc.t[e.k]), (e.k, e.t)
+        P = [list(r) for r in locs[-1][e.follower].cert.P]
+        vert = itertools.product(*zip(enc.node_lo[e.k], enc.node_hi[e.k]))
+        assert e.b**2 >= max(quad(P, [fr(x) for x in v]) for v in vert), e.k

@@ -20,7 +20,11 @@ import pytest
 from . import harness
 from .mutants import KNOWN_SURVIVORS, MUTANTS, REDTEAM
 
-KERNEL_TESTS = ["tests/test_validated_kernel.py", "tests/test_validated_kernel_region.py"]
+KERNEL_TESTS = [
+    "tests/test_validated_kernel.py",
+    "tests/test_validated_kernel_region.py",
+    "tests/test_validated_kernel_compose.py",
+]
 
 
 def _test_files() -> dict[str, str]:
