@@ -3,7 +3,7 @@
 Usage: ``python forkrun.py JOBS.json RESULTS.json WORKERS TIMEOUT``.  JOBS is a list of
 ``{"name", "dir", "nodes"}``; each job runs ``pytest.main(nodes)`` in a forked child whose
 ``sys.path`` starts with ``dir`` (where the copy ``dir/bearcert`` lives).  numpy, scipy, flint,
-mpmath, sympy, hypothesis and pytest are imported once here, before any fork; ``bearcert`` never
+mpmath, sympy, cvxpy, networkx, hypothesis and pytest are imported once here, before any fork; ``bearcert`` never
 is, so each child imports its own copy.  This saves the interpreter start-up and those imports
 (about 0.8 s of CPU) per mutant.  A child that exceeds TIMEOUT seconds is killed and reported
 as timed out.  Results: ``{name: {"rc", "timed_out", "output", "where"}}``, ``where`` the files
@@ -12,6 +12,7 @@ of every ``bearcert`` module the child imported (all must lie in its copy).
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import signal
@@ -20,15 +21,19 @@ import time
 
 
 def _preload() -> None:
+    import cvxpy  # noqa: F401  (the SDP proposals of lyapunov.py: ~0.3 s per child otherwise)
     import flint  # noqa: F401
     import hypothesis  # noqa: F401
     import mpmath  # noqa: F401
+    import networkx  # noqa: F401  (bearcert.model.graph: ~0.35 s per child otherwise)
     import numpy  # noqa: F401
     import pytest  # noqa: F401
     import scipy.integrate  # noqa: F401
     import scipy.linalg  # noqa: F401
     import scipy.optimize  # noqa: F401
+    import scipy.spatial  # noqa: F401
     import sympy  # noqa: F401
+    import threadpoolctl  # noqa: F401
 
     assert not any(m == "bearcert" or m.startswith("bearcert.") for m in sys.modules)
 
@@ -58,6 +63,10 @@ def _child(job: dict, log: str) -> None:
 
 def main(jobs_path: str, out_path: str, workers: int, timeout: float) -> None:
     _preload()
+    # the pre-loaded heap to the permanent generation: pytest's gc.collect() calls at session end
+    # (unraisableexception plugin) otherwise traverse it in every child, about 1.2 s of CPU each,
+    # and touch every page (copy-on-write faults)
+    gc.freeze()
     with open(jobs_path) as fh:
         jobs = json.load(fh)
     pending = list(jobs)
