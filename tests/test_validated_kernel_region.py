@@ -1,12 +1,14 @@
-"""Unit tests of the validated route's certificate, per-follower and route bounds (issue #22 item 3):
-square-root bounds, the exact positive-definiteness test, the local certificate and cap checks
-(lyapunov.py), the region test, output gains, coupling constants, exponential-polynomial bounds
-and envelopes (region.py) and the region-entry bound (route.py).
+"""Unit tests of the validated route's certificate, per-follower and route bounds (issue #22 item
+3): square-root bounds, the exact positive-definiteness test, the local certificate and cap checks
+(lyapunov.py), output gains and coupling constants (region.py) with the entry test, edge bound and
+distance bound they feed on real certificates (compose.py), exponential-polynomial bounds and
+envelopes (region.py), the beta bound of a box and the route's entry records (route.py).
 
 As in test_validated_kernel.py every bound is checked against an exact computation made here
 (tests/exact.py) on a case where the guarded term matters; tests/mutation/ checks that weakening
 the bound makes one of these tests fail.  The witnesses are explicit: a rational state or
-perturbation that violates the claim a weakened check would accept.
+perturbation that violates the claim a weakened check would accept.  The compositional scalar
+bounds on hand-built data are in test_validated_kernel_compose.py.
 """
 
 from __future__ import annotations
@@ -344,14 +346,23 @@ def test_entry_records_are_measured_where_they_are_claimed(monkeypatch) -> None:
     """Every entry record the route makes (first and second proofs) is claimed at the piece end
     whose enclosure box gave its b: t = t_k of the enclosure, and b^2 >= the exact sup of z^T P z
     over the box at node k (a vertex: convexity), so w and the envelope start where beta was
-    measured."""
+    measured.  The every-pair bound's tail after the enclosure, sup_{t >= t_end} |y_1(t)|, must be
+    at least g_y min(peak, C e^{-r t_end}) with g_y^2 = lambda_max((P^{-1})_yy) exact: a state of
+    that beta-ball has that |y|."""
     from bearcert.model.formation import Formation as Model
     from bearcert.spec import parse_spec
 
     recs: list[Any] = []
     encs: list[Any] = []
     locs: list[dict] = []
+    tails: list[Any] = []
     real_enclose, real_try, real_prepare = route.enclose, cp.try_enter, cp.prepare
+
+    real_pairs = route.pairs.min_pair_distance
+
+    def min_pair_distance(desired, lo, hi, after, *a, **k):
+        tails.append(list(after))
+        return real_pairs(desired, lo, hi, after, *a, **k)
 
     def prepare(*a, **k):
         locs.append(real_prepare(*a, **k))
@@ -371,6 +382,7 @@ def test_entry_records_are_measured_where_they_are_claimed(monkeypatch) -> None:
     monkeypatch.setattr(route, "enclose", enclose)
     monkeypatch.setattr(cp, "try_enter", try_enter)
     monkeypatch.setattr(cp, "prepare", prepare)
+    monkeypatch.setattr(route.pairs, "min_pair_distance", min_pair_distance)
     spec = parse_spec(two_agent_spec(position="[0.1, 1.1, 0]", velocity="[0, 0, 0]"))
     res = route.run(Model(spec), budget=60)
     assert res.ok, res.summary
@@ -382,3 +394,10 @@ def test_entry_records_are_measured_where_they_are_claimed(monkeypatch) -> None:
         P = [list(r) for r in locs[-1][e.follower].cert.P]
         vert = itertools.product(*zip(enc.node_lo[e.k], enc.node_hi[e.k]))
         assert e.b**2 >= max(quad(P, [fr(x) for x in v]) for v in vert), e.k
+    first = recs[0]  # follower 1's first proof: the one the tails use
+    P1 = [list(r) for r in locs[-1][1].cert.P]
+    with prec(200):
+        tail = arb_bounds(arb_of(first.C) * (-arb_of(first.r * fr(enc.t[-1]))).exp())[0]
+    need = sqrt_lo(_gain_lower(P1, slice(0, 3))) * min(first.peak, tail)
+    assert tails[-1][1] >= need
+    assert fr(res.min_distance) <= 1 - need  # s |d_21| = 1: the worst state of the ball

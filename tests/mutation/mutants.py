@@ -1,11 +1,24 @@
-"""The mutations of the validated kernel (issue #22 item 3) and the tests expected to catch them.
+"""The mutations of the validated kernel (issue #22 item 3, #24 item 6) and the tests expected to
+catch them.
 
 Each entry weakens one bound of the trusted code (drops a term, an outward rounding step, a
-check).  ``killers`` name tests of tests/test_validated_kernel.py (K) or
-tests/test_validated_kernel_region.py (R); the harness runs only those, on a mutated copy, and
+check).  ``killers`` name tests of tests/test_validated_kernel.py, test_validated_kernel_region.py
+or test_validated_kernel_compose.py; the harness runs only those, on a mutated copy, and
 requires at least one to fail.  The first seven are the red team's (issue #22: they passed every
 test before these).  Snippets must match the source exactly once: after a refactor of the kernel,
 update the snippet here (the harness fails loudly until then).
+
+After the compositional route (issue #24): the red team's region mutants and the region.py ones
+were retargeted to the code that now implements the same bound (compose.try_enter's cap test,
+compose.prepare's s|d|, compose.edge_post, compose.post_bound, route._enter_late's entry
+records).  Removed because the bound no longer exists: ``max-scale-doubled`` (CascadeRegion.max_scale
+is gone), ``convolution-tie-factor`` (ExpPoly.conv's tie rule is gone: with K > 0 the rate is
+strictly below lambda, post_bound has no tau e^{-lam tau} term; ``convolution-denominator``
+guards its B = K/(lam - r) instead) and ``min-distance-sqrt-rounded-up`` (the distance and the
+cap margin now share compose.prepare's one rounded-down s|d|: ``margin-sqrt-rounded-up``).
+Not a weakening, hence not listed: c_j = C_j without the factor e^{-r_j t} (it only enlarges
+c_j); the weakenings of that line are ``entry-parent-decay-at-lambda`` and
+``entry-parent-decay-rounded-down``, and of the factor e^{r_i t_i} ``envelope-not-shifted-to-t0``.
 """
 
 from __future__ import annotations
@@ -548,6 +561,14 @@ MUTANTS: list[Mutant] = [
         "def _up(x: Fraction) -> float:\n    return fraction_enclosure(x)[0]",
         ("test_route_rounds_exported_numbers_in_the_safe_direction",),
         "exported constants and times rounded down (route._up)",
+    ),
+    Mutant(
+        "pairs-tail-gain-dropped",
+        V + "route.py",
+        "after[i] = loc[i].gy * min(ei.peak, tail)",
+        "after[i] = min(ei.peak, tail)",
+        ("test_entry_records_are_measured_where_they_are_claimed",),
+        "every-pair tail sup |y_i| after the enclosure taken as the beta bound (gain gy_i dropped)",
     ),
     Mutant(
         "times-relative-to-x0",
