@@ -1,11 +1,24 @@
-"""The mutations of the validated kernel (issue #22 item 3) and the tests expected to catch them.
+"""The mutations of the validated kernel (issue #22 item 3, #24 item 6) and the tests expected to
+catch them.
 
 Each entry weakens one bound of the trusted code (drops a term, an outward rounding step, a
-check).  ``killers`` name tests of tests/test_validated_kernel.py (K) or
-tests/test_validated_kernel_region.py (R); the harness runs only those, on a mutated copy, and
+check).  ``killers`` name tests of tests/test_validated_kernel.py, test_validated_kernel_region.py
+or test_validated_kernel_compose.py; the harness runs only those, on a mutated copy, and
 requires at least one to fail.  The first seven are the red team's (issue #22: they passed every
 test before these).  Snippets must match the source exactly once: after a refactor of the kernel,
 update the snippet here (the harness fails loudly until then).
+
+After the compositional route (issue #24): the red team's region mutants and the region.py ones
+were retargeted to the code that now implements the same bound (compose.try_enter's cap test,
+compose.prepare's s|d|, compose.edge_post, compose.post_bound, route._enter_late's entry
+records).  Removed because the bound no longer exists: ``max-scale-doubled`` (CascadeRegion.max_scale
+is gone), ``convolution-tie-factor`` (ExpPoly.conv's tie rule is gone: with K > 0 the rate is
+strictly below lambda, post_bound has no tau e^{-lam tau} term; ``convolution-denominator``
+guards its B = K/(lam - r) instead) and ``min-distance-sqrt-rounded-up`` (the distance and the
+cap margin now share compose.prepare's one rounded-down s|d|: ``margin-sqrt-rounded-up``).
+Not a weakening, hence not listed: c_j = C_j without the factor e^{-r_j t} (it only enlarges
+c_j); the weakenings of that line are ``entry-parent-decay-at-lambda`` and
+``entry-parent-decay-rounded-down``, and of the factor e^{r_i t_i} ``envelope-not-shifted-to-t0``.
 """
 
 from __future__ import annotations
@@ -54,14 +67,14 @@ MUTANTS: list[Mutant] = [
     ),
     Mutant(
         "region-accepts-twice-the-cap-margin",
-        V + "region.py",
-        "if not mg > S:",
-        "if not 2 * mg > S:",
+        V + "compose.py",
+        "if not s_ij < li.margin[j]:",
+        "if not s_ij < 2 * li.margin[j]:",
         (
-            "test_region_rejects_a_ball_that_leaves_the_cap_at_t0",
-            "test_max_scale_is_inside_and_nearly_largest",
+            "test_entry_rejects_a_ball_that_leaves_the_cap_at_t0",
+            "test_entry_is_strict_at_the_cap_margin",
         ),
-        "region test S_ij < 2 s|d_ij| sin_cap_ij",
+        "entry test S_ij < 2 s|d_ij| sin_cap_ij (retargeted from region.py to compose.try_enter)",
     ),
     Mutant(
         "beta-box-signed-P",
@@ -74,10 +87,11 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "region-claimed-three-pieces-early",
         V + "route.py",
-        "entered[i] = (ends[0], betas)",
-        "entered[i] = (ends[0] - 3, betas)",
-        ("test_region_bounds_start_where_the_enclosure_entered_the_region",),
-        "cascade bounds claimed from three pieces before the node where the betas were measured",
+        "late = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])",
+        "late = _enter_late(data, loc, entered, K - 3, t_all[K - 3], enc.node_lo[K], enc.node_hi[K])",
+        ("test_entry_records_are_measured_where_they_are_claimed",),
+        "an entry record (second proof) claimed three pieces before the node where b was measured "
+        "(retargeted from the old region entry to route._enter_late)",
     ),
     Mutant(
         "ostrowski-factor-dropped",
@@ -260,19 +274,12 @@ MUTANTS: list[Mutant] = [
     # ------------------------------------------------------------------ region.py
     Mutant(
         "margin-sqrt-rounded-up",
-        V + "region.py",
-        "self.margin[(i, j)] = form.s * sqrt_down(dd) * c.sin_caps[k]",
-        "self.margin[(i, j)] = form.s * sqrt_up(dd) * c.sin_caps[k]",
-        ("test_margins_and_distances_rounded_down",),
-        "cap distance s|d| sin_cap with |d| rounded up",
-    ),
-    Mutant(
-        "min-distance-sqrt-rounded-up",
-        V + "region.py",
-        "mins[(i, j)] = self.form.s * sqrt_down(dd) - S",
-        "mins[(i, j)] = self.form.s * sqrt_up(dd) - S",
-        ("test_margins_and_distances_rounded_down",),
-        "distance lower bound s|d| - S with |d| rounded up",
+        V + "compose.py",
+        "dist[j] = form.s * sqrt_down(sum(x * x for x in form.d[(i, j)]))",
+        "dist[j] = form.s * rg.sqrt_up(sum(x * x for x in form.d[(i, j)]))",
+        ("test_prepare_rounds_distances_and_margins_down",),
+        "s|d| (hence the cap margin s|d| sin_cap and the distance s|d| - S) rounded up "
+        "(compose.prepare; the old separate margin and distance square roots are now this one)",
     ),
     Mutant(
         "output-gain-wrong-block",
@@ -292,22 +299,14 @@ MUTANTS: list[Mutant] = [
     ),
     Mutant(
         "edge-bound-parent-dropped",
-        V + "region.py",
-        "f = f + w[j].scale(gains[j])",
+        V + "compose.py",
+        "f = f + ExpPoly.exp(loc[j].gz * e.c[j], entered[j].r)",
         "f = f",
         (
             "test_edge_envelope_at_t0_bounds_the_worst_initial_states",
-            "test_edge_bound_includes_both_ends",
+            "test_edge_post_and_min_distance_count_both_ends",
         ),
-        "edge bound gy_i w_i without gy_j w_j",
-    ),
-    Mutant(
-        "max-scale-doubled",
-        V + "region.py",
-        "a = self.margin[(i, j)] / S",
-        "a = 2 * self.margin[(i, j)] / S",
-        ("test_max_scale_is_inside_and_nearly_largest",),
-        "max_scale from twice the margin (its re-check lowers it by 10% only)",
+        "edge bound gz_i w_i without gz_j c_j e^{-r_j tau} (compose.edge_post)",
     ),
     Mutant(
         "sup-rounded-down",
@@ -335,19 +334,19 @@ MUTANTS: list[Mutant] = [
     ),
     Mutant(
         "convolution-term-dropped",
-        V + "region.py",
-        "add(0, lam, c * nf / d ** (n + 1))",
-        "pass",
-        ("test_convolution_matches_the_closed_form",),
-        "convolution without its e^{-lam tau} term",
+        V + "compose.py",
+        "return ExpPoly({(0, lam): b - B, (0, r): B})",
+        "return ExpPoly({(0, lam): b, (0, r): B})",
+        ("test_post_bound_solves_the_comparison_ode_exactly",),
+        "w without the -B e^{-lam tau} term of the convolution (compose.post_bound)",
     ),
     Mutant(
-        "convolution-tie-factor",
-        V + "region.py",
-        "add(n + 1, lam, c / (n + 1))",
-        "add(n + 1, lam, c)",
-        ("test_convolution_matches_the_closed_form",),
-        "tie rule without 1/(n+1)",
+        "convolution-denominator",
+        V + "compose.py",
+        "    B = K / (lam - r)\n    return ExpPoly(",
+        "    B = K / lam\n    return ExpPoly(",
+        ("test_post_bound_solves_the_comparison_ode_exactly",),
+        "w with K/lam for K/(lam - r) (compose.post_bound; replaces the old tie rule's 1/(n+1))",
     ),
     Mutant(
         "single-exponential-no-backoff",
@@ -381,6 +380,155 @@ MUTANTS: list[Mutant] = [
         ("test_combine_envelope_covers_pieces_and_post_bound",),
         "certified time measured from t0 instead of 0",
     ),
+    # ------------------------------------------------------------------ compose.py (issue #24)
+    Mutant(
+        "post-rate-eps-dropped",
+        V + "compose.py",
+        "return min(min(F(r) for r in parent_rates), lam * (1 - eps))",
+        "return min(min(F(r) for r in parent_rates), lam)",
+        ("test_post_rate_is_below_lambda_and_every_parent_rate",),
+        "r_i = min(r_j, lambda_i): r = lambda with a follower parent (no room for the input)",
+    ),
+    Mutant(
+        "envelope-constant-drops-b",
+        V + "compose.py",
+        "return max(b, K / (lam - r))",
+        "return K / (lam - r)",
+        ("test_envelope_constant_is_the_sup_of_the_scaled_comparison_solution",),
+        "A = K/(lam - r) instead of max(b, K/(lam - r)) (wrong when b > B, at tau = 0)",
+    ),
+    Mutant(
+        "envelope-constant-drops-B",
+        V + "compose.py",
+        "return max(b, K / (lam - r))",
+        "return b",
+        ("test_envelope_constant_is_the_sup_of_the_scaled_comparison_solution",),
+        "A = b instead of max(b, K/(lam - r)) (wrong when b < B, as tau -> oo)",
+    ),
+    Mutant(
+        "peak-maximiser-wrong",
+        V + "compose.py",
+        "xs = p * B / ((p + 1) * (B - b))",
+        "xs = B / ((p + 1) * (B - b))",
+        ("test_peak_upper_is_above_and_close_to_the_sup_of_the_comparison_solution",),
+        "closed-form peak at x* = B/((p + 1)(B - b)) (factor p dropped): w evaluated off its max",
+    ),
+    Mutant(
+        "peak-value-wrong",
+        V + "compose.py",
+        "val = x ** to_arb(p) * (to_arb(B) + (to_arb(b) - to_arb(B)) * x)",
+        "val = x ** to_arb(p + 1) * (to_arb(B) + (to_arb(b) - to_arb(B)) * x)",
+        ("test_peak_upper_is_above_and_close_to_the_sup_of_the_comparison_solution",),
+        "closed-form peak value with x^(p + 1) for x^p",
+    ),
+    Mutant(
+        "peak-rounded-down",
+        V + "compose.py",
+        "return min(round_up_short(up, _DEN), max(b, B))",
+        "return min(Fraction(int(up * _DEN), _DEN), max(b, B))",
+        ("test_peak_upper_is_above_and_close_to_the_sup_of_the_comparison_solution",),
+        "peak bound rounded down to the 1e-15 grid",
+    ),
+    Mutant(
+        "entry-margin-not-strict",
+        V + "compose.py",
+        "if not s_ij < li.margin[j]:",
+        "if not s_ij <= li.margin[j]:",
+        ("test_entry_is_strict_at_the_cap_margin",),
+        "entry test S_ij <= margin (the first-exit argument needs S_ij < margin)",
+    ),
+    Mutant(
+        "entry-parent-term-dropped",
+        V + "compose.py",
+        "s_ij += loc[j].gy * min(ej.peak, c[j])",
+        "pass",
+        ("test_entry_counts_the_parent_term_of_the_cap_bound", "test_cap_bound_includes_both_ends"),
+        "S_ij = gy_i peak_i without the parent's gy_j min(peak_j, c_j)",
+    ),
+    Mutant(
+        "entry-coupling-input-dropped",
+        V + "compose.py",
+        "K += li.L[j] * c[j]",
+        "K += 0 * li.L[j] * c[j]",
+        (
+            "test_parent_envelope_decays_at_its_proven_rate_and_the_child_is_shifted",
+            "test_child_peak_and_envelope_bound_the_exact_comparison_solution",
+        ),
+        "K = 0: the parents' input L_ij beta_j dropped from the comparison",
+    ),
+    Mutant(
+        "entry-parent-decay-at-lambda",
+        V + "compose.py",
+        "c[j] = round_up_short(ej.C * _exp_up(-ej.r * t), _DEN)",
+        "c[j] = round_up_short(ej.C * _exp_up(-ej.lam * t), _DEN)",
+        ("test_parent_envelope_decays_at_its_proven_rate_and_the_child_is_shifted",),
+        "c_j = C_j e^{-lambda_j t}: the parent taken to decay at its lambda, not its proven r_j",
+    ),
+    Mutant(
+        "entry-parent-decay-rounded-down",
+        V + "compose.py",
+        "c[j] = round_up_short(ej.C * _exp_up(-ej.r * t), _DEN)",
+        "c[j] = Fraction(int(ej.C * _exp_up(-ej.r * t) * _DEN), _DEN)",
+        ("test_parent_envelope_decays_at_its_proven_rate_and_the_child_is_shifted",),
+        "c_j = C_j e^{-r_j t} rounded down to the 1e-15 grid",
+    ),
+    Mutant(
+        "entry-K-rounded-down",
+        V + "compose.py",
+        "K = round_up_short(K, _DEN) if K else K",
+        "K = Fraction(int(K * _DEN), _DEN) if K else K",
+        ("test_parent_envelope_decays_at_its_proven_rate_and_the_child_is_shifted",),
+        "K = sum_j L_ij c_j rounded down to the 1e-15 grid",
+    ),
+    Mutant(
+        "envelope-not-shifted-to-t0",
+        V + "compose.py",
+        "C = round_up_short(envelope_constant(lam, r, b, K) * _exp_up(r * t), _DEN)",
+        "C = round_up_short(envelope_constant(lam, r, b, K), _DEN)",
+        ("test_parent_envelope_decays_at_its_proven_rate_and_the_child_is_shifted",),
+        "C_i = max(b, B) without e^{r_i t_i}: beta_i(t) <= C e^{-r (t - t_i)} claimed as C e^{-r t}",
+    ),
+    Mutant(
+        "min-distance-S-dropped",
+        V + "compose.py",
+        "return {j: li.dist[j] - e.S[j] for j in e.S}",
+        "return {j: li.dist[j] for j in e.S}",
+        ("test_edge_post_and_min_distance_count_both_ends", "test_cap_bound_includes_both_ends"),
+        "|q_ij| >= s|d_ij| without subtracting S_ij >= sup |y_j - y_i|",
+    ),
+    # ------------------------------------------------------------------ pairs.py (issue #22.1)
+    Mutant(
+        "pairs-tail-dropped",
+        V + "pairs.py",
+        "out.append(d_exact - after[i] - after[j])  # t >= t_end",
+        "out.append(d_exact)  # t >= t_end",
+        ("test_pair_bound_is_below_every_worst_case_distance",),
+        "a pair's bound for t >= t_end without the tails sup |y_a| + sup |y_b|",
+    ),
+    Mutant(
+        "pairs-screen-radius-halved",
+        V + "pairs.py",
+        "radius * (1 + _SCREEN_GUARD) + _SCREEN_GUARD * scale, output_type",
+        "radius / 2 * (1 + _SCREEN_GUARD) + _SCREEN_GUARD * scale, output_type",
+        ("test_pair_bound_is_below_every_worst_case_distance",),
+        "k-d tree query at half the radius the floor of the unscreened pairs assumes",
+    ),
+    Mutant(
+        "pairs-distance-sqrt-rounded-up",
+        V + "pairs.py",
+        "d_exact = sqrt_down(sum(x * x for x in diff[n]))",
+        "d_exact = sqrt_down(sum(x * x for x in diff[n])) + Fraction(1, 2**60)",
+        ("test_pair_bound_rounds_the_desired_distance_down",),
+        "desired pair distance s||b_a - b_b|| rounded up",
+    ),
+    Mutant(
+        "pairs-error-bound-rounded-down",
+        V + "pairs.py",
+        "return Interval.point(Y.mag()).sqr().sum(-1).sqrt().hi",
+        "return Interval.point(Y.mag()).sqr().sum(-1).sqrt().lo",
+        ("test_position_error_bounds_are_rounded_up",),
+        "|y_a| bound on a piece from the lower end of the outward-rounded norm",
+    ),
     # ------------------------------------------------------------------ route.py
     Mutant(
         "beta-box-one-end",
@@ -397,6 +545,38 @@ MUTANTS: list[Mutant] = [
         "return rg.sqrt_down(v)",
         ("test_beta_box_bounds_the_exact_sup_over_the_box",),
         "beta bound rounded down",
+    ),
+    Mutant(
+        "safe-round-down-swapped",
+        V + "route.py",
+        "def _down(x: Fraction) -> float:\n    return fraction_enclosure(x)[0]",
+        "def _down(x: Fraction) -> float:\n    return fraction_enclosure(x)[1]",
+        ("test_route_rounds_exported_numbers_in_the_safe_direction",),
+        "exported rates / distances / levels rounded up (route._down)",
+    ),
+    Mutant(
+        "safe-round-up-swapped",
+        V + "route.py",
+        "def _up(x: Fraction) -> float:\n    return fraction_enclosure(x)[1]",
+        "def _up(x: Fraction) -> float:\n    return fraction_enclosure(x)[0]",
+        ("test_route_rounds_exported_numbers_in_the_safe_direction",),
+        "exported constants and times rounded down (route._up)",
+    ),
+    Mutant(
+        "pairs-tail-gain-dropped",
+        V + "route.py",
+        "after[i] = loc[i].gy * min(ei.peak, tail)",
+        "after[i] = min(ei.peak, tail)",
+        ("test_entry_records_are_measured_where_they_are_claimed",),
+        "every-pair tail sup |y_i| after the enclosure taken as the beta bound (gain gy_i dropped)",
+    ),
+    Mutant(
+        "times-relative-to-x0",
+        V + "route.py",
+        "t_all[: k_i + 1], pieces.tolist(), mine, post, ei.t, {e: data.level[i] for e in mine}",
+        "t_all[: k_i + 1], pieces.tolist(), mine, post, ei.t, {e: data.x0[e] for e in mine}",
+        ("test_certified_times_are_relative_to_the_ancestors_level",),
+        "certified times to a fraction of ||x~_ij(0)|| instead of E_i (certificate/times.py)",
     ),
     # ------------------------------------------------------------------ interval.py
     Mutant(
