@@ -229,6 +229,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
                 "per-agent error bounds of the route, time-global (pairs.line_of_sight)",
                 result.occlusion(),
                 r,
+                kind=HypothesisKind.OCCLUSION,
             )
         )
     for fid, f in result.followers.items():
