@@ -193,7 +193,7 @@ class ClosestTracker:
         if th != 0.0:
             kt = self._k.T * th  # x @ kt = theta a x x
             f = [f[0] + e[0] @ kt, f[1] + e[1] @ kt, f[2] + e[2] @ kt, e[3] @ kt]
-        return sum(_norms(x) for x in f)
+        return np.asarray(sum(_norms(x) for x in f))
 
     def _candidates(self, p1: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pairs that may come closer than ``best`` in this step, kept across steps.
@@ -296,7 +296,7 @@ def hermite_min_distance(
                 coef[a + b] += float(cs[a] @ cs[b])
         poly = np.polynomial.Polynomial(coef)
         pts = list(np.linspace(0.0, 1.0, 65))  # a fine grid besides the stationary points
-        for r in poly.deriv().roots():
+        for r in map(complex, poly.deriv().roots()):
             if abs(r.imag) < 1e-7 and -1e-12 <= r.real <= 1.0 + 1e-12:
                 pts.append(min(max(float(r.real), 0.0), 1.0))
         thr2 = threshold * threshold
@@ -307,7 +307,7 @@ def hermite_min_distance(
         else:  # the first crossing: the smallest root of ||D||^2 = threshold^2 in [0, 1]
             crossings = [
                 float(r.real)
-                for r in (poly - thr2).roots()
+                for r in map(complex, (poly - thr2).roots())
                 if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1.0 + 1e-12
             ]
             s_first = (
