@@ -193,7 +193,7 @@ class ClosestTracker:
         if th != 0.0:
             kt = self._k.T * th  # x @ kt = theta a x x
             f = [f[0] + e[0] @ kt, f[1] + e[1] @ kt, f[2] + e[2] @ kt, e[3] @ kt]
-        return np.asarray(sum(_norms(x) for x in f))
+        return np.sum([_norms(x) for x in f], axis=0)
 
     def _candidates(self, p1: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pairs that may come closer than ``best`` in this step, kept across steps.

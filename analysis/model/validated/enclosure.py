@@ -74,6 +74,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -129,6 +130,7 @@ def _wnorm_upper(wd: WeightData, M):
     """Upper bound of || |W| M ||_2 along the last axis for nonneg float M (..., n)."""
     if wd.identity:
         return _norm2_upper_rows(M)
+    assert wd.absW is not None  # a non-identity weight carries |W|
     WM = imatmul(Interval.point(M)[..., None, :], wd.absW.T)[..., 0, :]
     return Interval(np.maximum(WM.lo, 0.0), WM.hi).sqr().sum(-1).sqrt().hi
 
@@ -185,7 +187,7 @@ class Enclosure:
     t_reached: float
     elapsed: float
     order: int
-    system: object = field(repr=False, compare=False, default=None)
+    system: Any = field(repr=False, compare=False, default=None)  # the FormationSystem
     work: int = 0  # pieces evaluated, accepted or rejected (the unit of ``max_work``)
 
     @property
