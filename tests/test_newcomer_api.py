@@ -260,8 +260,13 @@ def test_certificate_table_rows_are_flat_and_labelled(pyramid_cert) -> None:
     for r in rows:
         assert all(not isinstance(v, (dict, list, tuple)) for v in r.values())
         assert r["rate_validated"] > 0 and r["time_0.1%_certified"] > r["time_1%_certified"]
-    # README: validated rates 0.1238, 0.1176, 0.03649 1/s on paper-pyramid
-    assert [round(r["rate_validated"], 4) for r in rows] == [0.1238, 0.1176, 0.0365]
+    # the flat rows carry the certificate's own numbers (not a second computation), and the
+    # validated rates are at least 0.8 x the exact local rates (README, issue #24)
+    by_id = {a.id: a for a in pyramid_cert.agents}
+    for r in rows:
+        a = by_id[r["id"]]
+        assert r["rate_validated"] == a.rate.validated
+        assert a.rate.validated >= 0.8 * a.rate.exact_local
 
 
 def test_to_pandas_passes_the_flat_rows_or_says_how_to_install(pyramid_cert, monkeypatch) -> None:
@@ -347,7 +352,13 @@ def test_time_to_converge_has_one_shape_in_rates_simulate_and_certify(capsys, py
     assert set(rates) == set(cert["time_to_converge"])
     by_id = {f["id"]: f for f in cert["time_to_converge"]["followers"]}
     for a in cert["agents"]:  # per agent: the same {certified, simulated} as the followers item
-        assert a["time_to_converge"] == {k: by_id[a["id"]][k] for k in ("certified", "simulated")}
+        # the same {certified, simulated} as the followers item (plus the definition and
+        # whether the follower starts on the desired motion)
+        t = a["time_to_converge"]
+        assert {k: t[k] for k in ("certified", "simulated")} == {
+            k: by_id[a["id"]][k] for k in ("certified", "simulated")
+        }
+        assert t["definition"] == cert["time_to_converge"]["definition"]
 
 
 def test_schema_command_prints_a_commands_output_schema(capsys) -> None:

@@ -61,6 +61,7 @@ FRACTION_TIMES = obj({"0.01": NUM_OR_NULL, "0.001": NUM_OR_NULL})
 TIME_TO_CONVERGE = obj(
     {
         "fractions": obj({"0.01": STR, "0.001": STR}),
+        "definition": STR,
         "certified_from": STR,
         "tf": NUM_OR_NULL,
         "formation": obj({"certified": FRACTION_TIMES, "simulated": nullable(FRACTION_TIMES)}),
@@ -137,12 +138,16 @@ def _simulation() -> dict:
         "estimator_rate": NUM_OR_NULL,
     })  # fmt: skip
     return _document("simulation", {"spec": STR, "tf": NUM, "time_to_converge": REF_TIMES,
-                                    "samples": INT, "followers": arr(row)},
+                                    "samples": INT, "followers": arr(row),
+                                    "closest_approach": nullable(obj({
+                                        "agents": INTS, "t": NUM, "distance": NUM,
+                                        "sensing_edge": BOOL}))},
                      title="bearcert simulate --json", defs=True)  # fmt: skip
 
 
 def _certificate() -> dict:
-    rests = obj({"id": STR, "status": STR, "evidence": STR, "detail": STR})
+    rests = obj({"kind": {"enum": ["hypothesis", "claim"]}, "id": STR, "status": STR,
+                 "evidence": STR, "detail": STR, "agent": nullable(INT)})  # fmt: skip
     rate_keys = ("as_printed", "tightened", "cascade", "cascade_as_printed", "exact_local",
                  "measured", "validated")  # fmt: skip
     envelope = obj({"edge": INTS, "rate": NUM, "constant": NUM, "method": STR})
@@ -154,16 +159,18 @@ def _certificate() -> dict:
         "overshoot": obj({"as_printed": NUM_OR_NULL, "tightened": NUM_OR_NULL}),
         "tightened_window": NUM_OR_NULL, "cascade_envelope": ANY_OBJ_OR_NULL,
         "validated_envelope": nullable(arr(envelope)),
-        "time_to_converge": nullable(obj({"certified": FRACTION_TIMES,
+        "time_to_converge": nullable(obj({"definition": STR,
+                                          "starts_on_desired_motion": nullable(BOOL),
+                                          "certified": FRACTION_TIMES,
                                           "simulated": nullable(FRACTION_TIMES)})),
     })  # fmt: skip
-    assumption = obj({"name": STR, "agent": nullable(INT), "status": STR, "evidence": STR,
-                      "checked_by": STR, "detail": STR})  # fmt: skip
+    assumption = obj({"name": STR, "kind": STR, "agent": nullable(INT), "status": STR,
+                      "evidence": STR, "checked_by": STR, "detail": STR})  # fmt: skip
     return _document("certificate", {
         "verdict": {"enum": ["CERTIFIED", "SUPPORTED", "NOT_CERTIFIED", "INCONCLUSIVE"]},
         "exit_code": INT, "reasons": STRS, "rests_on": arr(rests), "spec": STR,
         "spec_sha256": STR, "window": NUM_OR_NULL, "time_to_converge": REF_TIMES,
-        "agents": arr(agent), "validated": ANY_OBJ_OR_NULL, "assumptions": arr(assumption),
+        "followers": arr(agent), "agents": arr(agent), "validated": ANY_OBJ_OR_NULL, "assumptions": arr(assumption),
         "replaced_formulas": arr(obj({"check": STR, "paper": STR, "used": STR, "why": STR})),
         "notes": STRS, "next_steps": STRS, "reproduction": STR,
     }, title="bearcert certify --json", defs=True)  # fmt: skip
