@@ -18,7 +18,16 @@ REGISTRY = load_claims()
 NEVER_PROVEN = {"cascade.hypothesis_H", "thm3.numeric_sanity", "section5.rate_order"}
 NO_IDENTITY = {"section5.gains", "section5.relaxed_rigid"}  # exact arithmetic: mutants below
 ERRATA = {"lemma2.gamma2", "lemmaA1.gamma", "lemmaA2.factorisations", "lemmaA2.hypothesis"}
-ORDINARY = sorted(set(REGISTRY) - NEVER_PROVEN - NO_IDENTITY - ERRATA)
+# claims that are prose from end to end (no formula to perturb): they must say so
+PROSE_ONLY = {"compositional.invariance"}
+ORDINARY = sorted(set(REGISTRY) - NEVER_PROVEN - NO_IDENTITY - ERRATA - PROSE_ONLY)
+
+
+@pytest.mark.parametrize("cid", sorted(PROSE_ONLY))
+def test_a_prose_only_claim_is_labelled_argued(cid: str) -> None:
+    out = REGISTRY[cid].run()
+    assert out.status == ARGUED
+    assert out.steps and all("textbook fact" in s.detail for s in out.steps)
 
 
 @pytest.mark.parametrize("cid", ORDINARY)

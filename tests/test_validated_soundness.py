@@ -205,13 +205,16 @@ def test_far_translated_formation_claims_hold() -> None:
 
 
 def test_paper_pyramid_keeps_its_validated_numbers() -> None:
-    """Before/after #22: rates 0.1238 / 0.1176 / 0.03649 1/s, min distance 0.634 (now over every
-    pair), within the safe-direction rounding."""
+    """Before #22 (and #24): rates 0.1238 / 0.1176 / 0.03649 1/s, min distance 0.634; the
+    compositional route (#24) may only improve the rates, never beyond the exact local rates of
+    the paper's Section 5 (b_2 = b_3 = 0.154775, b_4 = 0.0456114: claim section5.rate_order), and
+    keeps the distance (now over every pair), within the safe-direction rounding."""
     res = _run(examples.load("paper-pyramid"))
     assert res.ok
     rates = {f: min(e.rate for e in fr.envelopes) for f, fr in res.followers.items()}
-    for f, ref in ((2, 0.1238), (3, 0.1176), (4, 0.03649)):
-        assert abs(rates[f] - ref) <= 5e-4 * ref, (f, rates[f])
+    for f, before, exact in ((2, 0.1238, 0.154775), (3, 0.1176, 0.154775), (4, 0.03649, 0.0456114)):
+        assert before * (1 - 5e-4) <= rates[f] < exact, (f, rates[f])
+        assert rates[f] >= 0.8 * exact, (f, rates[f])
     assert 0.634 <= res.min_distance <= 0.6345
     assert res.sight_radius is not None and res.sight_radius > 0
 

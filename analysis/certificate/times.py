@@ -12,13 +12,13 @@ equilibrium 0), time 0, said as "starts on the desired motion".
 
 * *Certified* from an envelope ||x~_ij(t)|| <= f(t) valid for all t >= 0: the first time after
   which f stays below the target, found by the same rigorous search the validated route uses
-  (:meth:`bearcert.model.validated.region.ExpPoly.first_time_below`, arb enclosures; the
-  validated route's own times come from :func:`bearcert.model.validated.region.combine`).  In
+  (:meth:`ExpPoly.first_time_below` of model/validated/region.py, arb enclosures; the
+  validated route's own times come from ``combine`` of model/validated/region.py).  In
   ``rates`` and ``simulate`` the envelope is the cascade envelope of Theorem 3 + the Proposition
   (:func:`bearcert.model.rates.cascade_envelopes`), which is conditional on hypothesis H; only
   ``certify``'s validated route gives unconditional times.
 * *Simulated* from a run's sampled edge errors by
-  :func:`bearcert.certificate.validated.fraction_time` (None: not reached by the end of the run).
+  :func:`fraction_time` (this module) (None: not reached by the end of the run).
 
 A follower's time is the largest over its edges; the formation's the largest over its followers;
 tables list the slowest follower first.  The validated route (model/validated/route.py) applies
