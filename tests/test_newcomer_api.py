@@ -423,6 +423,7 @@ def test_tune_says_plainly_when_the_gains_are_unchecked() -> None:
     assert "UNCHECKED" in repr(res) and len(repr(res)) < 200
 
 
+@pytest.mark.slow  # two certifies with the validated route (~4 min on a loaded 2-core machine)
 def test_tune_cli_reports_certified_and_simulated_before_after(tmp_path, capsys) -> None:
     rc = main(["tune", _write(tmp_path, HEXAGON), "--budget", "0", "--quiet"])
     out = capsys.readouterr().out

@@ -133,12 +133,9 @@ def test_kernel_along_a_chain_of_depth_50_keeps_the_rate() -> None:
 
 @pytest.fixture(scope="module")
 def big_budget():
-    """The wall-clock budget of the route raised so that machine load cannot change a verdict
-    here (the verdict must not depend on load; #24 item 7 moves the budget to work units)."""
-    mp = pytest.MonkeyPatch()
-    mp.setattr("bearcert.certificate.validated.VALIDATED_TIME_BUDGET", 900.0)
+    """The route's budget is counted in work units (enclosure pieces, #22/#23), so machine load
+    cannot change a verdict here; nothing to raise (kept as a fixture for the tests' signatures)."""
     yield
-    mp.undo()
 
 
 def _check_shape(name: str) -> None:
@@ -158,6 +155,23 @@ def _check_shape(name: str) -> None:
             spec.motion.rate, spec.motion.axis,
         )  # fmt: skip
         slowest[a.id] = min([exact[a.id]] + [slowest[j] for j in a.neighbors if j in slowest])
+    # E_i computed here from the reference's initial errors: the largest ||x~_kl(0)|| over the
+    # edges (k, l) of the follower and of its ancestors
+    nbrs = {a.id: tuple(a.neighbors) for a in spec.agents}
+
+    def ancestors(i: int) -> set[int]:
+        out, stack = {i}, [i]
+        while stack:
+            for j in nbrs[stack.pop()]:
+                if nbrs[j] and j not in out:
+                    out.add(j)
+                    stack.append(j)
+        return out
+
+    level = {
+        i: max(float(ref[(k, j)][0]) for k in ancestors(i) for j in nbrs[k])
+        for i in nbrs if nbrs[i]
+    }
     for fid, f in v.followers.items():
         # the rate does not compound along the DAG: >= 0.8 x the slowest exact rate upstream
         assert f.rate >= 0.8 * slowest[fid], (fid, f.rate, exact[fid], slowest[fid])
@@ -165,9 +179,9 @@ def _check_shape(name: str) -> None:
             err = ref[e.edge]
             assert np.all(err <= v.envelope(e.edge, t) * (1 + 1e-9) + 1e-12), e.edge
             assert np.all(err <= e.constant * np.exp(-e.rate * t) * (1 + 1e-9) + 1e-12), e.edge
-            for frac, Tc in e.time_to.items():
+            for frac, Tc in e.time_to.items():  # relative to E_i (certificate/times.py)
                 assert Tc is not None
-                assert np.all(err[t >= Tc] <= float(frac) * err[0] * (1 + 1e-9)), (e.edge, frac)
+                assert np.all(err[t >= Tc] <= float(frac) * level[fid] * (1 + 1e-9)), (e.edge, frac)
     assert min(float(d.min()) for d in dist.values()) >= v.min_distance > 0
 
 

@@ -305,12 +305,12 @@ def test_not_converged_note_is_relative_to_ancestors() -> None:
     and falls to 1e-7; the note once said 'agent 3 at 3.15e+10% of the initial error'."""
     from types import SimpleNamespace
 
-    from bearcert.certificate.certify import _not_converged
+    from bearcert.certificate.simgroup import not_converged as _not_converged
 
     t = np.linspace(0.0, 120.0, 1201)
     errors = {(2, 1): np.exp(-0.2 * t), (3, 2): 1e-17 + 1e-7 * (1 - np.exp(-t))}
     closed = SimpleNamespace(edges=list(errors), edge_error=lambda i, j: errors[(i, j)])
-    assert _not_converged(SimpleNamespace(closed=closed), 120.0) == []  # both below 1% of E_i = 1
+    assert _not_converged(SimpleNamespace(closed=closed, checks=()), 120.0) == []  # both below 1% of E_i = 1
     errors[(2, 1)] = np.exp(-0.01 * t)  # agent 2 at 30% of E_2 = 1 by t = 120 s
-    (note,) = _not_converged(SimpleNamespace(closed=closed), 120.0)
+    (note,) = _not_converged(SimpleNamespace(closed=closed, checks=()), 120.0)
     assert "agent 2 at 30.1%" in note and "agent 3" not in note
