@@ -87,8 +87,8 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "region-claimed-three-pieces-early",
         V + "route.py",
-        "late = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])",
-        "late = _enter_late(data, loc, entered, K - 3, t_all[K - 3], enc.node_lo[K], enc.node_hi[K])",
+        "late, best = _enter_late(data, loc, entered, K, t_all[K], enc.node_lo[K], enc.node_hi[K])",
+        "late, best = _enter_late(\n            data, loc, entered, K - 3, t_all[K - 3], enc.node_lo[K], enc.node_hi[K]\n        )",
         ("test_entry_records_are_measured_where_they_are_claimed",),
         "an entry record (second proof) claimed three pieces before the node where b was measured "
         "(retargeted from the old region entry to route._enter_late)",
