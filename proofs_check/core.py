@@ -51,6 +51,7 @@ EV_NUMERIC = "numeric"  # floating point: evidence, never proof
 EV_RULE = "kernel rule"  # a named textbook fact (closed catalogue, steps.RULES) on proven premises
 EV_ARGUMENT = "argument"  # a written step, not machine-checked
 EV_OPEN = "open"  # a step nobody has established (e.g. hypothesis H): always undecided
+EV_CLAIM = "registered claim"  # another registered claim, with that claim's effective status (steps.cites)
 EVIDENCE = (
     EV_OPEN,
     EV_IDENTITY,
@@ -66,6 +67,7 @@ EVIDENCE = (
     EV_NUMERIC,
     EV_RULE,
     EV_ARGUMENT,
+    EV_CLAIM,
 )
 
 

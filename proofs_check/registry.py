@@ -77,6 +77,35 @@ def claim(
     return wrap
 
 
+# outcomes computed in this process, shared between the runner and the claims that cite other
+# claims (steps.cites): each claim runs once per process.  Never filled while a test mutation
+# (core.mutation) is active: a cited claim is then run with the mutation suspended.
+_OUTCOMES: dict[str, Outcome] = {}
+
+
+def remember(cid: str, outcome: Outcome) -> None:
+    """Record the outcome of claim ``cid`` computed (or read from the cache) by the runner."""
+    _OUTCOMES[cid] = outcome
+
+
+def outcome_of(cid: str) -> Outcome:
+    """The outcome of registered claim ``cid``: from this process's memo, else run it (unmutated)."""
+    from .core import _Mutation
+
+    if cid in _OUTCOMES:
+        return _OUTCOMES[cid]
+    if cid not in REGISTRY:
+        raise KeyError(f"unknown claim id {cid!r}")
+    saved = _Mutation.target
+    _Mutation.target = None
+    try:
+        out = REGISTRY[cid].run()
+    finally:
+        _Mutation.target = saved
+    _OUTCOMES[cid] = out
+    return out
+
+
 def run_checks(
     only: list[str] | None = None,
     progress: Callable[[str], None] | None = None,

@@ -7,7 +7,7 @@ import time
 import traceback
 from collections.abc import Callable
 
-from .registry import REGISTRY, Result
+from .registry import _OUTCOMES, REGISTRY, Result, remember
 
 # one module per part of the paper, in the paper's order
 CLAIM_MODULES = (
@@ -25,6 +25,7 @@ CLAIM_MODULES = (
     "rotating",  # rotating-frame equations used by the validated route (issue #12)
     "validated",
     "compositional",  # the compositional validated route (issue #24)
+    "composed",  # composed conclusions: Theorem 3, Lemma 2's per-edge bound, the Corollary (issue #28)
 )
 
 
@@ -67,12 +68,16 @@ def run_checks(
         hit = store.get(check) if store is not None else None
         if hit is not None:
             results.append(hit)
+            if hit.outcome is not None:
+                remember(cid, hit.outcome)
             continue
         if progress:
             progress(cid)
         t0 = time.perf_counter()
         try:
-            outcome, error = check.run(), None
+            # a claim already run in this process (cited by another claim) is not run again
+            outcome, error = _OUTCOMES.get(cid) or check.run(), None
+            remember(cid, outcome)
         except Exception as exc:  # a check that crashes is reported, never hidden
             outcome, error = (
                 None,

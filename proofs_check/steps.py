@@ -88,6 +88,12 @@ RULES: dict[str, str] = {
     "tau = t + s changes variables; an orthogonal similarity keeps the spectrum (linearity of the integral)",
     "monotone-from-derivative": "a differentiable L with L'(t) <= 0 on an interval is non-increasing "
     "there (mean value theorem, Rudin, Principles of Mathematical Analysis, Thm 5.11)",
+    "fundamental-theorem": "if F is differentiable on [a, b] with F' = f continuous, then int_a^b f = F(b) - F(a) "
+    "(fundamental theorem of calculus, Rudin, Principles of Mathematical Analysis, Thm 6.21)",
+    "dini-monotone": "a continuous v on [a, b) whose upper right Dini derivative satisfies D+ v(t) <= 0 for every t "
+    "in [a, b) is non-increasing there; and for C^1 phi > 0 and C^1 w, D+(phi (u - w)) = phi (D+ u - w') + phi' (u - w) "
+    "(limit laws) (monotonicity theorem for Dini derivatives, e.g. Hagood & Thomson, Recovering a function from a "
+    "Dini derivative, Amer. Math. Monthly 113 (2006); the fact behind Khalil, Nonlinear Systems, 3rd ed., Lemma 3.4)",
     "cayley-hamilton": "every square matrix satisfies its characteristic polynomial: det(l I - D) = "
     "p(l) implies p(D) = 0 (Cayley-Hamilton theorem, Horn & Johnson, Matrix Analysis, Thm 2.4.3.2)",
     "spectral-blocks": "a real symmetric S is U diag(s_k) U^T with U orthogonal; a 2x2 block matrix whose "
@@ -112,6 +118,33 @@ def rule(
     if open_:
         return Step(name, UNDECIDED, EV_RULE, detail + "; not proven: " + "; ".join(open_), None, role)
     return Step(name, PROVEN, EV_RULE, detail, None, role)
+
+
+def cites(name: str, cid: str, *, role: str = "claim", uses: str = "") -> Step:
+    """Step: the registered claim ``cid``, with its effective status (an erratum's correction).
+
+    proven -> proven (evidence "registered claim"); proven-by-argument -> a prose step naming the
+    cited claim's own prose steps and their textbook facts (so the citing claim is argued too);
+    undecided / numeric -> the same; refuted (no correction) -> refuted with its counterexample."""
+    from .core import ARGUED, EV_CLAIM, NUMERIC
+    from .registry import outcome_of
+    from .status import effective
+
+    out = outcome_of(cid)
+    st, ev, det = effective(out)
+    what = f"registered claim {cid}" + (f" ({uses})" if uses else "") + f": {det}"
+    if st == PROVEN:
+        return Step(name, PROVEN, EV_CLAIM, what + f" [evidence: {ev}]", None, role)
+    if st == ARGUED:
+        own = [s for s in out.steps if s.evidence == EV_ARGUMENT]
+        facts = "; ".join(
+            s.detail.rsplit("[textbook fact: ", 1)[-1].rstrip("]") for s in own if "[textbook fact: " in s.detail
+        )
+        return Step(name, PROVEN, EV_ARGUMENT, f"{what} [textbook fact: {facts or 'see ' + cid}]", None, role)
+    if st == REFUTED:
+        cex = out.counterexample or {"claim": cid}
+        return Step(name, REFUTED, EV_CLAIM, what, cex, role)
+    return Step(name, NUMERIC if st == NUMERIC else UNDECIDED, EV_CLAIM, what, None, role)
 
 
 def from_result(
@@ -398,6 +431,7 @@ def all_proven(steps: Sequence[Step]) -> bool:
 
 __all__ = [
     "argument",
+    "cites",
     "from_result",
     "identity",
     "ldl_psd",

@@ -1,14 +1,15 @@
 """The compositional validated route (issue #24): the steps ``analysis/model/validated/compose.py``
 rests on, with their exact statements.  Machine-checked where they are algebra (sympy); the
-comparison lemma, the first-exit-time induction and the norm inequalities are labelled prose."""
+first-exit-time induction is labelled prose; the comparison lemma and the maximum of the peak are kernel
+rules (steps.RULES) on machine-checked premises."""
 
 from __future__ import annotations
 
 import sympy as sp
 
-from ..core import EV_EXACT, PROVEN, UNDECIDED, Step
+from ..core import EV_SIGN, PROVEN, UNDECIDED, Domain, Step, proj
 from ..registry import claim
-from ..steps import argument, identity
+from ..steps import argument, identity, rule
 from ._symbols import finish
 
 lam, r, d, tau, sig = sp.symbols("lambda r d tau sigma", positive=True)
@@ -16,9 +17,94 @@ b, K, g = sp.symbols("b K g", nonnegative=True)
 y = sp.Symbol("y", nonnegative=True)
 
 
-def _nonneg(name: str, expr: sp.Expr, note: str) -> Step:
-    ok = sp.simplify(expr).is_nonnegative
-    return Step(name, PROVEN if ok else UNDECIDED, EV_EXACT, note)
+def _sign(name: str, expr: sp.Expr, note: str, *, role: str = "claim") -> Step:
+    """Step: ``expr >= 0`` by sympy's sign inference on the declared (non)negative symbols."""
+    ok = expr.is_nonnegative is True
+    return Step(
+        name,
+        PROVEN if ok else UNDECIDED,
+        EV_SIGN,
+        f"{note}: " + ("sign inferred" if ok else f"sign of {expr} not inferred"),
+        None,
+        role,
+    )
+
+
+def comparison_steps(*, slack_sign: int = 1) -> list[Step]:
+    """Steps of compositional.comparison (``slack_sign = -1`` is a test mutation: the hypothesis
+    with the wrong sign of its slack)."""
+    L = r + d  # lambda > r
+    integrand = sp.exp(-L * (tau - sig)) * sp.exp(-r * sig)
+    F = sp.exp(-L * tau) * sp.exp(d * sig) / d  # an antiderivative in sigma
+    w = b * sp.exp(-L * tau) + K * (sp.exp(-r * tau) - sp.exp(-L * tau)) / d
+    dw = sp.diff(w, tau)
+    x = sp.exp(-d * tau)
+    B = K / d
+    beta, Dp = sp.symbols("beta Dbeta", real=True)  # beta(tau) and D+ beta(tau)
+    s = sp.Symbol("s", nonnegative=True)  # slack of the hypothesis: D+ beta = -lambda beta + K e^{-r tau} - s
+    hyp = -L * beta + K * sp.exp(-r * tau) - slack_sign * s
+    dini_v = sp.exp(L * tau) * (Dp - dw) + L * sp.exp(L * tau) * (beta - w)  # D+ of e^{lambda tau}(beta - w)
+    ode = identity(
+        "w solves the comparison equation: w' + lambda w - K e^{-r tau} = 0 and w(0) = b",
+        [sp.expand(dw + L * w - K * sp.exp(-r * tau)), w.subs(tau, 0) - b],
+    )
+    dv = identity(
+        "D+ v = -e^{lambda tau} s for v = e^{lambda tau} (beta - w), where D+ beta = -lambda beta + K e^{-r tau} - s",
+        sp.expand(dini_v.subs(Dp, hyp) + sp.exp(L * tau) * s),
+        note="D+ v by the limit laws of the rule below; s >= 0 is the slack of the hypothesis",
+    )
+    dv_sign = _sign(
+        "D+ v = -e^{lambda tau} s <= 0",
+        -sp.expand(dini_v.subs(Dp, hyp)),
+        "-D+ v with s >= 0 (D+ beta <= -lambda beta + K e^{-r tau})",
+    )
+    anti = identity(
+        "F(sigma) = e^{-lambda tau} e^{(lambda - r) sigma}/(lambda - r): F' = e^{-lambda(tau-sigma)} e^{-r sigma} and "
+        "F(tau) - F(0) = (e^{-r tau} - e^{-lambda tau})/(lambda - r)",
+        [
+            sp.expand(sp.diff(F, sig) - integrand),
+            sp.expand(F.subs(sig, tau) - F.subs(sig, 0) - (sp.exp(-r * tau) - sp.exp(-L * tau)) / d),
+        ],
+    )
+    return [
+        anti,
+        rule(
+            "int_0^tau e^{-lambda(tau-sigma)} e^{-r sigma} dsigma = (e^{-r tau} - e^{-lambda tau})/(lambda - r)",
+            "fundamental-theorem",
+            [anti],
+            "f(sigma) = e^{-lambda(tau - sigma)} e^{-r sigma} on [0, tau], F above",
+        ),
+        ode,
+        dv,
+        dv_sign,
+        rule(
+            "scalar comparison lemma: beta <= w on [0, T)",
+            "dini-monotone",
+            [ode, dv, dv_sign],
+            "v = e^{lambda tau} (beta - w) is continuous with D+ v <= 0 on [0, T), so v(tau) <= v(0) = beta(0) - b <= 0 "
+            "and beta = w + e^{-lambda tau} v <= w",
+        ),
+        identity(
+            "e^{r tau} w(tau) = x b + (1 - x) K/(lambda - r) with x = e^{-(lambda - r) tau}",
+            sp.expand(sp.exp(r * tau) * w - (x * b + (1 - x) * B)),
+        ),
+        # x = 1/(1 + y), y = e^{d tau} - 1 >= 0, covers x in (0, 1]
+        _sign(
+            "convex combination, case b = B + g >= B: max - (x b + (1 - x) B) = g (1 - x) >= 0",
+            sp.factor(sp.together((B + g) - (1 / (1 + y) * (B + g) + (1 - 1 / (1 + y)) * B))),
+            "x = 1/(1 + y), y >= 0",
+        ),
+        _sign(
+            "convex combination, case B = b + g > b: max - (x b + (1 - x) B) = g x >= 0",
+            sp.factor(sp.together((b + g) - (1 / (1 + y) * b + (1 - 1 / (1 + y)) * (b + g)))),
+            "x = 1/(1 + y), y >= 0",
+        ),
+        _sign(
+            "slower parent rate: e^{-r sigma} - e^{-(r + g) sigma} = e^{-r sigma} (1 - e^{-g sigma}) >= 0",
+            sp.factor(sp.together(sp.exp(-r * sig) * (1 - 1 / (1 + y)))),
+            "e^{-g sigma} = 1/(1 + y), y = e^{g sigma} - 1 >= 0",
+        ),
+    ]
 
 
 @claim(
@@ -27,59 +113,71 @@ def _nonneg(name: str, expr: sp.Expr, note: str) -> Step:
     "If D+ beta <= -lambda beta + K e^{-r tau} on [0, T) with beta(0) <= b, 0 < r < lambda, K >= 0, then for tau in [0, T): "
     "beta(tau) <= w(tau) := b e^{-lambda tau} + K (e^{-r tau} - e^{-lambda tau})/(lambda - r) <= max(b, K/(lambda - r)) e^{-r tau}; "
     "and a parent bound C_j e^{-r_j sigma} with r_j >= r is <= C_j e^{-r sigma}",
-    "w' = -lambda w + K e^{-r tau}, w(0) = b;  e^{r tau} w = x b + (1 - x) K/(lambda - r), x = e^{-(lambda - r) tau} in (0, 1]",
+    "w' = -lambda w + K e^{-r tau}, w(0) = b; D+[e^{lambda tau}(beta - w)] = -e^{lambda tau} s <= 0; "
+    "e^{r tau} w = x b + (1 - x) K/(lambda - r), x = e^{-(lambda - r) tau} in (0, 1]",
     "symbolic identity",
     "lambda = r + d, d > 0; tau, sigma >= 0; beta continuous, D+ the upper right Dini derivative",
 )
 def _comparison():
-    L = r + d  # lambda > r
-    conv = sp.integrate(sp.exp(-L * (tau - sig)) * sp.exp(-r * sig), (sig, 0, tau), conds="none")
-    w = b * sp.exp(-L * tau) + K * (sp.exp(-r * tau) - sp.exp(-L * tau)) / d
-    x = sp.exp(-d * tau)
+    return finish(
+        comparison_steps(),
+        "closed form, ODE, the Dini derivative of e^{lambda tau}(beta - w) and the convex-combination bound "
+        "machine-checked; the comparison lemma is the kernel rule dini-monotone on them",
+    )
+
+
+def peak_steps(*, xstar_scale: sp.Expr | int = 1) -> list[Step]:
+    """Steps of compositional.peak (``xstar_scale != 1`` is a test mutation: a wrong x*)."""
+    L = r + d
+    p = r / d
+    dl = sp.Symbol("Delta", positive=True)  # B - b > 0 in the case b < B
+    x = sp.Symbol("x", positive=True)
     B = K / d
-    steps = [
+    w = b * sp.exp(-L * tau) + K * (sp.exp(-r * tau) - sp.exp(-L * tau)) / d
+    f = x**p * (B + (b - B) * x)
+    h = p * B + (p + 1) * (b - B) * x  # f' = x^{p-1} h
+    xs = xstar_scale * p * B / ((p + 1) * (B - b))
+    below = {K: d * (b + dl)}  # B = b + Delta > b
+    above = {b: B + g}  # b = B + g >= B
+    xs_b = xs.subs(below)
+    fprime = identity(
+        "f'(x) = x^{p-1} (p B + (p + 1)(b - B) x)",
+        sp.expand(sp.diff(f, x) - x ** (p - 1) * h),
+    )
+    up = _sign(
+        "f' >= 0 on (0, x*] (b < B): x = x*/(1 + y), y >= 0",
+        sp.factor(sp.together((x ** (p - 1) * h).subs(below).subs(x, xs_b / (1 + y)))),
+        "B = b + Delta, Delta > 0",
+    )
+    down = _sign(
+        "f' <= 0 on [x*, oo) (b < B): x = x* (1 + y), y >= 0",
+        sp.factor(sp.together(-(x ** (p - 1) * h).subs(below).subs(x, xs_b * (1 + y)))),
+        "B = b + Delta, Delta > 0",
+    )
+    up_all = _sign(
+        "f' > 0 on (0, oo) when b >= B: b = B + g, g >= 0",
+        sp.factor(sp.together((x ** (p - 1) * h).subs(above))),
+        "g >= 0, x > 0",
+    )
+    return [
         identity(
-            "int_0^tau e^{-lambda(tau-sigma)} e^{-r sigma} dsigma = (e^{-r tau} - e^{-lambda tau})/(lambda - r)",
-            sp.simplify(conv - (sp.exp(-r * tau) - sp.exp(-L * tau)) / d),
+            "w(tau) = x^p (B + (b - B) x) at x = e^{-(lambda - r) tau}",
+            sp.expand(sp.expand_power_base(f.subs(x, sp.exp(-d * tau)), force=True) - w),
         ),
-        identity(
-            "w solves the comparison equation: w' + lambda w - K e^{-r tau} = 0 and w(0) = b",
-            [
-                sp.simplify(sp.diff(w, tau) + L * w - K * sp.exp(-r * tau)),
-                sp.simplify(w.subs(tau, 0) - b),
-            ],
-        ),
-        argument(
-            "scalar comparison lemma",
-            "Khalil, Nonlinear Systems (3rd ed.), Lemma 3.4 (comparison lemma; the Dini-derivative form of "
-            "its proof): D+ beta <= -lambda beta + K e^{-r tau} and beta(0) <= w(0) give beta <= w on [0, T)",
-            fact="comparison lemma (Khalil, Nonlinear Systems, 3rd ed., Lemma 3.4)",
-        ),
-        identity(
-            "e^{r tau} w(tau) = x b + (1 - x) K/(lambda - r) with x = e^{-(lambda - r) tau}",
-            sp.simplify(sp.exp(r * tau) * w - (x * b + (1 - x) * B)),
-        ),
-        # x = 1/(1 + y), y = e^{d tau} - 1 >= 0, covers x in (0, 1]
-        _nonneg(
-            "convex combination, case b = B + g >= B: max - (x b + (1 - x) B) = g (1 - x) >= 0",
-            (B + g) - (1 / (1 + y) * (B + g) + (1 - 1 / (1 + y)) * B),
-            "x = 1/(1 + y), y >= 0; sympy sign inference on nonnegative symbols",
-        ),
-        _nonneg(
-            "convex combination, case B = b + g > b: max - (x b + (1 - x) B) = g x >= 0",
-            (b + g) - (1 / (1 + y) * b + (1 - 1 / (1 + y)) * (b + g)),
-            "x = 1/(1 + y), y >= 0; sympy sign inference on nonnegative symbols",
-        ),
-        _nonneg(
-            "slower parent rate: e^{-r sigma} - e^{-(r + g) sigma} = e^{-r sigma} (1 - e^{-g sigma}) >= 0",
-            sp.exp(-r * sig) * (1 - 1 / (1 + y)),
-            "e^{-g sigma} = 1/(1 + y), y = e^{g sigma} - 1 >= 0",
+        fprime,
+        identity("f(x*) = x*^p B/(p + 1)", sp.factor(f.subs(x, xs) - xs**p * B / (p + 1))),
+        identity("f(1) = b", f.subs(x, 1) - b),
+        up,
+        down,
+        up_all,
+        rule(
+            "the maximum over (0, 1] is f(min(1, x*)) (b < B) and f(1) = b (b >= B)",
+            "monotone-from-derivative",
+            [fprime, up, down, up_all],
+            "L = -f on (0, x*] and L = f on [x*, oo) when b < B; L = -f on (0, 1] when b >= B; tau -> x = "
+            "e^{-(lambda - r) tau} maps [0, oo) onto (0, 1]",
         ),
     ]
-    return finish(
-        steps,
-        "closed form, ODE and the convex-combination bound machine-checked; the comparison lemma is prose",
-    )
 
 
 @claim(
@@ -92,36 +190,11 @@ def _comparison():
     "lambda = r + d, d > 0",
 )
 def _peak():
-    L = r + d
-    p = r / d
-    B = K / d
-    x = sp.Symbol("x", positive=True)
-    w = b * sp.exp(-L * tau) + K * (sp.exp(-r * tau) - sp.exp(-L * tau)) / d
-    f = x**p * (B + (b - B) * x)
-    xs = p * B / ((p + 1) * (B - b))
-    steps = [
-        identity(
-            "w(tau) = x^p (B + (b - B) x) at x = e^{-(lambda - r) tau}",
-            sp.simplify(sp.expand_power_base(f.subs(x, sp.exp(-d * tau)), force=True) - w),
-        ),
-        identity(
-            "f'(x) = x^{p-1} (p B + (p + 1)(b - B) x)",
-            sp.simplify(sp.diff(f, x) - x ** (p - 1) * (p * B + (p + 1) * (b - B) * x)),
-        ),
-        identity(
-            "f(x*) = x*^p B/(p + 1)",
-            sp.simplify(f.subs(x, xs) - xs**p * B / (p + 1)),
-        ),
-        argument(
-            "sign of f'",
-            "x^{p-1} > 0 on (0, 1]; the factor p B + (p + 1)(b - B) x is affine in x, positive at x = 0, and "
-            "decreasing with its root x* when b < B (nondecreasing when b >= B): so f increases on (0, min(1, x*)] "
-            "and decreases after; the maximum over (0, 1] is f(min(1, x*)), i.e. b = f(1) when x* >= 1 or b >= B",
-            fact="a differentiable function is nondecreasing where f' >= 0 and nonincreasing where f' <= 0 "
-            "(mean value theorem)",
-        ),
-    ]
-    return finish(steps, "identities machine-checked; the monotonicity reading of f' is prose")
+    return finish(
+        peak_steps(),
+        "identities and the sign of f' on each side of x* machine-checked; the maximum by the kernel rule "
+        "monotone-from-derivative",
+    )
 
 
 @claim(
@@ -163,62 +236,87 @@ def _invariance():
     )
 
 
+def cap_young_steps(*, cross: int = 2) -> list[Step]:
+    """Steps of compositional.cap_young for 3x3 X (``cross != 2`` is a test mutation)."""
+    e, rho = sp.symbols("epsilon rho", positive=True)
+    a = sp.Matrix(sp.symbols("a1:4", real=True))
+    c = sp.Matrix(sp.symbols("c1:4", real=True))
+    X = sp.Matrix(3, 3, sp.symbols("X1:10", real=True))
+    q = sp.Symbol("q", nonnegative=True)  # rho^2 |c|^2 - |X c|^2 >= 0 (||X||_2 <= rho)
+    sq = lambda v: (v.T * v)[0]  # noqa: E731
+    young = e * sq(a) + rho**2 / e * sq(c) - cross * (a.T * X * c)[0]
+    split = (sq(e * a - X * c) + (rho**2 * sq(c) - sq(X * c))) / e
+    comp = (sq(e * a - X * c) + q) / e  # the right side with q for rho^2 |c|^2 - |X c|^2
+    return [
+        identity(
+            "eps |a|^2 + (rho^2/eps) |c|^2 - 2 a^T X c = (|eps a - X c|^2 + (rho^2 |c|^2 - |X c|^2))/eps "
+            "(generic 3x3 X, a, c in R^3)",
+            sp.expand(e * (young - split)),
+        ),
+        _sign(
+            "the right side is >= 0: a sum of squares plus (rho^2 |c|^2 - |X c|^2)/eps, |X c| <= rho |c|",
+            comp,
+            "rho^2 |c|^2 - |X c|^2 = q >= 0 by ||X||_2 <= rho (the definition of the operator norm)",
+        ),
+    ]
+
+
 @claim(
     "compositional.cap_young",
     "validated route (issues #12, #24): lyapunov.py step 2, the cap LMI from the Young (Petersen) inequality",
-    "for eps > 0, rho >= 0 and vectors a, c with |a^T X c| <= rho |a| |c|: 2 a^T X c <= eps |a|^2 + (rho^2/eps) |c|^2",
-    "eps A^2 + (rho^2/eps) C^2 - 2 rho A C = (sqrt(eps) A - rho C/sqrt(eps))^2 >= 0,  A = |a|, C = |c|",
+    "for eps > 0, rho >= 0, a 3x3 matrix X with ||X||_2 <= rho (|X c| <= rho |c| for every c) and vectors a, c in R^3: "
+    "2 a^T X c <= eps |a|^2 + (rho^2/eps) |c|^2",
+    "eps |a|^2 + (rho^2/eps) |c|^2 - 2 a^T X c = (|eps a - X c|^2 + rho^2 |c|^2 - |X c|^2)/eps >= 0",
     "symbolic identity",
-    "||X||_2 <= rho = kp sum_j sin(theta_j) (rotating.cap_norm)",
+    "||X||_2 <= rho = kp sum_j sin(theta_j) (rotating.cap_norm); a = P_u^T z, c = E z (3-vectors)",
 )
 def _cap_young():
-    e, rho, A, C = sp.symbols("epsilon rho A C", positive=True)
     return finish(
-        [
-            identity(
-                "eps A^2 + (rho^2/eps) C^2 - 2 rho A C = (sqrt(eps) A - rho C/sqrt(eps))^2",
-                sp.expand(
-                    e * A**2
-                    + rho**2 / e * C**2
-                    - 2 * rho * A * C
-                    - (sp.sqrt(e) * A - rho * C / sp.sqrt(e)) ** 2
-                ),
-            ),
-            argument(
-                "norm bound",
-                "|a^T X c| <= |a| ||X||_2 |c| (Cauchy-Schwarz and the operator norm)",
-                fact="Cauchy-Schwarz inequality and the definition of the operator 2-norm",
-            ),
-        ],
-        "the square completion is machine-checked; the norm bound is prose",
+        cap_young_steps(),
+        "the completion of the square is an exact identity in the entries of X, a, c; its sign by inference "
+        "on a sum of squares and the norm hypothesis",
     )
+
+
+def coupling_steps(*, weight: sp.Expr | None = None) -> list[Step]:
+    """Steps of compositional.coupling for pi = I - g g^T, |g| = 1 (``weight`` is a test mutation
+    of the factor kp^2/a + kd^2)."""
+    kp, kd, a = sp.symbols("kp kd a", positive=True)
+    gv = sp.symbols("g1:4", real=True)
+    yv = sp.Matrix(sp.symbols("y1:4", real=True))
+    uv = sp.Matrix(sp.symbols("u1:4", real=True))
+    pi = proj(gv)
+    sq = lambda v: (v.T * v)[0]  # noqa: E731
+    wt = kp**2 / a + kd**2 if weight is None else weight
+    lhs = wt * (a * sq(yv) + sq(uv)) - sq(kp * pi * yv + kd * uv)
+    gy = (sp.Matrix(gv).T * yv)[0]
+    rhs = (kp**2 + kd**2 * a) * gy**2 + sq(kp * uv - kd * a * pi * yv) / a
+    return [
+        identity(
+            "(kp^2/a + kd^2)(a |y|^2 + |u|^2) - |kp pi y + kd u|^2 = (kp^2 + kd^2 a)(g^T y)^2 + |kp u - kd a pi y|^2/a "
+            "(pi = I - g g^T, |g| = 1)",
+            sp.expand(a * (lhs - rhs)),
+            Domain(unit_vectors=[gv], real=[*yv, *uv], positive=[kp, kd, a]),
+        ),
+        _sign(
+            "the right side is >= 0: (kp^2 + kd^2 a)(g^T y)^2 + |kp u - kd a pi y|^2/a",
+            rhs,
+            "a sum of squares with positive weights",
+        ),
+    ]
 
 
 @claim(
     "compositional.coupling",
     "validated route (issues #12, #24): region.py (a), the coupling constants L_ij",
-    "|kp pi y + kd u|^2 <= (kp^2/a + kd^2)(a |y|^2 + |u|^2) for every orthogonal projector pi and a > 0",
-    "(kp Y + kd U)^2 <= (kp^2/a + kd^2)(a Y^2 + U^2), the difference being (kp U/sqrt(a) - kd sqrt(a) Y)^2",
+    "|kp pi y + kd u|^2 <= (kp^2/a + kd^2)(a |y|^2 + |u|^2) for the bearing projector pi = I - g g^T (|g| = 1), "
+    "y, u in R^3 and a > 0",
+    "(kp^2/a + kd^2)(a |y|^2 + |u|^2) - |kp pi y + kd u|^2 = (kp^2 + kd^2 a)(g^T y)^2 + |kp u - kd a pi y|^2/a",
     "symbolic identity",
-    "Y = |y|, U = |u|; |pi y| <= |y| (||pi|| <= 1)",
+    "g in S^2; kp, kd, a > 0",
 )
 def _coupling():
-    kp, kd, a, Y, U = sp.symbols("kp kd a Y U", positive=True)
     return finish(
-        [
-            argument(
-                "triangle inequality",
-                "|kp pi y + kd u| <= kp |pi y| + kd |u| <= kp Y + kd U, as ||pi||_2 <= 1",
-                fact="triangle inequality; an orthogonal projector has 2-norm <= 1",
-            ),
-            identity(
-                "(kp^2/a + kd^2)(a Y^2 + U^2) - (kp Y + kd U)^2 = (kp U/sqrt(a) - kd sqrt(a) Y)^2",
-                sp.expand(
-                    (kp**2 / a + kd**2) * (a * Y**2 + U**2)
-                    - (kp * Y + kd * U) ** 2
-                    - (kp * U / sp.sqrt(a) - kd * sp.sqrt(a) * Y) ** 2
-                ),
-            ),  # fmt: skip
-        ],
-        "Cauchy-Schwarz machine-checked; the triangle inequality is prose",
+        coupling_steps(),
+        "an exact identity modulo |g| = 1 (Groebner) and the sign of a weighted sum of squares",
     )
