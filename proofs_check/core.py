@@ -51,6 +51,7 @@ EV_NUMERIC = "numeric"  # floating point: evidence, never proof
 EV_RULE = "kernel rule"  # a named textbook fact (closed catalogue, steps.RULES) on proven premises
 EV_ARGUMENT = "argument"  # a written step, not machine-checked
 EV_OPEN = "open"  # a step nobody has established (e.g. hypothesis H): always undecided
+EV_HYPOTHESIS = "hypothesis"  # an assumption of the claim's own statement (steps.given): given, not proven
 EV_CLAIM = "registered claim"  # another registered claim, with that claim's effective status (steps.cites)
 EVIDENCE = (
     EV_OPEN,
@@ -68,6 +69,7 @@ EVIDENCE = (
     EV_RULE,
     EV_ARGUMENT,
     EV_CLAIM,
+    EV_HYPOTHESIS,
 )
 
 
@@ -98,6 +100,8 @@ class Step:
             raise ValueError("an open step is undecided")
         if self.evidence == EV_ARGUMENT and self.status != PROVEN:
             raise ValueError("an argument step is a written proof; it is proven or not a step")
+        if self.evidence == EV_HYPOTHESIS and self.status != PROVEN:
+            raise ValueError("a hypothesis step is given (proven), never decided")
         if self.role not in ("claim", "correction"):
             raise ValueError(f"unknown role {self.role!r}")
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import importlib
+import multiprocessing
+import os
 import time
 import traceback
 from collections.abc import Callable
 
+from .core import Outcome
 from .registry import _OUTCOMES, REGISTRY, Result, remember
 
 # one module per part of the paper, in the paper's order
@@ -36,16 +39,58 @@ def load_claims() -> dict:
     return REGISTRY
 
 
+# claim modules whose claims cite other claims (steps.cites): run in the parent process, after
+# the others, so that they read the cited outcomes from the in-process memo
+_CITING = ("composed",)
+
+
+# the slowest claims of a cold run (scheduling only: they are started first)
+_SLOWEST = (
+    "rotating.error_equations",
+    "rotating.linear_form",
+    "pe.rotation_average",
+    "section5.relaxed_rigid",
+    "remark.similarity_bearings",
+)
+
+
+def _jobs(n_todo: int) -> int:
+    """Worker processes for ``n_todo`` claims: BEARCERT_PROOFS_JOBS if set, else 2 when there are
+    two or more CPUs and enough claims to pay for the fork (issue #27); 1 means in-process."""
+    env = os.environ.get("BEARCERT_PROOFS_JOBS", "").strip()
+    if env.isdigit() and int(env) >= 1:
+        return int(env)
+    if n_todo < 8 or "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    return 2 if (os.cpu_count() or 1) >= 2 else 1
+
+
+def _run_one(cid: str) -> tuple[str, Outcome | None, str | None, float]:
+    check = REGISTRY[cid]
+    t0 = time.perf_counter()
+    try:
+        outcome, error = _OUTCOMES.get(cid) or check.run(), None
+    except Exception as exc:  # a check that crashes is reported, never hidden
+        outcome, error = (
+            None,
+            f"{type(exc).__name__}: {exc} ({traceback.format_exc(limit=1).splitlines()[-1]})",
+        )
+    return cid, outcome, error, time.perf_counter() - t0
+
+
 def run_checks(
     only: list[str] | None = None,
     progress: Callable[[str], None] | None = None,
     *,
     cache: bool = False,
+    jobs: int | None = None,
 ) -> list[Result]:
     """Run every registered check (or those in ``only``), in registration order.
 
     ``cache``: read and store results in the user cache (:mod:`.cache`; never when the environment
-    sets BEARCERT_NO_CACHE); a result read from it is a :class:`.cache.CachedResult`."""
+    sets BEARCERT_NO_CACHE); a result read from it is a :class:`.cache.CachedResult`.
+    ``jobs``: worker processes for the claims not in the cache (default :func:`_jobs`); claims
+    that cite other claims run last, in this process.  Results come back in registration order."""
     load_claims()
     store = None
     if cache:
@@ -62,28 +107,44 @@ def run_checks(
                 "--only", f"unknown check id(s) {', '.join(unknown)}; known: {', '.join(ids)}"
             )
         ids = [i for i in ids if i in only]
-    results: list[Result] = []
+    done: dict[str, Result] = {}
+    todo: list[str] = []
     for cid in ids:
-        check = REGISTRY[cid]
-        hit = store.get(check) if store is not None else None
+        hit = store.get(REGISTRY[cid]) if store is not None else None
         if hit is not None:
-            results.append(hit)
+            done[cid] = hit
             if hit.outcome is not None:
                 remember(cid, hit.outcome)
-            continue
+        else:
+            todo.append(cid)
+    citing = [c for c in todo if REGISTRY[c].run.__module__.rsplit(".", 1)[-1] in _CITING]
+    plain = [c for c in todo if c not in citing]
+    n = _jobs(len(plain)) if jobs is None else max(1, jobs)
+
+    def record(item: tuple[str, Outcome | None, str | None, float]) -> None:
+        cid, outcome, error, seconds = item
+        done[cid] = Result(REGISTRY[cid], outcome, error, seconds)
+        if outcome is not None:
+            remember(cid, outcome)
+            if store is not None:
+                store.put(REGISTRY[cid], outcome, seconds)
+
+    if n > 1 and len(plain) > 1:
+        # independent claims in worker processes (fork: the registry is inherited), results in order
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(n) as pool:
+            first = [c for c in _SLOWEST if c in plain]  # the long ones first: no idle tail
+            for item in pool.imap_unordered(_run_one, first + [c for c in plain if c not in first]):
+                if progress:
+                    progress(item[0])
+                record(item)
+    else:
+        for cid in plain:
+            if progress:
+                progress(cid)
+            record(_run_one(cid))
+    for cid in citing:
         if progress:
             progress(cid)
-        t0 = time.perf_counter()
-        try:
-            # a claim already run in this process (cited by another claim) is not run again
-            outcome, error = _OUTCOMES.get(cid) or check.run(), None
-            remember(cid, outcome)
-        except Exception as exc:  # a check that crashes is reported, never hidden
-            outcome, error = (
-                None,
-                f"{type(exc).__name__}: {exc} ({traceback.format_exc(limit=1).splitlines()[-1]})",
-            )
-        results.append(Result(check, outcome, error, time.perf_counter() - t0))
-        if store is not None and outcome is not None:
-            store.put(check, outcome, results[-1].seconds)
-    return results
+        record(_run_one(cid))
+    return [done[cid] for cid in ids]

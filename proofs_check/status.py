@@ -137,7 +137,31 @@ def rests_on(ids: list[str] | None = None) -> list[dict[str, str]]:
     return out
 
 
-# generated from a run of every claim (tests/test_proofs.py checks it against a fresh run)
+def known_table(results) -> str:
+    """The source of :data:`KNOWN` for a fresh run of every claim (``results``: runner.Result list)."""
+    rows = []
+    for r in results:
+        if r.outcome is None:
+            raise ValueError(f"claim {r.check.id} crashed: {r.error}")
+        rows.append(f"    {r.check.id!r}: {effective(r.outcome)!r},")
+    return "KNOWN: dict[str, tuple[str, str, str]] = {\n" + "\n".join(rows) + "\n}\n"
+
+
+def regenerate(path: str | None = None) -> None:
+    """Rewrite :data:`KNOWN` in this file from a fresh run (``python -m bearcert.proofs_check.status``)."""
+    from pathlib import Path
+
+    from .runner import run_checks
+
+    target = Path(path or __file__)
+    text = target.read_text(encoding="utf-8")
+    head = text.index("KNOWN: dict[str, tuple[str, str, str]] = {")
+    tail = text.index("\n}\n", head) + 3
+    target.write_text(text[:head] + known_table(run_checks()) + text[tail:], encoding="utf-8")
+
+
+# generated from a run of every claim by ``python -m bearcert.proofs_check.status`` (regenerate);
+# tests/test_proofs.py checks it against a fresh run.
 KNOWN: dict[str, tuple[str, str, str]] = {
     'proj.identities': ('proven', 'symbolic identity', 'proven'),
     'lemma1.two_directions': ('proven', 'kernel rule, symbolic identity', 'proven'),
@@ -212,3 +236,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
         "proven, 1 step by argument: triangle inequality",
     ),
 }
+
+
+if __name__ == "__main__":
+    regenerate()

@@ -90,6 +90,8 @@ RULES: dict[str, str] = {
     "there (mean value theorem, Rudin, Principles of Mathematical Analysis, Thm 5.11)",
     "fundamental-theorem": "if F is differentiable on [a, b] with F' = f continuous, then int_a^b f = F(b) - F(a) "
     "(fundamental theorem of calculus, Rudin, Principles of Mathematical Analysis, Thm 6.21)",
+    "cauchy-schwarz-integral": "for f square-integrable on [a, b] with values in R^n: |int_a^b f|^2 <= (b - a) "
+    "int_a^b |f|^2 (Cauchy-Schwarz inequality in L^2, Rudin, Real and Complex Analysis, Thm 3.5 with p = q = 2)",
     "dini-monotone": "a continuous v on [a, b) whose upper right Dini derivative satisfies D+ v(t) <= 0 for every t "
     "in [a, b) is non-increasing there; and for C^1 phi > 0 and C^1 w, D+(phi (u - w)) = phi (D+ u - w') + phi' (u - w) "
     "(limit laws) (monotonicity theorem for Dini derivatives, e.g. Hagood & Thomson, Recovering a function from a "
@@ -103,21 +105,38 @@ RULES: dict[str, str] = {
 
 
 def rule(
-    name: str, rule_id: str, premises: Sequence[Step], applied: str, *, role: str = "claim"
+    name: str,
+    rule_id: str | tuple[str, ...],
+    premises: Sequence[Step],
+    applied: str,
+    *,
+    role: str = "claim",
 ) -> Step:
-    """Step: the kernel rule ``rule_id`` applied to ``premises`` (steps of the same claim)."""
-    if rule_id not in RULES:
-        raise ValueError(f"unknown kernel rule {rule_id!r}")
+    """Step: the kernel rule ``rule_id`` (or several, applied in turn) applied to ``premises``
+    (steps of the same claim: machine-checked, or hypotheses of the claim's statement)."""
+    ids = (rule_id,) if isinstance(rule_id, str) else tuple(rule_id)
+    for rid in ids:
+        if rid not in RULES:
+            raise ValueError(f"unknown kernel rule {rid!r}")
     if not premises:
         raise ValueError("a rule step needs machine-checked premises")
     open_ = [p.name for p in premises if p.status != PROVEN or p.evidence == EV_ARGUMENT]
     detail = (
-        f"rule {rule_id}: {RULES[rule_id]}; applied to: {applied}; premises: "
+        "; ".join(f"rule {rid}: {RULES[rid]}" for rid in ids)
+        + f"; applied to: {applied}; premises: "
         + "; ".join(p.name for p in premises)
     )
     if open_:
         return Step(name, UNDECIDED, EV_RULE, detail + "; not proven: " + "; ".join(open_), None, role)
     return Step(name, PROVEN, EV_RULE, detail, None, role)
+
+
+def given(name: str, text: str, *, role: str = "claim") -> Step:
+    """Step: an assumption of the claim's own statement (a premise for the rules, never a
+    conclusion): proven in the sense of "given", with evidence ``hypothesis``."""
+    from .core import EV_HYPOTHESIS
+
+    return Step(name, PROVEN, EV_HYPOTHESIS, f"hypothesis of the claim: {text}", None, role)
 
 
 def cites(name: str, cid: str, *, role: str = "claim", uses: str = "") -> Step:
@@ -432,6 +451,7 @@ def all_proven(steps: Sequence[Step]) -> bool:
 __all__ = [
     "argument",
     "cites",
+    "given",
     "from_result",
     "identity",
     "ldl_psd",

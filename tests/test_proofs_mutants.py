@@ -20,7 +20,9 @@ NO_IDENTITY = {"section5.gains", "section5.relaxed_rigid"}  # exact arithmetic: 
 ERRATA = {"lemma2.gamma2", "lemmaA1.gamma", "lemmaA2.factorisations", "lemmaA2.hypothesis"}
 # claims that are prose from end to end (no formula to perturb): they must say so
 PROSE_ONLY = {"compositional.invariance"}
-ORDINARY = sorted(set(REGISTRY) - NEVER_PROVEN - NO_IDENTITY - ERRATA - PROSE_ONLY)
+# claims whose own steps are citations of other claims and sign inference (mutants below)
+CITING_ONLY = {"corollary.relaxed_rigid"}
+ORDINARY = sorted(set(REGISTRY) - NEVER_PROVEN - NO_IDENTITY - ERRATA - PROSE_ONLY - CITING_ONLY)
 
 
 @pytest.mark.parametrize("cid", sorted(PROSE_ONLY))
@@ -80,3 +82,94 @@ def test_section5_relaxed_rigid_mutant() -> None:
     assert relaxed_rigid_outcome().status == PROVEN
     assert relaxed_rigid_outcome(sp.Rational(3, 5)).status == REFUTED  # above the level 1/2
     assert relaxed_rigid_outcome(sp.Rational(2, 5)).status == UNDECIDED  # valid, but not exact
+
+
+# ---- #28 leftovers: a mutant per new machine check (a wrong formula is refuted or not proven)
+def _caught(steps) -> bool:
+    return any(st.status in (REFUTED, UNDECIDED) for st in steps) and all(
+        st.status != REFUTED or st.counterexample for st in steps
+    )
+
+
+def test_comparison_mutant_wrong_sign_of_the_slack() -> None:
+    from bearcert.proofs_check.claims.compositional import comparison_steps
+
+    assert all(st.status == PROVEN for st in comparison_steps())
+    bad = comparison_steps(slack_sign=-1)  # D+ beta >= ... instead of <=: no comparison
+    assert _caught(bad)
+    names = {st.name: st.status for st in bad}
+    assert names["scalar comparison lemma: beta <= w on [0, T)"] == UNDECIDED  # the rule sees it
+    assert names["D+ v = -e^{lambda tau} s <= 0"] == UNDECIDED
+
+
+@pytest.mark.parametrize("scale", [2, Fraction(1, 2)])
+def test_peak_mutant_wrong_maximiser(scale) -> None:
+    import sympy as sp
+    from bearcert.proofs_check.claims.compositional import peak_steps
+
+    assert all(st.status == PROVEN for st in peak_steps())
+    bad = peak_steps(xstar_scale=sp.Rational(scale))
+    assert _caught(bad)
+    rule_step = [st for st in bad if st.name.startswith("the maximum over")][0]
+    assert rule_step.status == UNDECIDED  # the monotonicity rule no longer has its premises
+    sides = {st.name.split(":")[0]: st.status for st in bad if st.name.startswith("f' ")}
+    # x* too large: f' >= 0 on (0, x*] fails; too small: f' <= 0 on [x*, oo) fails
+    assert UNDECIDED in sides.values()
+
+
+def test_cap_young_mutant_wrong_cross_term() -> None:
+    from bearcert.proofs_check.claims.compositional import cap_young_steps
+
+    assert all(st.status == PROVEN for st in cap_young_steps())
+    bad = cap_young_steps(cross=3)
+    assert bad[0].status == REFUTED and bad[0].counterexample
+
+
+def test_coupling_mutant_wrong_weight() -> None:
+    import sympy as sp
+    from bearcert.proofs_check.claims.compositional import coupling_steps
+
+    kp, kd, a = sp.symbols("kp kd a", positive=True)
+    assert all(st.status == PROVEN for st in coupling_steps())
+    bad = coupling_steps(weight=kp**2 / a + kd**2 / 2)  # too small a constant
+    assert bad[0].status == REFUTED and "value" in bad[0].counterexample
+
+
+def test_composed_glue_mutants() -> None:
+    import sympy as sp
+    from bearcert.proofs_check.claims._symbols import kd, kp
+    from bearcert.proofs_check.claims.composed import (
+        conclusion_steps,
+        corollary_steps,
+        lemma2_steps,
+    )
+    from bearcert.proofs_check.claims.thm3 import rho
+
+    assert all(st.status == PROVEN for st in conclusion_steps())
+    assert conclusion_steps(one_minus=rho / (1 + rho))[0].status == REFUTED
+    assert all(st.status == PROVEN for st in lemma2_steps())
+    # the printed (uncorrected) gamma_2 factor of Lemma 2 in place of lambda_M: refuted
+    printed = kp * (kd - kp * kd**2 / 4 - 1) / (kd * (kp + kd - 1))
+    bad = lemma2_steps(lam_m=printed)
+    assert bad[0].status == REFUTED and bad[1].status == UNDECIDED  # and its sign is not > 0
+    assert lemma2_steps(ratio=(kd + 1) / kd)[2].status == REFUTED
+    assert all(st.status == PROVEN for st in corollary_steps())
+    assert corollary_steps(scale_positive=False)[1].status == UNDECIDED
+    _ = sp
+
+
+def test_cites_inherits_the_cited_status(monkeypatch) -> None:
+    from bearcert.proofs_check import registry
+    from bearcert.proofs_check.core import EV_ARGUMENT, EV_CLAIM, Outcome, Step
+    from bearcert.proofs_check.steps import cites
+
+    assert cites("H", "cascade.hypothesis_H").status == UNDECIDED
+    argued = cites("one window", "thm3.sigma")
+    assert argued.evidence == EV_ARGUMENT and "Fubini" in argued.detail  # the prose is inherited
+    # a cited claim that comes out refuted (no correction) refutes the citing claim, with its point
+    fake = Outcome(
+        REFUTED, "mutant", {"x": "1"}, steps=(Step("s", REFUTED, EV_CLAIM, "d", {"x": "1"}),)
+    )
+    monkeypatch.setitem(registry._OUTCOMES, "thm3.rate", fake)
+    out = REGISTRY["thm3.conclusion"].run()
+    assert out.status == REFUTED and out.counterexample == {"x": "1"}

@@ -8,7 +8,7 @@ import sympy as sp
 
 from ..core import EV_EXACT, EV_OPEN, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Step
 from ..registry import claim
-from ..steps import argument, identity, monotone
+from ..steps import argument, identity, monotone, rule
 from ._symbols import finish
 
 HYPOTHESIS_H = (
@@ -23,13 +23,22 @@ HYPOTHESIS_H = (
 def integral_bound_steps(*, role: str = "claim") -> list[Step]:
     """int_0^t e^{-b (t-s)} e^{-c s} ds = (e^{-ct} - e^{-bt})/(b - c) <= e^{-min(b,c) t}/|b - c|."""
     b, c, t, s = sp.symbols("b c t s", positive=True)
-    integral = sp.integrate(sp.exp(-b * (t - s)) * sp.exp(-c * s), (s, 0, t), conds="none")
+    integrand = sp.exp(-b * (t - s)) * sp.exp(-c * s)
+    F = sp.exp(-b * t) * sp.exp((b - c) * s) / (b - c)  # an antiderivative in s (b != c)
     closed = (sp.exp(-c * t) - sp.exp(-b * t)) / (b - c)
     d = sp.Symbol("d", positive=True)  # b = c + d > c (the other case is symmetric)
+    anti = identity(
+        "F(s) = e^{-b t} e^{(b - c) s}/(b - c): F' = e^{-b(t-s)} e^{-c s} and F(t) - F(0) = (e^{-ct} - e^{-bt})/(b - c)",
+        [sp.diff(F, s) - integrand, F.subs(s, t) - F.subs(s, 0) - closed],
+        role=role,
+    )
     return [
-        identity(
+        anti,
+        rule(
             "int_0^t e^{-b(t-s)} e^{-c s} ds = (e^{-ct} - e^{-bt})/(b - c)",
-            integral - closed,
+            "fundamental-theorem",
+            [anti],
+            "f(s) = e^{-b(t-s)} e^{-c s} on [0, t], b != c, F above",
             role=role,
         ),
         identity(

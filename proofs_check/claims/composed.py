@@ -174,8 +174,17 @@ def _lemma2_exponential():
     "Theorem 1's standing assumptions; s(t) > 0",
 )
 def _corollary():
-    s0, n0 = sp.symbols("s n", positive=True)  # s(t), ||p_ij(0)||
-    steps = [
+    return finish(
+        corollary_steps(), "relaxed bearing rigid = bearing PE + a similarity motion: Theorem 1's hypotheses hold"
+    )
+
+
+def corollary_steps(*, scale_positive: bool = True) -> list[Step]:
+    """Steps of corollary.relaxed_rigid (``scale_positive=False`` is a test mutation: a scale
+    factor s(t) allowed to vanish or change sign)."""
+    s0 = sp.Symbol("s", positive=True) if scale_positive else sp.Symbol("s", real=True)
+    n0 = sp.Symbol("n", positive=True)  # ||p_ij(0)||
+    return [
         cites("similarity motions: g_ij(t) = R(t)^T g_ij(0), ||p_ij(t)|| = s ||p_ij(0)||", "remark.similarity_bearings"),
         _sign_step(
             "the bearings are well defined: ||p_ij(t)|| = s(t) ||p_ij(0)|| > 0", s0 * n0,
@@ -184,4 +193,3 @@ def _corollary():
         cites("the estimator error equations [eq:dot_pi]", "thm1.estimator_error"),
         cites("Theorem 1's conclusion under bearing PE", "thm1.convergence"),
     ]
-    return finish(steps, "relaxed bearing rigid = bearing PE + a similarity motion: Theorem 1's hypotheses hold")

@@ -80,11 +80,15 @@ def _pe_avg():
     d = Domain(unit_vectors=[a, (co, si)], real=list(M0.free_symbols))
     Rr = I3 + si * K + (1 - co) * K * K
     w, T, tau = sp.symbols("w T tau", positive=True)
-    avg = [
-        sp.integrate(sp.cos(w * tau), (tau, 0, T)) / T - sp.sin(w * T) / (w * T),
-        sp.integrate(sp.sin(w * tau), (tau, 0, T)) / T - (1 - sp.cos(w * T)) / (w * T),
-        sp.integrate(sp.cos(2 * w * tau), (tau, 0, T)) / T - sp.sin(2 * w * T) / (2 * w * T),
-        sp.integrate(sp.sin(2 * w * tau), (tau, 0, T)) / T - (1 - sp.cos(2 * w * T)) / (2 * w * T),
+    # antiderivatives F_k of the harmonics f_k: F_k' = f_k, and (F_k(T) - F_k(0))/T the stated average
+    harm = [
+        (sp.cos(w * tau), sp.sin(w * tau) / w, sp.sin(w * T) / (w * T)),
+        (sp.sin(w * tau), -sp.cos(w * tau) / w, (1 - sp.cos(w * T)) / (w * T)),
+        (sp.cos(2 * w * tau), sp.sin(2 * w * tau) / (2 * w), sp.sin(2 * w * T) / (2 * w * T)),
+        (sp.sin(2 * w * tau), -sp.cos(2 * w * tau) / (2 * w), (1 - sp.cos(2 * w * T)) / (2 * w * T)),
+    ]
+    avg = [sp.diff(F, tau) - f for f, F, _ in harm] + [
+        (F.subs(tau, T) - F.subs(tau, 0)) / T - a for _, F, a in harm
     ]
     steps = [
         identity("Rodrigues: I + sin K + (1 - cos) K^2 = P + cos Pp + sin K", list(Rr - R), d),
@@ -94,7 +98,13 @@ def _pe_avg():
             d,
         ),
         identity("S1, S2 are symmetric", list(S1 - S1.T) + list(S2 - S2.T), d),
-        identity("window averages of the harmonics", avg),
+        (anti := identity("antiderivatives of the harmonics: F' = f and (F(T) - F(0))/T = the stated average", avg)),
+        rule(
+            "window averages of the harmonics",
+            "fundamental-theorem",
+            [anti],
+            "f = cos(w tau), sin(w tau), cos(2 w tau), sin(2 w tau) on [0, T], F above",
+        ),
     ]
     return finish(
         steps, "A(0) is affine in the four harmonic averages, with symmetric coefficient matrices"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 from fractions import Fraction
 
@@ -160,7 +161,27 @@ def _half_turn_average(d: sp.Matrix) -> sp.Matrix:
     Rz = sp.Matrix([[sp.cos(s), -sp.sin(s), 0], [sp.sin(s), sp.cos(s), 0], [0, 0, 1]])
     g = Rz.T * d / sp.sqrt((d.T * d)[0])
     M = sp.eye(3) - g * g.T
-    return M.applyfunc(lambda e: sp.expand(sp.integrate(sp.expand(e), (s, 0, sp.pi)) / sp.pi))
+    return M.applyfunc(lambda e: _half_turn_mean(sp.expand(e), s))
+
+
+@functools.cache
+def _monomial_integral(a: int, b: int) -> sp.Expr:
+    """int_0^pi cos(s)^a sin(s)^b ds (sympy integrate, once per monomial)."""
+    s = sp.Symbol("s", real=True)
+    return sp.integrate(sp.cos(s) ** a * sp.sin(s) ** b, (s, 0, sp.pi))
+
+
+def _half_turn_mean(e: sp.Expr, s: sp.Symbol) -> sp.Expr:
+    """(1/pi) int_0^pi e ds for e a polynomial in cos(s), sin(s): linearity of the integral, each
+    monomial integrated by sympy (the same value as integrating e, far fewer integrations)."""
+    c, si = sp.Dummy("c"), sp.Dummy("s")
+    try:
+        P = sp.Poly(e.subs({sp.cos(s): c, sp.sin(s): si}), c, si)
+    except sp.PolynomialError:
+        P = None
+    if P is None or P.free_symbols - {c, si} or P.as_expr().has(s):
+        return sp.expand(sp.integrate(e, (s, 0, sp.pi)) / sp.pi)
+    return sp.expand(sum(k * _monomial_integral(a, b) for (a, b), k in P.terms()) / sp.pi)
 
 
 @claim(

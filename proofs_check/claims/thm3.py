@@ -6,9 +6,9 @@ import math
 
 import sympy as sp
 
-from ..core import EV_NUMERIC, NUMERIC, UNDECIDED, Domain, Step
+from ..core import EV_NUMERIC, EV_SIGN, NUMERIC, PROVEN, UNDECIDED, Domain, Step
 from ..registry import claim
-from ..steps import argument, identity, monotone
+from ..steps import given, identity, monotone, rule
 from ._symbols import finish
 
 rho, mu, T, gam, c_, lamS, lam2, lam1, sig = sp.symbols(
@@ -35,15 +35,97 @@ def _young():
     )
 
 
+def window_steps(*, tight: bool = False, weights: dict[int, sp.Expr] | None = None) -> list[Step]:
+    """The integral estimate of one window [t, t+T] (eq. [eq:intL]) as seven integral inequalities,
+    each a kernel rule on its premises, and their exact linear combination
+
+        (1 + b) D - k X = sum_i w_i B_i,   every w_i > 0,  every bracket B_i >= 0,
+
+    D = L(t) - L(t+T), X = |x(t)|^2, k = mu T gamma rho/(1+rho), b = rho c T^2 gamma lambda_Sigma
+    (``tight``: the weight (tau - t) in the Schwarz step, b = rho c T^2 gamma lambda_Sigma/2;
+    ``weights`` overrides some w_i: a test mutation)."""
+    D, X, I_S, J, E, F, G, H = sp.symbols("D X I_S J E F G H", real=True)
+    # hypotheses of Theorem 3 (its statement)
+    hL = given("L' bounds", "L'(t) <= -gamma x^T Sigma x and L'(t) <= -|f(x, t)|^2/c along x' = f(x, t)")
+    hS = given("Sigma bounds", "0 <= Sigma(t) <= lambda_Sigma I for every t")
+    hPE = given("PE", "(1/T) int_t^{t+T} Sigma(tau) dtau >= mu I for every t")
+    a = sp.Matrix(sp.symbols("a1:4", real=True))
+    bb = sp.Matrix(sp.symbols("b1:4", real=True))
+    w = a / sp.sqrt(1 + rho) + sp.sqrt(1 + rho) * bb
+    young = identity(
+        "pointwise Young: |a + b|^2 - rho/(1+rho) |a|^2 + rho |b|^2 = |a/sqrt(1+rho) + sqrt(1+rho) b|^2",
+        sp.expand(((a + bb).T * (a + bb))[0] - rho / (1 + rho) * (a.T * a)[0] + rho * (bb.T * bb)[0] - (w.T * w)[0]),
+    )
+    u = sp.Symbol("u", positive=True)  # tau - t = T u/(1 + u) covers (0, T)
+    weight = Step(
+        "0 <= tau - t <= T on the window",
+        PROVEN if sp.factor(sp.together(T - T * u / (1 + u))).is_positive and (T * u / (1 + u)).is_positive
+        else UNDECIDED,
+        EV_SIGN,
+        "tau - t = T u/(1 + u), u > 0: T - (tau - t) = T/(1 + u) > 0 (sign inference)",
+    )
+    half = identity("int_t^{t+T} (tau - t) dtau = T^2/2", sp.integrate(sp.Symbol("v"), (sp.Symbol("v"), 0, T)) - T**2 / 2)
+    tw = "(tau - t) " if tight else ""
+    brackets = {
+        1: (D - gam * I_S, rule(
+            "B1 = D - gamma I_S >= 0, I_S = int x^T Sigma x", ("fundamental-theorem", "integral-monotone"), [hL],
+            "L(t+T) - L(t) = int_t^{t+T} L' <= -gamma int_t^{t+T} x(tau)^T Sigma(tau) x(tau) dtau")),
+        2: (I_S - rho / (1 + rho) * J + rho * E, rule(
+            "B2 = I_S - rho/(1+rho) J + rho E >= 0", ("fundamental-theorem", "integral-monotone"), [young],
+            "x(tau) = x(t) + int_t^tau f (FTC); Young with a = Sigma^1/2(tau) x(t), b = Sigma^1/2(tau) int_t^tau f, "
+            "integrated over the window: J = int x(t)^T Sigma x(t), E = int |Sigma^1/2 int_t^tau f|^2")),
+        3: (lamS * F - E, rule(
+            "B3 = lambda_Sigma F - E >= 0, F = int |int_t^tau f|^2 dtau", ("rayleigh", "integral-monotone"), [hS],
+            "v^T Sigma v <= lambda_max(Sigma) |v|^2 <= lambda_Sigma |v|^2 for v = int_t^tau f")),
+        4: ((G - F) if tight else (T * G - F), rule(
+            f"B4 = {'G' if tight else 'T G'} - F >= 0, G = int {tw}int_t^tau |f|^2 ds dtau",
+            ("cauchy-schwarz-integral", "integral-monotone"), [weight],
+            "|int_t^tau f|^2 <= (tau - t) int_t^tau |f|^2" + ("" if tight else " <= T int_t^tau |f|^2"))),
+        5: (c_ * H - G, rule(
+            f"B5 = c H - G >= 0, H = int {tw}(L(t) - L(tau)) dtau", ("fundamental-theorem", "integral-monotone"),
+            [hL, weight], "int_t^tau |f|^2 <= -c int_t^tau L' = c (L(t) - L(tau)), times the weight " + (tw or "1") + ">= 0")),
+        6: ((T**2 / 2 * D - H) if tight else (T * D - H), rule(
+            f"B6 = {'T^2/2' if tight else 'T'} D - H >= 0", ("monotone-from-derivative", "integral-monotone"),
+            [hL, hS, weight, *([half] if tight else [])],
+            "L' <= -gamma x^T Sigma x <= 0, so L(t) - L(tau) <= L(t) - L(t+T) = D on the window; "
+            + ("int_t^{t+T} (tau - t) dtau = T^2/2" if tight else "int_t^{t+T} dtau = T"))),
+        7: (J - mu * T * X, rule(
+            "B7 = J - mu T X >= 0", "integral-linear", [hPE],
+            "J = x(t)^T (int_t^{t+T} Sigma) x(t) >= mu T |x(t)|^2")),
+    }
+    bcoef = rho * c_ * T**2 * gam * lamS / (2 if tight else 1)
+    k = mu * T * gam * rho / (1 + rho)
+    wts = {1: 1, 2: gam, 3: gam * rho, 4: gam * rho * lamS, 5: gam * rho * lamS * (1 if tight else T),
+           6: gam * rho * lamS * c_ * (1 if tight else T), 7: gam * rho / (1 + rho)}
+    wts.update(weights or {})
+    combo = identity(
+        f"(1 + b) D - k X = sum_i w_i B_i (b = rho c T^2 gamma lambda_Sigma{'/2' if tight else ''}, "
+        "k = mu T gamma rho/(1 + rho))",
+        sp.together((1 + bcoef) * D - k * X - sum(wts[i] * brackets[i][0] for i in brackets)),
+        Domain(positive=[T, c_, gam, lamS, mu, rho], real=[D, X, I_S, J, E, F, G, H]),
+    )
+    signs = Step(
+        "every weight w_i > 0",
+        PROVEN if all(sp.sympify(wv).is_positive for wv in wts.values()) else UNDECIDED,
+        EV_SIGN,
+        "w = " + ", ".join(str(wts[i]) for i in sorted(wts)) + " (sign inference on positive constants)",
+    )
+    return [hL, hS, hPE, young, weight, *([half] if tight else []),
+            *(brackets[i][1] for i in sorted(brackets)), combo, signs]  # fmt: skip
+
+
 @claim(
     "thm3.sigma",
     "Theorem 3 [thm:ES], proof and statement",
-    "From L(t+T) - L(t) <= -mu T gamma rho/(1+rho) ||x||^2 + c rho gamma lambda_Sigma T^2 (L(t) - L(t+T)) follows L(t+T) <= (1 - sigma) L(t) "
-    "with sigma = rho mu T gamma / ((1+rho)(1 + rho c T^2 gamma lambda_Sigma) lambda_2); with rho = lambda_2/(mu T gamma), "
-    "sigma = 1/((1+rho)(1 + rho c T^2 gamma lambda_Sigma)) < 1",
-    "D = L(t) - L(t+T): D (1 + b) >= k ||x||^2 >= (k/lambda_2) L(t);  L(t) - k L(t)/((1+b) lambda_2) = (1 - sigma) L(t)",
+    "Under Theorem 3's hypotheses (L <= lambda_2 ||x||^2, L' <= -gamma x^T Sigma x, 0 <= Sigma <= lambda_Sigma I, "
+    "(1/T) int_t^{t+T} Sigma >= mu I, L' <= -||f||^2/c along x' = f) and any rho > 0: "
+    "L(t+T) - L(t) <= -mu T gamma rho/(1+rho) ||x(t)||^2 + c rho gamma lambda_Sigma T^2 (L(t) - L(t+T)) (eq. [eq:intL]), hence "
+    "L(t+T) <= (1 - sigma) L(t) with sigma = rho mu T gamma / ((1+rho)(1 + rho c T^2 gamma lambda_Sigma) lambda_2); with "
+    "rho = lambda_2/(mu T gamma), sigma = 1/((1+rho)(1 + rho c T^2 gamma lambda_Sigma)) < 1",
+    "D = L(t) - L(t+T): (1 + b) D - k ||x||^2 = sum_i w_i B_i with seven integral inequalities B_i >= 0 and w_i > 0; "
+    "D (1 + b) >= k ||x||^2 >= (k/lambda_2) L(t);  L(t) - k L(t)/((1+b) lambda_2) = (1 - sigma) L(t)",
     "symbolic identity",
-    "all constants > 0",
+    "all constants > 0; x absolutely continuous, L C^1 along the solution",
 )
 def _sigma():
     general = rho * mu * T * gam / ((1 + rho) * (1 + rho * c_ * T**2 * gam * lamS) * lam2)
@@ -54,13 +136,7 @@ def _sigma():
     b = rho * c_ * T**2 * gam * lamS
     s = 1 / ((1 + rho) * (1 + rho * beta))
     steps = [
-        argument(
-            "the integral estimate (eq. [eq:intL])",
-            "int_t^{t+T} of the PE bound with Young's inequality (thm3.young) and the Schwarz bound on the "
-            "velocity term give D >= k ||x(t)||^2 - b D, k = mu T gamma rho/(1+rho), b = rho c T^2 gamma lambda_Sigma",
-            fact="Fubini's theorem and the Cauchy-Schwarz inequality for integrals "
-            "(Rudin, Real and Complex Analysis, 8.8 and 3.5)",
-        ),
+        *window_steps(),
         identity(
             "rearrangement: L - k L/((1 + b) lambda_2) = (1 - sigma) L",
             sp.together(L - k * L / ((1 + b) * lam2) - (1 - general) * L),
@@ -75,7 +151,10 @@ def _sigma():
         ),
     ]
     return finish(
-        steps, "the algebra is machine-checked; the integral estimate is the paper's argument"
+        steps,
+        "the integral estimate is seven integral inequalities (kernel rules: fundamental theorem, monotonicity "
+        "of the integral, Rayleigh, Cauchy-Schwarz in L^2, PE) combined by an exact linear certificate; the "
+        "algebra is machine-checked",
     )
 
 
@@ -163,14 +242,13 @@ def _tight():
             "f(1/sqrt(beta)) = K/(1 + sqrt(beta))^2",
             f.subs(rho, 1 / sp.sqrt(beta)) - K / (1 + sp.sqrt(beta)) ** 2,
         ),
-        argument(
-            "inside Theorem 3's proof",
-            "the Schwarz step with weight (tau - t) replaces c T^2 by c T^2/2 in b; the rest of thm3.sigma is unchanged",
-            fact="the Cauchy-Schwarz inequality for integrals with the weight (tau - t) "
-            "(Rudin, Real and Complex Analysis, 3.5)",
-        ),
+        *window_steps(tight=True),
     ]
-    return finish(steps, "both tightenings' algebra is machine-checked")
+    return finish(
+        steps,
+        "(i) the window estimate with the weight (tau - t) kept (b with T^2/2), an exact linear certificate of "
+        "kernel-rule inequalities; (ii) the optimal rho: both machine-checked",
+    )
 
 
 def rotating_frame_supremum(
