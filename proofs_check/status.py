@@ -47,6 +47,8 @@ DEPENDS_ON_FOR_CERTIFY: list[str] = [
     "thm3.sigma",
     "thm3.rate",
     "thm3.tightened",
+    "thm3.conclusion",
+    "lemma2.exponential",
     "prop.cascade",
     "prop.cascade_tight",
     "cascade.tie_factor",
@@ -155,7 +157,7 @@ def regenerate(path: str | None = None) -> None:
 
     target = Path(path or __file__)
     text = target.read_text(encoding="utf-8")
-    head = text.index("KNOWN: dict[str, tuple[str, str, str]] = {")
+    head = text.index("\nKNOWN: dict[str, tuple[str, str, str]] = {") + 1  # the assignment, not this text
     tail = text.index("\n}\n", head) + 3
     target.write_text(text[:head] + known_table(run_checks()) + text[tail:], encoding="utf-8")
 
@@ -185,19 +187,19 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'lemmaA2.hypothesis': ('proven', 'Bernstein coefficients, kernel rule, principal minors, symbolic identity', 'corrected form (erratum): proven'),
     'lemmaA2.tight_c': ('proven', 'derivative sign, kernel rule, principal minors, symbolic identity', 'proven'),
     'thm3.young': ('proven', 'symbolic identity', 'proven'),
-    'thm3.sigma': ('proven-by-argument', 'argument, symbolic identity', 'proven, 1 step by argument: the integral estimate (eq. [eq:intL])'),
+    'thm3.sigma': ('proven', 'hypothesis, kernel rule, sign inference, symbolic identity', 'proven'),
     'thm3.rate': ('proven', 'derivative sign, symbolic identity', 'proven'),
-    'thm3.tightened': ('proven-by-argument', 'argument, symbolic identity', "proven, 1 step by argument: inside Theorem 3's proof"),
+    'thm3.tightened': ('proven', 'hypothesis, kernel rule, sign inference, symbolic identity', 'proven'),
     'thm3.numeric_sanity': ('numeric', 'numeric', 'numeric (supremum over all initial states and all t, in floating point): sup_(x(0), t) L(t+T)/L(t) = 0.11836 < 1 for the linearised system (rotating frame, exact formula evaluated in floating point)'),
     'thm3.lambda_sigma': ('proven', 'symbolic identity', 'proven'),
     'pe.rotation_window': ('proven', 'kernel rule, symbolic identity', 'proven'),
-    'pe.rotation_average': ('proven', 'symbolic identity', 'proven'),
+    'pe.rotation_average': ('proven', 'kernel rule, symbolic identity', 'proven'),
     'remark.static_not_pe': ('proven', 'symbolic identity', 'proven'),
     'prop.cascade': ('proven', 'exact arithmetic, symbolic identity', 'proven'),
-    'prop.cascade_tight': ('proven-by-argument', 'argument, symbolic identity', 'proven, 1 step by argument: variation of constants'),
+    'prop.cascade_tight': ('proven-by-argument', 'argument, kernel rule, symbolic identity', 'proven, 1 step by argument: variation of constants'),
     'cascade.tie_factor': ('proven', 'sign inference, symbolic identity', 'proven'),
     'cascade.hypothesis_H': ('undecided', 'open', "undecided (hypothesis H): undecided: H: for every follower i, the transition matrix Phi_i(t, s) of the unforced error system x' = -A_i(g_i(t)) x along the ACTUAL bearings g_i(t) obeys ||Phi_i(t, s)|| <= K_i exp(-b_i (t - s)) for all t >= s >= 0, uniformly in s. Theorem 3 gives such a bound from s = 0 with constants that depend on the initial error through gamma (alpha), and g_i(t) depends on the upstream errors, so neither the uniformity in s nor K_i is established in general; the paper's Lemma 3 / Theorem 2 (via Khalil Thm 4.9) take this step without proof"),
-    'thm2.cascade_step': ('undecided', 'derivative sign, open, symbolic identity', 'undecided (uniform envelope of the unforced system (hypothesis H)): every step but hypothesis H is machine-checked; the claim rests on H (undecided)'),
+    'thm2.cascade_step': ('undecided', 'derivative sign, kernel rule, open, symbolic identity', 'undecided (uniform envelope of the unforced system (hypothesis H)): every step but hypothesis H is machine-checked; the claim rests on H (undecided)'),
     'section5.gains': ('proven', 'exact arithmetic', 'proven'),
     'section5.not_bearing_rigid': ('proven', 'exact arithmetic', 'proven'),
     'section5.rate_order': ('numeric', 'exact arithmetic, numeric', "numeric (local rates of the followers' rotating-frame blocks (floating point)): the ordering holds weakly for the exponential rates (min over nested sets) and strictly for the bounds; b_2 = b_3 = 0.154775 (bearings in the rotation plane), b_4 = 0.0456114"),
@@ -206,35 +208,17 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'rotating.linear_form': ('proven', 'symbolic identity', 'proven'),
     'rotating.cap_norm': ('proven', 'kernel rule, symbolic identity', 'proven'),
     'rotating.cap_angle': ('proven', 'derivative sign, sign inference, symbolic identity', 'proven'),
-    'validated.integral_bound': ('proven', 'symbolic identity', 'proven'),
+    'validated.integral_bound': ('proven', 'kernel rule, symbolic identity', 'proven'),
     'validated.resonant_bound': ('proven', 'sign inference, symbolic identity', 'proven'),
     'validated.first_exit': ('proven-by-argument', 'argument, kernel rule, symbolic identity', 'proven, 1 step by argument: first-exit-time argument'),
-    "compositional.comparison": (
-        "proven-by-argument",
-        "argument, exact arithmetic, symbolic identity",
-        "proven, 1 step by argument: scalar comparison lemma",
-    ),
-    "compositional.peak": (
-        "proven-by-argument",
-        "argument, symbolic identity",
-        "proven, 1 step by argument: sign of f'",
-    ),
-    "compositional.invariance": (
-        "proven-by-argument",
-        "argument",
-        "proven, 2 steps by argument: first-exit-time argument, one follower; induction along the "
-        "topological order and global existence",
-    ),
-    "compositional.cap_young": (
-        "proven-by-argument",
-        "argument, symbolic identity",
-        "proven, 1 step by argument: norm bound",
-    ),
-    "compositional.coupling": (
-        "proven-by-argument",
-        "argument, symbolic identity",
-        "proven, 1 step by argument: triangle inequality",
-    ),
+    'compositional.comparison': ('proven', 'kernel rule, sign inference, symbolic identity', 'proven'),
+    'compositional.peak': ('proven', 'kernel rule, sign inference, symbolic identity', 'proven'),
+    'compositional.invariance': ('proven-by-argument', 'argument', 'proven, 2 steps by argument: first-exit-time argument, one follower; induction along the topological order and global existence'),
+    'compositional.cap_young': ('proven', 'sign inference, symbolic identity', 'proven'),
+    'compositional.coupling': ('proven', 'sign inference, symbolic identity', 'proven'),
+    'thm3.conclusion': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),
+    'lemma2.exponential': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),
+    'corollary.relaxed_rigid': ('proven-by-argument', 'argument, registered claim, sign inference', "proven, 1 step by argument: Theorem 1's conclusion under bearing PE"),
 }
 
 

@@ -164,8 +164,9 @@ def test_cites_inherits_the_cited_status(monkeypatch) -> None:
     from bearcert.proofs_check.steps import cites
 
     assert cites("H", "cascade.hypothesis_H").status == UNDECIDED
-    argued = cites("one window", "thm3.sigma")
-    assert argued.evidence == EV_ARGUMENT and "Fubini" in argued.detail  # the prose is inherited
+    argued = cites("Theorem 1", "thm1.convergence")
+    assert argued.evidence == EV_ARGUMENT and "operator norm" in argued.detail  # the prose is inherited
+    assert cites("one window", "thm3.sigma").evidence == EV_CLAIM  # machine-checked: no prose
     # a cited claim that comes out refuted (no correction) refutes the citing claim, with its point
     fake = Outcome(
         REFUTED, "mutant", {"x": "1"}, steps=(Step("s", REFUTED, EV_CLAIM, "d", {"x": "1"}),)
@@ -173,3 +174,33 @@ def test_cites_inherits_the_cited_status(monkeypatch) -> None:
     monkeypatch.setitem(registry._OUTCOMES, "thm3.rate", fake)
     out = REGISTRY["thm3.conclusion"].run()
     assert out.status == REFUTED and out.counterexample == {"x": "1"}
+
+
+@pytest.mark.parametrize("tight", [False, True])
+def test_window_estimate_mutants(tight: bool) -> None:
+    """Theorem 3's window estimate: a wrong weight breaks the exact linear certificate (refuted),
+    the untightened Schwarz bound cannot give the T^2/2 factor, and the combination is exact."""
+    import sympy as sp
+    from bearcert.proofs_check.claims.thm3 import T, c_, gam, lamS, rho, window_steps
+
+    good = window_steps(tight=tight)
+    assert all(st.status == PROVEN for st in good)
+    combo = [st for st in good if st.name.startswith("(1 + b) D - k X")][0]
+    w6 = gam * rho * lamS * c_ * (1 if tight else T)
+    bad = window_steps(tight=tight, weights={6: w6 / 2})
+    bc = [st for st in bad if st.name.startswith("(1 + b) D - k X")][0]
+    assert combo.status == PROVEN and bc.status == REFUTED and bc.counterexample
+    neg = window_steps(tight=tight, weights={3: -gam * rho})  # a negative weight: no inequality
+    assert [st for st in neg if st.name == "every weight w_i > 0"][0].status != PROVEN
+    _ = sp
+
+
+def test_a_rule_on_an_undecided_premise_is_undecided() -> None:
+    from bearcert.proofs_check.core import EV_SIGN, Step
+    from bearcert.proofs_check.steps import given, rule
+
+    open_ = Step("p", UNDECIDED, EV_SIGN, "sign not inferred")
+    assert rule("r", "cauchy-schwarz-integral", [open_], "x").status == UNDECIDED
+    assert rule("r", ("fundamental-theorem", "integral-monotone"), [given("h", "H")], "x").status == PROVEN
+    with pytest.raises(ValueError):
+        rule("r", ("fundamental-theorem", "no-such-rule"), [given("h", "H")], "x")
