@@ -41,7 +41,10 @@ def test_html_has_no_markdown_escapes_no_mermaid_source_no_latex_labels(no_valid
     assert "graph LR" not in page and "-->|senses|" not in page and "mermaid" not in page
     assert '<img alt="sensing graph" src="data:image/png;base64,' in page
     assert "[eq:" not in shown and "eq:intL" not in shown
-    assert "in the proof of Theorem 3 (appendix)" in shown
+    # (#28: Theorem 3's window estimate is machine-checked, so no argued step cites [eq:intL] any more)
+    from bearcert.output.wording import paper_refs
+
+    assert "in the proof of Theorem 3 (appendix)" in paper_refs("the integral estimate (eq. [eq:intL])")
 
 
 def test_html_without_report_and_with_mermaid(tmp_path) -> None:
@@ -67,7 +70,7 @@ def test_report_order_and_claims_not_proven(no_validated) -> None:
     assert "undecided (undecided" not in md
     assert "reports/proofs.md" not in md and "bearcert proofs" in md
     argued = md.split("## Claims proven with a step argued in prose", 1)[1]
-    assert "thm3.sigma" in argued
+    assert "prop.cascade\\_tight" in argued and "thm3.sigma" not in argued  # #28: thm3.sigma is proven
 
 
 def test_time_to_converge_uses_cascade_times_without_validated_route(no_validated) -> None:
