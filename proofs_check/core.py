@@ -121,9 +121,10 @@ class Step:
 
 def combine(steps: Sequence[Step]) -> tuple[str, dict[str, str] | None]:
     """The status of a list of steps: refuted (with that step's counterexample) beats undecided
-    beats numeric beats argued beats proven.  An empty list is undecided, never proven."""
-    if not steps:
-        return UNDECIDED, None
+    beats numeric beats argued beats proven.  An empty list, or one of hypotheses only, is undecided,
+    never proven."""
+    if not steps or all(st.evidence == EV_HYPOTHESIS for st in steps):
+        return UNDECIDED, None  # nothing, or only the claim's own hypotheses: nothing is shown
     for st in steps:
         if st.status == REFUTED:
             return REFUTED, st.counterexample

@@ -204,3 +204,10 @@ def test_a_rule_on_an_undecided_premise_is_undecided() -> None:
     assert rule("r", ("fundamental-theorem", "integral-monotone"), [given("h", "H")], "x").status == PROVEN
     with pytest.raises(ValueError):
         rule("r", ("fundamental-theorem", "no-such-rule"), [given("h", "H")], "x")
+
+
+def test_hypotheses_alone_prove_nothing() -> None:
+    from bearcert.proofs_check.core import combine
+    from bearcert.proofs_check.steps import given
+
+    assert combine([given("h", "H")])[0] == UNDECIDED
