@@ -170,7 +170,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'lemma1.pe_direction': ('proven', 'kernel rule, symbolic identity', 'proven'),
     'remark.similarity_bearings': ('proven', 'symbolic identity', 'proven'),
     'thm1.estimator_error': ('proven', 'symbolic identity', 'proven'),
-    'thm1.convergence': ('proven-by-argument', 'argument, symbolic identity', "proven, 1 step by argument: Theorem 3's remaining hypotheses"),
+    'thm1.convergence': ('proven', 'hypothesis, kernel rule, registered claim, sign inference, symbolic identity', 'proven'),
     'closedloop.cascade_B': ('proven', 'symbolic identity', 'proven'),
     'lyapunov.identity': ('proven', 'symbolic identity', 'proven'),
     'gains.psd': ('proven', 'derivative sign, exact arithmetic, kernel rule, symbolic identity', 'proven'),
@@ -188,7 +188,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'lemmaA2.tight_c': ('proven', 'derivative sign, kernel rule, principal minors, symbolic identity', 'proven'),
     'thm3.young': ('proven', 'symbolic identity', 'proven'),
     'thm3.sigma': ('proven', 'hypothesis, kernel rule, sign inference, symbolic identity', 'proven'),
-    'thm3.rate': ('proven', 'derivative sign, symbolic identity', 'proven'),
+    'thm3.rate': ('proven', 'derivative sign, hypothesis, kernel rule, symbolic identity', 'proven'),
     'thm3.tightened': ('proven', 'hypothesis, kernel rule, sign inference, symbolic identity', 'proven'),
     'thm3.numeric_sanity': ('numeric', 'numeric', 'numeric (supremum over all initial states and all t, in floating point): sup_(x(0), t) L(t+T)/L(t) = 0.11836 < 1 for the linearised system (rotating frame, exact formula evaluated in floating point)'),
     'thm3.lambda_sigma': ('proven', 'symbolic identity', 'proven'),
@@ -196,7 +196,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'pe.rotation_average': ('proven', 'kernel rule, symbolic identity', 'proven'),
     'remark.static_not_pe': ('proven', 'symbolic identity', 'proven'),
     'prop.cascade': ('proven', 'exact arithmetic, symbolic identity', 'proven'),
-    'prop.cascade_tight': ('proven-by-argument', 'argument, kernel rule, symbolic identity', 'proven, 1 step by argument: variation of constants'),
+    'prop.cascade_tight': ('proven', 'derivative sign, hypothesis, kernel rule, symbolic identity', 'proven'),
     'cascade.tie_factor': ('proven', 'sign inference, symbolic identity', 'proven'),
     'cascade.hypothesis_H': ('undecided', 'open', "undecided (hypothesis H): undecided: H: for every follower i, the transition matrix Phi_i(t, s) of the unforced error system x' = -A_i(g_i(t)) x along the ACTUAL bearings g_i(t) obeys ||Phi_i(t, s)|| <= K_i exp(-b_i (t - s)) for all t >= s >= 0, uniformly in s. Theorem 3 gives such a bound from s = 0 with constants that depend on the initial error through gamma (alpha), and g_i(t) depends on the upstream errors, so neither the uniformity in s nor K_i is established in general; the paper's Lemma 3 / Theorem 2 (via Khalil Thm 4.9) take this step without proof"),
     'thm2.cascade_step': ('undecided', 'derivative sign, kernel rule, open, symbolic identity', 'undecided (uniform envelope of the unforced system (hypothesis H)): every step but hypothesis H is machine-checked; the claim rests on H (undecided)'),
@@ -218,7 +218,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'compositional.coupling': ('proven', 'sign inference, symbolic identity', 'proven'),
     'thm3.conclusion': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),
     'lemma2.exponential': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),
-    'corollary.relaxed_rigid': ('proven-by-argument', 'argument, registered claim, sign inference', "proven, 1 step by argument: Theorem 1's conclusion under bearing PE"),
+    'corollary.relaxed_rigid': ('proven', 'registered claim, sign inference', 'proven'),
 }
 
 

@@ -98,6 +98,13 @@ RULES: dict[str, str] = {
     "Dini derivative, Amer. Math. Monthly 113 (2006); the fact behind Khalil, Nonlinear Systems, 3rd ed., Lemma 3.4)",
     "cayley-hamilton": "every square matrix satisfies its characteristic polynomial: det(l I - D) = "
     "p(l) implies p(D) = 0 (Cayley-Hamilton theorem, Horn & Johnson, Matrix Analysis, Thm 2.4.3.2)",
+    "operator-norm": "for a real symmetric K with K <= k I (k >= 0) and K >= 0, |K v| <= ||K|| |v| = lambda_max(K) |v| "
+    "<= k |v| for every v (spectral norm of a symmetric matrix, Horn & Johnson, Matrix Analysis, 5.6.6)",
+    "variation-of-constants": "the solution of x' = A(t) x + u(t) (A, u piecewise continuous) is x(t) = Phi(t, 0) x(0) + "
+    "int_0^t Phi(t, s) u(s) ds with Phi the transition matrix; with |int g| <= int |g| and |M v| <= ||M|| |v| "
+    "(Khalil, Nonlinear Systems, 3rd ed., Sec. 4.6; Rugh, Linear System Theory, Thm 3.3)",
+    "induction": "if P(1) holds and P(N-1) implies P(N) for every integer N >= 2, then P(N) holds for every integer "
+    "N >= 1 (induction on the natural numbers, Rudin, Principles of Mathematical Analysis, 1.7)",
     "spectral-blocks": "a real symmetric S is U diag(s_k) U^T with U orthogonal; a 2x2 block matrix whose "
     "blocks are polynomials in S is congruent by blkdiag(U, U) to the direct sum of its 2x2 symbols at s_k, so "
     "it is PSD iff the symbol is PSD at every eigenvalue s_k (spectral theorem, Horn & Johnson Thm 4.1.5)",

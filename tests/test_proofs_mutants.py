@@ -164,8 +164,9 @@ def test_cites_inherits_the_cited_status(monkeypatch) -> None:
     from bearcert.proofs_check.steps import cites
 
     assert cites("H", "cascade.hypothesis_H").status == UNDECIDED
-    argued = cites("Theorem 1", "thm1.convergence")
-    assert argued.evidence == EV_ARGUMENT and "operator norm" in argued.detail  # the prose is inherited
+    argued = cites("first exit", "validated.first_exit")
+    assert argued.evidence == EV_ARGUMENT and "intermediate value theorem" in argued.detail  # prose inherited
+    assert cites("Theorem 1", "thm1.convergence").evidence == EV_CLAIM  # machine-checked since #28
     assert cites("one window", "thm3.sigma").evidence == EV_CLAIM  # machine-checked: no prose
     # a cited claim that comes out refuted (no correction) refutes the citing claim, with its point
     fake = Outcome(
@@ -211,3 +212,20 @@ def test_hypotheses_alone_prove_nothing() -> None:
     from bearcert.proofs_check.steps import given
 
     assert combine([given("h", "H")])[0] == UNDECIDED
+
+
+def test_theorem1_and_cascade_glue_mutants() -> None:
+    """thm1.convergence's condition-2 certificate with too small a c, and prop.cascade_tight's envelope
+    with too small a constant, are refuted (exact points), not proven."""
+    import sympy as sp
+    from bearcert.proofs_check.claims.cascade import cascade_tight_steps
+    from bearcert.proofs_check.claims.theorem1 import bound_steps
+
+    assert all(st.status == PROVEN for st in bound_steps())
+    k = sp.Symbol("k_max", positive=True)
+    bad = [st for st in bound_steps(c_value=k**2 / 2) if st.status != PROVEN]  # m dropped from c = m k^2/2
+    assert [st.status for st in bad] == [REFUTED] and bad[0].counterexample
+    assert all(st.status == PROVEN for st in cascade_tight_steps())
+    k_, X0 = sp.symbols("k X0", positive=True)
+    bad = [st for st in cascade_tight_steps(constant=k_ * X0) if st.status != PROVEN]  # the input term dropped
+    assert [st.status for st in bad] == [REFUTED] and bad[0].counterexample

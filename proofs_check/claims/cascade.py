@@ -6,9 +6,9 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_EXACT, EV_OPEN, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Step
+from ..core import EV_EXACT, EV_OPEN, EV_SIGN, PROVEN, REFUTED, UNDECIDED, Domain, Step
 from ..registry import claim
-from ..steps import argument, identity, monotone, rule
+from ..steps import given, identity, monotone, rule
 from ._symbols import finish
 
 HYPOTHESIS_H = (
@@ -129,27 +129,48 @@ def _prop():
     )
 
 
+def cascade_tight_steps(*, constant: sp.Expr | None = None) -> list[Step]:
+    """prop.cascade_tight: variation of constants on the stated bounds, the integral bound, and the
+    envelope as a nonnegative combination (``constant`` replaces M: a test mutation)."""
+    hPhi = given("transition bound", "||Phi(t, s)|| <= k exp(-b (t - s)) for all t >= s >= 0 (hypothesis H for this follower)")
+    hy = given("input bound", "|y(s)| <= k' exp(-c s) for s >= 0 and ||B(s)|| <= beta, b != c")
+    vc = rule(
+        "|x(t)| <= k e^{-b t} |x(0)| + k beta k' int_0^t e^{-b(t-s)} e^{-c s} ds",
+        "variation-of-constants",
+        [hPhi, hy],
+        "x' = -A(t) x + B(t) y(t): x(t) = Phi(t, 0) x(0) + int_0^t Phi(t, s) B(s) y(s) ds, then the triangle inequality "
+        "and the two bounds",
+    )
+    k, kk, beta, X0, t = sp.symbols("k k' beta X0 t", positive=True)
+    I_, Eb, Em, g = sp.symbols("I E_b E_m g", positive=True)  # the integral, e^{-bt}, e^{-min(b,c) t}, |b - c|
+    M = k * X0 + k * beta * kk / g if constant is None else constant
+    combo = identity(
+        "M e^{-min(b,c) t} - [k e^{-bt} |x(0)| + k beta k' I] = k |x(0)| [E_m - E_b] + k beta k' [E_m/|b - c| - I], "
+        "M = k |x(0)| + k beta k'/|b - c|",
+        sp.together(M * Em - (k * X0 * Eb + k * beta * kk * I_) - (k * X0 * (Em - Eb) + k * beta * kk * (Em / g - I_))),
+        Domain(positive=[k, kk, beta, X0, I_, Eb, Em, g]),
+        note="[E_m/|b - c| - I] >= 0 is the integral bound above; weights k |x(0)|, k beta k' >= 0",
+    )
+    a_ = sp.Symbol("a", positive=True)
+    dec = monotone("E_m - E_b >= 0: e^{-a t} is non-increasing in a and min(b, c) <= b", sp.exp(-a_ * t), a_, increasing=False)
+    return [hPhi, hy, vc, *integral_bound_steps(), combo, dec]
+
+
 @claim(
     "prop.cascade_tight",
     "Proposition [prop:rate] (tightening used by analysis/rates.py)",
-    "If the unforced system decays at rate b and its input at rate c (b != c), the cascade decays at min(b, c), not only 1/2 min(b, c)",
+    "If the unforced system's transition matrix obeys ||Phi(t, s)|| <= k exp(-b (t - s)) for all t >= s >= 0 (hypothesis H "
+    "for this follower) and its input |y(t)| <= k' exp(-c t) with ||B|| <= beta, b != c, the cascade x' = -A(t) x + B(t) y "
+    "decays at min(b, c), not only 1/2 min(b, c): |x(t)| <= (k |x(0)| + k beta k'/|b - c|) exp(-min(b, c) t)",
     "int_0^t exp(-b (t-s)) exp(-c s) ds = (exp(-c t) - exp(-b t))/(b - c) <= exp(-min(b, c) t)/|b - c|",
     "symbolic identity",
     "b, c > 0, b != c; variation of constants for x' = -A x + B y with ||Phi(t, s)|| <= k exp(-b (t-s)), ||y|| <= k' exp(-c t)",
 )
 def _cascade_tight():
     return finish(
-        [
-            *integral_bound_steps(),
-            argument(
-                "variation of constants",
-                "x(t) = Phi(t, 0) x(0) + int_0^t Phi(t, s) B y(s) ds "
-                "with the stated bounds on Phi (hypothesis H) and y",
-                fact="variation of constants formula for linear time-varying systems "
-                "(Khalil, Nonlinear Systems, 3rd ed., Sec. 4.6) and the triangle inequality for integrals",
-            ),
-        ],
-        "the integral bound is machine-checked",
+        cascade_tight_steps(),
+        "variation of constants on the stated bounds (kernel rule), the integral bound and the envelope: machine-checked; "
+        "the transition bound is hypothesis H (cascade.hypothesis_H) where this is used",
     )
 
 

@@ -132,15 +132,20 @@ def _sigma():
     r = lam2 / (mu * T * gam)
     simplified = 1 / ((1 + r) * (1 + r * c_ * T**2 * gam * lamS))
     beta, L = sp.symbols("beta L", positive=True)
+    D, X = sp.symbols("D X", real=True)
     k = mu * T * gam * rho / (1 + rho)
     b = rho * c_ * T**2 * gam * lamS
     s = 1 / ((1 + rho) * (1 + rho * beta))
     steps = [
         *window_steps(),
+        given("L upper bound", "L(t) <= lambda_2 ||x(t)||^2 for every t"),
         identity(
-            "rearrangement: L - k L/((1 + b) lambda_2) = (1 - sigma) L",
-            sp.together(L - k * L / ((1 + b) * lam2) - (1 - general) * L),
-            note="D (1 + b) >= k ||x||^2 >= k L/lambda_2 and L(t+T) = L(t) - D",
+            "(1 - sigma) L(t) - L(t+T) = [(1 + b) D - k X]/(1 + b) + (k/(1 + b)) [X - L(t)/lambda_2], "
+            "L(t+T) = L(t) - D, X = ||x(t)||^2",
+            sp.together((1 - general) * L - (L - D) - (((1 + b) * D - k * X) / (1 + b) + k / (1 + b) * (X - L / lam2))),
+            Domain(positive=[T, c_, gam, lamS, mu, rho, lam2, L], real=[D, X]),
+            note="first bracket >= 0: the certificate above; second >= 0: the upper bound on L; weights 1/(1 + b), "
+            "k/(1 + b) > 0 (positive constants)",
         ),
         identity(
             "sigma at rho = lambda_2/(mu T gamma)", sp.together(general.subs(rho, r) - simplified)
@@ -176,7 +181,7 @@ def _envelope_step() -> Step:
         "of [lambda_2 ||x(0)||^2 - L(0)], [E L(0)/(1-sigma) - L(t)], [L(t) - lambda_1 ||x(t)||^2]",
         combo,
         Domain(positive=[l1, l2, E, X0, Xt, L0, Lt, sig], ranges={sig: (0.01, 0.99)}),
-        note="brackets >= 0 by lemma2.alpha_bound's quadratic-form bounds and the step above; weights "
+        note="brackets >= 0 by the hypothesis lambda_1 ||x||^2 <= L <= lambda_2 ||x||^2 and the staircase above; weights "
         + ("positive (sign inference, sigma = 1 - e)" if signs else "sign not inferred")
         + "; square roots keep the order, and exp(-b t/2) <= exp(-sigma t/(2T)) as b >= sigma/T",
     )
@@ -189,7 +194,8 @@ def _envelope_step() -> Step:
     "b = ln(1/(1-sigma))/T > sigma/T and ||x(t)|| <= sqrt(lambda_2/(lambda_1 (1-sigma))) ||x(0)|| exp(-sigma t/(2T))",
     "f(sigma) = -ln(1 - sigma) - sigma: f(0) = 0, f'(sigma) = sigma/(1 - sigma) > 0 on (0, 1); L(t) <= (1-sigma)^(N-1) L(0) <= exp(-b t) L(0)/(1-sigma)",
     "symbolic inequality",
-    "0 < sigma < 1, T > 0; N the smallest integer with t <= N T",
+    "0 < sigma < 1, T > 0; N the smallest integer with t <= N T; L(s + T) <= (1 - sigma) L(s) (thm3.sigma), L non-increasing, "
+    "lambda_1 ||x||^2 <= L <= lambda_2 ||x||^2",
 )
 def _rate():
     f = -sp.log(1 - sig) - sig
@@ -198,7 +204,25 @@ def _rate():
     lhs_log = (N - 1) * sp.log(1 - sig)
     rhs_log = sp.expand_log(-b * N * T - sp.log(1 - sig), force=True)
     bb = sp.Symbol("b", positive=True)
+    hW = given("one window", "L(s + T) <= (1 - sigma) L(s) for every s >= 0 (thm3.sigma)")
+    hM = given("L non-increasing", "L' <= -gamma x^T Sigma x <= 0 (Sigma >= 0)")
+    q, L0, Lk, L1 = sp.symbols("q L_0 L_k L_k1", positive=True)  # q = 1 - sigma; L(0), L((N-2)T), L((N-1)T)
+    ind = identity(
+        "induction step: q^(N-1) L(0) - L((N-1)T) = q [q^(N-2) L(0) - L((N-2)T)] + [q L((N-2)T) - L((N-1)T)]",
+        q ** (N - 1) * L0 - L1 - (q * (q ** (N - 2) * L0 - Lk) + (q * Lk - L1)),
+        note="both brackets >= 0 (the induction hypothesis; one window at s = (N-2) T) and q = 1 - sigma > 0",
+    )
     steps = [
+        hW,
+        hM,
+        ind,
+        rule(
+            "staircase: L(t) <= L((N-1)T) <= (1 - sigma)^(N-1) L(0) for (N-1) T <= t <= N T",
+            ("induction", "monotone-from-derivative"),
+            [hW, hM, ind],
+            "P(N): L((N-1)T) <= q^(N-1) L(0); P(1) is equality, P(N-1) => P(N) by the identity above and one window at "
+            "s = (N-2) T; then L(t) <= L((N-1)T) as L is non-increasing",
+        ),
         identity("f'(sigma) = sigma/(1 - sigma)", sp.diff(f, sig) - sig / (1 - sig)),
         identity("f(0) = 0", f.subs(sig, 0)),
         monotone("f is increasing on (0, 1), so f > 0 there: b > sigma/T", f, sig, interval=(0, 1)),
