@@ -69,8 +69,9 @@ def test_report_order_and_claims_not_proven(no_validated) -> None:
     assert not [i for i in items if "proven" in i.split(" - ")[0]]
     assert "undecided (undecided" not in md
     assert "reports/proofs.md" not in md and "bearcert proofs" in md
-    argued = md.split("## Claims proven with a step argued in prose", 1)[1]
-    assert "prop.cascade\\_tight" in argued and "thm3.sigma" not in argued  # #28: thm3.sigma is proven
+    # #28: thm3.sigma, thm3.tightened and prop.cascade_tight are machine-checked, so without the
+    # validated route no claim the verdict uses is argued in prose
+    assert "## Claims proven with a step argued in prose" not in md
 
 
 def test_time_to_converge_uses_cascade_times_without_validated_route(no_validated) -> None:

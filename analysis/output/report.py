@@ -151,8 +151,9 @@ def section_argued(cert: Certificate) -> list[str]:
     out = [
         "## Claims proven with a step argued in prose",
         "",
-        f"{len(rows)} claims of the paper that the verdict uses are machine-checked except for "
-        "one step argued in prose (`bearcert proofs` shows each proof):",
+        f"{len(rows)} claim{'s' * (len(rows) != 1)} of the paper that the verdict uses "
+        f"{'are' if len(rows) != 1 else 'is'} machine-checked except for the steps argued in prose "
+        "(`bearcert proofs` shows each proof):",
         "",
     ]
     out += _table(
