@@ -40,8 +40,16 @@ def load_claims() -> dict:
 
 
 # claim modules whose claims cite other claims (steps.cites): run in the parent process, after
-# the others, so that they read the cited outcomes from the in-process memo
-_CITING = ("composed",)
+# the others, so that they read the cited outcomes from the in-process memo (a worker would
+# recompute every cited claim); found from the module's source, so a new citing module is not missed
+def _cites_others(module: str) -> bool:
+    import sys
+
+    path = getattr(sys.modules.get(module), "__file__", None)
+    if not path:
+        return False
+    with open(path, encoding="utf-8") as fh:
+        return "cites(" in fh.read()
 
 
 # the slowest claims of a cold run (scheduling only: they are started first)
@@ -117,7 +125,8 @@ def run_checks(
                 remember(cid, hit.outcome)
         else:
             todo.append(cid)
-    citing = [c for c in todo if REGISTRY[c].run.__module__.rsplit(".", 1)[-1] in _CITING]
+    citing_mods = {m: _cites_others(m) for m in {REGISTRY[c].run.__module__ for c in todo}}
+    citing = [c for c in todo if citing_mods[REGISTRY[c].run.__module__]]
     plain = [c for c in todo if c not in citing]
     n = _jobs(len(plain)) if jobs is None else max(1, jobs)
 

@@ -116,3 +116,24 @@ def test_cli_marks_cached_results(cache_home, capsys) -> None:
     assert all(c["cached"] is True for c in out["claims"])
     assert main(["proofs", "--only", *FAST, "--quiet", "--no-cache", "--json"]) == 0
     assert not any("cached" in c for c in json.loads(capsys.readouterr().out)["claims"])
+
+
+def test_a_citing_claim_is_keyed_on_the_cited_claims_sources() -> None:
+    """A claim that cites another (steps.cites) must be re-checked when the cited claim's module
+    changes: the cited module is among the files its cache key hashes (an independent scan of the
+    source for cites(..., "id") here, not the cache's own import scan)."""
+    import re
+    import sys
+    from pathlib import Path
+
+    reg = load_claims()
+    pat = re.compile(r'cites\(\s*(?:"[^"]*"|\w+)\s*,\s*"([\w.]+)"')
+    checked = 0
+    for mod in sorted({c.run.__module__ for c in reg.values()}):
+        text = Path(sys.modules[mod].__file__).read_text(encoding="utf-8")
+        keyed = {p.name for p in pc._claim_files(mod)}
+        for cid in pat.findall(text):
+            cited = sys.modules[reg[cid].run.__module__].__file__.rsplit("/", 1)[-1]
+            assert cited in keyed, (mod, cid, cited)
+            checked += 1
+    assert checked >= 10  # the composed claims, thm1.convergence, the corollary

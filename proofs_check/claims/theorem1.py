@@ -106,6 +106,10 @@ def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
     "piecewise continuous in t, f(0, t) = 0",
 )
 def _thm1_conv():
+    # the cited claims' modules (imported so that the proofs cache keys this claim on their sources)
+    from .composed import sigma_of as _composed_dep  # noqa: F401
+    from .thm3 import T as _thm3_dep  # noqa: F401
+
     K = _sym3("K")
     W = K.adjugate()  # det(K) K^-1
     ys = [unit_vector("y"), unit_vector("z")]
