@@ -171,6 +171,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'remark.similarity_bearings': ('proven', 'symbolic identity', 'proven'),
     'thm1.estimator_error': ('proven', 'symbolic identity', 'proven'),
     'thm1.convergence': ('proven', 'hypothesis, kernel rule, registered claim, sign inference, symbolic identity', 'proven'),
+    'thm1.cascade': ('proven', 'derivative sign, hypothesis, kernel rule, registered claim, sign inference, symbolic identity', 'proven'),
     'closedloop.cascade_B': ('proven', 'symbolic identity', 'proven'),
     'lyapunov.identity': ('proven', 'symbolic identity', 'proven'),
     'gains.psd': ('proven', 'derivative sign, exact arithmetic, kernel rule, symbolic identity', 'proven'),

@@ -80,8 +80,9 @@ def argument(name: str, text: str, *, fact: str, role: str = "claim") -> Step:
 # the kernel's inference rules: textbook facts, each stated exactly and cited; a rule step is only
 # as strong as its premises, which are machine-checked steps listed next to it
 RULES: dict[str, str] = {
-    "rayleigh": "for real symmetric M, x^T M x >= lambda_min(M) |x|^2 with lambda_min the smallest root of "
-    "det(l I - M) (spectral theorem, Horn & Johnson, Matrix Analysis, Thm 4.2.2)",
+    "rayleigh": "for real symmetric M, lambda_min(M) |x|^2 <= x^T M x <= lambda_max(M) |x|^2 with lambda_min, "
+    "lambda_max the smallest and largest roots of det(l I - M); the eigenvalues of M^-1 are the reciprocals of "
+    "those of M (Rayleigh-Ritz, spectral theorem, Horn & Johnson, Matrix Analysis, Thm 4.2.2)",
     "integral-monotone": "if x^T (A(t) - B(t)) x >= 0 for every t and x, then (1/T) int_t^{t+T} A >= "
     "(1/T) int_t^{t+T} B (monotonicity and linearity of the integral, Rudin, Real and Complex Analysis 1.24, 1.32)",
     "integral-linear": "a constant matrix leaves the integral, int C^T X(s) C ds = C^T (int X(s) ds) C, and "

@@ -27,6 +27,7 @@ from bearcert.proofs_check.registry import REGISTRY, run_checks
 REQUIRED = [
     "lemma1.pe_direction",
     "thm1.convergence",
+    "thm1.cascade",
     "gains.equivalence",
     "lemmaA1.multi_neighbor",
     "cascade.hypothesis_H",

@@ -229,3 +229,15 @@ def test_theorem1_and_cascade_glue_mutants() -> None:
     k_, X0 = sp.symbols("k X0", positive=True)
     bad = [st for st in cascade_tight_steps(constant=k_ * X0) if st.status != PROVEN]  # the input term dropped
     assert [st.status for st in bad] == [REFUTED] and bad[0].counterexample
+
+
+def test_theorem1_cascade_glue_mutant() -> None:
+    """thm1.cascade's rate: claiming the full min(b_i, r) (or more) instead of 0.99 min(b_i, r) for the
+    tie case is not proven."""
+    import sympy as sp
+    from bearcert.proofs_check.claims.theorem1 import cascade_steps
+
+    assert all(st.status == PROVEN for st in cascade_steps())
+    a = sp.Symbol("a", positive=True)
+    assert cascade_steps(tie_rate=a)[-1].status == UNDECIDED
+    assert cascade_steps(tie_rate=2 * a)[-1].status == UNDECIDED

@@ -167,9 +167,9 @@ def _lemma2_exponential():
     "If the leader-follower formation is relaxed bearing rigid (bearing PE [def:pe_formation] and moving by a similarity "
     "p_i(t) = c(t) + s(t) R(t)^T p_i(0), s(t) > 0, with the leader's motion and the relative velocities known and bounded), "
     "then Theorem 1 applies: the bearings are well defined and rotate as g_ij(t) = R(t)^T g_ij(0), the estimator error obeys "
-    "[eq:dot_pi], and the first follower's estimator error converges UGE; followers i >= 3 are conditional on the cascade "
-    "step as in thm1.convergence",
-    "||p_ij(t)|| = s(t) ||p_ij(0)|| > 0 (remark.similarity_bearings); [eq:dot_pi] (thm1.estimator_error); thm1.convergence",
+    "[eq:dot_pi], and every follower's estimator error converges UGE (thm1.cascade; m_i <= 3 neighbours)",
+    "||p_ij(t)|| = s(t) ||p_ij(0)|| > 0 (remark.similarity_bearings); [eq:dot_pi] (thm1.estimator_error); thm1.convergence; "
+    "thm1.cascade",
     "symbolic identity",
     "Theorem 1's standing assumptions; s(t) > 0",
 )
@@ -192,4 +192,5 @@ def corollary_steps(*, scale_positive: bool = True) -> list[Step]:
         ),
         cites("the estimator error equations [eq:dot_pi]", "thm1.estimator_error"),
         cites("Theorem 1's conclusion under bearing PE", "thm1.convergence"),
+        cites("Theorem 1's conclusion for every follower", "thm1.cascade"),
     ]

@@ -6,7 +6,7 @@ import sympy as sp
 
 from ..core import EV_SIGN, PROVEN, UNDECIDED, Domain, Step, proj, unit_vector
 from ..registry import claim
-from ..steps import cites, given, identity, matrix_eq, rule
+from ..steps import cites, given, identity, matrix_eq, monotone, rule
 from ._symbols import finish
 
 
@@ -97,8 +97,7 @@ def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
     "L = p~^T K^-1 p~ (lambda_1 = 1/k_max, lambda_2 = 1/k_min), L' = -2 p~^T S p~ (gamma = 2, Sigma = S), lambda_Sigma = m "
     "and c = m k_max^2/2, constants independent of p~(0) and of the initial time. This is the first follower's estimator "
     "error (N_2 = {1}, m = 1, [eq:dot_p2]) and the unforced part of every follower's ([eq:dot_pi]); followers i >= 3 are "
-    "cascades driven by the upstream errors: conditional on the cascade step of Theorem 2 (thm2.cascade_step, which "
-    "rests on hypothesis H); only the first follower is established here",
+    "cascades driven by the upstream errors (thm1.cascade)",
     "(K S)^T K^-1 + K^-1 (K S) = 2 S;  -|f|^2/c - L' = (2/(m k^2)) [k^2 |S p~|^2 - |f|^2] + (2/m) [m sum |pi_j p~|^2 - "
     "|S p~|^2] >= 0",
     "symbolic identity",
@@ -151,6 +150,85 @@ def _thm1_conv():
     return finish(
         steps,
         "Theorem 3's hypotheses for p~' = -K S p~, each machine-checked or a registered claim; its constants do not "
-        "depend on p~(0) or the initial time (uniform, global). Followers i >= 3 are conditional on the cascade step "
-        "(thm2.cascade_step, which rests on hypothesis H, undecided)",
+        "depend on p~(0) or the initial time (uniform, global); followers i >= 3: thm1.cascade",
+    )
+
+
+def cascade_steps(*, tie_rate: sp.Expr | None = None) -> list[Step]:
+    """The glue of thm1.cascade (``tie_rate`` replaces the rate 0.99 min(b, c): a test mutation)."""
+    g, h = unit_vector("g"), unit_vector("h")
+    K = _sym3("K")
+    pi_, ei, ej, v = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("p", "f", "e", "v"))
+    dj = sp.Symbol("d", positive=True)
+    # one neighbour's term of [eq:observer]: p^_j = p_j + p~_j (p~_1 = 0 for the leader), p_j = p_i + d g
+    term = K * proj(g) * ((pi_ + ei) - (pi_ + dj * sp.Matrix(g) + ej))
+    per_neighbour = matrix_eq(
+        "one neighbour's term of [eq:observer]: K pi_ij (p^_i - p^_j) = K pi_ij p~_i - K pi_ij p~_j (pi_ij p_ij = 0), "
+        "p~_1 = 0 for the leader: the error equation [eq:dot_pi] for any N_i is the sum of these terms",
+        term,
+        K * proj(g) * ei - K * proj(g) * ej,
+        Domain(unit_vectors=[g], positive=[dj], real=[*K, *pi_, *ei, *ej]),
+    )
+    contraction = identity(
+        "|v|^2 - |pi_g v|^2 = (g^T v)^2 >= 0: |K pi_ij p~_j| <= k_max |p~_j|",
+        (v.T * v)[0] - ((proj(h) * v).T * (proj(h) * v))[0] - ((sp.Matrix(h).T * v)[0]) ** 2,
+        Domain(unit_vectors=[h], real=list(v)),
+    )
+    r, e, tau = sp.symbols("r e tau", positive=True)
+    slower = monotone(
+        "e^{-r_j tau} <= e^{-r tau} for r_j = r + e >= r: the input is <= k_max (sum_j C_j |p~(t0)|) e^{-r tau}, "
+        "r = min_j r_j",
+        sp.exp(-(r + e) * tau), e, increasing=False,
+    )
+    a = sp.Symbol("a", positive=True)  # a = min(b_i, r)
+    rate = sp.Rational(99, 100) * a if tie_rate is None else tie_rate
+    relax = Step(
+        "a rate of min(b_i, r) is also one of r_i = 0.99 min(b_i, r): e^{-a tau} <= e^{-0.99 a tau}",
+        PROVEN if sp.simplify(a - rate).is_positive and rate.is_positive else UNDECIDED,
+        EV_SIGN,
+        f"a - r_i = {sp.simplify(a - rate)} > 0 and r_i > 0 (sign inference; e^{{-x tau}} is decreasing in x)",
+    )
+    return [per_neighbour, contraction, slower, relax]
+
+
+@claim(
+    "thm1.cascade",
+    "Theorem 1 [thm:shape], conclusion for every follower (eqs. [eq:dot_p3], [eq:dot_pi])",
+    "For a leader-follower formation (N_2 = {1}, N_i in {1, ..., i-1}, m_i = |N_i| <= 3) that is bearing PE with common "
+    "(mu, T) and symmetric K with k_min I <= K <= k_max I, k_min > 0: every follower's estimator error is UGE, "
+    "|p~_i(t)| <= C_i e^{-r_i (t - t0)} max_{k <= i} |p~_k(t0)| for all t >= t0 >= 0, with r_2 = b_2, "
+    "r_i = 0.99 min(b_i, min_{j in N_i, j != 1} r_j) (r_i = b_i when N_i = {1}), b_i = sigma_i/(2T) the rate of "
+    "thm1.convergence for S_i, and C_i depending only on K, mu, T and the graph. No hypothesis H: S_i(t) is given by the "
+    "real bearings (it does not depend on the estimates) and gamma = 2 does not depend on the initial error",
+    "p~_i' = -K S_i p~_i + K sum_{j in N_i, j != 1} pi_ij p~_j; ||Phi_i(t, s)|| <= kappa_i e^{-b_i (t - s)} "
+    "(thm1.convergence from every initial time); prop.cascade_tight / cascade.tie_factor; induction on i",
+    "symbolic identity",
+    "as thm1.convergence; the followers numbered as in Definition [def:relaxedLFF]; g_ij in S^2",
+)
+def _thm1_cascade():
+    # the cited claims' modules (imported so that the proofs cache keys this claim on their sources)
+    from .cascade import cascade_tight_steps as _cascade_dep  # noqa: F401
+
+    hG = given("leader-follower order", "N_2 = {1} and N_i in {1, ..., i-1} for i >= 3 (Definition [def:relaxedLFF])")
+    unforced = cites(
+        "every follower's unforced system: ||Phi_i(t, s)|| <= kappa_i e^{-b_i (t - s)}, t >= s >= 0",
+        "thm1.convergence",
+        uses="applied from every initial time s: S_i is PE on every [s, oo) with the same (mu, T) and the constants "
+        "do not depend on s or p~(s), so the induced norm of the transition matrix obeys the bound",
+    )
+    glue = cascade_steps()
+    tight = cites("the cascade at min(b_i, r) for b_i != r", "prop.cascade_tight", uses="its transition bound is the step above")
+    tie = cites("the tie b_i = r: rate 0.99 b_i", "cascade.tie_factor")
+    ind = rule(
+        "all followers: p~_i is UGE with rate r_i",
+        "induction",
+        [hG, unforced, *glue, tight, tie],
+        "P(i): |p~_k(t)| <= C_k e^{-r_k (t - t0)} max_{l <= k} |p~_l(t0)| for k <= i. P(2): N_2 = {1}, no input "
+        "(thm1.convergence). P(i-1) => P(i): the input K sum_j pi_ij p~_j (j < i) is <= k_max sum_j C_j e^{-r (t - t0)} "
+        "(glue above); the cascade bound (prop.cascade_tight or cascade.tie_factor) gives rate min(b_i, r) >= r_i",
+    )
+    return finish(
+        [hG, unforced, *glue, tight, tie, ind],
+        "every follower's estimator error is UGE: the unforced systems by Theorem 3 (gamma = 2, uniform in the "
+        "initial time), the cascade by variation of constants, induction along the numbering; no hypothesis H",
     )
