@@ -9,7 +9,17 @@ from fractions import Fraction
 import sympy as sp
 
 from ..arbeval import exact_sign
-from ..core import EV_EXACT, EV_NUMERIC, NUMERIC, PROVEN, REFUTED, UNDECIDED, Step, decide_zero
+from ..core import (
+    EV_EXACT,
+    EV_INTERVAL,
+    EV_NUMERIC,
+    NUMERIC,
+    PROVEN,
+    REFUTED,
+    UNDECIDED,
+    Step,
+    decide_zero,
+)
 from ..registry import claim
 from ._symbols import finish
 
@@ -95,9 +105,10 @@ def _sec5_rigid():
     step = Step(
         "a non-trivial infinitesimal bearing motion: R_B v = 0, v not in span(translations, scaling)",
         PROVEN if ok else UNDECIDED,
-        EV_EXACT,
+        EV_EXACT if minor.is_Rational else EV_INTERVAL,  # sqrt(3) in p*: the minor's sign from an arb ball
         f"v moves agent 4 along p3* - p4*: R_B v = 0 ({kernel[2]}); the 5x5 minor of [1 (x) e1..e3, p*, v] "
-        f"on rows {rows5} is {minor} != 0 (exact), so ker R_B has dimension > 4 and rank R_B < {need}",
+        f"on rows {rows5} is {minor} != 0 ({'exact' if minor.is_Rational else 'sign from an arb ball'}), so ker R_B "
+        f"has dimension > 4 and rank R_B < {need}",
     )
     return finish(
         [step],
@@ -235,7 +246,7 @@ def relaxed_rigid_outcome(level: sp.Rational = HALF):
             Step(
                 f"{name}: A > 0 (leading principal minors > 0, Arb balls), so mu_{i}{j} > 0",
                 PROVEN if ok else UNDECIDED,
-                EV_EXACT,
+                EV_EXACT if all(mm.is_Rational for mm in minors) else EV_INTERVAL,  # pi in A: arb balls
                 "minors " + ", ".join(exact_sign(mm)[1] for mm in minors),
             )
         )
