@@ -141,6 +141,24 @@ def _identities(certs: list) -> _LazyIdentities:
     return _LazyIdentities(tuple(certs))
 
 
+def _expanded(num: sp.Expr) -> sp.Expr:
+    """``sp.expand(num)`` for a polynomial with rational coefficients, built in a sparse polynomial
+    ring over QQ (exact; several times faster than Expr.expand on the large products of the
+    claims, issue #27); anything else (floats, irrational coefficients, negative or symbolic
+    powers) goes through ``sp.expand``."""
+    from sympy.polys.domains import QQ
+    from sympy.polys.rings import ring
+
+    syms = sorted(num.free_symbols, key=sp.default_sort_key)
+    if not syms or num.has(sp.Float):
+        return sp.expand(num)
+    try:
+        R = ring(syms, QQ)[0]
+        return R.from_expr(num).as_expr()
+    except (ValueError, TypeError, sp.CoercionFailed, sp.PolynomialError):
+        return sp.expand(num)
+
+
 def reduce_numerator(
     expr: sp.Expr, constraints: Sequence[sp.Expr], unit_gens: Sequence[sp.Symbol]
 ) -> tuple[sp.Expr, str]:
@@ -151,7 +169,7 @@ def reduce_numerator(
         num, _den = sp.fraction(sp.together(e))
     else:  # a polynomial: no common denominator to find
         num = e
-    num = sp.expand(num)
+    num = _expanded(num)
     cons = list(constraints) + rels
     if not cons or num == 0:
         allg = sorted(num.free_symbols, key=sp.default_sort_key)
