@@ -54,10 +54,15 @@ def _first_exit():
     V = sp.Function("V")(t)
     W = sp.exp(2 * lam * (t - t0)) * V
     v0, v1 = sp.symbols("V0 V1", real=True)
-    flat = (sp.diff(W, t) - sp.exp(2 * lam * (t - t0)) * (sp.diff(V, t) + 2 * lam * V)).subs(
-        sp.Derivative(V, t), v1
-    ).subs(V, v0)
-    prod = identity("W = e^{2 lambda (t - t0)} V: W' = e^{2 lambda (t - t0)} (V' + 2 lambda V) (<= 0 in the set)", flat)
+    flat = (
+        (sp.diff(W, t) - sp.exp(2 * lam * (t - t0)) * (sp.diff(V, t) + 2 * lam * V))
+        .subs(sp.Derivative(V, t), v1)
+        .subs(V, v0)
+    )
+    prod = identity(
+        "W = e^{2 lambda (t - t0)} V: W' = e^{2 lambda (t - t0)} (V' + 2 lambda V) (<= 0 in the set)",
+        flat,
+    )
     back = identity(
         "W(t) <= W(t0) is V(t) <= e^{-2 lambda (t - t0)} V(t0)",
         sp.exp(-2 * lam * (t - t0)) * W.subs(V, v0) - v0,
@@ -80,7 +85,54 @@ def _first_exit():
                 "< c: contradiction. Hence t* = oo and the comparison bound holds for all t >= t0",
                 fact="continuity of t -> V(z(t)) (the infimum of the closed set {t >= t0: V(z(t)) >= c} "
                 "is attained; intermediate value theorem)",
-            )
+            ),
         ],
         "the comparison step is machine-checked; the first-exit step is prose (continuity), labelled as such",
+    )
+
+
+@claim(
+    "validated.scale_equivariance",
+    "validated route (issue #24, invariances): control law [eq:ui] under a change of length unit",
+    "For L > 0 the control law [eq:ui] is homogeneous of degree 1 in the lengths: "
+    "u_i(L p, L v; L p*, L v*, L u*) = L u_i(p, v; p*, v*, u*), because pi_{g_ij} depends on "
+    "p_ij/|p_ij| only; hence if (p(t), v(t)) solves the closed loop p'' = u for the desired motion "
+    "p*(t), then (p(t)/L, v(t)/L) solves it for p*(t)/L with the same gains, every edge error "
+    "x~_ij and every inter-agent distance is divided by L, and every rate and time is unchanged",
+    "-kp pi(L q) (L p*) + kd (L v~) + L u* = L (-kp pi(q) p* + kd v~ + u*), pi(q) = I - q q^T/(q.q)",
+    "symbolic identity",
+    "L > 0, q = p_j - p_i != 0",
+)
+def _scale_equivariance():
+    L = sp.Symbol("L", positive=True)
+    kp, kd = sp.symbols("k_p k_d", positive=True)
+    q = sp.Matrix(sp.symbols("q1:4", real=True))
+    ps = sp.Matrix(sp.symbols("pstar1:4", real=True))
+    vt = sp.Matrix(sp.symbols("vt1:4", real=True))
+    us = sp.Matrix(sp.symbols("ustar1:4", real=True))
+    acc = sp.Matrix(sp.symbols("a1:4", real=True))
+
+    def pi(x):
+        return sp.eye(3) - x * x.T / (x.T * x)[0, 0]
+
+    def law(q_, ps_, vt_, us_):  # one neighbour's term of [eq:ui] plus the feed-forward
+        return -kp * pi(q_) * ps_ + kd * vt_ + us_
+
+    hom = identity(
+        "[eq:ui] is homogeneous of degree 1: u(L q, L p*, L v~, L u*) - L u(q, p*, v~, u*) = 0",
+        list(law(L * q, L * ps, L * vt, L * us) - L * law(q, ps, vt, us)),
+    )
+    # the scaled trajectory: P = p/L has P'' = p''/L; with p'' - u(p) = r, P'' - u(P) = r/L
+    ode = identity(
+        "(p/L)'' - u(p/L, ...) = (p'' - u(p, ...))/L, so p'' = u(p) iff (p/L)'' = u(p/L)",
+        list(acc / L - law(q / L, ps / L, vt / L, us / L) - (acc - law(q, ps, vt, us)) / L),
+    )
+    err = identity(
+        "edge errors and distances scale: x~(p/L) = x~(p)/L, |q/L| = |q|/L",
+        list((q / L - ps / L) - (q - ps) / L)
+        + [sp.sqrt((q.T * q)[0, 0] / L**2) - sp.sqrt((q.T * q)[0, 0]) / L],
+    )
+    return finish(
+        [hom, ode, err],
+        "the law's homogeneity, the scaled ODE and the scaling of errors and distances, machine-checked",
     )

@@ -32,7 +32,14 @@ from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem
 
-LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
+LAMBDA_FRACTIONS = (
+    0.9,
+    0.85,
+    0.8,
+    0.7,
+    0.6,
+    0.5,
+)  # fractions of the exact local rate tried, best first
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
 # line-of-sight bound (edge, third agent, enclosure piece) triples evaluated at most (work units)
 SIGHT_MAX_TRIPLES = 20_000_000
@@ -257,6 +264,7 @@ def run(
     wall: float | None = None,
     data: _Data | None = None,
     fractions: tuple[float, ...] = LAMBDA_FRACTIONS,
+    _unit: bool = True,
 ) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
@@ -266,6 +274,17 @@ def run(
     could not be proven raises CannotProveError inside and becomes the route's one-line reason;
     any other exception is a bug and propagates."""
     from ...tolerances import VALIDATED_MAX_PIECES, VALIDATED_WALL_SAFETY
+
+    if data is None and _unit:
+        # the route proves the formation measured in a power-of-two unit of the order of its
+        # shortest desired edge (units.py; exact, claim validated.scale_equivariance), so that the
+        # same formation in millimetres and in kilometres is proven alike
+        from . import units
+
+        scaled, k = units.normalized(model)
+        if k:
+            res = run(scaled, budget=budget, wall=wall, fractions=fractions, _unit=False)
+            return units.rescale(res, k)
 
     budget = VALIDATED_MAX_PIECES if budget is None else int(budget)
     deadline = time.perf_counter() + (VALIDATED_WALL_SAFETY if wall is None else float(wall))
@@ -360,6 +379,7 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         piece_lo = piece_hi = np.zeros((0, len(lo0)))
         work = 0
     else:
+
         def stop(t, box) -> bool:
             ends[0] += 1
             return test(ends[0], t, np.asarray(box.lo), np.asarray(box.hi))
