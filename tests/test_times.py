@@ -132,3 +132,67 @@ def test_simulate_cli_says_not_reached(capsys, tf):
     assert ttc["formation"]["simulated"]["0.001"] is None
     code, out = _cli(capsys, "simulate", "--example", "paper-pyramid", "--tf", tf)
     assert f"not reached by {tf} s" in out
+
+
+def _levels_by_definition(x0: dict, neighbors: dict) -> dict:
+    """E_i straight from the definition (issue #29.2): the explicit ancestor set of i by a
+    breadth-first search, then the maximum over their edges (quadratic on a chain)."""
+    out = {}
+    for i in neighbors:
+        if not neighbors[i]:
+            continue
+        anc, todo = {i}, [i]
+        while todo:
+            k = todo.pop()
+            for j in neighbors[k]:
+                if neighbors.get(j) and j not in anc:
+                    anc.add(j)
+                    todo.append(j)
+        out[i] = max(x0[(k, j)] for k in anc for j in neighbors[k])
+    return out
+
+
+def test_reference_levels_linear_matches_the_definition_on_random_dags():
+    """#29.2: the linear (parents-first) E_i equals the ancestor-set definition on seeded random
+    DAGs (fixed seeds: the same graphs every run), with exact Fractions and with floats."""
+    import random
+    from fractions import Fraction
+
+    from bearcert.certificate.times import reference_levels
+
+    for seed in range(40):
+        rnd = random.Random(seed)
+        n = rnd.randint(2, 30)
+        ids = list(range(1, n + 1))
+        rnd.shuffle(ids)  # ids in no particular order: the order is the graph's, not the names'
+        nbrs: dict = {ids[0]: ()}
+        for k in range(1, n):
+            m = rnd.randint(1, min(3, k))
+            nbrs[ids[k]] = tuple(rnd.sample(ids[:k], m))
+        x0 = {(i, j): Fraction(rnd.randint(0, 50), rnd.randint(1, 7)) for i in nbrs for j in nbrs[i]}
+        if seed % 4 == 0:  # some followers start on their desired state
+            x0 = {e: (v if rnd.random() < 0.6 else Fraction(0)) for e, v in x0.items()}
+        keys = list(nbrs)
+        rnd.shuffle(keys)  # the dict's order must not matter either
+        shuffled = {k: nbrs[k] for k in keys}
+        got = reference_levels(x0, shuffled)
+        assert got == _levels_by_definition(x0, shuffled)
+        assert list(got) == [k for k in keys if shuffled[k]]
+        xf = {e: float(v) for e, v in x0.items()}
+        assert reference_levels(xf, shuffled) == _levels_by_definition(xf, shuffled)
+
+
+def test_reference_levels_deep_chain_has_no_recursion_limit():
+    """A 20,000-agent chain 2 -> 1, 3 -> 2, ...: the largest error sits at the top (agent 2), so
+    every follower's E_i is it; the old recursive version hit Python's recursion limit here."""
+    from bearcert.certificate.times import reference_levels
+
+    n = 20_000
+    nbrs = {1: ()} | {i: (i - 1,) for i in range(2, n + 1)}
+    x0 = {(i, i - 1): 1.0 / i for i in range(2, n + 1)}
+    got = reference_levels(x0, nbrs)
+    assert len(got) == n - 1
+    assert all(v == 0.5 for v in got.values())
+    x0[(n, n - 1)] = 3.0  # the bottom's own error counts for it only
+    got = reference_levels(x0, nbrs)
+    assert got[n] == 3.0 and got[n - 1] == 0.5

@@ -71,20 +71,37 @@ def _slowest(values: list[float | None]) -> float | None:
 def reference_levels(x0: dict, neighbors: dict) -> dict:
     """E_i per follower i: the largest ||x~_kl(0)|| over the edges (k, l) of i and of every
     ancestor k of i.  ``x0``: edge (i, j) -> ||x~_ij(0)|| (floats or Fractions);
-    ``neighbors``: follower -> its neighbours (the leader is absent or has none)."""
-    memo: dict = {}
+    ``neighbors``: follower -> its neighbours (the leader is absent or has none).
 
-    def anc(i) -> set:
-        if i not in memo:
-            memo[i] = {i}
-            for j in neighbors.get(i, ()):
-                if neighbors.get(j):
-                    memo[i] = memo[i] | anc(j)
-        return memo[i]
-
-    return {
-        i: max(x0[(k, j)] for k in anc(i) for j in neighbors[k]) for i in neighbors if neighbors[i]
-    }
+    Linear in the size of the graph (issue #29): the ancestors of i are i and the ancestors of
+    its neighbours, so E_i = max(own_i, max over the follower neighbours j of E_j), with own_i the
+    largest initial error of i's own edges, evaluated parents first (an iterative depth-first
+    post-order: no recursion limit on a deep chain).  The maximum over a union of ancestor sets is
+    the maximum of the maxima, so this is the definition above (tested against it)."""
+    fol = [i for i in neighbors if neighbors[i]]
+    level: dict = {}
+    on_path: set = set()  # a cycle (not a valid sensing graph) must not loop: its back edge is cut
+    for root in fol:
+        if root in level:
+            continue
+        stack = [(root, iter(neighbors[root]))]
+        on_path.add(root)
+        while stack:
+            i, it = stack[-1]
+            for j in it:
+                if neighbors.get(j) and j not in level and j not in on_path:
+                    stack.append((j, iter(neighbors[j])))
+                    on_path.add(j)
+                    break
+            else:  # every follower neighbour of i is done
+                stack.pop()
+                on_path.discard(i)
+                best = max(x0[(i, j)] for j in neighbors[i])
+                for j in neighbors[i]:
+                    if j in level and level[j] > best:
+                        best = level[j]
+                level[i] = best
+    return {i: level[i] for i in fol}
 
 
 def envelope_time(log_terms, x0: float, frac: str) -> float | None:
