@@ -169,7 +169,9 @@ def test_reference_levels_linear_matches_the_definition_on_random_dags():
         for k in range(1, n):
             m = rnd.randint(1, min(3, k))
             nbrs[ids[k]] = tuple(rnd.sample(ids[:k], m))
-        x0 = {(i, j): Fraction(rnd.randint(0, 50), rnd.randint(1, 7)) for i in nbrs for j in nbrs[i]}
+        x0 = {
+            (i, j): Fraction(rnd.randint(0, 50), rnd.randint(1, 7)) for i in nbrs for j in nbrs[i]
+        }
         if seed % 4 == 0:  # some followers start on their desired state
             x0 = {e: (v if rnd.random() < 0.6 else Fraction(0)) for e, v in x0.items()}
         keys = list(nbrs)
