@@ -43,7 +43,7 @@ def test_json_schema(default_json) -> None:
         "spec_sha256",
     ):
         assert key in out
-    a2 = out["agents"][0]
+    a2 = out["followers"][0]
     assert a2["id"] == 2 and a2["neighbors"] == [1] and a2["m"] == 1
     assert abs(a2["mu"] - 0.5) < 1e-9
     assert set(a2["rate"]) >= {"as_printed", "tightened", "cascade", "exact_local", "measured"}

@@ -350,15 +350,15 @@ def test_time_to_converge_has_one_shape_in_rates_simulate_and_certify(capsys, py
     for block in (rates, cert["time_to_converge"]):
         jsonschema.validate(block, TIME_TO_CONVERGE)
     assert set(rates) == set(cert["time_to_converge"])
-    by_id = {f["id"]: f for f in cert["time_to_converge"]["followers"]}
-    for a in cert["agents"]:  # per agent: the same {certified, simulated} as the followers item
-        # the same {certified, simulated} as the followers item (plus the definition and
-        # whether the follower starts on the desired motion)
-        t = a["time_to_converge"]
-        assert {k: t[k] for k in ("certified", "simulated")} == {
-            k: by_id[a["id"]][k] for k in ("certified", "simulated")
-        }
-        assert t["definition"] == cert["time_to_converge"]["definition"]
+    # schema 3 (issue #29.1): the per-follower rows appear once ("followers"), and their times
+    # once, in time_to_converge.followers by id, with whether the follower starts on the motion
+    assert "agents" not in cert and cert["schema_version"] == 3
+    ids = [a["id"] for a in cert["followers"]]
+    times = cert["time_to_converge"]["followers"]
+    assert sorted(f["id"] for f in times) == sorted(ids)
+    assert all("time_to_converge" not in a for a in cert["followers"])
+    assert all(f["starts_on_desired_motion"] is False for f in times)  # validated: E_i > 0
+    assert all("starts_on_desired_motion" not in f for f in rates["followers"])
 
 
 def test_schema_command_prints_a_commands_output_schema(capsys) -> None:

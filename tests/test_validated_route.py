@@ -193,11 +193,12 @@ def test_json_fields_of_the_validated_route(capsys) -> None:
 
     assert main(["certify", "--json", "--quiet", "--tf", "30"]) == 0
     out = json.loads(capsys.readouterr().out)
-    for a in out["agents"]:
+    for a in out["followers"]:
         assert a["rate"]["validated"] > 0
         env = a["validated_envelope"]
         assert env and all(set(e) == {"edge", "rate", "constant", "method"} for e in env)
-        assert set(a["time_to_converge"]["certified"]) == {"0.01", "0.001"}
+    for f in out["time_to_converge"]["followers"]:
+        assert set(f["certified"]) == {"0.01", "0.001"}
 
 
 def test_routes_option_skips_the_validated_route() -> None:

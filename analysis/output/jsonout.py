@@ -23,7 +23,9 @@ from typing import Any
 
 from .. import __version__
 
-SCHEMA_VERSION = 2
+#: 3 (issue #29.1): certify's per-follower rows once (``followers``; the ``agents`` copy is gone) and
+#: their times to converge once, in ``time_to_converge.followers`` (by ``id``)
+SCHEMA_VERSION = 3
 
 
 def jsonable(obj: Any) -> Any:
@@ -184,9 +186,9 @@ _TIME_DEFINITION = (
 )
 
 
-def times_json(t) -> dict | None:
+def times_json(t, on_desired: dict | None = None) -> dict | None:
     """A :class:`bearcert.certificate.times.ConvergenceTimes` (seconds; null: not certified, or
-    not reached by tf), followers slowest first."""
+    not reached by tf), followers slowest first; ``on_desired``: see :func:`_times_row`."""
     if t is None:
         return None
     return {
@@ -195,10 +197,17 @@ def times_json(t) -> dict | None:
         "certified_from": t.certified_from,
         "tf": t.tf,
         "formation": {"certified": t.formation_certified, "simulated": t.formation_simulated},
-        "followers": [
-            {"id": f.agent, "certified": f.certified, "simulated": f.simulated} for f in t.followers
-        ],
+        "followers": [_times_row(f, on_desired) for f in t.followers],
     }
+
+
+def _times_row(f, on_desired: dict | None) -> dict:
+    """One ``followers`` item of ``time_to_converge``; ``on_desired`` (certify only): follower ->
+    whether it starts on the desired motion (E_i = 0), None where the validated route has no word."""
+    row = {"id": f.agent, "certified": f.certified, "simulated": f.simulated}
+    if on_desired is not None:
+        row["starts_on_desired_motion"] = on_desired.get(f.agent)
+    return row
 
 
 def rates_json(spec: Spec, T: float, rows: list[FollowerRates], times=None) -> dict:
@@ -278,7 +287,8 @@ def simulation_json(rep: SimulationReport, times=None) -> dict:
 
 
 # ----------------------------------------------------------------------------- certify
-def _follower_json(a, times=None) -> dict:
+def _follower_json(a) -> dict:
+    """One per-follower row of certify (its times to converge are in ``time_to_converge``, by id)."""
     rt = a.rate
     out = {
         "id": a.id,
@@ -302,7 +312,6 @@ def _follower_json(a, times=None) -> dict:
         "tightened_window": a.tightened_window,
         "cascade_envelope": jsonable(a.cascade_envelope),
         "validated_envelope": None,
-        "time_to_converge": None,
     }
     v = a.validated
     if v is not None:
@@ -310,14 +319,6 @@ def _follower_json(a, times=None) -> dict:
             {"edge": list(e.edge), "rate": e.rate, "constant": e.constant, "method": e.method}
             for e in v.envelopes
         ]
-    f = next((f for f in times.followers if f.agent == a.id), None) if times else None
-    if f is not None:  # the shape of a ``followers`` item of ``time_to_converge`` (issue #29)
-        out["time_to_converge"] = {
-            "definition": _TIME_DEFINITION,
-            "starts_on_desired_motion": None if v is None else v.on_desired,
-            "certified": f.certified,
-            "simulated": f.simulated,
-        }
     return out
 
 
@@ -327,8 +328,9 @@ def certificate_json(cert, command: str | None = None) -> dict:
     from ..certificate.certtimes import certificate_times
 
     times = certificate_times(cert)
-
-    rows = [_follower_json(a, times) for a in cert.agents]
+    on_desired = {
+        a.id: (None if a.validated is None else a.validated.on_desired) for a in cert.agents
+    }
     return document(
         "certificate",
         {
@@ -339,11 +341,10 @@ def certificate_json(cert, command: str | None = None) -> dict:
             "spec": cert.spec.name,
             "spec_sha256": cert.spec.source_sha256,
             "window": cert.window,
-            "time_to_converge": times_json(times),
-            # "followers" as in pe / rates (issue #29 item 15); "agents", the same rows, is kept
-            # for one version so that scripts reading it keep working
-            "followers": rows,
-            "agents": rows,
+            "time_to_converge": times_json(times, on_desired),
+            # "followers" as in pe / rates (issue #29 item 15), once (schema 3: the "agents" copy
+            # doubled the document, 60 MB at 20,000 agents)
+            "followers": [_follower_json(a) for a in cert.agents],
             "validated": None if cert.validated is None else cert.validated.to_json(),
             "assumptions": cert.assumptions,
             "replaced_formulas": [

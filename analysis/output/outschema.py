@@ -21,6 +21,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .jsonout import SCHEMA_VERSION
+
 KINDS = ("examples", "check", "pe", "rates", "simulation", "certificate", "proofs", "tune", "sweep")
 COMMAND_OF = {"simulation": "simulate", "certificate": "certify"}
 DIALECT = "https://json-schema.org/draft/2020-12/schema"
@@ -66,7 +68,15 @@ TIME_TO_CONVERGE = obj(
         "tf": NUM_OR_NULL,
         "formation": obj({"certified": FRACTION_TIMES, "simulated": nullable(FRACTION_TIMES)}),
         "followers": arr(
-            obj({"id": INT, "certified": FRACTION_TIMES, "simulated": nullable(FRACTION_TIMES)})
+            obj(
+                {
+                    "id": INT,
+                    "certified": FRACTION_TIMES,
+                    "simulated": nullable(FRACTION_TIMES),
+                    "starts_on_desired_motion": nullable(BOOL),  # certify only
+                },
+                optional=("starts_on_desired_motion",),
+            )
         ),
     }
 )
@@ -74,8 +84,17 @@ EXACT = obj({"exact": STR, "value": NUM})
 REF_TIMES = {"anyOf": [{"$ref": "#/$defs/time_to_converge"}, {"type": "null"}]}
 
 
+#: the document version of each kind: jsonout.SCHEMA_VERSION, except ``proofs``, whose document
+#: proofs_check/report.py versions on its own (the schema test validates both against these)
+VERSION_OF = {"proofs": 2}
+
+
 def _document(kind: str, body: dict[str, Any], *, title: str, defs: bool = False) -> dict:
-    head = {"schema_version": {"const": 2}, "bearcert_version": STR, "kind": {"const": kind}}
+    head = {
+        "schema_version": {"const": VERSION_OF.get(kind, SCHEMA_VERSION)},
+        "bearcert_version": STR,
+        "kind": {"const": kind},
+    }
     schema: dict[str, Any] = {
         "$schema": DIALECT,
         "$id": f"https://bearcert.invalid/schemas/{kind}.schema.json",
@@ -159,10 +178,6 @@ def _certificate() -> dict:
         "overshoot": obj({"as_printed": NUM_OR_NULL, "tightened": NUM_OR_NULL}),
         "tightened_window": NUM_OR_NULL, "cascade_envelope": ANY_OBJ_OR_NULL,
         "validated_envelope": nullable(arr(envelope)),
-        "time_to_converge": nullable(obj({"definition": STR,
-                                          "starts_on_desired_motion": nullable(BOOL),
-                                          "certified": FRACTION_TIMES,
-                                          "simulated": nullable(FRACTION_TIMES)})),
     })  # fmt: skip
     assumption = obj({"name": STR, "kind": STR, "agent": nullable(INT), "status": STR,
                       "evidence": STR, "checked_by": STR, "detail": STR})  # fmt: skip
@@ -170,7 +185,7 @@ def _certificate() -> dict:
         "verdict": {"enum": ["CERTIFIED", "SUPPORTED", "NOT_CERTIFIED", "INCONCLUSIVE"]},
         "exit_code": INT, "reasons": STRS, "rests_on": arr(rests), "spec": STR,
         "spec_sha256": STR, "window": NUM_OR_NULL, "time_to_converge": REF_TIMES,
-        "followers": arr(agent), "agents": arr(agent), "validated": ANY_OBJ_OR_NULL, "assumptions": arr(assumption),
+        "followers": arr(agent), "validated": ANY_OBJ_OR_NULL, "assumptions": arr(assumption),
         "replaced_formulas": arr(obj({"check": STR, "paper": STR, "used": STR, "why": STR})),
         "notes": STRS, "next_steps": STRS, "reproduction": STR,
     }, title="bearcert certify --json", defs=True)  # fmt: skip
