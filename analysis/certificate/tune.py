@@ -434,6 +434,17 @@ def _tune_one(
     )  # fmt: skip
 
 
+def _one_thread(fn, *args):
+    """``fn(*args)`` with single-threaded BLAS (issue #27): the search evaluates thousands of 6 x 6
+    eigenvalue problems and matrix exponentials (``_penalty``), where OpenBLAS's threads only
+    contend for the cores: scipy's expm of one 6 x 6 matrix took 2.2 ms with 2 threads on this
+    loaded 2-core machine and 0.33 ms with one.  The arithmetic is the same either way."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return fn(*args)
+
+
 def tune(
     spec: Spec | Formation,
     *,
@@ -510,7 +521,8 @@ def tune(
     if model.traj.rotation is not None:
         model.traj.check_bearings_defined()
     rows = tuple(
-        _tune_one(model, aid, objective, weight, margin, grid, kd_max, digits) for aid in followers
+        _one_thread(_tune_one, model, aid, objective, weight, margin, grid, kd_max, digits)
+        for aid in followers
     )
     tuned = _spec_with(spec, rows)
     args = (objective, float(weight), float(margin))
@@ -527,9 +539,10 @@ def tune(
         if objective == "overshoot" and weight >= BACKOFF_WEIGHT:
             return rows
         return tuple(
-            _tune_one(model, aid, "overshoot", BACKOFF_WEIGHT, margin, grid, kd_max, digits)
+            _one_thread(_tune_one, model, aid, "overshoot", BACKOFF_WEIGHT, margin, grid, kd_max,
+                        digits)
             for aid in followers
-        )
+        )  # fmt: skip
 
     order = [a for a in reversed(model.order) if a in followers]  # deepest in the cascade first
     cands = _candidates(rows, backoff, order, float(margin), f"{objective} optimum")
