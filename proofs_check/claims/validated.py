@@ -54,15 +54,10 @@ def _first_exit():
     V = sp.Function("V")(t)
     W = sp.exp(2 * lam * (t - t0)) * V
     v0, v1 = sp.symbols("V0 V1", real=True)
-    flat = (
-        (sp.diff(W, t) - sp.exp(2 * lam * (t - t0)) * (sp.diff(V, t) + 2 * lam * V))
-        .subs(sp.Derivative(V, t), v1)
-        .subs(V, v0)
-    )
-    prod = identity(
-        "W = e^{2 lambda (t - t0)} V: W' = e^{2 lambda (t - t0)} (V' + 2 lambda V) (<= 0 in the set)",
-        flat,
-    )
+    flat = (sp.diff(W, t) - sp.exp(2 * lam * (t - t0)) * (sp.diff(V, t) + 2 * lam * V)).subs(
+        sp.Derivative(V, t), v1
+    ).subs(V, v0)
+    prod = identity("W = e^{2 lambda (t - t0)} V: W' = e^{2 lambda (t - t0)} (V' + 2 lambda V) (<= 0 in the set)", flat)
     back = identity(
         "W(t) <= W(t0) is V(t) <= e^{-2 lambda (t - t0)} V(t0)",
         sp.exp(-2 * lam * (t - t0)) * W.subs(V, v0) - v0,
@@ -85,7 +80,7 @@ def _first_exit():
                 "< c: contradiction. Hence t* = oo and the comparison bound holds for all t >= t0",
                 fact="continuity of t -> V(z(t)) (the infimum of the closed set {t >= t0: V(z(t)) >= c} "
                 "is attained; intermediate value theorem)",
-            ),
+            )
         ],
         "the comparison step is machine-checked; the first-exit step is prose (continuity), labelled as such",
     )

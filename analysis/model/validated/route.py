@@ -32,14 +32,7 @@ from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem
 
-LAMBDA_FRACTIONS = (
-    0.9,
-    0.85,
-    0.8,
-    0.7,
-    0.6,
-    0.5,
-)  # fractions of the exact local rate tried, best first
+LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
 # line-of-sight bound (edge, third agent, enclosure piece) triples evaluated at most (work units)
 SIGHT_MAX_TRIPLES = 20_000_000
@@ -379,7 +372,6 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         piece_lo = piece_hi = np.zeros((0, len(lo0)))
         work = 0
     else:
-
         def stop(t, box) -> bool:
             ends[0] += 1
             return test(ends[0], t, np.asarray(box.lo), np.asarray(box.hi))
