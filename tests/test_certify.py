@@ -36,7 +36,7 @@ def test_json_schema(default_json) -> None:
     for key in (
         "verdict",
         "reasons",
-        "agents",
+        "followers",
         "assumptions",
         "replaced_formulas",
         "reproduction",
