@@ -2,7 +2,7 @@
 
 Nothing here calls the code under test.  Matrices are lists of lists of ``Fraction``; floats are
 converted exactly (``Fraction(float)`` is the exact binary value).  The rotating-frame field is
-written again from MATH.md's ODE (module docstring of ``system.py``):
+written again from docs/validated.md's ODE (module docstring of ``system.py``):
 
     y_i' = w K y_i + u_i,
     u_i' = w K u_i + sum_{j in N_i} [ h_ij(q_ij) + kd_i (u_j - u_i) ],
@@ -147,7 +147,7 @@ def arb_bounds(ball) -> tuple[Fraction, Fraction]:
 
 # ------------------------------------------------------------------ the rotating-frame field
 class ExactField:
-    """The field of MATH.md with exact data: parents[k] are the neighbours of follower k+1
+    """The field of docs/validated.md with exact data: parents[k] are the neighbours of follower k+1
     (0 = leader), d[k][m] the desired relative vector towards the m-th neighbour; axis e_z."""
 
     def __init__(self, parents, kp, kd, d, s, omega) -> None:

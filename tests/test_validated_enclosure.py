@@ -1,7 +1,7 @@
 """Tests of vpkg.system and vpkg.enclosure.
 
 The reference solutions are computed independently: an inertial-frame RHS
-(p_i'' = u_i with MATH.md's control law and the rotating desired trajectory)
+(p_i'' = u_i with docs/validated.md's control law and the rotating desired trajectory)
 integrated by scipy at rtol 1e-13 and rotated into the frame, or expm(tB) Z0 for
 a linear (invariant-line) case.
 """
@@ -48,7 +48,7 @@ def rodrigues(theta, a):
 
 
 def inertial_reference(parents, kp, kd, base, s, w, axis, p0, v0, t_eval, rtol=1e-13):
-    """Integrate p_i'' = u_i (MATH.md eq. ui) in the inertial frame; return Z(t) in the rotating frame."""
+    """Integrate p_i'' = u_i (docs/validated.md eq. ui) in the inertial frame; return Z(t) in the rotating frame."""
     base = np.array([[float(x) for x in p] for p in base])
     F = len(parents)
     _, K = rodrigues(0.0, axis)
@@ -210,7 +210,7 @@ def test_jacobian_against_finite_differences_and_enclosure():
             assert np.all(JI.contains(S.jac(Zp)))
         FI = S.f_interval(box)
         assert np.all(FI.contains(S.f(Zp)))
-    # linearisation from MATH.md's block formula equals the Jacobian at 0
+    # linearisation from docs/validated.md's block formula equals the Jacobian at 0
     J0 = S.jac_interval(np.zeros(S.n))
     assert np.all(J0.lo - 1e-14 <= S.linearisation()) and np.all(S.linearisation() <= J0.hi + 1e-14)
 

@@ -1,4 +1,4 @@
-"""Tests of vpkg.lyapunov (MATH.md steps 1-2): exact verification and the bearing cap."""
+"""Tests of vpkg.lyapunov (docs/validated.md steps 1-2): exact verification and the bearing cap."""
 
 import math
 from fractions import Fraction as Fr

@@ -198,8 +198,10 @@ def test_far_translated_formation_claims_hold() -> None:
         ])
     )  # fmt: skip
     res = _run(spec)
-    if not res.ok:
-        return  # NOT certified is an allowed outcome; a CERTIFIED must be true
+    # since the route proves the spec in a power-of-two length unit (units.py) this certifies like
+    # the untranslated pyramid at scale 1e-3 (t_entry 182 s, min distance 6.34e-4); a NOT certified
+    # would be allowed for soundness, but it would leave the claims below unchecked
+    assert res.ok, res.summary
     _check_claims(spec, res, 600.0)
     assert res.min_distance < 1e-3  # the scale: not the translated coordinates
 

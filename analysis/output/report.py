@@ -327,8 +327,8 @@ def section_validated(cert: Certificate) -> list[str]:
         f"caps proven invariant by t = {v.t_entry:.4g} s (validated enclosure up to each "
         f"follower's entry, the compositional comparison after it); no two agents collide: "
         f"the distance between every pair of agents stays >= {v.min_distance:.4g} for all t >= 0 "
-        f"(closest: agents {md(str(v.closest_pair))}; Assumption 3 for all t, collisions only: "
-        "occlusion is not checked). Envelopes "
+        f"(closest: agents {md(str(v.closest_pair))}); occlusions (line of sight): "
+        f"{md(v.occlusion())}. Envelopes "
         "`||x~_ij(t)|| <= constant * exp(-rate * t)` hold for all t >= 0:",
         "",
     ]
