@@ -8,6 +8,7 @@ import math
 import random
 import time
 
+import flint  # a hard dependency (pyproject): a missing flint must fail, not skip
 import mpmath
 import pytest
 import sympy
@@ -22,7 +23,6 @@ from bearcert.model.exprproof import (
 )
 from bearcert.status import Evidence, Status
 
-flint = pytest.importorskip("flint")
 arb = flint.arb
 
 T = sympy.Symbol("t", real=True)

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import flint  # noqa: F401  (a hard dependency: a missing flint must fail, not skip)
 import pytest
 import sympy
 from bearcert.cli import main
@@ -17,8 +18,6 @@ from bearcert.model.budget import WorkBudget
 from bearcert.model.exprproof import prove_bounds, prove_pe_level, prove_period
 from bearcert.status import Status
 from bearcert.tolerances import EXPR_PE_UNITS
-
-pytest.importorskip("flint")
 
 
 def spec_text(a2, a3=("cos(t) + 0.75*sin(t)", "sin(t) + 0.75*cos(t)", "1"), period='"2*pi"'):

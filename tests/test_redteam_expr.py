@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 
+import flint  # noqa: F401  (a hard dependency: a missing flint must fail, not skip)
 import mpmath
 import pytest
 import sympy
@@ -17,8 +18,6 @@ from bearcert.cli import main
 from bearcert.expr import parse_expression
 from bearcert.model.exprproof import prove_bounds, prove_pe_level, prove_period
 from bearcert.status import Status
-
-pytest.importorskip("flint")
 
 
 def P(text):
