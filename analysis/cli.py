@@ -175,7 +175,7 @@ def cmd_pe(args: argparse.Namespace) -> int:
         return EXIT_OK
     # a refutation needs a follower whose level is <= 0 for the windows attained; a lower bound
     # that only fails to separate a positive level from 0 is INCONCLUSIVE
-    return EXIT_FAIL if any(r.level.upper <= 0 for r in rows) else EXIT_INCONCLUSIVE
+    return EXIT_FAIL if any(r.level.refuted for r in rows) else EXIT_INCONCLUSIVE
 
 
 def _window_arg(p: argparse.ArgumentParser) -> None:

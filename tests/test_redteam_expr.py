@@ -143,17 +143,15 @@ def test_nested_fast_oscillation_is_input_error(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- messages
-@pytest.mark.xfail(
-    strict=True,
-    reason="an exact declared period ('2*pi') with a tiny drift (1e-12*t) is reported as "
-    "'period 2*pi is a float ... write the exact period', which it already is",
-)
 def test_noise_message_for_exact_period():
+    # an exact declared period ('2*pi') with a tiny drift (1e-12*t) was reported as 'period 2*pi
+    # is a float ... write the exact period', which it already is: now a rigorous refutation
     comps = [[P("1e-12*t"), P("0"), P("0")], [P("cos(t)"), P("sin(t)"), P("1")]]
     res = prove_period(comps, P("2*pi"), budget=soon(12))
     # f(t + 2 pi) - f(t) = 2 pi 1e-12 != 0 for the leader's x: not periodic, never proven
-    assert res.status is not Status.HOLDS
+    assert res.status is Status.FAILS and res.agent == 1 and res.component == 0, res.detail
     assert "is a float" not in res.detail
+    assert 0.5 * 2 * math.pi * 1e-12 <= res.mismatch <= 2 * math.pi * 1e-12 * (1 + 1e-9)  # a lower bound of 2 pi 1e-12
 
 
 # ----------------------------------------------------------------------------- wrong refutations
@@ -195,16 +193,27 @@ def test_pe_command_small_window_is_not_refuted(tmp_path, capsys):
     assert rc != 1 and "NOT PE" not in out, out
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a tiny finite horizon (1e-12 s, default window 1e-13 s) is reported NOT PE (exit 1) "
-    "with mu = -0.00025 and an SDP level of -3.5e-10, both impossible for a window average of "
-    "projectors (issue #16 item 4), while mu(T) > 0 for every T > 0",
-)
 def test_pe_command_tiny_horizon_is_not_refuted(tmp_path, capsys):
+    # a tiny finite horizon (1e-12 s, default window 1e-13 s) was reported NOT PE (exit 1) from a
+    # trapezoid minimum of -2.3e-15, impossible for a window average of projectors (issue #16
+    # item 4), while mu(T) > 0 for every T > 0: only a closed form refutes PE (PELevel.refuted)
     rc = main(["pe", _circle(tmp_path, "horizon = 1e-12", "tiny-horizon")])
     out = capsys.readouterr().out
-    assert rc != 1 and "NOT PE" not in out, out
+    assert rc != 1 and "NOT PE" not in out and "PE undecided" in out, out
+
+
+def test_a_single_constant_bearing_is_still_refuted(tmp_path, capsys):
+    # the refutation that stays: a static leader-follower pair (one constant bearing, closed
+    # form, mu = 0 exactly: remark.static_not_pe) is NOT PE with exit 1
+    path = tmp_path / "static.toml"
+    path.write_text(
+        'name = "static"\n[motion]\nrotation = { axis = [0, 0, 1], rate = 0.0 }\n'
+        "[[agent]]\nid = 1\ndesired = [0, 0, 0]\n"
+        "[[agent]]\nid = 2\nneighbors = [1]\nkp = 3.0\nkd = 10.0\ndesired = [1, 0, 0]\n"
+    )
+    rc = main(["pe", str(path)])
+    out = capsys.readouterr().out
+    assert rc == 1 and "agent 2: NOT PE" in out, out
 
 
 def test_bearing_vanishing_at_irrational_time_fails():

@@ -144,7 +144,7 @@ def classify_row(r, ratio: float, tf: float, fitted_rate: float | None) -> Conve
     """:func:`classify` for a :class:`~bearcert.certificate.ratecert.FollowerRates` row."""
     return classify(
         r.agent, ratio, tf,
-        pe_upper=r.pe.level.upper, local_rate=r.local.rate, fitted_rate=fitted_rate,
+        pe_upper=r.pe.level.upper if r.pe.level.refuted else None, local_rate=r.local.rate, fitted_rate=fitted_rate,
         lemma1=r.pe.lemma1.describe(),
     )  # fmt: skip
 

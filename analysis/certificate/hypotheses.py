@@ -270,7 +270,7 @@ def _pe_hypothesis(r, horizon: bool, exact=None, model: Formation | None = None)
             how += f"; validated cover undecided: {proven.detail}"
     if lvl.lower > 0:
         st = Status.HOLDS
-    elif lvl.upper <= 0:
+    elif lvl.refuted:
         st = Status.FAILS
     else:
         st = Status.UNDECIDED

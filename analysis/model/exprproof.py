@@ -307,7 +307,11 @@ def prove_period(
     if len(refuted) == len(cands):
         k, tt, mis, size = refuted[cands[-1] if not hasattr(declared, "free_symbols") else cands[0]]
         worst = max(refuted.values(), key=lambda r: r[3])
-        if worst[3] > EXPR_PERIOD_NOISE_RTOL:
+        # a declared period written with a constant such as pi (e.g. "2*pi") is its only
+        # candidate and its ball refutation is rigorous at any size; only the tiny mismatch of a
+        # number (a float, or a rational that may be a float's exact value) reads as noise
+        symbolic = hasattr(declared, "free_symbols") and not declared.is_Rational
+        if worst[3] > EXPR_PERIOD_NOISE_RTOL or (symbolic and not declared.is_Float):
             k, tt, mis, size = worst
             a, q = where[k]
             return PeriodResult(

@@ -54,6 +54,15 @@ class PELevel:
         return self.lower > 0.0
 
     @property
+    def refuted(self) -> bool:
+        """mu = 0 is SHOWN (a refutation of PE), not merely not excluded: only the closed form can
+        show it (its value <= 0, a single constant bearing exactly 0).  A quadrature value <= 0
+        is floating-point noise around a window average of projectors, which is positive
+        semidefinite for every window, so it refutes nothing and PE stays undecided (the red
+        team's 1e-12 s horizon: a trapezoid minimum of -2.3e-15 had been reported NOT PE)."""
+        return self.method == "closed-form" and self.upper <= 0.0
+
+    @property
     def sigma_level(self) -> float:
         """PE level of Sigma_i = blkdiag(sum pi, I): min(mu, 1) (block-diagonal average)."""
         return min(self.lower, 1.0)

@@ -97,9 +97,9 @@ def pe_text(spec: Spec, T: float, rows: list[FollowerPE]) -> str:
         )
     lines.append("")
     for r in rows:
-        # "NOT PE" only when no window reaches a positive level (upper <= 0); a positive level
-        # that the lower bound cannot separate from 0 is undecided, not a refutation
-        verdict = "PE" if r.level.pe else ("NOT PE" if r.level.upper <= 0 else "PE undecided")
+        # "NOT PE" only when mu = 0 is shown (PELevel.refuted); a level that the lower bound
+        # cannot separate from 0 is undecided, not a refutation
+        verdict = "PE" if r.level.pe else ("NOT PE" if r.level.refuted else "PE undecided")
         lines.append(
             f"agent {r.agent}: {verdict}; Lemma 1: {r.lemma1.describe()}; {r.level.coverage}"
         )
@@ -155,12 +155,16 @@ def rates_text(
         missing = missing[:1]
     for r in missing:
         if r.printed is None:
-            why = (
-                f"the desired bearings are not PE (mu = {_g(max(r.pe.level.upper, 0.0))} over windows of "
-                f"T = {r.pe.level.window:.4g} s)"
-                if r.pe.level.lower <= 0
-                else f"gamma = {_g(r.pe.gamma.paper)} is not positive"
-            )
+            lvl = r.pe.level
+            if lvl.refuted:
+                why = f"the desired bearings are not PE (mu = 0 over windows of T = {lvl.window:.4g} s)"
+            elif lvl.lower <= 0:
+                why = (
+                    f"the PE level of the desired bearings is not proven positive (lower bound "
+                    f"{_g(lvl.lower)}, attained {_g(max(lvl.upper, 0.0))}, windows of T = {lvl.window:.4g} s)"
+                )
+            else:
+                why = f"gamma = {_g(r.pe.gamma.paper)} is not positive"
             lines.append(f"agent {r.agent}: no Theorem 3 rate: {why}")
     if times is not None:
         lines += [""] + times_text(times, TEXT_MAX_ROWS)
