@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -83,13 +84,22 @@ def _c_problem(kp: Fraction, kd: Fraction, m: int):
     return [np.array(Q0, float), np.array(Qm, float)], [np.array(W0, float), np.array(Wm, float)]
 
 
+class PEAnalysis(NamedTuple):
+    """The ``pe`` stage's result (issue #23, one stage contract): the window T (s) the levels are
+    for, and one :class:`FollowerPE` per follower in spec order.  A named tuple, so ``T, rows =
+    analyse_pe(...)`` reads the same fields."""
+
+    window: float
+    followers: list[FollowerPE]
+
+
 def analyse_pe(
     spec: Spec,
     window: float | None = None,
     *,
     with_sdp: bool = True,
     traj: DesiredTrajectory | None = None,
-) -> tuple[float, list[FollowerPE]]:
+) -> PEAnalysis:
     """Per follower: PE level, Lemma 1, lambda_Sigma, gamma, c and (``with_sdp``) the SDP
     cross-checks, batched over followers (:mod:`bearcert.model.sdp_batch`).  Every per-follower
     step touches only that follower's edges; c depends only on (kp, kd, m) and is computed once
@@ -154,4 +164,4 @@ def analyse_pe(
         )
         for (a, level, lam_sigma, x0n, gam, cb), sdp in zip(parts, sdps)
     ]
-    return T, out
+    return PEAnalysis(T, out)

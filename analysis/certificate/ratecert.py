@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -61,13 +62,22 @@ def _candidate_level(traj: DesiredTrajectory, agent: int, window: float) -> floa
         return 0.0
 
 
+class RatesAnalysis(NamedTuple):
+    """The ``rates`` stage's result (issue #23, one stage contract): the window T (s) of the
+    as-printed rates and one :class:`FollowerRates` per follower in spec order (a named tuple:
+    ``T, rows = analyse_rates(...)`` reads the same fields)."""
+
+    window: float
+    followers: list[FollowerRates]
+
+
 def analyse_rates(
     spec: Spec,
     window: float | None = None,
     *,
     with_sdp: bool = False,
     model: Formation | None = None,
-) -> tuple[float, list[FollowerRates]]:
+) -> RatesAnalysis:
     """Theorem 3 (as printed, tightened), cascade (Proposition) and exact local rate per follower."""
     model = model or Formation(spec)
     traj = model.traj
@@ -136,4 +146,4 @@ def analyse_rates(
         )
         for r, p, t, loc in rows
     ]
-    return T, out
+    return RatesAnalysis(T, out)

@@ -91,16 +91,15 @@ def rescale(result, k: int):
     pair and line-of-sight distances) times 2**k, exactly; rates and times are unchanged."""
     if k == 0:
         return result
-    from .route import FollowerResult  # the result types live with the route
-
     followers = {
-        f: FollowerResult(
-            tuple(
+        f: dataclasses.replace(
+            fr,
+            envelopes=tuple(
                 dataclasses.replace(
                     e, constant=_up(e.constant, k), x0=_up(e.x0, k), level=_up(e.level, k)
                 )
                 for e in fr.envelopes
-            )
+            ),
         )
         for f, fr in result.followers.items()
     }
