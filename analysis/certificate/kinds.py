@@ -23,7 +23,7 @@ class HypothesisKind(StrEnum):
     PE = "bearing PE"  # Definition 1
     GAMMA = "gamma"  # Lemma A1
     THEOREM3_CONDITION2 = "theorem 3 condition 2"  # Lemma A2
-    COLLISION = "collision"  # Assumption 3 (no collision or occlusion)
+    COLLISION = "collision"  # Assumption 3, collisions (every pair of agents)
     OCCLUSION = "occlusion"  # Assumption 3, line of sight of the sensing edges (validated route)
     CONVERGENCE = "convergence"  # Theorem 2 without hypothesis H (validated route)
     SIMULATED_CONVERGENCE = "simulated convergence"  # the cross-check run reached its horizon

@@ -67,7 +67,7 @@ def simulation_group(
     except CollisionError as exc:
         hyps.append(
             Hypothesis(
-                "Assumption 3 (no collision or occlusion)",
+                "Assumption 3, collisions (simulated; occlusions not checked)",
                 None,
                 Status.FAILS,
                 Evidence.SIMULATION,
@@ -119,7 +119,7 @@ def _assumption3_simulated(model: Formation, tf: float, proven: set[int], closed
     )
     closest = getattr(closed, "closest", None)
     return Hypothesis(
-        "Assumption 3 (no collision or occlusion) along the simulated run",
+        "Assumption 3, collisions along the simulated run (occlusions not checked)",
         None,
         Status.HOLDS,
         Evidence.SIMULATION,
