@@ -10,6 +10,7 @@ import dataclasses
 import numpy as np
 
 from ..model.formation import Formation
+from ..model.pe import PEMethod
 from ..status import Evidence, Status
 from ..tolerances import SDP_AGREEMENT_RTOL
 from .check import CheckResult
@@ -177,7 +178,7 @@ def pe_and_theorem3(rows, model: Formation) -> list[Hypothesis]:
 def _exact_mu(model: Formation, r):
     """mu for a rotation proven in exact arithmetic (proofs_check.exact_pe): A(0) - mu_q I >= 0 by
     exact LDL^T, the transcendental window averages enclosed in rational intervals."""
-    if r.pe.level.method != "closed-form" or r.pe.level.lower <= 0:
+    if r.pe.level.method is not PEMethod.CLOSED_FORM or r.pe.level.lower <= 0:
         return None
     import math
     from fractions import Fraction
@@ -249,7 +250,7 @@ def _pe_hypothesis(r, horizon: bool, exact=None, model: Formation | None = None)
             proven.value,
             kind=HypothesisKind.PE,
         )
-    if lvl.method == "closed-form":
+    if lvl.method is PEMethod.CLOSED_FORM:
         if exact is None:
             ev = Evidence.NUMERIC
         else:  # transcendental window averages enclosed by interval arithmetic: validated
@@ -279,7 +280,7 @@ def _pe_hypothesis(r, horizon: bool, exact=None, model: Formation | None = None)
     # window starts agrees; for rotations every window has the same spectrum, so it must also
     # match the closed form (for quadrature the SDP's 12 windows and the all-window minimum differ)
     closed_mismatch = (
-        lvl.method == "closed-form"
+        lvl.method is PEMethod.CLOSED_FORM
         and sdp is not None
         and sdp.value is not None
         and abs(sdp.value - lvl.upper) > SDP_AGREEMENT_RTOL * max(1, lvl.upper)

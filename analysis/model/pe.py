@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 from functools import lru_cache
 
 import numpy as np
@@ -25,6 +26,15 @@ from ..tolerances import PE_EIGEN_GUARD as GUARD
 from ..tolerances import PE_QUADRATURE_MAX_SAMPLES
 from .geometry import proj, rotation
 from .trajectory import DesiredTrajectory, Edge, RigidRotation
+
+
+class PEMethod(StrEnum):
+    """How a :class:`PELevel` was obtained (issue #23: a typed label, not display text; the
+    values are what the tables and the JSON print)."""
+
+    CLOSED_FORM = "closed-form"  # the rigid-rotation closed form (Remark after Theorem 1)
+    QUADRATURE = "quadrature"  # trapezoid window averages (numeric evidence)
+    VALIDATED_COVER = "validated cover"  # ball arithmetic over a proven period (exprproof)
 
 
 @dataclass(frozen=True)
@@ -41,7 +51,7 @@ class PELevel:
     lower: float
     upper: float
     argmin_t: float
-    method: str
+    method: PEMethod
     coverage: str
     guard: float
     validated: bool = False  # True when ``lower`` is proven by ball arithmetic (not a float)
@@ -60,7 +70,7 @@ class PELevel:
         is floating-point noise around a window average of projectors, which is positive
         semidefinite for every window, so it refutes nothing and PE stays undecided (the red
         team's 1e-12 s horizon: a trapezoid minimum of -2.3e-15 had been reported NOT PE)."""
-        return self.method == "closed-form" and self.upper <= 0.0
+        return self.method is PEMethod.CLOSED_FORM and self.upper <= 0.0
 
     @property
     def sigma_level(self) -> float:
@@ -146,7 +156,7 @@ def pe_closed_form(
     if rot.rate == 0.0 and len(edges) == 1:
         lam = 0.0  # exact: a single constant bearing g is in the kernel of pi_g
         coverage += "; one constant bearing: mu = 0 exactly"
-    return PELevel(agent, window, lam - guard, lam, 0.0, "closed-form", coverage, guard)
+    return PELevel(agent, window, lam - guard, lam, 0.0, PEMethod.CLOSED_FORM, coverage, guard)
 
 
 # ----------------------------------------------------------------------------- quadrature
@@ -222,7 +232,7 @@ def pe_quadrature(
         lower,
         upper,
         float(ts[k]),
-        "quadrature",
+        PEMethod.QUADRATURE,
         coverage + f"; trapezoid h = {h:.3g}, error {quad_err:.2g} + {lip_err:.2g} ({how})",
         guard,
         derivative_bound=dev,
@@ -262,7 +272,7 @@ def _validated_level(traj: DesiredTrajectory, agent: int, window: float, edges, 
         return quad
     return PELevel(
         agent, window, res.value, max(quad.upper, res.value), res.argmin_t or 0.0,
-        "validated cover", "all t (proven period): " + res.detail, 0.0, validated=True,
+        PEMethod.VALIDATED_COVER, "all t (proven period): " + res.detail, 0.0, validated=True,
     )  # fmt: skip
 
 

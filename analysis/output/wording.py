@@ -7,6 +7,8 @@ from __future__ import annotations
 import re
 import textwrap
 
+from ..model.pe import PEMethod
+
 # The paper's numbered equations (main text, numbered in order: equation environments without
 # \nonumber; the align environments are unnumbered), and its theorem-like environments, by label.
 _EQUATIONS = {
@@ -100,7 +102,7 @@ def mu_text(level) -> str:
     lower bound is only the guard band below it), else the lower bound."""
     if level is None:
         return "-"
-    if level.method == "closed-form" and level.upper <= 0.0:
+    if level.method == PEMethod.CLOSED_FORM and level.upper <= 0.0:
         return "0 (exact)"
     return f"{level.lower:.6g}"
 
