@@ -2,6 +2,7 @@
 measured in one run, on paper-pyramid and on a generated 100-agent formation.
 
     python bench/bench_validated.py [--n 100]
+    python bench/bench_validated.py --growth [10 100 1000 5000]
 
 For each formation it times, in this process, `certify(spec, tf=30, routes=())` (every other
 stage) and the validated route alone (`validated_group` on the same model), and prints the ratio
@@ -66,10 +67,49 @@ def measure(spec) -> dict:
             "verdict_rest": rest.verdict.value}  # fmt: skip
 
 
+def growth(sizes: list[int]) -> None:
+    """The route alone (``route.run`` on the model, no other stage) on generated(n) for each n:
+    wall seconds, the route's work (enclosure pieces, its deterministic budget unit), the outcome,
+    and the growth exponent: the least-squares slope of log(wall) against log(n) (issue #24's
+    goal: <= 1.2), with the same slope for the work."""
+    from bearcert.model.formation import Formation
+    from bearcert.model.validated import route
+
+    rows = []
+    for n in sizes:
+        model = Formation(generated(n))
+        t0 = time.perf_counter()
+        res = route.run(model)
+        wall = time.perf_counter() - t0
+        rows.append((n, wall, res.work, res.ok, res.summary))
+        print(
+            f"n = {n:>6}: route {wall:8.2f} s, work {res.work:>7} pieces, "
+            f"{'CERTIFIED by the route' if res.ok else 'fell back'}: {res.summary[:160]}",
+            flush=True,
+        )
+    if len(rows) >= 2:
+        x = np.log([r[0] for r in rows])
+        for name, k in (("wall", 1), ("work", 2)):
+            y = np.log([max(r[k], 1e-9) for r in rows])
+            slope = float(np.polyfit(x, y, 1)[0])
+            print(f"growth exponent of the route's {name} in n: {slope:.2f} (goal <= 1.2)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100)
+    ap.add_argument(
+        "--growth",
+        nargs="*",
+        type=int,
+        metavar="N",
+        help="time the route alone at these sizes (default 10 100 1000 5000) and print the "
+        "growth exponent",
+    )
     args = ap.parse_args()
+    if args.growth is not None:
+        growth(args.growth or [10, 100, 1000, 5000])
+        return
     import bearcert
 
     pyramid = bearcert.examples.load("paper-pyramid")
