@@ -1,7 +1,7 @@
 """Assumption 3 between EVERY pair of agents, not only along sensing edges (issue #22.1).
 
 The paper's Assumption 3 is "no inter-agent collisions and occlusions occur".  The validated
-route bounds every follower's error y_a(t) in the frame rotating with R(t) (region.py, MATH.md):
+route bounds every follower's error y_a(t) in the frame rotating with R(t) (region.py, docs/validated.md):
 p_a(t) - p_b(t) = R(t)^T (s (b_a - b_b) + y_a(t) - y_b(t)) with b the desired shape p^0 and the
 leader's y_0 = 0 (the errors are relative to the leader, so its own motion cancels).  R(t) is a
 rotation, hence for every pair (a, b) and every t

@@ -143,7 +143,7 @@ def _cross(a, b) -> list:
 def _initial_arb(spec, agents, shape, s: Fraction) -> list:
     """Exact initial errors z_i(0) = (e_i(0), u_i(0)) per follower (arb balls at 128 bits, exact
     zeros stay exact): e_i = (p_i - p_L) - s (p^0_i - p^0_L),
-    u_i = (v_i - v_L) + w a x s (p^0_i - p^0_L) (system.initial_state, MATH.md), with a missing
+    u_i = (v_i - v_L) + w a x s (p^0_i - p^0_L) (system.initial_state, docs/validated.md), with a missing
     position or velocity the desired one c(0) + s p^0 / c'(0) - w a x s p^0.  When both agents
     take the desired value the difference is formed exactly, so the translation cancels exactly
     (a translation of 999,990 no longer rounds the shape)."""
