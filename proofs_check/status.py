@@ -67,6 +67,7 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "compositional.invariance",
     "compositional.cap_young",
     "compositional.coupling",
+    "validated.scale_equivariance",
 ]
 
 # the part of DEPENDS_ON_FOR_CERTIFY that the validated route replaces where it succeeds
@@ -212,6 +213,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'validated.integral_bound': ('proven', 'kernel rule, symbolic identity', 'proven'),
     'validated.resonant_bound': ('proven', 'sign inference, symbolic identity', 'proven'),
     'validated.first_exit': ('proven-by-argument', 'argument, kernel rule, symbolic identity', 'proven, 1 step by argument: first-exit-time argument'),
+    'validated.scale_equivariance': ('proven', 'symbolic identity', 'proven'),
     'compositional.comparison': ('proven', 'kernel rule, sign inference, symbolic identity', 'proven'),
     'compositional.peak': ('proven', 'kernel rule, sign inference, symbolic identity', 'proven'),
     'compositional.invariance': ('proven-by-argument', 'argument', 'proven, 2 steps by argument: first-exit-time argument, one follower; induction along the topological order and global existence'),

@@ -143,7 +143,7 @@ def _cross(a, b) -> list:
 def _initial_arb(spec, agents, shape, s: Fraction) -> list:
     """Exact initial errors z_i(0) = (e_i(0), u_i(0)) per follower (arb balls at 128 bits, exact
     zeros stay exact): e_i = (p_i - p_L) - s (p^0_i - p^0_L),
-    u_i = (v_i - v_L) + w a x s (p^0_i - p^0_L) (system.initial_state, MATH.md), with a missing
+    u_i = (v_i - v_L) + w a x s (p^0_i - p^0_L) (system.initial_state, docs/validated.md), with a missing
     position or velocity the desired one c(0) + s p^0 / c'(0) - w a x s p^0.  When both agents
     take the desired value the difference is formed exactly, so the translation cancels exactly
     (a translation of 999,990 no longer rounds the shape)."""
@@ -257,6 +257,7 @@ def run(
     wall: float | None = None,
     data: _Data | None = None,
     fractions: tuple[float, ...] = LAMBDA_FRACTIONS,
+    _unit: bool = True,
 ) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
@@ -266,6 +267,17 @@ def run(
     could not be proven raises CannotProveError inside and becomes the route's one-line reason;
     any other exception is a bug and propagates."""
     from ...tolerances import VALIDATED_MAX_PIECES, VALIDATED_WALL_SAFETY
+
+    if data is None and _unit:
+        # the route proves the formation measured in a power-of-two unit of the order of its
+        # shortest desired edge (units.py; exact, claim validated.scale_equivariance), so that the
+        # same formation in millimetres and in kilometres is proven alike
+        from . import units
+
+        scaled, k = units.normalized(model)
+        if k:
+            res = run(scaled, budget=budget, wall=wall, fractions=fractions, _unit=False)
+            return units.rescale(res, k)
 
     budget = VALIDATED_MAX_PIECES if budget is None else int(budget)
     deadline = time.perf_counter() + (VALIDATED_WALL_SAFETY if wall is None else float(wall))
