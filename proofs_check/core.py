@@ -121,10 +121,11 @@ class Step:
 
 def combine(steps: Sequence[Step]) -> tuple[str, dict[str, str] | None]:
     """The status of a list of steps: refuted (with that step's counterexample) beats undecided
-    beats numeric beats argued beats proven.  An empty list, or one of hypotheses only, is undecided,
-    never proven."""
-    if not steps or all(st.evidence == EV_HYPOTHESIS for st in steps):
-        return UNDECIDED, None  # nothing, or only the claim's own hypotheses: nothing is shown
+    beats numeric beats argued beats proven.  An empty list, or one of hypotheses and kernel rules
+    only (textbook facts applied to the claim's own assumptions, with no machine-checked object and
+    no cited claim), is undecided, never proven."""
+    if not steps or all(st.evidence in (EV_HYPOTHESIS, EV_RULE) for st in steps):
+        return UNDECIDED, None  # nothing is shown beyond the claim's own hypotheses
     for st in steps:
         if st.status == REFUTED:
             return REFUTED, st.counterexample

@@ -208,10 +208,18 @@ def test_a_rule_on_an_undecided_premise_is_undecided() -> None:
 
 
 def test_hypotheses_alone_prove_nothing() -> None:
+    import sympy as sp
     from bearcert.proofs_check.core import combine
     from bearcert.proofs_check.steps import given
 
     assert combine([given("h", "H")])[0] == UNDECIDED
+    # a textbook fact applied to the claim's own hypotheses, and nothing machine-checked: not a proof
+    from bearcert.proofs_check.steps import identity, rule
+
+    h = given("h", "H")
+    r = rule("r", "fundamental-theorem", [h], "x")
+    assert r.status == PROVEN and combine([h, r])[0] == UNDECIDED
+    assert combine([h, r, identity("0 = 0", sp.Integer(0))])[0] == PROVEN
 
 
 def test_theorem1_and_cascade_glue_mutants() -> None:
