@@ -161,8 +161,12 @@ def applicable(model: Formation) -> str | None:
     m = model.spec.motion
     if model.traj.rotation is None:
         return "not a similarity motion: the error system is not autonomous in a rotating frame"
-    if m.scale.amplitude != 0.0:
-        return "time-varying scale: the rotating-frame system is not autonomous"
+    if m.scale.amplitude != 0.0 and not m.scale.mean - abs(m.scale.amplitude) > 0.0:
+        # spec.py refuses such a spec; a programmatic model gets a named reason, not a crash
+        return (
+            f"sinusoidal scale with mean - |amplitude| = "
+            f"{m.scale.mean - abs(m.scale.amplitude):g} <= 0: s(t) is not bounded away from 0"
+        )
     if not model.structure.leader_follower:
         return "not a leader-follower structure"
     return None

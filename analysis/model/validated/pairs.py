@@ -18,6 +18,14 @@ min_{t >= 0} ||p_a(t) - p_b(t)|| for every pair:
 * for t >= t_end: s ||b_a - b_b|| - S_a - S_b with S_a >= sup_{t >= t_end} |y_a(t)| (the cascade
   comparison bounds of region.py, evaluated by ``ExpPoly.sup_upper``).
 
+Time-varying scale (issue #25 item 1, docs/validated note section 1b): with s(t) >= s_min the
+caller passes ``desired`` = s_min p^0 and, per enclosure piece k, an interval ``factor[k]``
+containing s(t)/s_min for t in the piece.  Then p_a - p_b = R^T (f D + y_a - y_b) with
+f = s/s_min >= 1 and D = s_min (p^0_a - p^0_b), and ||f D + dy|| = f ||D + dy/f||: the piece bound
+is f_lo * (the bound of the pair's box with the y boxes divided by f), and after the enclosure
+s(t) ||D/s_min|| >= ||D|| gives the same formula as for a constant scale (line of sight: the
+point-segment distance is homogeneous of degree 1 in the three points, so the same holds).
+
 No O(n^2) work at scale: a k-d tree of the desired shape (scipy.spatial.cKDTree) gives the only
 pairs that need the time-resolved check, those whose desired distance is at most
 d_nn + 2 max_a E_a (d_nn: the smallest desired distance, E_a >= sup_t |y_a(t)|).  Every other
@@ -87,13 +95,33 @@ def position_error_bounds(piece_lo: np.ndarray, piece_hi: np.ndarray) -> np.ndar
     return Interval.point(Y.mag()).sqr().sum(-1).sqrt().hi
 
 
-def _positions(piece_lo: np.ndarray, piece_hi: np.ndarray) -> Interval:
-    """(K, F + 1, 3) boxes of y_a (leader first, exactly 0)."""
+def _positions(piece_lo: np.ndarray, piece_hi: np.ndarray, factor: Interval | None = None) -> Interval:
+    """(K, F + 1, 3) boxes of y_a (leader first, exactly 0); with ``factor`` (K,) the boxes of
+    y_a / f (module docstring, time-varying scale)."""
     K = piece_lo.shape[0]
     lo = np.asarray(piece_lo, float).reshape(K, -1, 2, 3)[:, :, 0, :]
     hi = np.asarray(piece_hi, float).reshape(K, -1, 2, 3)[:, :, 0, :]
     zero = np.zeros((K, 1, 3))
-    return Interval(np.concatenate([zero, lo], axis=1), np.concatenate([zero, hi], axis=1))
+    Y = Interval(np.concatenate([zero, lo], axis=1), np.concatenate([zero, hi], axis=1))
+    if factor is None:
+        return Y
+    _check_factor(factor, K)
+    return Y * (1.0 / factor)[:, None, None]
+
+
+def _check_factor(factor: Interval, K: int) -> None:
+    if factor.shape != (K,) or not np.all(factor.lo > 0) or not np.all(factor.isfinite()):
+        raise ValueError("factor must be a positive finite interval per enclosure piece")
+
+
+def _scaled_down(low: np.ndarray, factor: Interval | None) -> np.ndarray:
+    """Rigorous lower bound of f * x over f in ``factor`` for every x >= ``low`` (per piece,
+    float arrays (K, ...)): f_lo low where low >= 0, f_hi low where it is negative."""
+    if factor is None:
+        return low
+    shp = (-1,) + (1,) * (low.ndim - 1)
+    f = np.where(low >= 0, factor.lo.reshape(shp), factor.hi.reshape(shp))
+    return (Interval.point(low) * f).lo
 
 
 def _float_up(x: Fraction) -> float:
@@ -107,6 +135,7 @@ def min_pair_distance(
     piece_hi: np.ndarray,
     after: Sequence[Fraction],
     known: Mapping[tuple[int, int], Fraction] | None = None,
+    factor: Interval | None = None,
 ) -> PairsBound:
     """Rigorous lower bound of min_{t >= 0} ||p_a(t) - p_b(t)|| over every pair of agents.
 
@@ -119,6 +148,8 @@ def min_pair_distance(
     after : per agent (0 = leader: 0) an upper bound of sup_{t >= t_end} |y_a(t)|.
     known : optional further rigorous lower bounds per pair (a < b), e.g. the region's edge
         bounds; a pair's bound is the largest of its valid bounds.
+    factor : time-varying scale only (module docstring): per piece an interval containing
+        s(t)/s_min on it, ``desired`` being s_min p^0.
 
     Raises ValueError when two agents share a desired point (the caller names the pair first).
     """
@@ -130,6 +161,8 @@ def min_pair_distance(
         raise ValueError(f"agents {same} share a desired point")
     after_f = [Fraction(x) for x in after]
     K = int(piece_lo.shape[0])
+    if factor is not None:
+        _check_factor(factor, K)
     err = position_error_bounds(piece_lo, piece_hi) if K else np.zeros((0, A))
     E = np.array(
         [max(float(err[:, a].max()) if K else 0.0, _float_up(after_f[a])) for a in range(A)]
@@ -146,7 +179,7 @@ def min_pair_distance(
         radius * (1 + _SCREEN_GUARD) + _SCREEN_GUARD * scale, output_type="ndarray"
     )
     cand = np.sort(np.asarray(cand, dtype=int).reshape(-1, 2), axis=1)
-    bounds = _pair_bounds(desired, piece_lo, piece_hi, after_f, cand, known or {})
+    bounds = _pair_bounds(desired, piece_lo, piece_hi, after_f, cand, known or {}, factor)
     k = int(np.argmin([float(b) for b in bounds])) if len(bounds) else -1
     best = bounds[k] if k >= 0 else None
     # pairs not screened in: desired distance > radius, so distance >= radius - 2 max E
@@ -161,7 +194,9 @@ def min_pair_distance(
     return PairsBound(best, (int(cand[k, 0]), int(cand[k, 1])), len(cand), A)
 
 
-def _pair_bounds(desired, piece_lo, piece_hi, after, cand: np.ndarray, known) -> list[Fraction]:
+def _pair_bounds(
+    desired, piece_lo, piece_hi, after, cand: np.ndarray, known, factor=None
+) -> list[Fraction]:
     """Per candidate pair (a, b) the best rigorous lower bound of min_t ||p_a - p_b||."""
     if len(cand) == 0:
         return []
@@ -173,12 +208,13 @@ def _pair_bounds(desired, piece_lo, piece_hi, after, cand: np.ndarray, known) ->
         d_exact = sqrt_down(sum(x * x for x in diff[n]))  # s ||b_j - b_i||, rounded down
         out.append(d_exact - after[i] - after[j])  # t >= t_end
     if K:
-        Y = _positions(piece_lo, piece_hi)
+        Y = _positions(piece_lo, piece_hi, factor)
         step = max(1, 200000 // max(K, 1))  # pairs per batch (memory ~ K * step * 3 floats)
         for s0 in range(0, len(cand), step):
             sl = slice(s0, s0 + step)
             q = Y[:, b[sl]] - Y[:, a[sl]] + Interval.from_fraction(diff[sl])
-            low = Interval.point(q.mig()).sqr().sum(-1).sqrt().lo.min(axis=0)  # (P,) on [0, t_end]
+            low = Interval.point(q.mig()).sqr().sum(-1).sqrt().lo  # (K, P)
+            low = _scaled_down(low, factor).min(axis=0)  # (P,) on [0, t_end]
             for m, v in enumerate(low):
                 out[s0 + m] = min(out[s0 + m], Fraction(float(v)))
     for n, (i, j) in enumerate(cand):
@@ -225,6 +261,7 @@ def line_of_sight(
     piece_lo: np.ndarray,
     piece_hi: np.ndarray,
     after: Sequence[Fraction],
+    factor: Interval | None = None,
 ) -> SightBound:
     """Line of sight of every sensing edge (Assumption 3, occlusions), for all t >= 0.
 
@@ -236,7 +273,8 @@ def line_of_sight(
     float evaluation of a point-segment distance errs by far less than 1e-9 of the coordinates),
     and for t >= t_end the same with the desired points and ``after`` (sup |y_a|, t >= t_end).
     Every third agent is checked against every sensing edge: O(E n K), fine at the route's size
-    limit (VALIDATED_MAX_FOLLOWERS)."""
+    limit (VALIDATED_MAX_FOLLOWERS).  ``factor``: as in :func:`min_pair_distance` (the boxes of
+    y / f on a piece, the piece bound multiplied by f, module docstring)."""
     A = len(desired)
     trip = [(i, j, k) for i, j in edges for k in range(A) if k not in (i, j)]
     if not trip:
@@ -244,10 +282,8 @@ def line_of_sight(
     K = int(piece_lo.shape[0])
     best: tuple[Fraction, tuple[int, int], int] | None = None
     if K:
-        lo = np.asarray(piece_lo, float).reshape(K, -1, 2, 3)[:, :, 0, :]
-        hi = np.asarray(piece_hi, float).reshape(K, -1, 2, 3)[:, :, 0, :]
-        zero = np.zeros((K, 1, 3))
-        lo, hi = np.concatenate([zero, lo], axis=1), np.concatenate([zero, hi], axis=1)
+        Yb = _positions(piece_lo, piece_hi, factor)
+        lo, hi = Yb.lo, Yb.hi
         base = np.array([[float(x) for x in p] for p in desired])
         cen = base[None] + 0.5 * (lo + hi)
         rad = 0.5 * np.linalg.norm(hi - lo, axis=-1)
@@ -258,8 +294,14 @@ def line_of_sight(
         if K:
             f = _segment_distance_float(cen[:, k], cen[:, i], cen[:, j])
             f = f - rad[:, k] - np.maximum(rad[:, i], rad[:, j])
+            if factor is not None:  # the screen ranks the same scaled bounds as below
+                f = f * np.where(f >= 0, factor.lo, factor.hi)
             for q in np.nonzero(f <= f.min() + 1e-9 * scale)[0]:
-                cand.append(_piece_sight(desired, lo[q], hi[q], i, j, k))
+                piece = _piece_sight(desired, lo[q], hi[q], i, j, k)
+                if factor is not None:
+                    fq = Fraction(float(factor.lo[q] if piece >= 0 else factor.hi[q]))
+                    piece = piece * fq
+                cand.append(piece)
         lb = min(cand)
         if best is None or lb < best[0]:
             best = (lb, (i, j), k)

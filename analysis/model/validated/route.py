@@ -30,7 +30,7 @@ from . import pairs
 from . import region as rg
 from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
-from .system import FormationSystem
+from .system import FormationSystem, SinusoidalScale
 
 LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
@@ -117,9 +117,9 @@ def _arb(x):
     return x
 
 
-def _motion_terms(spec, s: Fraction):
+def _motion_terms(spec):
     """c(0), c'(0) (arb 3-vectors; exact when no sinusoid) and the rotation vector w a/|a| of the
-    similarity motion p*(t) = c(t) + s R(t)^T p^0 (constant scale: s'(0) = 0)."""
+    similarity motion p*(t) = c(t) + s(t) R(t)^T p^0."""
     from flint import arb
 
     m = spec.motion
@@ -136,45 +136,67 @@ def _motion_terms(spec, s: Fraction):
     return c0, c1, [w * a / nrm for a in ax]
 
 
+def sinusoidal_scale(spec) -> SinusoidalScale | None:
+    """The spec's scale s(t) = mean + amplitude sin(frequency t + phase) (spec.Scale, frequency in
+    rad/s) with its numbers taken exactly, or None when it is constant (amplitude 0)."""
+    sc = spec.motion.scale
+    if sc.amplitude == 0.0:
+        return None
+    return SinusoidalScale(*(_exact(x) for x in (sc.mean, sc.amplitude, sc.frequency, sc.phase)))
+
+
 def _cross(a, b) -> list:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _initial_arb(spec, agents, shape, s: Fraction) -> list:
+def _times(s, x: Fraction):
+    """s x as an arb ball: exact product first when s is a Fraction (constant scale)."""
+    return _arb(s * x) if isinstance(s, Fraction) else s * _arb(x)
+
+
+def _initial_arb(spec, agents, p0, s0, s1) -> list:
     """Exact initial errors z_i(0) = (e_i(0), u_i(0)) per follower (arb balls at 128 bits, exact
-    zeros stay exact): e_i = (p_i - p_L) - s (p^0_i - p^0_L),
-    u_i = (v_i - v_L) + w a x s (p^0_i - p^0_L) (system.initial_state, MATH.md), with a missing
-    position or velocity the desired one c(0) + s p^0 / c'(0) - w a x s p^0.  When both agents
-    take the desired value the difference is formed exactly, so the translation cancels exactly
-    (a translation of 999,990 no longer rounds the shape)."""
-    c0, c1, om = _motion_terms(spec, s)
+    zeros stay exact): with b = p^0_i - p^0_L (exact) and s0 = s(0), s1 = s'(0) (Fractions for a
+    constant scale: s1 = 0; arb balls for a sinusoid),
+    e_i = (p_i - p_L) - s0 b,  u_i = (v_i - v_L) + w a x s0 b - s1 b   (system.initial_state,
+    docs/validated note sections 1 and 1b: p*' = c' + s' R^T p^0 + s (R^T)' p^0), with a missing
+    position or velocity the desired one c(0) + s0 p^0 / c'(0) + s1 p^0 - w a x s0 p^0.  When
+    both agents take the desired value the difference is formed exactly, so the translation
+    cancels exactly (a translation of 999,990 no longer rounds the shape)."""
+    c0, c1, om = _motion_terms(spec)
     lead = agents[0]
+    moving = not (isinstance(s1, Fraction) and s1 == 0)
     out = []
     for a in agents[1:]:
-        b = [shape[a.id][k] - shape[lead.id][k] for k in range(3)]  # exact s (p^0_a - p^0_L)
+        b0 = [p0[a.id][k] - p0[lead.id][k] for k in range(3)]  # exact p^0_a - p^0_L
+        b = [_times(s0, x) for x in b0]  # s(0) (p^0_a - p^0_L)
         if a.position is None and lead.position is None:
             e = [_arb(Fraction(0))] * 3
         else:
             pa = [_arb(_exact(x)) for x in a.position] if a.position is not None else None
             pl = [_arb(_exact(x)) for x in lead.position] if lead.position is not None else None
             if pa is None:
-                pa = [c0[k] + _arb(shape[a.id][k]) for k in range(3)]
+                pa = [c0[k] + _times(s0, p0[a.id][k]) for k in range(3)]
             if pl is None:
-                pl = [c0[k] + _arb(shape[lead.id][k]) for k in range(3)]
-            e = [pa[k] - pl[k] - _arb(b[k]) for k in range(3)]
-        rot = _cross(om, [_arb(x) for x in b])  # w a x s (p^0_a - p^0_L)
+                pl = [c0[k] + _times(s0, p0[lead.id][k]) for k in range(3)]
+            e = [pa[k] - pl[k] - b[k] for k in range(3)]
+        rot = _cross(om, b)  # w a x s(0) (p^0_a - p^0_L)
+        drift = [_times(s1, x) for x in b0] if moving else None  # s'(0) (p^0_a - p^0_L)
         if a.velocity is None and lead.velocity is None:
-            u = [_arb(Fraction(0))] * 3  # (v*_a - v*_L) + w a x b = 0 exactly
+            u = [_arb(Fraction(0))] * 3  # (v*_a - v*_L) + w a x s0 b - s1 b = 0 exactly
         else:
 
             def vel(ag):
                 if ag.velocity is not None:
                     return [_arb(_exact(x)) for x in ag.velocity]
-                r = _cross(om, [_arb(x) for x in shape[ag.id]])
-                return [c1[k] - r[k] for k in range(3)]
+                r = _cross(om, [_times(s0, x) for x in p0[ag.id]])
+                v = [c1[k] - r[k] for k in range(3)]
+                return [v[k] + _times(s1, p0[ag.id][k]) for k in range(3)] if moving else v
 
             va, vl = vel(a), vel(lead)
             u = [va[k] - vl[k] + rot[k] for k in range(3)]
+            if drift is not None:
+                u = [u[k] - drift[k] for k in range(3)]
         out.append(e + u)
     return out
 
@@ -196,9 +218,13 @@ def _build(model) -> _Data:
     leader = spec.leader.id
     ids = [leader] + [a for a in model.order if a != leader]
     num = {aid: k for k, aid in enumerate(ids)}
-    s = _exact(spec.motion.scale.mean)
+    scale = sinusoidal_scale(spec)
+    p0 = {a.id: tuple(_exact(x) for x in a.desired) for a in spec.agents}
+    # the scale of the desired shape the caps, distances and pairs use: the constant s, or for a
+    # sinusoid s_min = mean - |amplitude| <= s(t) for all t (docs/validated note, section 1b)
+    s = _exact(spec.motion.scale.mean) if scale is None else scale.s_min
     # desired RELATIVE shape s p^0 (exact): never c(0) + s p^0 rounded, then differenced
-    shape = {a.id: tuple(s * _exact(x) for x in a.desired) for a in spec.agents}
+    shape = {a: tuple(s * x for x in p) for a, p in p0.items()}
     desired = {num[a]: shape[a] for a in ids}
     parents = {num[a]: tuple(num[j] for j in model.by_id[a].neighbors) for a in ids[1:]}
     kp = {num[a]: Fraction(model.by_id[a].kp) for a in ids[1:]}
@@ -207,20 +233,35 @@ def _build(model) -> _Data:
     axis = tuple(_exact(x) for x in spec.motion.axis)
     followers = tuple(range(1, len(ids)))
     form = rg.Formation.from_positions(desired, parents, kp, kd, 1, omega, axis, followers)
+    if scale is None:
+        d_sys = [[form.d[(k, j)] for j in parents[k]] for k in followers]  # s d_ij, s constant
+    else:  # q_ij = s(t) d_ij with d_ij = p^0_j - p^0_i (system.py, the phase states)
+        p0n = {num[a]: p0[a] for a in ids}
+        d_sys = [
+            [tuple(p0n[j][c] - p0n[k][c] for c in range(3)) for j in parents[k]] for k in followers
+        ]
     system = FormationSystem(
         [list(parents[k]) for k in followers],
         [kp[k] for k in followers],
         [kd[k] for k in followers],
-        [[form.d[(k, j)] for j in parents[k]] for k in followers],
+        d_sys,
         1,
         omega,
         axis,
+        scale=scale,
     )
     old = ctx.prec
     ctx.prec = 128
     try:
-        z = _initial_arb(spec, [model.by_id[a] for a in ids], shape, s)
-        Z0 = Interval.from_arb([v for zi in z for v in zi])
+        agents = [model.by_id[a] for a in ids]
+        if scale is None:
+            z = _initial_arb(spec, agents, p0, s, Fraction(0))
+            phase = []
+        else:
+            s0, s1, si, co = scale.initial_arb()
+            z = _initial_arb(spec, agents, p0, s0, s1)
+            phase = [si, co]  # sigma(0) = sin(phase), kappa(0) = cos(phase)
+        Z0 = Interval.from_arb([v for zi in z for v in zi] + phase)
         x0, zero = {}, {}
         for i, j in form.edges():
             xe = [
@@ -370,7 +411,7 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         # with OpenBLAS threads on a loaded machine (measured at F = 30), and one thread makes
         # the float proposals (hence the pieces) independent of the machine's thread count
         with threadpool_limits(limits=1, user_api="blas"):
-            W = lyapunov_weight(data.system)
+            W = _weight(data.system)
             try:
                 enc = _enclose(data, W, stop, budget)
             except CannotProveError as exc:
@@ -425,7 +466,8 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         tail = ei.C * cp._exp_up(-ei.r * Fraction(t_end))
         after[i] = loc[i].gy * min(ei.peak, tail)
     edge_low = {(min(e), max(e)): d for e, d in e_low.items()}
-    pb = pairs.min_pair_distance(data.desired, piece_lo, piece_hi, after, edge_low)
+    piece_lo, piece_hi, factor = _error_pieces(data, piece_lo, piece_hi)
+    pb = pairs.min_pair_distance(data.desired, piece_lo, piece_hi, after, edge_low, factor)
     closest = (data.ids[pb.pair[0]], data.ids[pb.pair[1]])
     if not pb.distance > 0:
         raise CannotProveError(
@@ -437,7 +479,7 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
     sight = pairs.SightBound(None, None, None)
     sight_checked = len(form.edges()) * len(data.ids) * max(1, len(piece_lo)) <= SIGHT_MAX_TRIPLES
     if sight_checked:
-        sight = pairs.line_of_sight(data.desired, form.edges(), piece_lo, piece_hi, after)
+        sight = pairs.line_of_sight(data.desired, form.edges(), piece_lo, piece_hi, after, factor)
     return RouteResult(
         True,
         f"every follower inside caps proven invariant by t = {t_end:.4g} s",
@@ -455,6 +497,44 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         None if sight.agent is None else data.ids[sight.agent],
         sight_checked,
     )
+
+
+PHASE_WEIGHT = 1e3  # weight of the phase states (sigma, kappa) in the enclosure's norm
+
+
+def _weight(system: FormationSystem) -> np.ndarray:
+    """The enclosure's weight (untrusted proposal: any invertible W gives a valid enclosure):
+    enclosure.lyapunov_weight of the error system, and with a sinusoidal scale
+    blkdiag(W_z, c I_2), c = PHASE_WEIGHT.  The phase block of the Jacobian is a rotation (log
+    norm 0 in any multiple of the identity) and its coupling column dh/dsigma enters the weighted
+    log norm divided by c, while the phase's own (rounding-level) errors are multiplied by c."""
+    if system.scale is None:
+        return lyapunov_weight(system)
+    nz = system.nz
+    Bz = system.linearisation()[:nz, :nz]
+
+    class _ErrorPart:  # lyapunov_weight only asks for the linearisation
+        @staticmethod
+        def linearisation():
+            return Bz
+
+    W = np.zeros((system.n, system.n))
+    W[:nz, :nz] = lyapunov_weight(_ErrorPart)
+    W[nz:, nz:] = PHASE_WEIGHT * np.eye(system.n - nz)
+    return W
+
+
+def _error_pieces(data: _Data, piece_lo, piece_hi):
+    """(lo, hi, factor): the enclosure's piece boxes of the error components (y_i, u_i) and, with
+    a sinusoidal scale, per piece an interval containing s(t)/s_min there (the phase states'
+    boxes, system.scale_bounds; pairs.py's ``factor``), else None."""
+    S = data.system
+    lo, hi = np.asarray(piece_lo, dtype=float), np.asarray(piece_hi, dtype=float)
+    if S.scale is None:
+        return lo, hi, None
+    sb = S.scale_bounds(Interval(lo, hi)) if len(lo) else Interval(np.zeros(0), np.zeros(0))
+    factor = sb / Interval.from_fraction(S.scale.s_min)
+    return lo[:, : S.nz], hi[:, : S.nz], factor
 
 
 def _enter_late(

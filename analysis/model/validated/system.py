@@ -21,6 +21,23 @@ with ``a = q.d``, ``b = q.q``, ``c = a/b``,
 and ``dq/dy_j = I``, ``dq/dy_i = -I``.  At Z = 0 (q = s d) this is
 ``kp pi(d/|d|)``, which reproduces the docs/validated note's constant matrix B.
 
+Time-varying scale (issue #25 item 1; docs/validated note, section 1b).  With a sinusoidal
+scale ``s(t) = mean + amplitude sin(frequency t + phase)`` (spec.Scale, frequency in rad/s) the
+equations above hold with s(t) in place of s (claim ``breathing.error_equations``).  The system
+is kept autonomous by appending the phase as two polynomial states at the END of Z,
+
+    Z = (y_1, u_1, ..., y_F, u_F, sigma, kappa),   sigma' = f kappa,  kappa' = -f sigma,
+
+sigma(0) = sin(phase), kappa(0) = cos(phase) (arb balls), whose unique solution is
+sigma = sin(f t + phase), kappa = cos(f t + phase); s = mean + amplitude sigma.  Then
+
+    h_ij = kp_i (s g(q) - s d_ij),  g(q) = q (q.d)/(q.q),  q = s d_ij + y_j - y_i,
+
+is rational in Z, the Taylor-mode recurrences gain one series product (s g), and the Jacobian
+gains the column d h/d sigma = amplitude (Dh d - kp (d - g)) (Dh = dh/dq as above, with s(sigma)).
+At Z = 0 (q = s d, g = d) that column vanishes: the linearisation is the constant-scale B plus
+the phase's rotation block, whatever s is.  ``n = 6F + 2`` then, ``nz = 6F`` in every case.
+
 Data are kept exactly (Fractions; floats are taken as their exact binary
 value, strings/Decimals are parsed exactly) and as rigorous float interval
 enclosures (the only irrational constant, ``omega_vec = w axis/|axis|``, is
@@ -37,7 +54,7 @@ import numpy as np
 
 from .interval import Interval
 
-__all__ = ["FormationSystem", "Edge", "to_fraction"]
+__all__ = ["FormationSystem", "Edge", "SinusoidalScale", "to_fraction"]
 
 _P1 = np.array([1, 2, 0])
 _P2 = np.array([2, 0, 1])
@@ -109,6 +126,41 @@ class _Consts:
     pass
 
 
+@dataclass(frozen=True)
+class SinusoidalScale:
+    """s(t) = mean + amplitude sin(frequency t + phase), exactly as spec.Scale defines it
+    (frequency in rad/s), with exact rational data; ``s_min = mean - |amplitude|`` is a lower
+    bound of s(t) for all t, ``s_max = mean + |amplitude|`` an upper bound."""
+
+    mean: Fraction
+    amplitude: Fraction
+    frequency: Fraction
+    phase: Fraction
+
+    @staticmethod
+    def of(mean, amplitude, frequency, phase=0) -> SinusoidalScale:
+        return SinusoidalScale(*(to_fraction(x) for x in (mean, amplitude, frequency, phase)))
+
+    @property
+    def s_min(self) -> Fraction:
+        return self.mean - abs(self.amplitude)
+
+    @property
+    def s_max(self) -> Fraction:
+        return self.mean + abs(self.amplitude)
+
+    def initial_arb(self):
+        """(s(0), s'(0), sin(phase), cos(phase)) as arb balls (current precision)."""
+        from flint import arb
+
+        def a(x: Fraction):
+            return arb(x.numerator) / arb(x.denominator)
+
+        ph = a(self.phase)
+        si, co = ph.sin(), ph.cos()
+        return a(self.mean) + a(self.amplitude) * si, a(self.amplitude) * a(self.frequency) * co, si, co
+
+
 class FormationSystem:
     """Formation error system Z' = F(Z) (docs/validated note, section 1), any number of followers/neighbours.
 
@@ -122,9 +174,11 @@ class FormationSystem:
     d : ``d[k][m]`` = desired relative position d_ij = p*_j(0) - p*_i(0) of follower
         k+1 towards its m-th neighbour (3-vector).
     s : constant scale > 0;  omega : rotation rate w;  axis : rotation axis (nonzero).
+    scale : optional :class:`SinusoidalScale`: q_ij = s(t) d_ij with s(t) the sinusoid, the phase
+        appended to Z as (sigma, kappa) (module docstring); ``s`` must then be 1.
     """
 
-    def __init__(self, parents, kp, kd, d, s, omega, axis):
+    def __init__(self, parents, kp, kd, d, s, omega, axis, scale: SinusoidalScale | None = None):
         parents = [list(p) if p is not None else None for p in parents]
         kp, kd, d = list(kp), list(kd), list(d)
         if len(parents) > 0 and (parents[0] is None or len(parents[0]) == 0):
@@ -141,7 +195,9 @@ class FormationSystem:
         if not (len(kp) == len(kd) == len(d) == F):
             raise ValueError("kp, kd, d must have one entry per follower")
         self.F = F
-        self.n = 6 * F
+        self.nz = 6 * F  # error components (y_i, u_i); the phase (if any) follows
+        self.scale = scale
+        self.n = self.nz + (2 if scale is not None else 0)
         self.parents = [[int(j) for j in p] for p in parents]
         self.kp_exact = [to_fraction(x) for x in kp]
         self.kd_exact = [to_fraction(x) for x in kd]
@@ -150,6 +206,13 @@ class FormationSystem:
         self.axis_exact = tuple(to_fraction(x) for x in axis)
         if self.s_exact <= 0:
             raise ValueError("s must be > 0")
+        if scale is not None:
+            if self.s_exact != 1:
+                raise ValueError("with a sinusoidal scale the constant s must be 1")
+            if not scale.s_min > 0:
+                raise ValueError("the sinusoidal scale needs mean - |amplitude| > 0")
+            if scale.frequency < 0:
+                raise ValueError("the scale's frequency must be >= 0")
         if all(a == 0 for a in self.axis_exact):
             raise ValueError("axis must be nonzero")
         edges = []
@@ -176,7 +239,7 @@ class FormationSystem:
                 ui = slice(6 * (i - 1) + 3, 6 * i)
                 yj = None if j == 0 else slice(6 * (j - 1), 6 * (j - 1) + 3)
                 uj = None if j == 0 else slice(6 * (j - 1) + 3, 6 * j)
-                sd = np.array([float(self.s_exact * x) for x in dv])
+                sd = np.array([float(self._s_low() * x) for x in dv])
                 edges.append(Edge(len(edges), i, j, yi, ui, yj, uj, dv, sd))
             d_exact.append(drow)
         self.d_exact = d_exact
@@ -188,6 +251,10 @@ class FormationSystem:
         self._build_constants()
 
     # ----------------------------------------------------------------- setup
+    def _s_low(self) -> Fraction:
+        """A lower bound of s(t) for all t (the constant s, or mean - |amplitude|)."""
+        return self.s_exact if self.scale is None else self.scale.s_min
+
     def _omega_arb(self):
         from flint import arb, ctx
 
@@ -229,6 +296,16 @@ class FormationSystem:
         cf.skpd = np.array([[float(s * k * x) for x in row] for row, k in zip(d_fr, kp_e)])
         cf.kd = np.array([float(k) for k in kd_e])
         cf.kdm = np.array([float(self.kd_exact[f] * self.m[f]) for f in range(F)])
+        if self.scale is not None:  # the sinusoidal scale (module docstring): s enters as a series
+            sc = self.scale
+            smin = sc.s_min
+            ci.sd = Interval.from_fraction([[smin * x for x in row] for row in d_fr])  # informative
+            cf.sd = np.array([[float(smin * x) for x in row] for row in d_fr])
+            ci.kp = Interval.from_fraction(kp_e)
+            cf.kp = np.array([float(k) for k in kp_e])
+            for name, val in (("mean", sc.mean), ("amp", sc.amplitude), ("freq", sc.frequency)):
+                setattr(ci, name, Interval.from_fraction(val))
+                setattr(cf, name, float(val))
         self._ci, self._cf = ci, cf
         self.omega_vec = cf.om.copy()
         self.omega_vec_interval = ci.om
@@ -239,9 +316,9 @@ class FormationSystem:
         return list(self._edges)
 
     def _pad(self, Zb, interval):
-        """(B, n) -> (B, F+1, 2, 3) with the leader's zero block first."""
+        """(B, n) -> (B, F+1, 2, 3) with the leader's zero block first (the phase dropped)."""
         B = Zb.shape[0]
-        Y = Zb.reshape(B, self.F, 2, 3)
+        Y = (Zb if self.scale is None else Zb[:, : self.nz]).reshape(B, self.F, 2, 3)
         zero = Interval.zeros((B, 1, 2, 3)) if interval else np.zeros((B, 1, 2, 3))
         return _concat([zero, Y], axis=1, interval=interval)
 
@@ -261,10 +338,36 @@ class FormationSystem:
         return out.reshape(*lead, self.E, 6)
 
     def q_edges(self, Z):
-        """q_ij = s d_ij + y_j - y_i, shape (..., E, 3); float or Interval (rigorous)."""
+        """q_ij = s d_ij + y_j - y_i (s = s(sigma) with a sinusoidal scale), shape (..., E, 3);
+        float or Interval (rigorous)."""
         lead, dy, du, interval = self._edge_parts(Z)
-        q = dy + (self._ci.sd if interval else self._cf.sd)
+        C = self._ci if interval else self._cf
+        if self.scale is None:
+            q = dy + C.sd
+        else:
+            q = dy + self._s_of(Z.reshape(-1, self.n))[:, None, None] * C.d
         return q.reshape(*lead, self.E, 3)
+
+    def _s_of(self, Zb):
+        """s = mean + amplitude sigma per row of Zb (B, n) (float or Interval)."""
+        C = self._ci if isinstance(Zb, Interval) else self._cf
+        return Zb[:, self.nz] * C.amp + C.mean
+
+    def scale_bounds(self, Zbox) -> Interval:
+        """Rigorous enclosure of s(t) over boxes of Z (..., n): mean + amplitude sigma with sigma
+        in the box intersected with [-1, 1] (sigma = sin(...) exactly); the constant s when there
+        is no sinusoidal scale."""
+        if not isinstance(Zbox, Interval):
+            Zbox = Interval.point(Zbox)
+        lead = Zbox.shape[:-1]
+        if self.scale is None:
+            c = Interval.from_fraction(self.s_exact)
+            return Interval(np.broadcast_to(c.lo, lead).copy(), np.broadcast_to(c.hi, lead).copy())
+        sig = Zbox[..., self.nz]
+        sig = Interval(np.maximum(sig.lo, -1.0), np.minimum(sig.hi, 1.0))
+        if np.any(sig.lo > sig.hi):  # pragma: no cover - the enclosure contains sin(...)
+            raise ValueError("phase box outside [-1, 1]: not an enclosure of sin")
+        return sig * self._ci.amp + self._ci.mean
 
     # -------------------------------------------------------------- the field
     def rhs_series(self, X, generate: bool = False):
@@ -286,6 +389,8 @@ class FormationSystem:
         interval = isinstance(X, Interval)
         if generate and interval:
             raise ValueError("generate only for float arrays")
+        if self.scale is not None:
+            return self._rhs_series_scale(X, generate)
         C = self._ci if interval else self._cf
         B, N1, n = X.shape
         E, F = self.E, self.F  # noqa: F841
@@ -321,6 +426,57 @@ class FormationSystem:
             dyf = _cross(C.om, yf) + uf
             duf = _cross(C.om, uf) + acc
             Fk = _stack([dyf, duf], axis=2, interval=interval).reshape(B, n)
+            Fo[:, k] = Fk
+            if generate and k + 1 < N1:
+                X[:, k + 1] = Fk / (k + 1)
+        return Fo
+
+    def _rhs_series_scale(self, X, generate: bool):
+        """:meth:`rhs_series` with the sinusoidal scale (module docstring): s_k = mean [k=0] +
+        amplitude sigma_k, q_k = s_k d + y_j,k - y_i,k, c and g = q c as in the constant case,
+        h_k = kp (sum_l s_l g_{k-l} - s_k d); sigma' = f kappa, kappa' = -f sigma."""
+        interval = isinstance(X, Interval)
+        C = self._ci if interval else self._cf
+        B, N1, n = X.shape
+        E, nz = self.E, self.nz
+        Fo = _empty_like_kind(interval, (B, N1, n))
+        Q = _empty_like_kind(interval, (B, N1, E, 3))
+        G = _empty_like_kind(interval, (B, N1, E, 3))
+        Bq = _empty_like_kind(interval, (B, N1, E))
+        Cc = _empty_like_kind(interval, (B, N1, E))
+        Ss = _empty_like_kind(interval, (B, N1))
+        ei, ej = self._ei, self._ej
+        for k in range(N1):
+            Xk = X[:, k]
+            Yp = self._pad(Xk, interval)
+            y = Yp[:, :, 0, :]
+            u = Yp[:, :, 1, :]
+            sig, kap = Xk[:, nz], Xk[:, nz + 1]
+            sk = sig * C.amp
+            if k == 0:
+                sk = sk + C.mean
+            Ss[:, k] = sk
+            qk = (y[:, ej] - y[:, ei]) + sk[:, None, None] * C.d
+            Q[:, k] = qk
+            ak = _sum(qk * C.d, -1)
+            bk = _sum(_sum(Q[:, : k + 1] * Q[:, k::-1], -1), 1)
+            Bq[:, k] = bk
+            if k == 0:
+                ck = ak / bk
+            else:
+                ck = (ak - _sum(Bq[:, 1 : k + 1] * Cc[:, k - 1 :: -1], 1)) / Bq[:, 0]
+            Cc[:, k] = ck
+            G[:, k] = _sum(Q[:, : k + 1] * Cc[:, k::-1, :, None], 1)
+            sg = _sum(Ss[:, : k + 1, None, None] * G[:, k::-1], 1)
+            hk = (sg - sk[:, None, None] * C.d) * C.kp[:, None]
+            du = u[:, ej] - u[:, ei]
+            tk = hk + C.kd[:, None] * du
+            acc = _sum(tk[:, None] * C.inc, 2)  # (B, F, 3)
+            dyf = _cross(C.om, Yp[:, 1:, 0]) + Yp[:, 1:, 1]
+            duf = _cross(C.om, Yp[:, 1:, 1]) + acc
+            Fz = _stack([dyf, duf], axis=2, interval=interval).reshape(B, nz)
+            ph = _stack([kap * C.freq, -(sig * C.freq)], axis=1, interval=interval)
+            Fk = _concat([Fz, ph], axis=1, interval=interval)
             Fo[:, k] = Fk
             if generate and k + 1 < N1:
                 X[:, k + 1] = Fk / (k + 1)
@@ -364,9 +520,13 @@ class FormationSystem:
         return self._fm
 
     def linear_part(self):
-        """Float matrix L with F(Z) = L Z + (h terms scattered into the u rows)."""
+        """Float matrix L with F(Z) = L Z + (h terms scattered into the u rows); with a
+        sinusoidal scale the phase's rotation block [[0, f], [-f, 0]] closes it."""
         n = self.n
         L = np.zeros((n, n))
+        if self.scale is not None:
+            L[self.nz, self.nz + 1] = self._cf.freq
+            L[self.nz + 1, self.nz] = -self._cf.freq
         om = self._cf.om
         Kom = np.array([[0, -om[2], om[1]], [om[2], 0, -om[0]], [-om[1], om[0], 0]])
         for f in range(self.F):
@@ -381,6 +541,8 @@ class FormationSystem:
 
     def taylor_fast(self, z0, order: int):
         """Same as :meth:`taylor` (approximate float coefficients), lower overhead."""
+        if self.scale is not None:
+            return self._taylor_fast_scale(z0, order)
         L, Sq, G = self._fast_mats()
         cf = self._cf
         N1, E = order + 1, self.E
@@ -407,6 +569,39 @@ class FormationSystem:
                 hk = skp * np.einsum("kec,ke->ec", Q[: k + 1], Cc[k::-1])
                 if k == 0:
                     hk = hk - cf.skpd
+                X[k + 1] = (L @ X[k] + G @ hk.ravel()) / (k + 1)
+        return X
+
+    def _taylor_fast_scale(self, z0, order: int):
+        """:meth:`taylor_fast` with the sinusoidal scale (the recurrences of
+        :meth:`_rhs_series_scale`, float only)."""
+        L, Sq, G = self._fast_mats()
+        cf = self._cf
+        N1, E, nz = order + 1, self.E, self.nz
+        X = np.zeros((N1, self.n))
+        X[0] = z0
+        Q = np.empty((N1, E, 3))
+        Gs = np.empty((N1, E, 3))
+        Bq = np.empty((N1, E))
+        Cc = np.empty((N1, E))
+        Ss = np.empty(N1)
+        kp = cf.kp[:, None]
+        with np.errstate(all="ignore"):
+            for k in range(order):
+                sk = cf.amp * X[k, nz] + (cf.mean if k == 0 else 0.0)
+                Ss[k] = sk
+                qk = (Sq @ X[k]).reshape(E, 3) + sk * cf.d
+                Q[k] = qk
+                ak = (qk * cf.d).sum(-1)
+                bk = np.einsum("kec,kec->e", Q[: k + 1], Q[k::-1])
+                Bq[k] = bk
+                if k == 0:
+                    ck = ak / bk
+                else:
+                    ck = (ak - np.einsum("ke,ke->e", Bq[1 : k + 1], Cc[k - 1 :: -1])) / Bq[0]
+                Cc[k] = ck
+                Gs[k] = np.einsum("kec,ke->ec", Q[: k + 1], Cc[k::-1])
+                hk = kp * (np.einsum("k,kec->ec", Ss[: k + 1], Gs[k::-1]) - sk * cf.d)
                 X[k + 1] = (L @ X[k] + G @ hk.ravel()) / (k + 1)
         return X
 
@@ -440,7 +635,21 @@ class FormationSystem:
         c = a / b
         dm2cq = C.d - (c[..., None] * q) * 2.0  # (B, E, 3)
         outer = q[..., :, None] * dm2cq[..., None, :]  # (B, E, 3, 3)
-        Dh = (outer / b[..., None, None] + c[..., None, None] * eye) * C.skp[:, None, None]
+        if self.scale is None:
+            Dh = (outer / b[..., None, None] + c[..., None, None] * eye) * C.skp[:, None, None]
+        else:
+            # dh/dq = s kp Dg(q) with s = s(sigma) per box; dh/dsigma = amplitude dh/ds,
+            # dh/ds = -kp (d - g) + Dh d  (g = c q; module docstring)
+            skp = self._s_of(Zb)[:, None] * C.kp  # (B, E)
+            Dh = (outer / b[..., None, None] + c[..., None, None] * eye) * skp[..., None, None]
+            dhs = _sum(Dh * C.d[:, None, :], -1) - (C.d - c[..., None] * q) * C.kp[:, None]
+            dhsig = dhs * C.amp  # (B, E, 3)
+            nz = self.nz
+            for e in self._edges:
+                ri = 6 * (e.i - 1) + 3
+                J[:, ri : ri + 3, nz] = J[:, ri : ri + 3, nz] + dhsig[:, e.index]
+            J[:, nz, nz + 1] = C.freq
+            J[:, nz + 1, nz] = -C.freq
         for e in self._edges:
             ri = 6 * (e.i - 1) + 3
             ci_ = 6 * (e.i - 1)
@@ -459,9 +668,13 @@ class FormationSystem:
         return self.jac_interval(Interval.point(np.asarray(Z, dtype=np.float64))).mid()
 
     def linearisation(self):
-        """Constant matrix B = dF/dZ(0) from the docs/validated note's block formula (float)."""
+        """Constant matrix B = dF/dZ(0) from the docs/validated note's block formula (float);
+        with a sinusoidal scale the phase's rotation block closes it (dh/dsigma = 0 at Z = 0)."""
         n = self.n
         Bm = np.zeros((n, n))
+        if self.scale is not None:
+            Bm[self.nz, self.nz + 1] = self._cf.freq
+            Bm[self.nz + 1, self.nz] = -self._cf.freq
         om = self._cf.om
         Kom = np.array([[0, -om[2], om[1]], [om[2], 0, -om[0]], [-om[1], om[0], 0]])
         for f in range(self.F):
@@ -506,7 +719,9 @@ class FormationSystem:
 
         docs/validated note: e_i(0) = (p_i - p_0) - s (b_i - b_0), y_i(0) = e_i(0) (R(0) = I),
         u_i(0) = e_i'(0) = (v_i - v_0) + w s K (b_i - b_0), where b are the desired
-        shape points p*(0) (default: derived from d, see :meth:`base_shape`).
+        shape points p*(0) (default: derived from d, see :meth:`base_shape`).  With a sinusoidal
+        scale s = s(0), the term - s'(0) (b_i - b_0) joins u_i(0), and Z(0) ends with
+        (sin(phase), cos(phase)).
         Computed in exact rationals and arb (128 bits); returns the float
         midpoint, or with ``as_interval=True`` a rigorous Interval enclosure of
         the exact Z(0) defined by the (exactly converted) data.
@@ -528,11 +743,23 @@ class FormationSystem:
         try:
             om = self._omega_arb()
             vals = []
+            if self.scale is not None:
+                s0, s1, si, co = self.scale.initial_arb()
             for i in range(1, self.F + 1):
-                e = [(P[i][c] - P[0][c]) - s * b[i][c] for c in range(3)]
-                bs = [
-                    arb((s * b[i][c]).numerator) / arb((s * b[i][c]).denominator) for c in range(3)
-                ]
+                if self.scale is None:
+                    e = [(P[i][c] - P[0][c]) - s * b[i][c] for c in range(3)]
+                    bs = [
+                        arb((s * b[i][c]).numerator) / arb((s * b[i][c]).denominator)
+                        for c in range(3)
+                    ]
+                    drift = [arb(0)] * 3
+                    e_arb = [arb(x.numerator) / arb(x.denominator) for x in e]
+                else:
+                    b0 = [arb(b[i][c].numerator) / arb(b[i][c].denominator) for c in range(3)]
+                    bs = [s0 * x for x in b0]
+                    drift = [s1 * x for x in b0]  # s'(0) (b_i - b_0)
+                    dp = [P[i][c] - P[0][c] for c in range(3)]
+                    e_arb = [arb(dp[c].numerator) / arb(dp[c].denominator) - bs[c] for c in range(3)]
                 cr = [
                     om[1] * bs[2] - om[2] * bs[1],
                     om[2] * bs[0] - om[0] * bs[2],
@@ -541,10 +768,13 @@ class FormationSystem:
                 ue = [
                     arb((V[i][c] - V[0][c]).numerator) / arb((V[i][c] - V[0][c]).denominator)
                     + cr[c]
+                    - drift[c]
                     for c in range(3)
                 ]
-                vals.extend([arb(x.numerator) / arb(x.denominator) for x in e])
+                vals.extend(e_arb)
                 vals.extend(ue)
+            if self.scale is not None:
+                vals.extend([si, co])
             box = Interval.from_arb(vals)
         finally:
             ctx.prec = old
