@@ -25,6 +25,7 @@ CLAIM_MODULES = (
     "rotating",  # rotating-frame equations used by the validated route (issue #12)
     "validated",
     "compositional",  # the compositional validated route (issue #24)
+    "breathing",  # time-varying scale in the validated route (issue #25 item 1)
 )
 
 

@@ -67,6 +67,12 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "compositional.coupling",
 ]
 
+# claims the validated route depends on in addition when the scale varies (issue #25 item 1)
+DEPENDS_ON_FOR_VARYING_SCALE: list[str] = [
+    "breathing.error_equations",
+    "breathing.scale_caps",
+]
+
 # the part of DEPENDS_ON_FOR_CERTIFY that the validated route replaces where it succeeds
 REPLACED_BY_VALIDATED: list[str] = ["thm2.cascade_step", "cascade.hypothesis_H"]
 
@@ -211,4 +217,6 @@ KNOWN: dict[str, tuple[str, str, str]] = {
         "argument, symbolic identity",
         "proven, 1 step by argument: triangle inequality",
     ),
+    "breathing.error_equations": ("proven", "symbolic identity", "proven"),
+    "breathing.scale_caps": ("proven", "sign inference, symbolic identity", "proven"),
 }

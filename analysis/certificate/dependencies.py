@@ -40,6 +40,7 @@ def _undecided_claims(validated: ValidatedCertificate | None) -> list[RestsOn]:
     from ..proofs_check.status import (
         DEPENDS_ON_FOR_CERTIFY,
         DEPENDS_ON_FOR_VALIDATED,
+        DEPENDS_ON_FOR_VARYING_SCALE,
         REPLACED_BY_VALIDATED,
     )
     from ..proofs_check.status import rests_on as claim_rests_on
@@ -47,6 +48,8 @@ def _undecided_claims(validated: ValidatedCertificate | None) -> list[RestsOn]:
     ids = list(DEPENDS_ON_FOR_CERTIFY)
     if validated is not None and validated.ok:
         ids = [c for c in ids if c not in REPLACED_BY_VALIDATED] + list(DEPENDS_ON_FOR_VALIDATED)
+        if validated.varying_scale:
+            ids += DEPENDS_ON_FOR_VARYING_SCALE
     return [
         RestsOn(RestsOnKind.CLAIM, r["id"], RestsOnStatus(r["status"]), r["evidence"], r["detail"])
         for r in claim_rests_on(ids)

@@ -1,11 +1,13 @@
 """The validated convergence certificate (route ``validated``): a rigorous envelope of the real,
 nonlinear, coupled closed loop from the spec's own initial condition, and Assumption 3 for all t.
 
-For a similarity motion with constant scale the desired bearings are g*_ij(t) = R(t)^T g*_ij(0),
-and in coordinates rotating with R(t) the whole formation's error system is autonomous,
-Z' = F(Z) = M(G) Z with the current projectors (claims ``rotating.*`` in proofs_check).  The
-route chains the steps of the docs/validated note (numbered as there; :data:`STEPS` gives each
-step's evidence):
+For a similarity motion the desired bearings are g*_ij(t) = R(t)^T g*_ij(0), and in coordinates
+rotating with R(t) the whole formation's error system is autonomous, Z' = F(Z) = M(G) Z with the
+current projectors (claims ``rotating.*`` in proofs_check); a sinusoidal scale s(t) enters only
+q_ij = s(t) d_ij + y_j - y_i and is carried by two phase states (sin, cos) appended to Z, with
+s_min = mean - |amplitude| in every cap, distance and pair bound (claims ``breathing.*``, the
+docs/validated note section 1b).  The route chains the steps of the docs/validated note
+(numbered as there; :data:`STEPS` gives each step's evidence):
 
 1. the rotating-frame error equations;
 2. a local certificate per follower (rational P > 0 with B^T P + P B + 2 lambda P < 0, verified
@@ -25,7 +27,8 @@ step's evidence):
    a stated radius of the segment p_i p_j, for all t); when that bound is not positive, or the
    formation is too large for it (route.SIGHT_MAX_TRIPLES), every output says so.
 
-Where a step cannot be completed (time-varying scale, expression motion, no positive local rate,
+Where a step cannot be completed (expression motion, a scale not bounded away from 0, no positive
+local rate,
 the enclosure does not reach the region within its budget) the route says so in one line and
 the other routes stand.  Nothing here rests on hypothesis H.
 """
@@ -96,6 +99,8 @@ class ValidatedCertificate:
     sight_edge: tuple[int, int] | None = None
     sight_agent: int | None = None
     sight_checked: bool = True  # False: too large for the line-of-sight bound (not checked)
+    # a sinusoidal scale s(t) (issue #25 item 1): the route also rests on the breathing.* claims
+    varying_scale: bool = False
 
     def occlusion(self) -> str:
         """What is certified about occlusions, in words."""
@@ -199,7 +204,7 @@ def validated_group(
     result = route.run(model, budget=budget, wall=wall)
     if not result.ok:
         return _fallback(result.summary, t0)
-    cert = _certificate(result, t0)
+    cert = _certificate(result, t0, model.spec.motion.scale.amplitude != 0.0)
     return _hypotheses(cert), cert
 
 
@@ -252,7 +257,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
     return hyps
 
 
-def _certificate(result, t0: float) -> ValidatedCertificate:
+def _certificate(result, t0: float, varying_scale: bool = False) -> ValidatedCertificate:
     followers = {}
     for fid, f in result.followers.items():
         envs = tuple(f.envelopes)
@@ -278,6 +283,7 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         result.sight_edge,
         result.sight_agent,
         result.sight_checked,
+        varying_scale,
     )
 
 

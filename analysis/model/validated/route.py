@@ -499,15 +499,19 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
     )
 
 
-PHASE_WEIGHT = 1e3  # weight of the phase states (sigma, kappa) in the enclosure's norm
+PHASE_WEIGHT = 1.0  # weight of the phase states (sigma, kappa) in the enclosure's norm
 
 
 def _weight(system: FormationSystem) -> np.ndarray:
     """The enclosure's weight (untrusted proposal: any invertible W gives a valid enclosure):
     enclosure.lyapunov_weight of the error system, and with a sinusoidal scale
     blkdiag(W_z, c I_2), c = PHASE_WEIGHT.  The phase block of the Jacobian is a rotation (log
-    norm 0 in any multiple of the identity) and its coupling column dh/dsigma enters the weighted
-    log norm divided by c, while the phase's own (rounding-level) errors are multiplied by c."""
+    norm 0 in any multiple of the identity); its coupling column dh/dsigma enters the weighted log
+    norm divided by c, while the phase's own rounding-level defects are multiplied by c.  Measured
+    (enclosure pieces to reach t = 60 s on breathing-pyramid / 20 s on a 2 rad/s breathing spec):
+    c = 0.1: 1909 / over 4000; c = 1: 398 / 646; c = 10: 316 / 644; c = 1e3 stalls on the fast
+    one (pieces of 5e-4 s: the step control then reacts to the magnified phase defect).  c = 1 is
+    also the geometric mean of W_z's singular values on these specs (0.76 - 0.91)."""
     if system.scale is None:
         return lyapunov_weight(system)
     nz = system.nz
