@@ -16,6 +16,7 @@ shares no code with bearcert beyond reading the spec's numbers.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import bearcert
@@ -257,9 +258,218 @@ def test_breathing_pyramid_is_certified_by_the_validated_route(breathing) -> Non
 
 
 def test_breathing_pyramid_envelopes_hold_over_five_scale_periods(breathing) -> None:
+    """Five periods of the scale (2 pi / 0.2 rad/s each: 157 s): every envelope, every certified
+    time reached by then, the every-pair distance bound; certified times within 5x."""
     spec, cert = breathing
     period = 2 * math.pi / spec.motion.scale.frequency  # frequency in rad/s (spec.Scale)
-    tf = max(5 * period, 1.1 * max(
-        e.time_to["0.001"] for f in cert.validated.followers.values() for e in f.envelopes
-    ))  # fmt: skip
+    check_against_reference(spec, cert, 5 * period)
+
+
+@pytest.mark.slow
+def test_breathing_pyramid_certified_times_hold_past_the_last_one(breathing) -> None:
+    """The same on [0, 1.1 x the largest certified time to 0.1%] (past five periods)."""
+    spec, cert = breathing
+    period = 2 * math.pi / spec.motion.scale.frequency
+    last = max(e.time_to["0.001"] for f in cert.validated.followers.values() for e in f.envelopes)
+    check_against_reference(spec, cert, max(5 * period, 1.1 * last))
+
+
+# ------------------------------------------------------------------ held-out specs (built here)
+HELD_OUT = {
+    # slower scale with a phase and a negative amplitude, a sinusoidal translation, a tilted axis,
+    # a DAG with two-neighbour followers, a moving leader
+    "breathe-translate": """
+name = "held-out-breathe-translate"
+[motion]
+rotation = { axis = [1, 1, 2], rate = -0.3 }
+scale = { kind = "sinusoidal", mean = 2.0, amplitude = -0.5, frequency = 0.5, phase = 1.0 }
+translation = { kind = "sinusoidal", value = [1, -2, 3], amplitude = [0.5, 0, 0.2], frequency = 0.3, phase = 0.4 }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+velocity = [0.05, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 2.0
+kd = 6.0
+desired = [1, 0, 0]
+position = [2.6, -1.7, 3.3]
+velocity = [0.1, 0, -0.1]
+[[agent]]
+id = 3
+neighbors = [1, 2]
+kp = 1.0
+kd = 4.0
+desired = [0, 1, 0.5]
+position = [1.2, 0.2, 4.1]
+[[agent]]
+id = 4
+neighbors = [2, 3]
+kp = 1.0
+kd = 4.0
+desired = [1, 1, -0.5]
+position = [3.1, 0.3, 1.9]
+velocity = [0, 0.2, 0]
+""",
+    # the scale breathes faster (2 rad/s, +-40%) than the loop converges; a far linear translation
+    "fast-breathing": """
+name = "held-out-fast-breathing"
+[motion]
+rotation = { axis = [0, 1, 0], rate = 0.5 }
+scale = { kind = "sinusoidal", mean = 1.0, amplitude = 0.4, frequency = 2.0, phase = -0.6 }
+translation = { kind = "linear", value = [10, 0, -5], velocity = [0.2, -0.1, 0.3] }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 8.0
+desired = [0.7, 0, 0.7]
+position = [10.9, 0.3, -4.2]
+velocity = [0, 0, 0]
+[[agent]]
+id = 3
+neighbors = [2]
+kp = 3.0
+kd = 8.0
+desired = [0, 1, 0]
+position = [9.8, 1.2, -5.3]
+""",
+}
+
+
+def _held_out(name: str) -> None:
+    spec = bearcert.parse_spec(HELD_OUT[name])
+    cert = bearcert.certify(spec, tf=10.0)
+    assert cert.verdict is Verdict.CERTIFIED, (cert.reasons, cert.validated.summary)
+    v = cert.validated
+    period = 2 * math.pi / spec.motion.scale.frequency
+    last = max(e.time_to["0.001"] for f in v.followers.values() for e in f.envelopes)
+    tf = max(5 * period, 1.1 * last)
     check_against_reference(spec, cert, tf)
+
+
+@pytest.mark.slow
+def test_held_out_breathing_translating_spec_is_certified_and_sound() -> None:
+    _held_out("breathe-translate")
+
+
+@pytest.mark.slow
+def test_held_out_fast_breathing_spec_is_certified_and_sound() -> None:
+    _held_out("fast-breathing")
+
+
+# ------------------------------------------------------------------ refusals
+def test_scale_not_bounded_away_from_zero_is_an_input_error(tmp_path, capsys) -> None:
+    from bearcert.cli import main
+
+    text = bearcert.examples.text(BREATHING).replace("amplitude = 0.3", "amplitude = -1.5")
+    path = tmp_path / "zero-scale.toml"
+    path.write_text(text)
+    assert main(["certify", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "motion.scale.amplitude" in err and "Traceback" not in err
+
+
+def test_route_names_the_reason_when_s_min_is_not_positive() -> None:
+    """A model built in code (not through spec.py, which refuses it) gets a named reason from
+    ``applicable``, not a crash."""
+    from bearcert.certificate.validated import applicable
+    from bearcert.model.formation import Formation
+
+    spec = bearcert.examples.load(BREATHING)
+    sc = dataclasses.replace(spec.motion.scale, amplitude=1.5)  # mean 1.5: s_min = 0
+    spec0 = dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, scale=sc))
+    why = applicable(Formation(spec0))
+    assert why is not None and "mean - |amplitude| = 0" in why and "\n" not in why
+    assert applicable(Formation(spec)) is None
+
+
+# ------------------------------------------------------------------ the system and its claims
+def _phase_system():
+    from fractions import Fraction as Fr
+
+    from bearcert.model.validated.system import FormationSystem, SinusoidalScale
+
+    par = [[0], [0, 1], [2]]
+    d = [[(0, 1, 0)], [(Fr(1, 2), -1, 0), (Fr(1, 2), -2, 0)], [(1, -1, Fr(1, 3))]]
+    sc = SinusoidalScale.of(1.5, 0.3, 0.2, 0.7)
+    return FormationSystem(par, [3, 1.5, 3], [10, 5, 10], d, 1, 0.4, (0, 0, 1), scale=sc), par, d
+
+
+def _field_here(Z, par, d):
+    """The rotating-frame field with s = 1.5 + 0.3 sigma (docs/validated note section 1b), here."""
+    s = 1.5 + 0.3 * Z[-2]
+    om = np.array([0, 0, 0.4])
+    out = np.zeros_like(Z)
+    for i, (kp, kd) in enumerate(((3, 10), (1.5, 5), (3, 10))):
+        y, u = Z[6 * i : 6 * i + 3], Z[6 * i + 3 : 6 * i + 6]
+        acc = np.zeros(3)
+        for j, dv in zip(par[i], d[i]):
+            yj = np.zeros(3) if j == 0 else Z[6 * (j - 1) : 6 * (j - 1) + 3]
+            uj = np.zeros(3) if j == 0 else Z[6 * (j - 1) + 3 : 6 * j]
+            q = s * np.array([float(x) for x in dv]) + yj - y
+            acc += kp * (np.eye(3) - np.outer(q, q) / (q @ q)) @ (yj - y) + kd * (uj - u)
+        out[6 * i : 6 * i + 3] = np.cross(om, y) + u
+        out[6 * i + 3 : 6 * i + 6] = np.cross(om, u) + acc
+    out[-2], out[-1] = 0.2 * Z[-1], -0.2 * Z[-2]
+    return out
+
+
+def test_phase_system_field_jacobian_and_taylor_series() -> None:
+    from bearcert.model.validated.interval import Interval
+
+    S, par, d = _phase_system()
+    assert S.n == 6 * 3 + 2 and S.nz == 18
+    Z = 0.2 * np.cos(np.arange(S.n) * 1.7)  # a fixed, generic state
+    Z[-2], Z[-1] = math.sin(0.9), math.cos(0.9)
+    ref = _field_here(Z, par, d)
+    assert np.allclose(S.f(Z), ref, rtol=0, atol=1e-14)
+    box = S.f_interval(Interval.point(Z))
+    assert np.all(box.lo <= ref + 1e-14) and np.all(ref - 1e-14 <= box.hi)
+    h = 1e-6
+    fd = np.array([(_field_here(Z + h * e, par, d) - _field_here(Z - h * e, par, d)) / (2 * h)
+                   for e in np.eye(S.n)]).T  # fmt: skip
+    assert np.allclose(S.jac(Z), fd, atol=1e-8)
+    Z0 = np.zeros(S.n)
+    Z0[-2], Z0[-1] = math.sin(0.9), math.cos(0.9)
+    assert np.allclose(S.jac(Z0), S.linearisation(), atol=1e-14)  # dh/dsigma = 0 at Z = 0
+    X, Xf = S.taylor(Z, 16), S.taylor_fast(Z, 16)
+    assert np.allclose(X, Xf, rtol=1e-12, atol=1e-12)
+    tau = 0.05
+    sol = solve_ivp(lambda t, z: _field_here(z, par, d), (0, tau), Z, method="DOP853",
+                    rtol=1e-13, atol=1e-14)  # fmt: skip
+    assert np.allclose(sum(X[m] * tau**m for m in range(17)), sol.y[:, -1], atol=1e-12)
+
+
+def test_phase_initial_state_has_the_scale_rate_term() -> None:
+    """u_i(0) = (v_i - v_0) + s(0) w a x b - s'(0) b and Z(0) ends with (sin, cos)(phase)."""
+    S, _par, _d = _phase_system()
+    b = S.base_shape()
+    pos = [[0, 0, 0]] + [[float(x) for x in bi] for bi in b[1:]]  # the shape itself
+    vel = [[0, 0, 0]] * 4
+    Z0 = S.initial_state(pos, vel, as_interval=True)
+    s0 = 1.5 + 0.3 * math.sin(0.7)
+    s1 = 0.3 * 0.2 * math.cos(0.7)
+    for i in range(1, 4):
+        bi = np.array([float(x) for x in b[i]])
+        e = bi - s0 * bi
+        u = s0 * np.cross([0, 0, 0.4], bi) - s1 * bi
+        lo, hi = Z0.lo[6 * (i - 1) : 6 * i], Z0.hi[6 * (i - 1) : 6 * i]
+        want = np.concatenate([e, u])
+        assert np.all(lo <= want + 1e-14) and np.all(want - 1e-14 <= hi)
+    assert Z0.lo[-2] <= math.sin(0.7) <= Z0.hi[-2] and Z0.lo[-1] <= math.cos(0.7) <= Z0.hi[-1]
+
+
+def test_breathing_claims_are_proven_and_their_mutation_is_not() -> None:
+    from bearcert.proofs_check.claims import breathing
+    from bearcert.proofs_check.claims._symbols import finish
+    from bearcert.proofs_check.core import ARGUED, PROVEN
+    from bearcert.proofs_check.runner import run_checks
+
+    for r in run_checks(["breathing.error_equations", "breathing.scale_caps"]):
+        assert r.outcome is not None and r.outcome.status == PROVEN, r.check.id
+    assert finish(breathing.scale_caps_steps(sign=-1), "").status not in (PROVEN, ARGUED)

@@ -207,11 +207,15 @@ def test_routes_option_skips_the_validated_route() -> None:
     assert any("hypothesis_H" in r.id for r in cert.rests_on)
 
 
-def test_time_varying_scale_falls_back_in_one_line() -> None:
-    cert = bearcert.certify(examples.load("breathing-pyramid"), tf=10.0)
-    assert cert.validated is not None and not cert.validated.ok
-    assert "time-varying scale" in cert.validated.summary and "\n" not in cert.validated.summary
-    assert cert.verdict is not Verdict.CERTIFIED
+def test_time_varying_scale_applies_and_expressions_fall_back_in_one_line() -> None:
+    """A sinusoidal scale is in the route since issue #25 item 1 (tests/test_validated_breathing.py
+    certifies it against an independent simulation); an expression motion still falls back."""
+    from bearcert.certificate.validated import applicable
+    from bearcert.model.formation import Formation
+
+    assert applicable(Formation(examples.load("breathing-pyramid"))) is None
+    why = applicable(Formation(examples.load("orbit-expr")))
+    assert why is not None and "not a similarity motion" in why and "\n" not in why
 
 
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])

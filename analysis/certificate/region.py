@@ -110,6 +110,8 @@ def _initial_set(model: Formation, around: str, radius: float):
     else:
         lo, hi = np.asarray(data.Z0.lo, float), np.asarray(data.Z0.hi, float)
     box = Interval(np.nextafter(lo - r, -np.inf), np.nextafter(hi + r, np.inf))
+    nz = data.system.nz  # a sinusoidal scale's phase states (after the errors) stay exact
+    box.lo[nz:], box.hi[nz:] = data.Z0.lo[nz:], data.Z0.hi[nz:]
     zero = {e: Fraction(0) for e in data.x0}
     level = {i: Fraction(0) for i in data.level}
     return dataclasses.replace(data, Z0=box, x0=zero, level=level, on_desired=frozenset())

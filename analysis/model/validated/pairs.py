@@ -95,7 +95,9 @@ def position_error_bounds(piece_lo: np.ndarray, piece_hi: np.ndarray) -> np.ndar
     return Interval.point(Y.mag()).sqr().sum(-1).sqrt().hi
 
 
-def _positions(piece_lo: np.ndarray, piece_hi: np.ndarray, factor: Interval | None = None) -> Interval:
+def _positions(
+    piece_lo: np.ndarray, piece_hi: np.ndarray, factor: Interval | None = None
+) -> Interval:
     """(K, F + 1, 3) boxes of y_a (leader first, exactly 0); with ``factor`` (K,) the boxes of
     y_a / f (module docstring, time-varying scale)."""
     K = piece_lo.shape[0]

@@ -122,6 +122,21 @@ class Edge:
     sd: np.ndarray  # float s*d (nearest), informative only
 
 
+def _g_coefficient_fast(d, Q, Bq, Cc, k: int, qk):
+    """Float, unbatched FormationSystem._g_coefficient (taylor_fast): coefficient k of
+    g(q) = q (q.d)/(q.q), storing q_k, b_k, c_k in Q, Bq, Cc (shapes (N+1, E, 3), (N+1, E))."""
+    Q[k] = qk
+    ak = (qk * d).sum(-1)
+    bk = np.einsum("kec,kec->e", Q[: k + 1], Q[k::-1])
+    Bq[k] = bk
+    if k == 0:
+        ck = ak / bk
+    else:
+        ck = (ak - np.einsum("ke,ke->e", Bq[1 : k + 1], Cc[k - 1 :: -1])) / Bq[0]
+    Cc[k] = ck
+    return np.einsum("kec,ke->ec", Q[: k + 1], Cc[k::-1])
+
+
 class _Consts:
     pass
 
@@ -158,7 +173,8 @@ class SinusoidalScale:
 
         ph = a(self.phase)
         si, co = ph.sin(), ph.cos()
-        return a(self.mean) + a(self.amplitude) * si, a(self.amplitude) * a(self.frequency) * co, si, co
+        s0 = a(self.mean) + a(self.amplitude) * si
+        return s0, a(self.amplitude) * a(self.frequency) * co, si, co
 
 
 class FormationSystem:
@@ -215,7 +231,7 @@ class FormationSystem:
                 raise ValueError("the scale's frequency must be >= 0")
         if all(a == 0 for a in self.axis_exact):
             raise ValueError("axis must be nonzero")
-        edges = []
+        edges: list[Edge] = []
         d_exact = []
         for k, (plist, dlist) in enumerate(zip(self.parents, d)):
             i = k + 1
@@ -402,34 +418,45 @@ class FormationSystem:
         for k in range(N1):
             Yp = self._pad(X[:, k], interval)
             y = Yp[:, :, 0, :]
-            u = Yp[:, :, 1, :]
             dy = y[:, ej] - y[:, ei]
             qk = dy + C.sd if k == 0 else dy
-            Q[:, k] = qk
-            ak = _sum(qk * C.d, -1)
-            bk = _sum(_sum(Q[:, : k + 1] * Q[:, k::-1], -1), 1)
-            Bq[:, k] = bk
-            if k == 0:
-                ck = ak / bk
-            else:
-                ck = (ak - _sum(Bq[:, 1 : k + 1] * Cc[:, k - 1 :: -1], 1)) / Bq[:, 0]
-            Cc[:, k] = ck
-            gk = _sum(Q[:, : k + 1] * Cc[:, k::-1, :, None], 1)
+            gk = self._g_coefficient(C, Q, Bq, Cc, k, qk)
             hk = C.skp[:, None] * gk
             if k == 0:
                 hk = hk - C.skpd
-            du = u[:, ej] - u[:, ei]
-            tk = hk + C.kd[:, None] * du
-            acc = _sum(tk[:, None] * C.inc, 2)  # (B, F, 3)
-            yf = Yp[:, 1:, 0]
-            uf = Yp[:, 1:, 1]
-            dyf = _cross(C.om, yf) + uf
-            duf = _cross(C.om, uf) + acc
-            Fk = _stack([dyf, duf], axis=2, interval=interval).reshape(B, n)
+            Fk = self._z_coefficient(C, Yp, hk, interval)
             Fo[:, k] = Fk
             if generate and k + 1 < N1:
                 X[:, k + 1] = Fk / (k + 1)
         return Fo
+
+    @staticmethod
+    def _g_coefficient(C, Q, Bq, Cc, k: int, qk):
+        """Coefficient k of g(q) = q (q.d)/(q.q) from q_0..q_k (:meth:`rhs_series`' recurrences
+        a_k, b_k, c_k, g_k); stores q_k, b_k, c_k in Q, Bq, Cc."""
+        Q[:, k] = qk
+        ak = _sum(qk * C.d, -1)
+        bk = _sum(_sum(Q[:, : k + 1] * Q[:, k::-1], -1), 1)
+        Bq[:, k] = bk
+        if k == 0:
+            ck = ak / bk
+        else:
+            ck = (ak - _sum(Bq[:, 1 : k + 1] * Cc[:, k - 1 :: -1], 1)) / Bq[:, 0]
+        Cc[:, k] = ck
+        return _sum(Q[:, : k + 1] * Cc[:, k::-1, :, None], 1)
+
+    def _z_coefficient(self, C, Yp, hk, interval: bool):
+        """Coefficient k of the error components of F, (B, 6F): y_i' = w K y_i + u_i,
+        u_i' = w K u_i + sum_j [h_ij + kd_i (u_j - u_i)], from the padded Yp = X_k and h_k."""
+        u = Yp[:, :, 1, :]
+        du = u[:, self._ej] - u[:, self._ei]
+        tk = hk + C.kd[:, None] * du
+        acc = _sum(tk[:, None] * C.inc, 2)  # (B, F, 3)
+        yf = Yp[:, 1:, 0]
+        uf = Yp[:, 1:, 1]
+        dyf = _cross(C.om, yf) + uf
+        duf = _cross(C.om, uf) + acc
+        return _stack([dyf, duf], axis=2, interval=interval).reshape(Yp.shape[0], self.nz)
 
     def _rhs_series_scale(self, X, generate: bool):
         """:meth:`rhs_series` with the sinusoidal scale (module docstring): s_k = mean [k=0] +
@@ -450,31 +477,16 @@ class FormationSystem:
             Xk = X[:, k]
             Yp = self._pad(Xk, interval)
             y = Yp[:, :, 0, :]
-            u = Yp[:, :, 1, :]
             sig, kap = Xk[:, nz], Xk[:, nz + 1]
             sk = sig * C.amp
             if k == 0:
                 sk = sk + C.mean
             Ss[:, k] = sk
             qk = (y[:, ej] - y[:, ei]) + sk[:, None, None] * C.d
-            Q[:, k] = qk
-            ak = _sum(qk * C.d, -1)
-            bk = _sum(_sum(Q[:, : k + 1] * Q[:, k::-1], -1), 1)
-            Bq[:, k] = bk
-            if k == 0:
-                ck = ak / bk
-            else:
-                ck = (ak - _sum(Bq[:, 1 : k + 1] * Cc[:, k - 1 :: -1], 1)) / Bq[:, 0]
-            Cc[:, k] = ck
-            G[:, k] = _sum(Q[:, : k + 1] * Cc[:, k::-1, :, None], 1)
+            G[:, k] = self._g_coefficient(C, Q, Bq, Cc, k, qk)
             sg = _sum(Ss[:, : k + 1, None, None] * G[:, k::-1], 1)
             hk = (sg - sk[:, None, None] * C.d) * C.kp[:, None]
-            du = u[:, ej] - u[:, ei]
-            tk = hk + C.kd[:, None] * du
-            acc = _sum(tk[:, None] * C.inc, 2)  # (B, F, 3)
-            dyf = _cross(C.om, Yp[:, 1:, 0]) + Yp[:, 1:, 1]
-            duf = _cross(C.om, Yp[:, 1:, 1]) + acc
-            Fz = _stack([dyf, duf], axis=2, interval=interval).reshape(B, nz)
+            Fz = self._z_coefficient(C, Yp, hk, interval)
             ph = _stack([kap * C.freq, -(sig * C.freq)], axis=1, interval=interval)
             Fk = _concat([Fz, ph], axis=1, interval=interval)
             Fo[:, k] = Fk
@@ -557,16 +569,7 @@ class FormationSystem:
                 qk = (Sq @ X[k]).reshape(E, 3)
                 if k == 0:
                     qk = qk + cf.sd
-                Q[k] = qk
-                ak = (qk * cf.d).sum(-1)
-                bk = np.einsum("kec,kec->e", Q[: k + 1], Q[k::-1])
-                Bq[k] = bk
-                if k == 0:
-                    ck = ak / bk
-                else:
-                    ck = (ak - np.einsum("ke,ke->e", Bq[1 : k + 1], Cc[k - 1 :: -1])) / Bq[0]
-                Cc[k] = ck
-                hk = skp * np.einsum("kec,ke->ec", Q[: k + 1], Cc[k::-1])
+                hk = skp * _g_coefficient_fast(cf.d, Q, Bq, Cc, k, qk)
                 if k == 0:
                     hk = hk - cf.skpd
                 X[k + 1] = (L @ X[k] + G @ hk.ravel()) / (k + 1)
@@ -591,16 +594,7 @@ class FormationSystem:
                 sk = cf.amp * X[k, nz] + (cf.mean if k == 0 else 0.0)
                 Ss[k] = sk
                 qk = (Sq @ X[k]).reshape(E, 3) + sk * cf.d
-                Q[k] = qk
-                ak = (qk * cf.d).sum(-1)
-                bk = np.einsum("kec,kec->e", Q[: k + 1], Q[k::-1])
-                Bq[k] = bk
-                if k == 0:
-                    ck = ak / bk
-                else:
-                    ck = (ak - np.einsum("ke,ke->e", Bq[1 : k + 1], Cc[k - 1 :: -1])) / Bq[0]
-                Cc[k] = ck
-                Gs[k] = np.einsum("kec,ke->ec", Q[: k + 1], Cc[k::-1])
+                Gs[k] = _g_coefficient_fast(cf.d, Q, Bq, Cc, k, qk)
                 hk = kp * (np.einsum("k,kec->ec", Ss[: k + 1], Gs[k::-1]) - sk * cf.d)
                 X[k + 1] = (L @ X[k] + G @ hk.ravel()) / (k + 1)
         return X
@@ -759,7 +753,9 @@ class FormationSystem:
                     bs = [s0 * x for x in b0]
                     drift = [s1 * x for x in b0]  # s'(0) (b_i - b_0)
                     dp = [P[i][c] - P[0][c] for c in range(3)]
-                    e_arb = [arb(dp[c].numerator) / arb(dp[c].denominator) - bs[c] for c in range(3)]
+                    e_arb = [
+                        arb(dp[c].numerator) / arb(dp[c].denominator) - bs[c] for c in range(3)
+                    ]
                 cr = [
                     om[1] * bs[2] - om[2] * bs[1],
                     om[2] * bs[0] - om[0] * bs[2],
