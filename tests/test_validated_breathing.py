@@ -265,6 +265,52 @@ def test_breathing_pyramid_envelopes_hold_over_five_scale_periods(breathing) -> 
     check_against_reference(spec, cert, 5 * period)
 
 
+def test_breathing_pyramid_says_the_scale_varies_in_every_output(breathing, tmp_path) -> None:
+    """The verdict's notes, the JSON and the report name the time-varying scale, its range
+    [mean - |amplitude|, mean + |amplitude|] = [1.2, 1.8] and the claims it adds."""
+    from bearcert.output.report import write_certificate_report
+
+    _spec, cert = breathing
+    v = cert.validated
+    assert v.scale_range == (1.2, 1.8) and v.varying_scale
+    assert "s(t) in [1.2, 1.8]" in v.summary
+    note = next(n for n in cert.notes if "time-varying scale" in n)
+    assert "s_min = 1.2" in note and "breathing.scale_caps" in note
+    doc = v.to_json()
+    assert doc["scale"]["s_min"] == 1.2 and doc["scale"]["s_max"] == 1.8
+    assert any(st["step"].startswith("1b time-varying scale") for st in doc["steps"])
+    write_certificate_report(cert, tmp_path / "b.md", "bearcert certify --example " + BREATHING)
+    md = (tmp_path / "b.md").read_text()
+    assert "Scale: time-varying scale s(t) in \\[1.2, 1.8\\]" in md, md[:2000]
+    assert "1b time-varying scale" in md
+
+
+def test_constant_scale_certificate_says_nothing_about_a_scale() -> None:
+    from bearcert.certificate.validated import STEPS, ValidatedCertificate
+
+    v = ValidatedCertificate(True, "every follower entered its certified caps by t = 1 s")
+    assert v.scale_text() is None and not v.varying_scale
+    assert v.to_json()["scale"] is None and v.steps() == STEPS
+
+
+def test_rests_on_lists_a_breathing_claim_that_is_not_proven(breathing, monkeypatch) -> None:
+    """The route's verdict depends on breathing.* (DEPENDS_ON_FOR_VARYING_SCALE): were one of them
+    not machine-checked, rests_on would list it and the verdict could not be CERTIFIED."""
+    from bearcert.certificate.dependencies import rests_on
+    from bearcert.certificate.verdict import with_open_claims
+    from bearcert.proofs_check import status
+
+    _spec, cert = breathing
+    assert [r.id for r in rests_on(cert.hypotheses, cert.validated) if "breathing" in r.id] == []
+    known = dict(status.KNOWN)
+    known["breathing.scale_caps"] = ("undecided", "open", "undecided (test)")
+    monkeypatch.setattr(status, "KNOWN", known)
+    rests = rests_on(cert.hypotheses, cert.validated)
+    assert "breathing.scale_caps" in [r.id for r in rests]
+    verdict, _reasons = with_open_claims(cert.verdict, cert.reasons, rests)
+    assert verdict is not Verdict.CERTIFIED
+
+
 @pytest.mark.slow
 def test_breathing_pyramid_certified_times_hold_past_the_last_one(breathing) -> None:
     """The same on [0, 1.1 x the largest certified time to 0.1%] (past five periods)."""

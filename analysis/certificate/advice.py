@@ -62,7 +62,8 @@ def next_steps(cert) -> tuple[str, ...]:
         out.append(
             "Assumption 3 rests on the simulation for some followers: the validated route "
             "(`--routes validated`, on by default) proves it for all t for a rotating similarity "
-            "motion with a constant scale; its note says why it did not apply here"
+            "motion (constant or sinusoidal scale, any translation); its note says why it did not "
+            "apply here"
         )
     return tuple(out)
 

@@ -251,6 +251,8 @@ def certify(
         )
     if validated is not None and not validated.ok:
         notes.append(f"validated route: {validated.summary}")
+    elif validated is not None and validated.scale_text() is not None:
+        notes.append(f"validated route: {validated.scale_text()}")
     notes += not_converged(sim, tf, rows)
     return Certificate(
         spec,

@@ -28,9 +28,8 @@ docs/validated note section 1b).  The route chains the steps of the docs/validat
    formation is too large for it (route.SIGHT_MAX_TRIPLES), every output says so.
 
 Where a step cannot be completed (expression motion, a scale not bounded away from 0, no positive
-local rate,
-the enclosure does not reach the region within its budget) the route says so in one line and
-the other routes stand.  Nothing here rests on hypothesis H.
+local rate, the enclosure does not reach the region within its budget) the route says so in one
+line and the other routes stand.  Nothing here rests on hypothesis H.
 """
 
 from __future__ import annotations
@@ -57,6 +56,14 @@ STEPS = (
     ("7 per-edge envelopes for all t >= 0 and certified times", "exact rational / arb"),
     ("8 no collision between any two agents (every pair, k-d tree screen)", "validated numerics"),
     ("9 line of sight of each sensing edge (time-global bound)", "validated numerics"),
+)
+
+# the claims the route adds for a sinusoidal scale (proofs_check.status.DEPENDS_ON_FOR_VARYING_SCALE)
+VARYING_SCALE_CLAIMS = ("breathing.error_equations", "breathing.scale_caps")
+SCALE_STEP = (
+    "1b time-varying scale: the phase (sin, cos) as two states, s(t) >= s_min in every cap and "
+    "distance (claims breathing.*)",
+    "exact (symbolic, proofs_check)",
 )
 
 ASSUMPTION3 = (
@@ -99,8 +106,25 @@ class ValidatedCertificate:
     sight_edge: tuple[int, int] | None = None
     sight_agent: int | None = None
     sight_checked: bool = True  # False: too large for the line-of-sight bound (not checked)
-    # a sinusoidal scale s(t) (issue #25 item 1): the route also rests on the breathing.* claims
-    varying_scale: bool = False
+    # a sinusoidal scale s(t) (issue #25 item 1): (s_min, s_max) = (mean - |amplitude|,
+    # mean + |amplitude|), None for a constant scale; the route then also rests on the breathing.*
+    # claims (proofs_check.status.DEPENDS_ON_FOR_VARYING_SCALE)
+    scale_range: tuple[float, float] | None = None
+
+    @property
+    def varying_scale(self) -> bool:
+        return self.scale_range is not None
+
+    def scale_text(self) -> str | None:
+        """What the route did with a time-varying scale, in words (None: constant scale)."""
+        if self.scale_range is None:
+            return None
+        lo, hi = self.scale_range
+        return (
+            f"time-varying scale s(t) in [{lo:.6g}, {hi:.6g}] (sinusoidal): its phase is two "
+            f"states of the enclosure, and the caps, distances and every-pair bounds use "
+            f"s_min = {lo:.6g} (claims {', '.join(VARYING_SCALE_CLAIMS)})"
+        )
 
     def occlusion(self) -> str:
         """What is certified about occlusions, in words."""
@@ -137,8 +161,22 @@ class ValidatedCertificate:
             },
             "pairs_checked": self.pairs_checked,
             "work": self.work,
-            "steps": [{"step": s, "evidence": e} for s, e in STEPS],
+            "scale": None
+            if self.scale_range is None
+            else {
+                "kind": "sinusoidal",
+                "s_min": self.scale_range[0],
+                "s_max": self.scale_range[1],
+                "detail": self.scale_text(),
+            },
+            "steps": [{"step": s, "evidence": e} for s, e in self.steps()],
         }
+
+    def steps(self) -> tuple[tuple[str, str], ...]:
+        """The route's steps and their evidence (:data:`STEPS`, with step 1b for a varying scale)."""
+        if self.scale_range is None:
+            return STEPS
+        return (STEPS[0], SCALE_STEP, *STEPS[1:])
 
     def envelope(self, edge: tuple[int, int], t: np.ndarray) -> np.ndarray:
         """The certified bound of ||x~_ij(t)|| at times t: the enclosure's piecewise bound on
@@ -204,7 +242,10 @@ def validated_group(
     result = route.run(model, budget=budget, wall=wall)
     if not result.ok:
         return _fallback(result.summary, t0)
-    cert = _certificate(result, t0, model.spec.motion.scale.amplitude != 0.0)
+    sc = model.spec.motion.scale
+    amp = abs(sc.amplitude)
+    span = None if amp == 0.0 else (sc.mean - amp, sc.mean + amp)  # for the text; exact in route
+    cert = _certificate(result, t0, span)
     return _hypotheses(cert), cert
 
 
@@ -257,7 +298,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
     return hyps
 
 
-def _certificate(result, t0: float, varying_scale: bool = False) -> ValidatedCertificate:
+def _certificate(result, t0: float, scale_range=None) -> ValidatedCertificate:
     followers = {}
     for fid, f in result.followers.items():
         envs = tuple(f.envelopes)
@@ -267,9 +308,12 @@ def _certificate(result, t0: float, varying_scale: bool = False) -> ValidatedCer
             ttc[k] = None if any(v is None for v in vals) else max(vals)
         on = all(e.on_desired for e in envs)
         followers[fid] = ValidatedFollower(fid, min(e.rate for e in envs), envs, ttc, on)
+    summary = f"every follower entered its certified caps by t = {result.t_entry:.4g} s"
+    if scale_range is not None:
+        summary += f" (time-varying scale s(t) in [{scale_range[0]:.6g}, {scale_range[1]:.6g}])"
     return ValidatedCertificate(
         True,
-        f"every follower entered its certified caps by t = {result.t_entry:.4g} s",
+        summary,
         followers,
         result.t_entry,
         result.min_distance,
@@ -283,7 +327,7 @@ def _certificate(result, t0: float, varying_scale: bool = False) -> ValidatedCer
         result.sight_edge,
         result.sight_agent,
         result.sight_checked,
-        varying_scale,
+        scale_range,
     )
 
 

@@ -338,10 +338,11 @@ def section_validated(cert: Certificate) -> list[str]:
             rows.append([f.id, f"({e.edge[0]},{e.edge[1]})", e.rate, e.constant, e.x0, e.method])
     out += _table(["agent", "edge", "rate [1/s]", "constant", "||x~(0)||", "method"], rows)
     out.append("")
-    from ..certificate.validated import STEPS
-
+    scale = v.scale_text()
+    if scale is not None:
+        out += [f"Scale: {md(scale)}.", ""]
     out += ["Steps and their evidence:", ""]
-    out += [f"- {md(s)}: {md(e)}" for s, e in STEPS]
+    out += [f"- {md(s)}: {md(e)}" for s, e in v.steps()]
     return out + [""]
 
 

@@ -300,8 +300,8 @@ def run(
     fractions: tuple[float, ...] = LAMBDA_FRACTIONS,
     _unit: bool = True,
 ) -> RouteResult:
-    """Run the validated route for a similarity motion with constant scale (checked by the
-    caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
+    """Run the validated route for a similarity motion with a constant or sinusoidal scale
+    (checked by the caller: certificate.validated.applicable).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
     counted over every lambda fraction tried (default ``VALIDATED_MAX_PIECES``), so the same
     spec gets the same verdict on a quiet and on a loaded machine.  Wall-clock time is only a
     safety net (``wall`` s, default ``VALIDATED_WALL_SAFETY``); its expiry is a named reason too.  Every step that
