@@ -128,9 +128,16 @@ def _fast_rhs(spec, ia: list, ib: list, leader: int):
     return rhs
 
 
+RESOLUTION = 1e-10  # the reference resolves errors down to ~1e-10 x the size of its states (below)
+
+
 def reference(spec, tf: float, dt: float = 0.01):
     """Independent inertial-frame run on [0, tf] sampled every dt: t, {edge: ||x~_ij(t)||},
-    {pair (a, b): ||p_a - p_b||} for every pair of agents."""
+    {pair (a, b): ||p_a - p_b||} for every pair of agents, and its floor: the edge errors are
+    differences of absolute states, integrated at rtol 1e-10, so values below
+    RESOLUTION x (1 + max |state|) are its noise (measured on a held-out spec with states of
+    size ~7: edge errors of 2e-11 on [250, 320] s, where the certified envelope had decayed to
+    1e-21; the floor there is 8e-10)."""
     ids = [ag.id for ag in spec.agents]
     k = {aid: q for q, aid in enumerate(ids)}
     n = len(ids)
@@ -166,7 +173,8 @@ def reference(spec, tf: float, dt: float = 0.01):
         (ids[a], ids[b]): np.linalg.norm(P[:, b] - P[:, a], axis=1)
         for a in range(n) for b in range(a + 1, n)
     }  # fmt: skip
-    return t, err, dist
+    floor = RESOLUTION * (1.0 + float(np.abs(sol.y).max()))
+    return t, err, dist, floor
 
 
 def _exact_local_rate(kp, kd, ds, w, axis) -> float:
@@ -209,11 +217,11 @@ def simulated_time(err: np.ndarray, t: np.ndarray, target: float) -> float | Non
     return float(t[above[-1] + 1])
 
 
-def check_against_reference(spec, cert, tf: float, ratio: float = 5.0) -> dict:
+def check_against_reference(spec, cert, tf: float, ratio: float | None = 5.0) -> dict:
     """Every envelope, certified time and the minimum distance of ``cert`` against the
     independent run on [0, tf]; returns measurements {edge: (rate, exact, Tcert, Tsim)}."""
     v = cert.validated
-    t, err, dist = reference(spec, tf)
+    t, err, dist, floor = reference(spec, tf)
     level = _levels(spec, err)
     p0 = {a.id: np.array(a.desired, float) for a in spec.agents}
     out = {}
@@ -226,8 +234,8 @@ def check_against_reference(spec, cert, tf: float, ratio: float = 5.0) -> dict:
         for e in f.envelopes:
             x = err[e.edge]
             assert abs(e.x0 - x[0]) <= 1e-8 * (1 + x[0]), (e.edge, e.x0, x[0])
-            assert np.all(x <= v.envelope(e.edge, t) * (1 + 1e-9) + 1e-12), e.edge
-            assert np.all(x <= e.constant * np.exp(-e.rate * t) * (1 + 1e-9) + 1e-12), e.edge
+            assert np.all(x <= v.envelope(e.edge, t) * (1 + 1e-9) + floor), e.edge
+            assert np.all(x <= e.constant * np.exp(-e.rate * t) * (1 + 1e-9) + floor), e.edge
             assert e.level <= level[fid] * (1 + 1e-12), (e.edge, e.level, level[fid])
             times = {}
             for frac, Tc in e.time_to.items():
@@ -235,7 +243,8 @@ def check_against_reference(spec, cert, tf: float, ratio: float = 5.0) -> dict:
                 target = float(frac) * level[fid]
                 assert np.all(x[t >= Tc] <= target * (1 + 1e-9)), (e.edge, frac, Tc)
                 Ts = simulated_time(x, t, target)
-                assert Ts is not None and Tc <= ratio * max(Ts, 1e-9), (e.edge, frac, Tc, Ts)
+                if ratio is not None:  # tightness (None: soundness only, the ratio recorded)
+                    assert Ts is not None and Tc <= ratio * max(Ts, 1e-9), (e.edge, frac, Tc, Ts)
                 times[frac] = (Tc, Ts)
             out[e.edge] = (e.rate, exact, times)
     assert min(float(d.min()) for d in dist.values()) >= v.min_distance > 0
@@ -406,6 +415,77 @@ def test_held_out_breathing_translating_spec_is_certified_and_sound() -> None:
 @pytest.mark.slow
 def test_held_out_fast_breathing_spec_is_certified_and_sound() -> None:
     _held_out("fast-breathing")
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{x:.3f}" for x in v) + "]"
+
+
+def random_breathing_spec(rng, k: int) -> str:
+    """A seeded held-out spec: 3-4 agents, a random DAG (1-2 earlier neighbours), gains inside
+    the Section 4 conditions, a sinusoidal scale (amplitude up to 60% of the mean, either sign,
+    frequency 0.1-1.5 rad/s), a linear or sinusoidal translation, a tilted rotation axis, and
+    initial velocities off the desired ones by up to 0.05-1."""
+    n = rng.choice([3, 4])
+    mean = rng.uniform(1.0, 3.0)
+    amp = rng.choice([-1, 1]) * rng.uniform(0.1, 0.6) * mean
+    freq = rng.choice([0.1, 0.3, 0.8, 1.5])
+    axis, rate = [rng.uniform(-1, 1) for _ in range(3)], rng.uniform(-0.6, 0.6)
+    val = _vec([rng.uniform(-5, 5) for _ in range(3)])
+    if rng.random() < 0.5:
+        tr = f'{{ kind = "linear", value = {val}, velocity = {_vec([rng.uniform(-0.3, 0.3) for _ in range(3)])} }}'
+    else:
+        a3 = _vec([rng.uniform(0, 1) for _ in range(3)])
+        tr = f'{{ kind = "sinusoidal", value = {val}, amplitude = {a3}, frequency = {rng.uniform(0.1, 1):.3f}, phase = {rng.uniform(0, 3):.3f} }}'
+    lines = [
+        f'name = "held-out-random-{k}"', "[motion]",
+        f"rotation = {{ axis = {_vec(axis)}, rate = {rate:.3f} }}",
+        f'scale = {{ kind = "sinusoidal", mean = {mean:.3f}, amplitude = {amp:.3f}, frequency = {freq}, phase = {rng.uniform(-3, 3):.3f} }}',
+        f"translation = {tr}",
+    ]  # fmt: skip
+    pts = [[0.0, 0.0, 0.0]]
+    while len(pts) < n:
+        p = [rng.uniform(-1.5, 1.5) for _ in range(3)]
+        if min(math.dist(p, q) for q in pts) > 0.6:
+            pts.append(p)
+    pert = rng.choice([0.05, 0.2, 0.5, 1.0])
+    for i in range(n):
+        lines += ["[[agent]]", f"id = {i + 1}", f"desired = {_vec(pts[i])}"]
+        if i == 0:
+            continue
+        nb = sorted(rng.sample(range(1, i + 1), min(i, rng.choice([1, 2]))))
+        m = len(nb)
+        kd = rng.uniform(1.5 / m, 8.0 / m)
+        kp = rng.uniform(0.3, 0.95) * (4 / m - 4 / (kd * kd * m**3))
+        lines += [f"neighbors = {nb}", f"kp = {kp:.3f}", f"kd = {kd:.3f}"]
+        lines += [f"velocity = {_vec([rng.uniform(-pert, pert) for _ in range(3)])}"]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.slow
+def test_random_held_out_breathing_specs_are_sound() -> None:
+    """Six seeded held-out specs (measured: all six CERTIFIED in 79 s; worst certified / simulated
+    time per spec 2.5x to 10x, the larger ratios from the compositional rate rule r_i <= r_j: a
+    fast follower of a slow parent gets the parent's rate, the same with a constant scale): every certified envelope, time and distance holds against the independent reference
+    over max(5 scale periods, 1.1 x the last certified time), at most 800 s."""
+    import random
+
+    rng = random.Random(2512)
+    certified = 0
+    for k in range(6):
+        spec = bearcert.parse_spec(random_breathing_spec(rng, k))
+        cert = bearcert.certify(spec, tf=10.0)
+        if cert.verdict is not Verdict.CERTIFIED:
+            continue
+        certified += 1
+        v = cert.validated
+        period = 2 * math.pi / spec.motion.scale.frequency
+        last = max(e.time_to["0.001"] for f in v.followers.values() for e in f.envelopes)
+        out = check_against_reference(spec, cert, min(max(5 * period, 1.1 * last), 800.0), None)
+        ratios = [tc / max(ts or 1e-9, 1e-9) for *_, tt in out.values() for tc, ts in tt.values()]
+        worst = max(ratios)
+        print(f"{spec.name}: CERTIFIED, sound; certified / simulated times <= {worst:.3g}")
+    assert certified >= 4  # non-vacuous (measured: 6 of 6)
 
 
 # ------------------------------------------------------------------ refusals
