@@ -571,6 +571,26 @@ def test_phase_system_field_jacobian_and_taylor_series() -> None:
     assert np.allclose(sum(X[m] * tau**m for m in range(17)), sol.y[:, -1], atol=1e-12)
 
 
+def test_region_box_keeps_the_phase_exact() -> None:
+    """bearcert region's box of initial states (certificate/region.py) widens the errors by r and
+    keeps the phase states (sin, cos)(phase) exactly: widening them would let s(t) leave the
+    spec's sinusoid (sigma outside [-1, 1] or a shifted phase)."""
+    from bearcert.certificate.region import _initial_set
+    from bearcert.model.formation import Formation
+
+    model = Formation(bearcert.examples.load(BREATHING))
+    for around in ("desired", "initial"):
+        data = _initial_set(model, around, 0.25)
+        nz = data.system.nz
+        assert data.Z0.lo.shape == (nz + 2,)
+        ph = (math.sin(0.0), math.cos(0.0))  # breathing-pyramid: phase 0
+        for c in range(2):
+            assert data.Z0.lo[nz + c] <= ph[c] <= data.Z0.hi[nz + c]
+            assert data.Z0.hi[nz + c] - data.Z0.lo[nz + c] < 1e-15
+        width = data.Z0.hi[:nz] - data.Z0.lo[:nz]
+        assert np.all(width >= 0.5) and np.all(width < 0.5 + 1e-6)
+
+
 def test_phase_initial_state_has_the_scale_rate_term() -> None:
     """u_i(0) = (v_i - v_0) + s(0) w a x b - s'(0) b and Z(0) ends with (sin, cos)(phase)."""
     S, _par, _d = _phase_system()
