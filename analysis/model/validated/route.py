@@ -159,7 +159,7 @@ def _initial_arb(spec, agents, p0, s0, s1) -> list:
     zeros stay exact): with b = p^0_i - p^0_L (exact) and s0 = s(0), s1 = s'(0) (Fractions for a
     constant scale: s1 = 0; arb balls for a sinusoid),
     e_i = (p_i - p_L) - s0 b,  u_i = (v_i - v_L) + w a x s0 b - s1 b   (system.initial_state,
-    docs/validated note sections 1 and 1b: p*' = c' + s' R^T p^0 + s (R^T)' p^0), with a missing
+    docs/validated.md sections 1 and 1b: p*' = c' + s' R^T p^0 + s (R^T)' p^0), with a missing
     position or velocity the desired one c(0) + s0 p^0 / c'(0) + s1 p^0 - w a x s0 p^0.  When
     both agents take the desired value the difference is formed exactly, so the translation
     cancels exactly (a translation of 999,990 no longer rounds the shape)."""
