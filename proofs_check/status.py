@@ -70,6 +70,12 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "validated.scale_equivariance",
 ]
 
+# claims the validated route depends on in addition when the scale varies (issue #25 item 1)
+DEPENDS_ON_FOR_VARYING_SCALE: list[str] = [
+    "breathing.error_equations",
+    "breathing.scale_caps",
+]
+
 # the part of DEPENDS_ON_FOR_CERTIFY that the validated route replaces where it succeeds
 REPLACED_BY_VALIDATED: list[str] = ["thm2.cascade_step", "cascade.hypothesis_H"]
 
@@ -219,6 +225,8 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'compositional.invariance': ('proven-by-argument', 'argument', 'proven, 2 steps by argument: first-exit-time argument, one follower; induction along the topological order and global existence'),
     'compositional.cap_young': ('proven', 'sign inference, symbolic identity', 'proven'),
     'compositional.coupling': ('proven', 'sign inference, symbolic identity', 'proven'),
+    'breathing.error_equations': ('proven', 'symbolic identity', 'proven'),
+    'breathing.scale_caps': ('proven', 'sign inference, symbolic identity', 'proven'),
     'thm3.conclusion': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),
     'lemma2.exponential': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),
     'corollary.relaxed_rigid': ('proven', 'registered claim, sign inference', 'proven'),

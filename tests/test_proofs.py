@@ -301,8 +301,8 @@ def test_every_id_cited_in_analysis_exists_and_is_usable(results) -> None:
 
     root = Path(__file__).resolve().parents[1] / "analysis"
     prefixes = {cid.split(".")[0] for cid in results}
-    # not a file path (docs/validated.md names a document, not the claim prefix "validated")
-    pat = re.compile(r"(?<!/)\b(" + "|".join(sorted(prefixes)) + r")\.([A-Za-z_][A-Za-z0-9_]*)\b")
+    # not after a "/": docs/validated.md is a path, not the claim id "validated.md"
+    pat = re.compile(r"(?<![/\w])(" + "|".join(sorted(prefixes)) + r")\.([A-Za-z_][A-Za-z0-9_]*)\b")
     import io
     import tokenize
 

@@ -1,11 +1,13 @@
 """The validated convergence certificate (route ``validated``): a rigorous envelope of the real,
 nonlinear, coupled closed loop from the spec's own initial condition, and Assumption 3 for all t.
 
-For a similarity motion with constant scale the desired bearings are g*_ij(t) = R(t)^T g*_ij(0),
-and in coordinates rotating with R(t) the whole formation's error system is autonomous,
-Z' = F(Z) = M(G) Z with the current projectors (claims ``rotating.*`` in proofs_check).  The
-route chains the steps of the docs/validated note (numbered as there; :data:`STEPS` gives each
-step's evidence):
+For a similarity motion the desired bearings are g*_ij(t) = R(t)^T g*_ij(0), and in coordinates
+rotating with R(t) the whole formation's error system is autonomous, Z' = F(Z) = M(G) Z with the
+current projectors (claims ``rotating.*`` in proofs_check); a sinusoidal scale s(t) enters only
+q_ij = s(t) d_ij + y_j - y_i and is carried by two phase states (sin, cos) appended to Z, with
+s_min = mean - |amplitude| in every cap, distance and pair bound (claims ``breathing.*``, the
+docs/validated note section 1b).  The route chains the steps of the docs/validated note
+(numbered as there; :data:`STEPS` gives each step's evidence):
 
 1. the rotating-frame error equations;
 2. a local certificate per follower (rational P > 0 with B^T P + P B + 2 lambda P < 0, verified
@@ -25,9 +27,9 @@ step's evidence):
    a stated radius of the segment p_i p_j, for all t); when that bound is not positive, or the
    formation is too large for it (route.SIGHT_MAX_TRIPLES), every output says so.
 
-Where a step cannot be completed (time-varying scale, expression motion, no positive local rate,
-the enclosure does not reach the region within its budget) the route says so in one line and
-the other routes stand.  Nothing here rests on hypothesis H.
+Where a step cannot be completed (expression motion, a scale not bounded away from 0, no positive
+local rate, the enclosure does not reach the region within its budget) the route says so in one
+line and the other routes stand.  Nothing here rests on hypothesis H.
 """
 
 from __future__ import annotations
@@ -54,6 +56,14 @@ STEPS = (
     ("7 per-edge envelopes for all t >= 0 and certified times", "exact rational / arb"),
     ("8 no collision between any two agents (every pair, k-d tree screen)", "validated numerics"),
     ("9 line of sight of each sensing edge (time-global bound)", "validated numerics"),
+)
+
+# the claims the route adds for a sinusoidal scale (proofs_check.status.DEPENDS_ON_FOR_VARYING_SCALE)
+VARYING_SCALE_CLAIMS = ("breathing.error_equations", "breathing.scale_caps")
+SCALE_STEP = (
+    "1b time-varying scale: the phase (sin, cos) as two states, s(t) >= s_min in every cap and "
+    "distance (claims breathing.*)",
+    "exact (symbolic, proofs_check)",
 )
 
 ASSUMPTION3 = (
@@ -96,6 +106,25 @@ class ValidatedCertificate:
     sight_edge: tuple[int, int] | None = None
     sight_agent: int | None = None
     sight_checked: bool = True  # False: too large for the line-of-sight bound (not checked)
+    # a sinusoidal scale s(t) (issue #25 item 1): (s_min, s_max) = (mean - |amplitude|,
+    # mean + |amplitude|), None for a constant scale; the route then also rests on the breathing.*
+    # claims (proofs_check.status.DEPENDS_ON_FOR_VARYING_SCALE)
+    scale_range: tuple[float, float] | None = None
+
+    @property
+    def varying_scale(self) -> bool:
+        return self.scale_range is not None
+
+    def scale_text(self) -> str | None:
+        """What the route did with a time-varying scale, in words (None: constant scale)."""
+        if self.scale_range is None:
+            return None
+        lo, hi = self.scale_range
+        return (
+            f"time-varying scale s(t) in [{lo:.6g}, {hi:.6g}] (sinusoidal): its phase is two "
+            f"states of the enclosure, and the caps, distances and every-pair bounds use "
+            f"s_min = {lo:.6g} (claims {', '.join(VARYING_SCALE_CLAIMS)})"
+        )
 
     def occlusion(self) -> str:
         """What is certified about occlusions, in words."""
@@ -132,8 +161,22 @@ class ValidatedCertificate:
             },
             "pairs_checked": self.pairs_checked,
             "work": self.work,
-            "steps": [{"step": s, "evidence": e} for s, e in STEPS],
+            "scale": None
+            if self.scale_range is None
+            else {
+                "kind": "sinusoidal",
+                "s_min": self.scale_range[0],
+                "s_max": self.scale_range[1],
+                "detail": self.scale_text(),
+            },
+            "steps": [{"step": s, "evidence": e} for s, e in self.steps()],
         }
+
+    def steps(self) -> tuple[tuple[str, str], ...]:
+        """The route's steps and their evidence (:data:`STEPS`, with step 1b for a varying scale)."""
+        if self.scale_range is None:
+            return STEPS
+        return (STEPS[0], SCALE_STEP, *STEPS[1:])
 
     def envelope(self, edge: tuple[int, int], t: np.ndarray) -> np.ndarray:
         """The certified bound of ||x~_ij(t)|| at times t: the enclosure's piecewise bound on
@@ -161,8 +204,12 @@ def applicable(model: Formation) -> str | None:
     m = model.spec.motion
     if model.traj.rotation is None:
         return "not a similarity motion: the error system is not autonomous in a rotating frame"
-    if m.scale.amplitude != 0.0:
-        return "time-varying scale: the rotating-frame system is not autonomous"
+    if m.scale.amplitude != 0.0 and not m.scale.mean - abs(m.scale.amplitude) > 0.0:
+        # spec.py refuses such a spec; a programmatic model gets a named reason, not a crash
+        return (
+            f"sinusoidal scale with mean - |amplitude| = "
+            f"{m.scale.mean - abs(m.scale.amplitude):g} <= 0: s(t) is not bounded away from 0"
+        )
     if not model.structure.leader_follower:
         return "not a leader-follower structure"
     return None
@@ -195,7 +242,10 @@ def validated_group(
     result = route.run(model, budget=budget, wall=wall)
     if not result.ok:
         return _fallback(result.summary, t0)
-    cert = _certificate(result, t0)
+    sc = model.spec.motion.scale
+    amp = abs(sc.amplitude)
+    span = None if amp == 0.0 else (sc.mean - amp, sc.mean + amp)  # for the text; exact in route
+    cert = _certificate(result, t0, span)
     return _hypotheses(cert), cert
 
 
@@ -248,7 +298,7 @@ def _hypotheses(result: ValidatedCertificate) -> list:
     return hyps
 
 
-def _certificate(result, t0: float) -> ValidatedCertificate:
+def _certificate(result, t0: float, scale_range=None) -> ValidatedCertificate:
     followers = {}
     for fid, f in result.followers.items():
         envs = tuple(f.envelopes)
@@ -258,9 +308,12 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
             ttc[k] = None if any(v is None for v in vals) else max(vals)
         on = all(e.on_desired for e in envs)
         followers[fid] = ValidatedFollower(fid, min(e.rate for e in envs), envs, ttc, on)
+    summary = f"every follower entered its certified caps by t = {result.t_entry:.4g} s"
+    if scale_range is not None:
+        summary += f" (time-varying scale s(t) in [{scale_range[0]:.6g}, {scale_range[1]:.6g}])"
     return ValidatedCertificate(
         True,
-        f"every follower entered its certified caps by t = {result.t_entry:.4g} s",
+        summary,
         followers,
         result.t_entry,
         result.min_distance,
@@ -274,6 +327,7 @@ def _certificate(result, t0: float) -> ValidatedCertificate:
         result.sight_edge,
         result.sight_agent,
         result.sight_checked,
+        scale_range,
     )
 
 
