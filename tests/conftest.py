@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 # the proofs cache (proofs_check/cache.py) is off in the suite: the tests check the proofs for real
@@ -22,3 +23,48 @@ settings.register_profile(
     max_examples=50,
 )
 settings.load_profile("bearcert")
+
+
+# ------------------------------------------------------------------ session fixtures (issue #23)
+# Expensive results that several test files assert on: computed once per session, read only.
+# Each was computed by two to four files before (the proofs suite twice, the paper example's
+# validated certify several times); every test still asserts what it asserted, on the same object a
+# fresh call returns (certify and run_checks are deterministic: test_certify checks same spec,
+# same report bytes).
+
+
+@pytest.fixture(scope="session")
+def proofs_results():
+    """Every registered claim decided once: ``run_checks()`` (the whole proofs suite, ~35 s)."""
+    from bearcert.proofs_check.registry import run_checks
+
+    return tuple(run_checks())
+
+
+@pytest.fixture(scope="session")
+def paper_pyramid_tf30():
+    """``certify`` of the paper example with the validated route, cross-check runs of 30 s."""
+    import bearcert
+
+    return bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=30.0)
+
+
+@pytest.fixture(scope="session")
+def paper_pyramid_tf5():
+    """``certify`` of the paper example with ``tf=5.0`` and the names of the specs a
+    ``DesiredTrajectory`` was built for during that call (the one-model-per-run rule,
+    test_layout), as (certificate, names)."""
+    import bearcert
+    from bearcert.model import trajectory
+
+    made: list[str] = []
+    original = trajectory.DesiredTrajectory.__init__
+
+    def counting(self, spec):
+        made.append(spec.name)
+        original(self, spec)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(trajectory.DesiredTrajectory, "__init__", counting)
+        cert = bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=5.0)
+    return cert, tuple(made)

@@ -175,10 +175,9 @@ def test_committed_reports_are_fresh(tmp_path, name: str) -> None:
         assert (ROOT / "reports" / f"{name}-{png}.png").exists()
 
 
-def test_committed_proofs_report_is_fresh() -> None:
+def test_committed_proofs_report_is_fresh(proofs_results) -> None:
     from bearcert import __version__
-    from bearcert.proofs_check.registry import run_checks
     from bearcert.proofs_check.report import proofs_markdown
 
-    fresh = proofs_markdown(run_checks(), __version__)
+    fresh = proofs_markdown(list(proofs_results), __version__)  # run_checks(), once per session
     assert not _same_up_to_numbers((ROOT / "reports" / "proofs.md").read_text(), fresh)

@@ -138,19 +138,11 @@ def test_every_package_folder_is_installed() -> None:
     assert found == listed
 
 
-def test_one_model_per_certify(monkeypatch) -> None:
-    from bearcert.model import trajectory
-
-    made = []
-    original = trajectory.DesiredTrajectory.__init__
-
-    def counting(self, spec):
-        made.append(spec.name)
-        original(self, spec)
-
-    monkeypatch.setattr(trajectory.DesiredTrajectory, "__init__", counting)
-    cert = bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=5.0)
-    assert cert.agents and made == ["paper-pyramid"]
+def test_one_model_per_certify(paper_pyramid_tf5) -> None:
+    # certify(paper-pyramid, tf=5.0) with DesiredTrajectory.__init__ counted, once per session
+    # (tests/conftest.py; test_newcomer_api's README check prints the same certificate)
+    cert, made = paper_pyramid_tf5
+    assert cert.agents and made == ("paper-pyramid",)
 
 
 def test_public_names_have_docstrings() -> None:

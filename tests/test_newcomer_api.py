@@ -226,8 +226,9 @@ def test_decimal_of_is_exact_and_refuses_a_repeating_decimal() -> None:
 
 # ----------------------------------------------------------------------------- item 9: the results
 @pytest.fixture(scope="module")
-def pyramid_cert():
-    return bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=30.0)
+def pyramid_cert(paper_pyramid_tf30):
+    """certify(paper-pyramid, tf=30.0), once per session (tests/conftest.py)."""
+    return paper_pyramid_tf30
 
 
 def test_certificate_repr_is_short_and_names_the_verdict(pyramid_cert) -> None:
@@ -538,13 +539,13 @@ def test_the_notebook_example_runs_and_its_numbers_are_the_certificates(capsys) 
     assert cert.verdict is bearcert.Verdict.CERTIFIED
 
 
-def test_readme_python_example_output_is_what_it_prints(capsys) -> None:
+def test_readme_python_example_output_is_what_it_prints(capsys, paper_pyramid_tf5) -> None:
     import re
     from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text("utf-8")
     line = next(x for x in readme.splitlines() if x.startswith("print(cert.verdict, cert.verdict.exit_code)"))
     expected = re.sub(r"^.*#\s*", "", line)
-    cert = bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=5.0)
+    cert, _ = paper_pyramid_tf5  # certify(paper-pyramid, tf=5.0), once per session (conftest)
     print(cert.verdict, cert.verdict.exit_code)
     assert capsys.readouterr().out.strip() == expected

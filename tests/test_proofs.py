@@ -21,7 +21,7 @@ from bearcert.proofs_check.core import (
     proj,
     unit_vector,
 )
-from bearcert.proofs_check.registry import REGISTRY, run_checks
+from bearcert.proofs_check.registry import REGISTRY
 
 # claims that must exist (the registry itself is the list that is checked for a decision)
 REQUIRED = [
@@ -89,8 +89,10 @@ def _num(cex: dict[str, str]) -> dict[str, float]:
 
 
 @pytest.fixture(scope="module")
-def results():
-    return {r.check.id: r for r in run_checks()}
+def results(proofs_results):
+    """run_checks() of every claim (tests/conftest.py: once per session, shared with
+    test_certify's proofs report check)."""
+    return {r.check.id: r for r in proofs_results}
 
 
 # the only claims allowed to stay undecided, each for a stated reason

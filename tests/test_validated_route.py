@@ -118,9 +118,10 @@ def reference(spec, tf: float, n: int = 4001, *, pairs: bool = False):
 
 
 @pytest.fixture(scope="module")
-def pyramid():
+def pyramid(paper_pyramid_tf30):
     spec = examples.load("paper-pyramid")
-    cert = bearcert.certify(spec, tf=30.0)  # the comparisons below use the reference run
+    cert = paper_pyramid_tf30  # certify(spec, tf=30.0), once per session (tests/conftest.py)
+    assert cert.spec == spec
     return spec, cert, reference(spec, 500.0)
 
 
