@@ -56,9 +56,10 @@ def reference(spec, tf: float, n: int = 4001, *, pairs: bool = False):
     )
     _, K = _rot_T(m.axis, m.rate, 0.0)
     w = m.rate
+    I3, KK = np.eye(3), K @ K
 
     def desired(t):
-        RT, _ = _rot_T(m.axis, w, t)
+        RT = (I3 + np.sin(w * t) * K + (1 - np.cos(w * t)) * KK).T  # _rot_T(m.axis, w, t)
         p = P0 @ RT.T
         v = -w * (p @ K.T)  # d/dt R^T p0 = -w K R^T p0
         a = -w * (v @ K.T)
@@ -70,21 +71,22 @@ def reference(spec, tf: float, n: int = 4001, *, pairs: bool = False):
     )
     edges = [(a.id, j) for a in spec.agents for j in a.neighbors]
     leader = k[spec.leader.id]
+    # per edge (i, j): the rows of i and j and the gains of i, as arrays (one vectorised rhs)
+    ea = np.array([k[i] for i, _ in edges], int)
+    eb = np.array([k[j] for _, j in edges], int)
+    kp = np.array([float(spec.agent(i).kp) for i, _ in edges])[:, None]
+    kd = np.array([float(spec.agent(i).kd) for i, _ in edges])[:, None]
 
     def rhs(t, y):
         p = y[: 3 * len(ids)].reshape(-1, 3)
         v = y[3 * len(ids) :].reshape(-1, 3)
         ps, vs, us = desired(t)
+        q = p[eb] - p[ea]
+        g = q / np.linalg.norm(q, axis=1)[:, None]
+        pstar = ps[eb] - ps[ea]
+        gp = np.sum(g * pstar, axis=1)[:, None]  # g^T p*_ij
         u = us.copy()
-        for i, j in edges:
-            a, b = k[i], k[j]
-            q = p[b] - p[a]
-            g = q / np.linalg.norm(q)
-            pstar = ps[b] - ps[a]
-            ag = spec.agent(i)
-            u[a] += -float(ag.kp) * (pstar - g * (g @ pstar)) + float(ag.kd) * (
-                (v[b] - v[a]) - (vs[b] - vs[a])
-            )
+        np.add.at(u, ea, -kp * (pstar - g * gp) + kd * ((v[eb] - v[ea]) - (vs[eb] - vs[ea])))
         u[leader] = us[leader]
         return np.concatenate([v.ravel(), u.ravel()])
 
