@@ -65,6 +65,7 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "compositional.invariance",
     "compositional.cap_young",
     "compositional.coupling",
+    "validated.scale_equivariance",
 ]
 
 # the part of DEPENDS_ON_FOR_CERTIFY that the validated route replaces where it succeeds
@@ -185,6 +186,7 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'validated.integral_bound': ('proven', 'symbolic identity', 'proven'),
     'validated.resonant_bound': ('proven', 'sign inference, symbolic identity', 'proven'),
     'validated.first_exit': ('proven-by-argument', 'argument, kernel rule, symbolic identity', 'proven, 1 step by argument: first-exit-time argument'),
+    'validated.scale_equivariance': ('proven', 'symbolic identity', 'proven'),
     "compositional.comparison": (
         "proven-by-argument",
         "argument, exact arithmetic, symbolic identity",

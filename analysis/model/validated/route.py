@@ -257,6 +257,7 @@ def run(
     wall: float | None = None,
     data: _Data | None = None,
     fractions: tuple[float, ...] = LAMBDA_FRACTIONS,
+    _unit: bool = True,
 ) -> RouteResult:
     """Run the validated route for a similarity motion with constant scale (checked by the
     caller).  ``budget`` is a WORK budget: enclosure pieces evaluated (accepted or rejected),
@@ -266,6 +267,17 @@ def run(
     could not be proven raises CannotProveError inside and becomes the route's one-line reason;
     any other exception is a bug and propagates."""
     from ...tolerances import VALIDATED_MAX_PIECES, VALIDATED_WALL_SAFETY
+
+    if data is None and _unit:
+        # the route proves the formation measured in a power-of-two unit of the order of its
+        # shortest desired edge (units.py; exact, claim validated.scale_equivariance), so that the
+        # same formation in millimetres and in kilometres is proven alike
+        from . import units
+
+        scaled, k = units.normalized(model)
+        if k:
+            res = run(scaled, budget=budget, wall=wall, fractions=fractions, _unit=False)
+            return units.rescale(res, k)
 
     budget = VALIDATED_MAX_PIECES if budget is None else int(budget)
     deadline = time.perf_counter() + (VALIDATED_WALL_SAFETY if wall is None else float(wall))
