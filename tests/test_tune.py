@@ -141,8 +141,10 @@ def test_cli_writes_the_tuned_file(tmp_path, capsys, monkeypatch):
     add_tune_args(p)
     monkeypatch.setattr(tune_mod, "DEFAULT_BUDGET", 0.0)  # the optimiser only (checks: below)
     out = tmp_path / "tuned.toml"
+    # --no-compare: the before/after certificates (two validated certifies of the paper example,
+    # ~30 s) are run on a one-follower spec by test_cli_compares_before_and_after below
     args = p.parse_args(["--example", "paper-pyramid", "-o", str(out), "--agent", "2",
-                         "--grid", "21", "--plot", str(tmp_path)])  # fmt: skip
+                         "--grid", "21", "--plot", str(tmp_path), "--no-compare"])  # fmt: skip
     assert cmd_tune(args) == 0
     spec = bearcert.load_spec(out)
     assert reference_rate(float(spec.agent(2).kp), float(spec.agent(2).kd)) >= 2 * 0.1548
@@ -181,6 +183,33 @@ def test_tuned_two_agent_spec_is_certified_by_certify():
     assert reference_rate(float(f.kp), float(f.kd)) > 2 * reference_rate(3.0, 10.0)
     cert = bearcert.certify(res.tuned)
     assert cert.verdict.value == "CERTIFIED", cert.reasons
+
+
+def test_cli_compares_before_and_after(tmp_path, capsys, monkeypatch):
+    """The CLI's before/after certificates (two certify runs with the validated route) on TWO:
+    the paper example's follower 2 alone (same gains, bearing and rotation, so the same
+    reference rate); a six-follower comparison is test_newcomer_api's slow-tier CLI test."""
+    import json
+
+    import bearcert.certificate.tune as tune_mod
+    from bearcert.cli import main
+
+    monkeypatch.setattr(tune_mod, "DEFAULT_BUDGET", 0.0)  # the optimiser only
+    src, out = tmp_path / "two.toml", tmp_path / "tuned.toml"
+    src.write_text(TWO)
+    assert main(["tune", str(src), "-o", str(out), "--grid", "21", "--json", "--quiet"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    spec = bearcert.load_spec(out)
+    assert reference_rate(float(spec.agent(2).kp), float(spec.agent(2).kd)) >= 2 * 0.1548
+    cmp = doc["comparison"]
+    assert cmp["verdict"] == {"before": "CERTIFIED", "after": "CERTIFIED"}
+    assert [r["agent"] for r in cmp["rows"]] == [2, "formation"]
+    v = cmp["rows"][0]["rate_validated"]
+    # a certified rate of the real closed loop cannot beat the exact local rate of its
+    # linearisation (computed here, module docstring), before and after
+    assert 0 < v["before"] <= reference_rate(3.0, 10.0)
+    assert 0 < v["after"] <= reference_rate(float(spec.agent(2).kp), float(spec.agent(2).kd))
+    assert v["after"] > v["before"] and cmp["worse"] == []
 
 
 def _fake_route(certifies):
