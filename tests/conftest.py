@@ -42,18 +42,11 @@ def proofs_results():
 
 
 @pytest.fixture(scope="session")
-def paper_pyramid_tf30():
-    """``certify`` of the paper example with the validated route, cross-check runs of 30 s."""
-    import bearcert
-
-    return bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=30.0)
-
-
-@pytest.fixture(scope="session")
-def paper_pyramid_tf5():
-    """``certify`` of the paper example with ``tf=5.0`` and the names of the specs a
-    ``DesiredTrajectory`` was built for during that call (the one-model-per-run rule,
-    test_layout), as (certificate, names)."""
+def paper_pyramid_run():
+    """``certify`` of the paper example with the validated route and cross-check runs of 30 s, as
+    the CLI's ``bearcert certify --tf 30`` calls it (that command line recorded), and the names of
+    the specs a ``DesiredTrajectory`` was built for during the call (test_layout's
+    one-model-per-run rule): (certificate, names)."""
     import bearcert
     from bearcert.model import trajectory
 
@@ -66,5 +59,13 @@ def paper_pyramid_tf5():
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(trajectory.DesiredTrajectory, "__init__", counting)
-        cert = bearcert.certify(bearcert.examples.load("paper-pyramid"), tf=5.0)
+        cert = bearcert.certify(
+            bearcert.examples.load("paper-pyramid"), tf=30.0, command="bearcert certify --tf 30"
+        )
     return cert, tuple(made)
+
+
+@pytest.fixture(scope="session")
+def paper_pyramid_tf30(paper_pyramid_run):
+    """The certificate of :func:`paper_pyramid_run` (read only: a frozen ``Certificate``)."""
+    return paper_pyramid_run[0]

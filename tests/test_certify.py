@@ -90,17 +90,18 @@ def test_malformed_spec_exit_2(tmp_path, capsys) -> None:
     assert "invalid input" in capsys.readouterr().err
 
 
-def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
+def test_report_renders_with_figures_and_is_deterministic(tmp_path, paper_pyramid_tf30) -> None:
     import markdown
+    from bearcert.output.report import certificate_markdown
 
     path = tmp_path / "r.md"
-    assert main(["certify", "--quiet", "--tf", "40", "--report", str(path)]) == 0
+    assert main(["certify", "--quiet", "--tf", "30", "--report", str(path)]) == 0
     first = path.read_bytes()
     text = first.decode()
     assert text.splitlines()[2] == "## Verdict: **CERTIFIED**"  # the verdict first
     assert "```mermaid" in text and "a2 -->|senses| a1" in text
     assert "Slowest follower (smallest exact local rate): agent 4" in text
-    assert "lemma2.gamma2" in text and "Reproduce: `bearcert certify --tf 40`" in text
+    assert "lemma2.gamma2" in text and "Reproduce: `bearcert certify --tf 30`" in text
     html = markdown.markdown(text, extensions=["tables", "fenced_code"])
     imgs = re.findall(r'<img alt="[^"]*" src="([^"]+)"', html)
     assert imgs == [
@@ -122,8 +123,11 @@ def test_report_renders_with_figures_and_is_deterministic(tmp_path) -> None:
     for name in imgs:
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert html.count("<table>") >= 4
-    assert main(["certify", "--quiet", "--tf", "40", "--report", str(path)]) == 0
-    assert path.read_bytes() == first  # same spec, same bytes
+    # same spec, same bytes: the report of a second, independent certify of the same spec (the
+    # library's certify(paper-pyramid, tf=30.0) of this session, tests/conftest.py), with the
+    # same figures (their own determinism: test_figures)
+    again = certificate_markdown(paper_pyramid_tf30, "bearcert certify --tf 30", imgs, None)
+    assert again.encode() == first
 
 
 _NUM = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")

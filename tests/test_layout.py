@@ -138,10 +138,10 @@ def test_every_package_folder_is_installed() -> None:
     assert found == listed
 
 
-def test_one_model_per_certify(paper_pyramid_tf5) -> None:
-    # certify(paper-pyramid, tf=5.0) with DesiredTrajectory.__init__ counted, once per session
-    # (tests/conftest.py; test_newcomer_api's README check prints the same certificate)
-    cert, made = paper_pyramid_tf5
+def test_one_model_per_certify(paper_pyramid_run) -> None:
+    # certify(paper-pyramid, tf=30.0) with DesiredTrajectory.__init__ counted, once per session
+    # (tests/conftest.py; test_newcomer_api and test_validated_route read the same certificate)
+    cert, made = paper_pyramid_run
     assert cert.agents and made == ("paper-pyramid",)
 
 

@@ -539,13 +539,13 @@ def test_the_notebook_example_runs_and_its_numbers_are_the_certificates(capsys) 
     assert cert.verdict is bearcert.Verdict.CERTIFIED
 
 
-def test_readme_python_example_output_is_what_it_prints(capsys, paper_pyramid_tf5) -> None:
+def test_readme_python_example_output_is_what_it_prints(capsys, paper_pyramid_tf30) -> None:
     import re
     from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text("utf-8")
     line = next(x for x in readme.splitlines() if x.startswith("print(cert.verdict, cert.verdict.exit_code)"))
     expected = re.sub(r"^.*#\s*", "", line)
-    cert, _ = paper_pyramid_tf5  # certify(paper-pyramid, tf=5.0), once per session (conftest)
+    cert = paper_pyramid_tf30  # certify(paper-pyramid, tf=30.0), once per session (conftest)
     print(cert.verdict, cert.verdict.exit_code)
     assert capsys.readouterr().out.strip() == expected
