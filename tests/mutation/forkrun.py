@@ -1,7 +1,8 @@
 """Run many pytest jobs on mutated package copies from one pre-loaded interpreter (a script).
 
 Usage: ``python forkrun.py JOBS.json RESULTS.json WORKERS TIMEOUT``.  JOBS is a list of
-``{"name", "dir", "nodes"}``; each job runs ``pytest.main(nodes)`` in a forked child whose
+``{"name", "dir", "nodes"[, "tb"]}`` (``tb``: pytest's ``--tb`` style, default ``auto``); each job
+runs ``pytest.main(nodes)`` in a forked child whose
 ``sys.path`` starts with ``dir`` (where the copy ``dir/bearcert`` lives).  numpy, scipy, flint,
 mpmath, sympy, cvxpy, networkx, hypothesis and pytest are imported once here, before any fork; ``bearcert`` never
 is, so each child imports its own copy.  This saves the interpreter start-up and those imports
@@ -48,7 +49,8 @@ def _child(job: dict, log: str) -> None:
     try:
         import pytest
 
-        args = ["-q", "-x", "--no-header", "-p", "no:cacheprovider"]
+        tb = f"--tb={job.get('tb', 'auto')}"
+        args = ["-q", "-x", "--no-header", "-p", "no:cacheprovider", tb]
         rc = int(pytest.main(args + list(job["nodes"])))
         mods = [
             m for m in sys.modules.values() if getattr(m, "__name__", "").startswith("bearcert")

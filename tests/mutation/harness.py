@@ -103,7 +103,12 @@ def run_jobs(
     if not jobs:
         return {}
     root = jobs[0][1].parent
-    spec = [{"name": n, "dir": str(d), "nodes": nodes} for n, d, nodes in jobs]
+    # a mutant's run only has to fail: one line per failure (the tracebacks with source, --tb=auto,
+    # were about 0.6 s of a ~1.7 s mutant run); the unmutated copy keeps them, for its diagnosis
+    spec = [
+        {"name": n, "dir": str(d), "nodes": nodes, "tb": "auto" if n == BASELINE else "line"}
+        for n, d, nodes in jobs
+    ]
     (root / "jobs.json").write_text(json.dumps(spec))
     env = _env()  # each child puts its own copy first on sys.path
     cmd = [sys.executable, str(FORKRUN), str(root / "jobs.json"), str(root / "out.json")]
