@@ -81,11 +81,25 @@ def claim(
 # claims (steps.cites): each claim runs once per process.  Never filled while a test mutation
 # (core.mutation) is active: a cited claim is then run with the mutation suspended.
 _OUTCOMES: dict[str, Outcome] = {}
+# the ids whose memo entry was read from the user cache (proofs_check/cache.py): good for a
+# citing claim's status, but it carries no certificate objects, so a run that needs them
+# (``proofs --export``, any run without the cache) checks the claim again
+_FROM_CACHE: set[str] = set()
 
 
-def remember(cid: str, outcome: Outcome) -> None:
-    """Record the outcome of claim ``cid`` computed (or read from the cache) by the runner."""
+def remember(cid: str, outcome: Outcome, *, from_cache: bool = False) -> None:
+    """Record the outcome of claim ``cid`` computed (or, ``from_cache``, read from the cache) by
+    the runner."""
     _OUTCOMES[cid] = outcome
+    if from_cache:
+        _FROM_CACHE.add(cid)
+    else:
+        _FROM_CACHE.discard(cid)
+
+
+def fresh_outcome(cid: str) -> Outcome | None:
+    """The memo entry of ``cid`` when it was computed in this process (not read from the cache)."""
+    return None if cid in _FROM_CACHE else _OUTCOMES.get(cid)
 
 
 def outcome_of(cid: str) -> Outcome:

@@ -10,7 +10,7 @@ import traceback
 from collections.abc import Callable
 
 from .core import Outcome
-from .registry import _OUTCOMES, REGISTRY, Result, remember
+from .registry import REGISTRY, Result, fresh_outcome, remember
 
 # one module per part of the paper, in the paper's order
 CLAIM_MODULES = (
@@ -78,7 +78,7 @@ def _run_one(cid: str) -> tuple[str, Outcome | None, str | None, float]:
     check = REGISTRY[cid]
     t0 = time.perf_counter()
     try:
-        outcome, error = _OUTCOMES.get(cid) or check.run(), None
+        outcome, error = fresh_outcome(cid) or check.run(), None
     except Exception as exc:  # a check that crashes is reported, never hidden
         outcome, error = (
             None,
@@ -123,7 +123,7 @@ def run_checks(
         if hit is not None:
             done[cid] = hit
             if hit.outcome is not None:
-                remember(cid, hit.outcome)
+                remember(cid, hit.outcome, from_cache=True)
         else:
             todo.append(cid)
     citing_mods = {m: _cites_others(m) for m in {REGISTRY[c].run.__module__ for c in todo}}

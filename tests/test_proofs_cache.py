@@ -137,3 +137,19 @@ def test_a_citing_claim_is_keyed_on_the_cited_claims_sources() -> None:
             assert cited in keyed, (mod, cid, cited)
             checked += 1
     assert checked >= 10  # the composed claims, thm1.convergence, the corollary
+
+
+def test_export_after_a_cached_run_in_the_same_process_has_its_certificates(
+    cache_home, tmp_path
+) -> None:
+    """A cache hit is remembered for citing claims, but it carries no certificate objects: an
+    export later in the same process checks the claim again (the full suite once exported
+    proj.identities without its 'identities' certificate after a cached run)."""
+    run_checks(FAST, cache=True)
+    second = run_checks(FAST, cache=True)
+    assert all(isinstance(r, pc.CachedResult) for r in second)  # the memo now holds cache hits
+    out = tmp_path / "certs"
+    assert main(["proofs", "--quiet", "--only", *FAST, "--export", str(out)]) == 0
+    rec = json.loads((out / "proj.identities.json").read_text())
+    kinds = {st.get("certificate", {}).get("kind") for st in rec["steps"]}
+    assert "identities" in kinds, kinds

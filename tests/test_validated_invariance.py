@@ -69,7 +69,7 @@ def km():
 def test_units_are_exact_powers_of_two() -> None:
     spec = chain(1e3)
     model, k = units.normalized(Formation(spec))
-    assert k == 10  # the shortest desired edge is 1e3, the nearest power of two 2^10
+    assert k == 10  # every desired edge is 1e3 (the median), the nearest power of two 2^10
     L = 2.0**k
     for a, b in zip(spec.agents, model.spec.agents, strict=True):
         assert b.desired == tuple(x / L for x in a.desired)
@@ -129,3 +129,63 @@ def test_relabelled_agents_are_proven_alike(km) -> None:
         other = er[(name[i], name[j])]
         assert (other.rate, other.constant, other.time_to) == (env.rate, env.constant, env.time_to)
     assert rel.min_distance == res.min_distance
+
+
+SHORT_EDGE = """name = "short-edge"
+[motion]
+rotation = { axis = [0, 0, 1], rate = 0.4 }
+[[agent]]
+id = 1
+desired = [0.0, 0.0, 0.0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+desired = [0.001, 0.0, 0.0]
+position = [0.0012, 0.0003, -0.0002]
+velocity = [0.0, 0.0, 0.0]
+[[agent]]
+id = 3
+neighbors = [2]
+kp = 3.0
+kd = 10.0
+desired = [0.0, 1.0, 0.0]
+position = [0.2, 1.1, 0.2]
+velocity = [0.0, 0.0, 0.0]
+[[agent]]
+id = 4
+neighbors = [3]
+kp = 3.0
+kd = 10.0
+desired = [0.5, 0.8, 1.0]
+position = [0.3, 0.7, 1.2]
+velocity = [0.1, 0.0, 0.0]
+"""
+
+
+def test_mixed_length_scales_use_the_median_edge_and_certify() -> None:
+    """The red team of the unit change: an edge of 1e-3 beside edges of ~1.  With the unit of the
+    shortest edge (2^-10) the route ran out of work; in the unit of the median edge (2^0) it
+    certifies, and its claims hold against the independent simulator."""
+    spec = parse_spec(SHORT_EDGE)
+    assert units.unit_of(Formation(spec)) == 0  # sorted lengths 1e-3, 1.0, 1.12: median 1.0
+    res = route.run(Formation(spec))
+    assert res.ok, res.summary
+    _check_claims(spec, res, 200.0)
+
+
+def test_simulator_tolerance_follows_the_length_unit() -> None:
+    """The simulator's absolute tolerance is in the formation's unit, so a formation and its
+    2^-30 image give the same edge errors up to the factor 2^-30 (with a fixed atol of 1e-10 the
+    image, whose states are ~1e-9, was integrated to about one digit; the red team saw a simulated
+    collision at 1e-11 and measured rates cut by 400x at 1e-5)."""
+    import numpy as np
+    from bearcert.model.simulate import simulate
+
+    big, small = chain(1.0), chain(2.0**-30)
+    a = simulate(big, 20.0, samples=201)
+    b = simulate(small, 20.0, samples=201)
+    assert b.atol == a.atol * 2.0**-30
+    ea, eb = a.edge_errors, b.edge_errors * 2.0**30
+    assert np.allclose(eb, ea, rtol=1e-6, atol=1e-9 * float(ea.max())), float(np.abs(eb - ea).max())

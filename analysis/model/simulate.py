@@ -17,6 +17,7 @@ an edge closer than ``collision_distance``) stops the run with the agents and th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -251,7 +252,7 @@ def simulate(
     collision_distance: float | None = None,
     traj: DesiredTrajectory | None = None,
     rtol: float = SIM_RTOL,
-    atol: float = SIM_ATOL,
+    atol: float | None = None,
     on_collision: str = "raise",
     store_states: bool = True,
 ) -> SimResult:
@@ -272,6 +273,14 @@ def simulate(
     this 2-core machine; issue #17)."""
     from threadpoolctl import threadpool_limits
 
+    if atol is None:
+        # the absolute tolerance in the formation's own length unit (the power of two nearest its
+        # median desired edge, as the validated route uses): a fixed 1e-10 was larger than every
+        # state of a formation drawn at 1e-11 (a false simulated collision) and cut the measured
+        # rates of one at 1e-5 (the red team of the unit change)
+        from .validated.units import unit_of_spec
+
+        atol = math.ldexp(SIM_ATOL, unit_of_spec(spec))
     with threadpool_limits(limits=1, user_api="blas"):
         return _simulate(
             spec, tf, samples=samples, mode=mode, estimator=estimator,

@@ -311,7 +311,7 @@ def run(
 
     if data is None and _unit:
         # the route proves the formation measured in a power-of-two unit of the order of its
-        # shortest desired edge (units.py; exact, claim validated.scale_equivariance), so that the
+        # median desired edge (units.py; exact, claim validated.scale_equivariance), so that the
         # same formation in millimetres and in kilometres is proven alike
         from . import units
 

@@ -1,5 +1,5 @@
 """Length units of the validated route: the route runs on the formation measured in a unit L of
-order its shortest desired sensing edge, with L an exact power of two (issue #24, "invariances
+order its median desired sensing edge, with L an exact power of two (issue #24, "invariances
 hold").
 
 Why.  The closed loop of the paper (control law [eq:ui], double integrators) is equivariant under
@@ -23,26 +23,35 @@ import math
 
 import numpy as np
 
-__all__ = ["unit_of", "normalized", "rescale"]
+__all__ = ["unit_of", "unit_of_spec", "normalized", "rescale"]
 
 
-def unit_of(model) -> int:
-    """The exponent k of the unit L = 2**k: the power of two nearest (in log) to the shortest
-    desired sensing-edge length at t = 0 (0 when that is not positive or not finite)."""
-    spec = model.spec
+def unit_of_spec(spec) -> int:
+    """The exponent k of the length unit L = 2**k of a spec: the power of two nearest (in log) to
+    the median desired sensing-edge length at t = 0 (the lower median of the sorted lengths, so
+    the choice is deterministic; 0 when some desired position is not given, e.g. an expression
+    motion, or no length is positive and finite).  The median, not the shortest edge: a formation
+    that mixes length scales (an edge of 1e-3 beside edges of 1) is proven in the unit of most of
+    its edges, as it was before the unit existed (the red team's short-edge spec certified with
+    k = 0 and not with k = -10)."""
     pts = {a.id: a.desired for a in spec.agents}
     s = abs(float(spec.motion.scale.mean))
-    best = math.inf
+    lengths = []
     for a in spec.agents:
         for j in a.neighbors:
             pa, pb = pts.get(a.id), pts.get(j)
             if pa is None or pb is None:
                 return 0
-            d = s * float(np.linalg.norm(np.subtract(pb, pa, dtype=float)))
-            best = min(best, d)
-    if not (0 < best < math.inf):
+            lengths.append(s * float(np.linalg.norm(np.subtract(pb, pa, dtype=float))))
+    lengths = sorted(x for x in lengths if 0 < x < math.inf)
+    if not lengths:
         return 0
-    return int(round(math.log2(best)))
+    return int(round(math.log2(lengths[(len(lengths) - 1) // 2])))
+
+
+def unit_of(model) -> int:
+    """:func:`unit_of_spec` of a :class:`~bearcert.model.formation.Formation`."""
+    return unit_of_spec(model.spec)
 
 
 def _div(v, L: float):
