@@ -315,6 +315,8 @@ def hermite_min_distance(
                 if crossings
                 else min(x for x in pts if poly(x) < thr2)
             )
+        if poly(s_first) >= thr2:  # an inaccurate root: the first grid point that is closer
+            s_first = min(x for x in pts if poly(x) < thr2)
         if best is None or s_first < best[1]:
             best = (float(np.sqrt(max(poly(s_first), 0.0))), s_first, int(k))
     return best
