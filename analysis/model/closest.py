@@ -315,7 +315,7 @@ def hermite_min_distance(
                 if crossings
                 else min(x for x in pts if poly(x) < thr2)
             )
-        if poly(s_first) >= thr2:  # an inaccurate root: the first grid point that is closer
+        if poly(s_first) > 4.0 * thr2:  # a wrong root (distance > 2x threshold): the first closer grid point
             s_first = min(x for x in pts if poly(x) < thr2)
         if best is None or s_first < best[1]:
             best = (float(np.sqrt(max(poly(s_first), 0.0))), s_first, int(k))
