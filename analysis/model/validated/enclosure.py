@@ -126,8 +126,12 @@ def _make_weight(W, n) -> WeightData:
     return WeightData(W, np.abs(W), Winv, c)
 
 
-def _wnorm_upper(wd: WeightData, M):
-    """Upper bound of || |W| M ||_2 along the last axis for nonneg float M (..., n)."""
+def _wnorm_upper(wd, M):
+    """Upper bound of || |W| M ||_2 along the last axis for nonneg float M (..., n); a block
+    weight (:class:`.blockenc.BlockWeights`) gives one bound per block, shape (..., F)."""
+    per_block = getattr(wd, "norm_upper", None)
+    if per_block is not None:
+        return per_block(M)
     if wd.identity:
         return _norm2_upper_rows(M)
     assert wd.absW is not None  # a non-identity weight carries |W|
@@ -308,16 +312,17 @@ class _Engine:
         # Lagrange remainder over T
         R = Fall[K:, N]
         M = np.concatenate([dcoef.mag(), R.mag()[:, None, :]], axis=1)  # (K, N+1, n)
-        cm = _wnorm_upper(wd, M)  # (K, N+1)
+        cm = _wnorm_upper(wd, M)  # (K, N+1), or (K, N+1, F) for a block weight
         # D = sum_m c_m h^{m+1}/(m+1)
-        hp = Interval.point(hhi)
-        D = Interval.zeros(K)
+        hp = Interval.point(hhi.reshape((K,) + (1,) * (cm.ndim - 2)))
+        D = Interval.zeros((K,) + cm.shape[2:])
         pw = hp
         for m in range(N1):
             D = D + (Interval.point(cm[:, m]) * pw) / float(m + 1)
             pw = pw * hp
         Dk = D.hi * self.defect_scale
-        finite = np.isfinite(Dk) & np.all(np.isfinite(M), axis=(1, 2))
+        finite = np.all(np.isfinite(Dk.reshape(K, -1)), axis=1)
+        finite &= np.all(np.isfinite(M), axis=(1, 2))
         # end box and jump
         endbox = _horner(A, hI)
         jump = _wnorm_upper(wd, (endbox - xnext).mag()) * self.defect_scale
@@ -348,7 +353,7 @@ class _Engine:
         # max sub-hull width in units of the W-ball's box radius (for step control only)
         width = np.max((subs.hi - subs.lo) / self.wd.c[None, None, :], axis=(1, 2))
         finite &= np.all(hull.isfinite(), axis=1) & np.all(endbox.isfinite(), axis=1)
-        finite &= np.isfinite(jump)
+        finite &= np.all(np.isfinite(jump.reshape(K, -1)), axis=1)
         return dict(
             hI=hI,
             D=Dk,
@@ -381,33 +386,40 @@ class _Engine:
             Aw = J
         else:
             Aw = imatmul(imatmul(wd.W, J), wd.Winv)
-        Sy = (Aw + Aw.T) * 0.5
-        ok = np.all(Sy.isfinite(), axis=(1, 2))
-        Sy = Interval(
-            np.where(ok[:, None, None], Sy.lo, 0.0), np.where(ok[:, None, None], Sy.hi, 0.0)
-        )
-        Sm = Sy.mid()
-        Sr = Sy.rad_upper(Sm)
-        if self.drop_jac_radius:
-            Sr = np.zeros_like(Sr)
-        lam, Q = np.linalg.eigh(Sm)
-        QT = np.swapaxes(Q, -1, -2)
-        X = imatmul(QT, imatmul(Sm, Q))
-        G = imatmul(QT, Q) - np.eye(n)
-        eps = Interval.point(G.mag()).sum(-1).hi.max(axis=-1)
-        Xm = X.mag()
-        diag = np.arange(n)
-        Xm[:, diag, diag] = 0.0
-        off = Interval.point(Xm).sum(-1).hi
-        g = (Interval(X.hi[:, diag, diag]) + off).hi.max(axis=-1)
-        with np.errstate(all="ignore"):
-            lam_pos = (Interval(g) / (1.0 - Interval(eps))).hi
-            lam_neg = (Interval(g) / (1.0 + Interval(eps))).hi
-        lam_up = np.where(g >= 0, lam_pos, lam_neg)
-        srn = Interval.point(Sr).sum(-1).hi.max(axis=-1)
-        mu = up(lam_up + srn)
-        bad = (~ok) | ~(eps < 0.5) | ~np.isfinite(mu)
-        return np.where(bad, np.inf, mu), np.where(bad, np.nan, lam[:, -1])
+        return _sym_lognorm((Aw + Aw.T) * 0.5, self.drop_jac_radius)
+
+
+def _sym_lognorm(Sy: Interval, drop_jac_radius: bool = False):
+    """(upper bounds of lambda_max(S) for every symmetric S in the interval matrices Sy (B, n, n),
+    float lambda_max of their midpoints) (module docstring, step 3: Weyl + Gershgorin +
+    Ostrowski); inf / nan where Sy is unbounded or the eigenvector check fails."""
+    n = Sy.shape[-1]
+    ok = np.all(Sy.isfinite(), axis=(1, 2))
+    Sy = Interval(
+        np.where(ok[:, None, None], Sy.lo, 0.0), np.where(ok[:, None, None], Sy.hi, 0.0)
+    )
+    Sm = Sy.mid()
+    Sr = Sy.rad_upper(Sm)
+    if drop_jac_radius:
+        Sr = np.zeros_like(Sr)
+    lam, Q = np.linalg.eigh(Sm)
+    QT = np.swapaxes(Q, -1, -2)
+    X = imatmul(QT, imatmul(Sm, Q))
+    G = imatmul(QT, Q) - np.eye(n)
+    eps = Interval.point(G.mag()).sum(-1).hi.max(axis=-1)
+    Xm = X.mag()
+    diag = np.arange(n)
+    Xm[:, diag, diag] = 0.0
+    off = Interval.point(Xm).sum(-1).hi
+    g = (Interval(X.hi[:, diag, diag]) + off).hi.max(axis=-1)
+    with np.errstate(all="ignore"):
+        lam_pos = (Interval(g) / (1.0 - Interval(eps))).hi
+        lam_neg = (Interval(g) / (1.0 + Interval(eps))).hi
+    lam_up = np.where(g >= 0, lam_pos, lam_neg)
+    srn = Interval.point(Sr).sum(-1).hi.max(axis=-1)
+    mu = up(lam_up + srn)
+    bad = (~ok) | ~(eps < 0.5) | ~np.isfinite(mu)
+    return np.where(bad, np.inf, mu), np.where(bad, np.nan, lam[:, -1])
 
 
 def _as_box(Z0, n):
