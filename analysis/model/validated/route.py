@@ -28,6 +28,7 @@ from ...errors import CannotProveError
 from . import compose as cp
 from . import pairs
 from . import region as rg
+from .blockenc import block_enclose
 from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem
@@ -36,6 +37,10 @@ LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact loc
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
 # line-of-sight bound (edge, third agent, enclosure piece) triples evaluated at most (work units)
 SIGHT_MAX_TRIPLES = 20_000_000
+# followers from which on the block-triangular enclosure (blockenc.py) replaces the whole-system
+# one; BLOCK_HOLD: a follower stays in the block enclosure until its children have entered too
+BLOCK_FROM = 9
+BLOCK_HOLD = "descendants"
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
 
@@ -370,9 +375,8 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         # with OpenBLAS threads on a loaded machine (measured at F = 30), and one thread makes
         # the float proposals (hence the pieces) independent of the machine's thread count
         with threadpool_limits(limits=1, user_api="blas"):
-            W = lyapunov_weight(data.system)
             try:
-                enc = _enclose(data, W, stop, budget)
+                enc = _enclose(data, stop, budget, entered, loc)
             except CannotProveError as exc:
                 missing = [i for i in form.followers if i not in entered]
                 if not missing:  # pragma: no cover - every follower entered: "stopped"
@@ -542,10 +546,13 @@ def _slower(a: EdgeResult, b: EdgeResult) -> bool:
 
 
 # ------------------------------------------------------- work budget (issue #22, deterministic)
-def _enclose(data: _Data, W, stop, budget: tuple):
+def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict):
     """The enclosure from the exact initial box until every follower is inside its region, under
     the work budget (pieces evaluated, counted in ``meter``) and the wall-clock safety net;
-    anything but "stopped" is a CannotProveError naming why."""
+    anything but "stopped" is a CannotProveError naming why.  From ``BLOCK_FROM`` followers on
+    the block-triangular enclosure (blockenc.py): a follower in ``entered`` leaves it, its
+    children then take its certified envelope |z_i(t)| <= gz_i min(peak_i, C_i e^{-r_i t})
+    (t >= t_i, compose.py) as their input; below, the whole-system enclosure (enclosure.py)."""
     limit, meter, deadline = budget
     left = limit - meter[0]
     wall = deadline - time.perf_counter()
@@ -554,7 +561,25 @@ def _enclose(data: _Data, W, stop, budget: tuple):
         raise CannotProveError(
             "enclosure", f"{which} used up before the enclosure", budget_reached=True
         )
-    enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
+    if data.system.F >= BLOCK_FROM:
+
+        def bound(i: int, t: float) -> float:
+            """(|y_i(t')|_inf, |u_i(t')|_inf) <= (gy_i, gz_i) beta_i(t') <= (gy_i, gz_i) min(peak_i,
+            C_i e^{-r_i t}) for every t' >= t >= t_i (compose.Entered; |y| <= gy beta,
+            |u| <= |z| <= gz beta, region.py (c), (d)), rounded up."""
+            ei = entered[i]
+            if Fraction(t) < ei.t:
+                raise ValueError(f"follower {i}'s envelope asked for before its entry")
+            m = min(ei.peak, ei.C * cp._exp_up(-ei.r * Fraction(t)))
+            return _up(loc[i].gy * m), _up(loc[i].gz * m)
+
+        enc = block_enclose(
+            data.system, data.Z0, T_MAX, stop=stop, inside=lambda: tuple(entered),
+            bound=bound, hold=BLOCK_HOLD, time_budget=wall, max_work=left,
+        )  # fmt: skip
+    else:
+        W = lyapunov_weight(data.system)
+        enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
     meter[0] += enc.work
     if enc.status == "stopped":
         return enc

@@ -1,0 +1,535 @@
+"""Block-triangular validated enclosure (issue #24 item 3; docs/validated note, section 6b).
+
+The error system is a cascade in the topological order: follower f's block z_f = (y_f, u_f)
+obeys  z_f' = f_f(z_f, z_parents)  (system.py).  Instead of one weighted norm of the whole
+6F-dimensional error, every follower gets its own 6x6 weight W_f and its own error radius
+||e_f||_{W_f} <= r_f, and the coupling to the parents enters as an *input*:
+
+* Shared time grid; on each piece the float Taylor polynomial P (untrusted) of the followers
+  still *active* (not yet left); a follower that has left (it and, with ``hold``, its children are
+  inside their certified regions, compose.try_enter) has P_f = 0 and its state is bounded by its
+  certified envelope  |z_f(t)|_inf <= E_f(t_c)  for t >= t_c  (``bound``, the route's
+  gz_f min(peak_f, C_f e^{-r_f t_c}); t_c the chunk start, after its entry time).
+* Defect delta = P' - F(P) per block, exactly as in :mod:`.enclosure` (interval Taylor AD with
+  the Lagrange remainder; the defect of block f is weighted by W_f): D_f >= int ||delta_f||_{W_f}.
+* With e = Z - P, by the mean-value theorem on the segment between P and Z (inside the tube box),
+      e_f' = A_ff e_f + sum_{j in N_f, follower} A_fj e_j - delta_f,
+  A_ff in J_ff(tube) (6x6 interval), A_fj = [0 0; Dh_fj kd_f I] in the edge's interval
+  Jacobian.  Hence (log norm of the diagonal block, |W A e| <= |W||A||e| componentwise)
+      D+ ||e_f||_{W_f} <= mu_f ||e_f||_{W_f} + sum_j G_fj rbar_j + ||delta_f||_{W_f},
+  G_fj >= || |W_f| |A_fj| v_j ||_2 with |e_j| <= v_j rbar_j componentwise: v_j = c_j (row norms
+  of W_j^{-1}) and rbar_j = rsup_j for an active parent, v_j = 1 and rbar_j = E_j for a parent
+  that has left (P_j = 0, e_j = z_j).
+* Gronwall per block (as in :mod:`.enclosure`, step 4) with the input:
+      ||e_f(tau)|| <= M_f (r_f + D_f + h in_f) =: rsup_f,   in_f = sum_j G_fj rbar_j,
+      r_f^+ <= exp(int mu_f) r_f + M_f (D_f + h in_f) + jump_f,
+  computed level by level along the topological order (a parent's rsup before its children's).
+* Bootstrap on the tube hypothesis ||e_f|| <= rho_f for EVERY active block at once: if every
+  rsup_f < rho_f, then no block leaves its tube first (first-exit time argument: at the first
+  time T* some block reached rho_f, every bound above holds on [0, T*] and gives
+  ||e_f(T*)|| <= rsup_f < rho_f), so the hypothesis and the bounds hold on the whole piece.
+
+Cost per piece: the interval AD is linear in the number of edges; the log norms are of 6x6
+blocks (vectorised over the followers), the coupling one 6x6 product per edge, so memory and time
+per piece are linear in the number of edges (the whole-system enclosure's eigen-decomposition of
+a 6F x 6F matrix is what made 30 followers unreachable).  Every bound is rigorous (outward
+rounding, arb exp); the float Taylor pieces, weights, step control and exit policy only propose.
+
+The initial condition may be a BOX of states (``Z0`` an Interval): the initial radii are
+||W_f rad_f|| (issue #26 reuses this).  The result is an :class:`.enclosure.Enclosure` of the
+full state: for a block that has left, its piece and node boxes are its envelope box
+[-E_f, E_f] (rigorous, not tight).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from .enclosure import Enclosure, _as_box, _Engine, _exp_upper, _make_weight, _sym_lognorm
+from .interval import UNIT_ROUNDOFF, Interval, imatmul, up
+
+__all__ = ["block_enclose", "BlockWeights", "block_weights"]
+
+_TINY = 2.0**-1074
+
+
+class BlockWeights:
+    """Per-follower weights W_f (6 x 6, float, invertible): ||z_f||_{W_f} = ||W_f z_f||_2, with an
+    interval enclosure of W_f^{-1} and c_f >= row norms of W_f^{-1} (enclosure._make_weight)."""
+
+    def __init__(self, Ws):
+        wds = [_make_weight(np.asarray(W, dtype=float), 6) for W in Ws]
+        self.F = len(wds)
+        self.W = np.stack([w.W for w in wds])  # (F, 6, 6)
+        self.absW = np.abs(self.W)
+        self.Winv = Interval.stack([w.Winv for w in wds])  # (F, 6, 6)
+        self.cb = np.stack([w.c for w in wds])  # (F, 6)
+        self.c = self.cb.reshape(-1)  # (6F,)
+
+    @property
+    def identity(self) -> bool:
+        return False
+
+    def norm_upper(self, M) -> np.ndarray:
+        """(..., F) upper bounds of || |W_f| M_f ||_2 for a nonneg float M (..., 6F)."""
+        M = np.asarray(M, dtype=float)
+        lead = M.shape[:-1]
+        Mb = Interval.point(M.reshape(*lead, self.F, 1, 6))
+        WM = imatmul(Mb, np.swapaxes(self.absW, -1, -2))[..., 0, :]
+        return Interval(np.maximum(WM.lo, 0.0), WM.hi).sqr().sum(-1).sqrt().hi
+
+
+def block_weights(system, margin: float = 0.05) -> list[np.ndarray]:
+    """W_f = P_f^{1/2}, (B_f - a I)^T P_f + P_f (B_f - a I) = -I, B_f follower f's own 6 x 6
+    block of the linearisation (docs/validated note, section 1; a = 0 when B_f is Hurwitz with
+    abscissa < -margin).  Float; any invertible W is valid (rigour does not depend on it)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    om = system.omega_vec
+    Kom = np.array([[0, -om[2], om[1]], [om[2], 0, -om[0]], [-om[1], om[0], 0]])
+    out = []
+    for f in range(system.F):
+        kp, kd = float(system.kp_exact[f]), float(system.kd_exact[f])
+        S = np.zeros((3, 3))
+        for dv in system.d_exact[f]:
+            g = np.array([float(x) for x in dv])
+            g = g / np.linalg.norm(g)
+            S += np.eye(3) - np.outer(g, g)
+        B = np.block([[Kom, np.eye(3)], [-kp * S, Kom - kd * len(system.parents[f]) * np.eye(3)]])
+        absc = float(np.max(np.linalg.eigvals(B).real))
+        a = 0.0 if absc < -margin else absc + margin
+        P = solve_continuous_lyapunov((B - a * np.eye(6)).T, -np.eye(6))
+        lam, U = np.linalg.eigh(0.5 * (P + P.T))
+        if lam.min() <= 0:
+            raise ValueError(f"Lyapunov solve failed for follower {f + 1}")
+        out.append((U * np.sqrt(lam)) @ U.T)
+    return out
+
+
+def _sum_up(vals, seg, nseg: int, count: int) -> np.ndarray:
+    """Upper bounds of the sums of nonneg floats ``vals`` grouped by ``seg`` (at most ``count``
+    terms per group): the float sum, however ordered, is within gamma_{count-1} of the exact one
+    (Higham (4.4)); 2 (count + 1) u also covers the rounding of the product, then one ulp up."""
+    s = np.zeros(nseg)
+    np.add.at(s, seg, vals)
+    return up(s * (1.0 + 2.0 * (count + 1) * UNIT_ROUNDOFF) + count * _TINY)
+
+
+def _kom(om: Interval) -> Interval:
+    K = Interval.zeros((3, 3))
+    K[0, 1], K[0, 2], K[1, 0] = -om[2], om[1], om[2]
+    K[1, 2], K[2, 0], K[2, 1] = -om[0], -om[1], om[0]
+    return K
+
+
+def edge_jacobians(system, box: Interval) -> Interval:
+    """(B, E, 3, 3) enclosure of dh_ij/dq_ij over the boxes (B, n) (system.py's formula,
+    dh/dq = s kp [c I + q (d - 2 c q)^T / b], a = q.d, b = q.q, c = a/b; the Jacobian blocks of
+    follower i's u-row: -Dh towards y_i, +Dh towards y_j, kd_i I towards u_j)."""
+    C = system._ci
+    q = system.q_edges(box)  # (B, E, 3)
+    a = (q * C.d).sum(-1)
+    b = q.sqr().sum(-1)
+    c = a / b
+    dm2cq = C.d - (c[..., None] * q) * 2.0
+    outer = q[..., :, None] * dm2cq[..., None, :]
+    return (outer / b[..., None, None] + c[..., None, None] * np.eye(3)) * C.skp[:, None, None]
+
+
+class _Blocks:
+    """Index data of the active followers for one chunk (0-based follower numbers f)."""
+
+    def __init__(self, system, active: np.ndarray):
+        S = self.S = system
+        self.act = np.nonzero(active)[0]  # active followers (topological order)
+        self.pos = -np.ones(S.F, dtype=int)
+        self.pos[self.act] = np.arange(len(self.act))
+        ei, ej = S._ei - 1, S._ej - 1  # follower of the edge, parent (-1: the leader)
+        self.ea = np.nonzero(active[ei])[0]  # edges whose follower is active
+        self.ea_child = self.pos[ei[self.ea]]  # its position among the active followers
+        self.ea_parent = ej[self.ea]
+        A = len(self.act)
+        deg = np.bincount(self.ea_child, minlength=A) if A else np.zeros(0, dtype=int)
+        self.maxdeg = int(deg.max()) if A else 0
+        pad = np.full((A, max(self.maxdeg, 1)), len(self.ea))  # padded edge slots (len: a zero)
+        fill = np.zeros(A, dtype=int)
+        for k, c in enumerate(self.ea_child):
+            pad[c, fill[c]] = k
+            fill[c] += 1
+        self.pad = pad
+        fol = self.ea_parent >= 0
+        self.cpl = np.nonzero(fol)[0]  # positions (in ea) of the edges with a follower parent
+        self.cpl_parent = self.ea_parent[self.cpl]
+        self.cpl_child = self.ea_child[self.cpl]
+        self.cpl_active = active[self.cpl_parent]
+        # levels along the topological order (active parents only)
+        lev = np.zeros(A, dtype=int)
+        for k in range(len(self.cpl)):  # edges are listed follower by follower, in order
+            if self.cpl_active[k]:
+                c, p = self.cpl_child[k], self.pos[self.cpl_parent[k]]
+                lev[c] = max(lev[c], lev[p] + 1)
+        self.levels = [np.nonzero(lev == L)[0] for L in range(int(lev.max()) + 1 if A else 0)]
+        self.cpl_level = lev[self.cpl_child] if len(self.cpl) else np.zeros(0, dtype=int)
+        kd = S._ci.kd
+        self.kd_hi = kd.hi[self.ea]  # kd_i of each active edge (upper)
+        self.kdm = S._ci.kdm[self.act]
+        self.Kom = _kom(S._ci.om)
+        self.deg_max_in = max(1, self.maxdeg)
+
+
+def block_enclose(
+    system,
+    Z0,
+    t_end,
+    *,
+    weights=None,
+    stop: Callable | None = None,
+    inside: Callable | None = None,
+    bound: Callable | None = None,
+    hold: str = "entry",
+    max_pieces: int = 100000,
+    time_budget: float = 120.0,
+    max_work: int | None = None,
+    order: int = 16,
+    tol: float = 1e-16,
+    chunk: int = 96,
+    hull_sub: int = 4,
+    h_max: float = 10.0,
+    h_min: float = 1e-10,
+    mu_slack: float = 0.1,
+    log_growth_budget: float = 4.6,
+    max_radius: float = 1e3,
+    min_distance: float | None = None,
+    _defect_scale: float = 1.0,
+    _coupling_scale: float = 1.0,
+) -> Enclosure:
+    """Validated block-triangular enclosure of Z' = F(Z), Z(0) in Z0, on [0, t_end] (module
+    docstring).  ``weights``: per-follower 6 x 6 weights (default :func:`block_weights`).
+    ``stop(t, box)`` as in :func:`.enclosure.enclose` (called at every piece end with the node
+    box of the full state).  ``inside()`` returns the follower numbers (1-based) proven inside
+    their regions; ``bound(i, t)`` a float >= |z_i(t')|_inf for every t' >= t for such a follower
+    (t after its entry), as a pair (bound of the y components, bound of the u components).
+    Checked at each chunk start, such a follower leaves the enclosure: ``hold`` = "entry" at
+    once, "children" once its children are inside too, "descendants" once its children have
+    left (so a parent keeps its tight enclosure while any descendant is still enclosed).  ``max_work`` counts pieces evaluated.
+    ``_defect_scale``, ``_coupling_scale`` are deliberate-breakage hooks for mutation tests."""
+    t_clock = time.perf_counter()
+    S = system
+    n, F = S.n, S.F
+    box0 = _as_box(Z0, n)
+    bw = BlockWeights(block_weights(S) if weights is None else weights)
+    eng = _Engine(S, bw, order, hull_sub, _defect_scale, False, None)
+    t_end = float(t_end)
+    x = box0.mid()
+    r = bw.norm_upper(box0.rad_upper(x)[None, :])[0] if np.any(box0.lo != box0.hi) else np.zeros(F)
+    children: list[list[int]] = [[] for _ in range(F)]
+    for e in S.edge_list():
+        if e.j != 0:
+            children[e.j - 1].append(e.i - 1)
+    chunk = max(2, min(chunk, 120000 // n))
+    if min_distance is None:
+        min_distance = 1e-6 * float(np.min(np.linalg.norm(S._cf.sd, axis=-1)))
+    ts, plo, phi, nlo, nhi = [0.0], [], [], [box0.lo.copy()], [box0.hi.copy()]
+    rad, radn, xap, mus, dfs = [], [float(np.max(r, initial=0.0))], [x.copy()], [], []
+    exited = np.zeros(F, dtype=bool)
+    Eb = np.zeros((F, 6))  # envelope half-widths of the followers that have left
+    status = None
+    fail_reason = ""
+    step_factor = 1.0
+    chunk_cur = min(8, chunk)
+    work = 0
+    t = 0.0
+    s = hull_sub
+    try:
+        while t < t_end and status is None:
+            if time.perf_counter() - t_clock > time_budget:
+                status = "failed: time budget exceeded"
+                break
+            if max_work is not None and work >= max_work:
+                status = "failed: work budget reached"
+                break
+            if len(ts) - 1 >= max_pieces:
+                status = "failed: max_pieces reached"
+                break
+            # ---- 0. who has left (untrusted policy; the bounds used are the route's proofs)
+            if inside is not None:
+                ins = {int(i) - 1 for i in inside()}
+                for f in sorted(ins, reverse=hold == "descendants"):
+                    if exited[f]:
+                        continue
+                    if hold == "children" and not all(c in ins for c in children[f]):
+                        continue
+                    if hold == "descendants" and not all(exited[c] for c in children[f]):
+                        continue
+                    exited[f] = True
+                for f in np.nonzero(exited)[0]:
+                    ey, eu = (float(v) for v in bound(int(f) + 1, t))  # type: ignore[misc]
+                    if not (np.isfinite(ey) and np.isfinite(eu) and ey >= 0 and eu >= 0):
+                        raise ValueError(f"bound of follower {f + 1} is not finite and >= 0")
+                    Eb[f] = [ey, ey, ey, eu, eu, eu]
+            if np.all(exited):
+                status = "stopped"
+                break
+            exn = np.repeat(exited, 6)
+            x = np.where(exn, 0.0, x)
+            Ebn = Eb.reshape(-1)
+            blk = _Blocks(S, ~exited)
+            act = blk.act
+            # ---- 1. float Taylor pieces (approximation only)
+            As, t0s, t1s, xn, hq = [], [], [], [], []
+            xs, tc = x, t
+            cap = min(chunk_cur, max_pieces - (len(ts) - 1))
+            if max_work is not None:
+                cap = min(cap, max_work - work)
+            for _ in range(cap):
+                A = S.taylor_fast(xs, order) if n <= 600 else S.taylor(xs, order)
+                A[:, exn] = 0.0
+                if not np.all(np.isfinite(A)):
+                    break
+                scale = max(1.0, float(np.abs(A[0]).max()))
+                nu1 = float(np.abs(A[order - 1]).max())
+                nu2 = float(np.abs(A[order]).max())
+                h = h_max
+                if nu1 > 0:
+                    h = min(h, (tol * scale / nu1) ** (1.0 / (order - 1)))
+                if nu2 > 0:
+                    h = min(h, (tol * scale / nu2) ** (1.0 / order))
+                h *= step_factor
+                if not h >= h_min:
+                    break
+                t1 = tc + h
+                if t1 >= t_end or t_end - t1 < 1e-3 * h:
+                    t1 = t_end
+                tau = t1 - tc
+                xnext = A[order].copy()
+                for m in range(order - 1, -1, -1):
+                    xnext = xnext * tau + A[m]
+                if not np.all(np.isfinite(xnext)):
+                    break
+                As.append(A)
+                t0s.append(tc)
+                t1s.append(t1)
+                xn.append(xnext)
+                hq.append(tol * scale * max(tau, 1e-300))
+                xs, tc = xnext, t1
+                if t1 >= t_end:
+                    break
+            if not As:
+                status = (
+                    "failed: approximate solution breaks down "
+                    "(step size below h_min or non-finite Taylor series)"
+                )
+                break
+            Aa = np.array(As)
+            t0a, t1a, xna = np.array(t0s), np.array(t1s), np.array(xn)
+            ev = eng.evaluate(Aa, t0a, t1a, xna)
+            Kc = len(As)
+            work += Kc
+            fin = ev["finite"]
+            D, jump = ev["D"][:, act], ev["jump"][:, act]  # (Kc, A)
+            hup = ev["hI"].hi
+            subs = ev["subs"]
+            wid = (subs.hi - subs.lo) / bw.c[None, None, :]
+            wid = np.max(wid.reshape(Kc, s, F, 6), axis=(1, 3))[:, act]
+            # ---- 2. bootstrap + block Gronwall recursion (rigorous, upward rounding)
+            base = np.sum(D[fin] + jump[fin], axis=0) if np.any(fin) else np.zeros(len(act))
+            rho = np.tile(np.maximum(np.maximum(4.0 * r[act], 4.0 * base), 1e-13), (Kc, 1))
+            mu = np.full((Kc, s, len(act)), np.inf)
+            lmid = np.full((Kc, s, len(act)), np.nan)
+            G = np.full((Kc, len(blk.cpl)), np.inf)
+            need = np.ones(Kc, dtype=bool)
+            rr = r[act].copy()
+            k, tries, accepted = 0, 0, []
+            piece_fail = None
+            poor = False
+            while k < Kc:
+                if not fin[k]:
+                    piece_fail = "non-finite defect/enclosure (q_ij may vanish)"
+                    break
+                if need[k]:
+                    idx = np.nonzero(need & (np.arange(Kc) >= k))[0]
+                    mu[idx], lmid[idx], G[idx] = _tube_bounds(
+                        blk, bw, subs[idx], rho[idx], exn, Eb, _coupling_scale
+                    )
+                    need[idx] = False
+                if not (np.all(np.isfinite(mu[k])) and np.all(np.isfinite(G[k]))):
+                    piece_fail = "Jacobian enclosure unbounded on the tube (q_ij may vanish)"
+                    break
+                gap = np.nanmax(mu[k] - lmid[k], axis=0)
+                slack = np.maximum(
+                    mu_slack * np.maximum(1.0, np.nanmax(np.abs(lmid[k]), axis=0)),
+                    log_growth_budget / max(t_end, 1e-300),
+                )
+                if step_factor > 1e-2 and (
+                    np.any(D[k] > 1e3 * hq[k]) or np.any((gap > slack) & (wid[k] > 4.0 * rho[k]))
+                ):
+                    poor = True
+                    break
+                # int_0^h mu <= sum_j mu_j len_j (upper lengths where mu_j >= 0, lower where < 0)
+                eint = np.zeros(len(act))
+                pint = np.zeros(len(act))
+                for j in range(s):
+                    mj = mu[k, j]
+                    eint = up(eint + up(mj * np.where(mj >= 0, ev["dt"][k, j], ev["dtlo"][k, j])))
+                    pint = up(pint + up(np.maximum(mj, 0.0) * ev["dt"][k, j]))
+                Eup = np.array([_exp_upper(float(v)) for v in eint])
+                Mx = np.maximum(1.0, np.array([_exp_upper(float(v)) for v in pint]))
+                rsup, inp = _block_sup(blk, G[k], rr, D[k], Mx, float(hup[k]), Eb)
+                bad = ~(rsup < rho[k])
+                if np.any(bad):
+                    tries += 1
+                    if tries > 4:
+                        piece_fail = "bootstrap failed (error radius grows too fast)"
+                        break
+                    rho[k:, bad] = np.maximum(rho[k:, bad], 4.0 * rsup[bad])
+                    need[k:] = True
+                    continue
+                tries = 0
+                forced = up(D[k] + up(float(hup[k]) * inp))  # int of defect + input
+                rend = up(up(Eup * rr) + up(Mx * forced))
+                rnext = up(rend + jump[k])
+                if not np.all(rnext <= max_radius):
+                    piece_fail = "error radius exceeds max_radius"
+                    break
+                accepted.append((k, rsup, rend, rnext))
+                rr = rnext
+                k += 1
+            # ---- 3. record accepted pieces (full-state boxes), stop predicate
+            cact = bw.cb[act].reshape(-1)
+            cols = (6 * act[:, None] + np.arange(6)[None, :]).reshape(-1)
+            e_act = blk.ea
+            for k, rsup, rend, rnext in accepted:
+                hb, eb = ev["hull"][k].copy(), ev["endbox"][k].copy()
+                hb[cols] = hb[cols].widen(up(cact * np.repeat(rsup, 6)))
+                eb[cols] = eb[cols].widen(up(cact * np.repeat(rend, 6)))
+                for bx in (hb, eb):
+                    bx.lo[exn], bx.hi[exn] = -Ebn[exn], Ebn[exn]
+                ts.append(float(t1a[k]))
+                plo.append(hb.lo)
+                phi.append(hb.hi)
+                nlo.append(eb.lo)
+                nhi.append(eb.hi)
+                rad.append(float(np.max(rsup, initial=0.0)))
+                radn.append(float(np.max(rend, initial=0.0)))
+                xap.append(np.where(exn, 0.0, xna[k]))
+                mus.append(float(np.max(mu[k], initial=-np.inf)))
+                dfs.append(float(np.max(D[k], initial=0.0)))
+                x = xna[k]
+                t = float(t1a[k])
+                r[act] = rnext
+                qmin = S.q_edges(hb).mig()[e_act]
+                dmin = Interval.point(qmin).sqr().sum(-1).sqrt().lo
+                if len(dmin) and np.min(dmin) < min_distance:
+                    ed = S.edge_list()[int(e_act[int(np.argmin(dmin))])]
+                    status = (
+                        f"failed: near collision: distance lower bound {float(np.min(dmin)):.3g} "
+                        f"< min_distance for edge ({ed.i},{ed.j})"
+                    )
+                    break
+                if stop is not None and bool(stop(t, eb)):
+                    status = "stopped"
+                    break
+            if status is not None:
+                break
+            if piece_fail is not None or poor:
+                step_factor *= 0.5 if accepted else 0.25
+                chunk_cur = min(8, chunk)
+                if piece_fail is not None:
+                    fail_reason = piece_fail
+                    if step_factor < 1e-9:
+                        status = f"failed: {piece_fail}"
+            else:
+                step_factor = min(1.0, step_factor * 1.25)
+                chunk_cur = min(chunk, 2 * chunk_cur)
+    except (OverflowError, FloatingPointError) as exc:  # numbers beyond the float range
+        status = f"failed: floating-point range exceeded ({exc})"
+    K = len(ts) - 1
+    if status is None:
+        status = "reached t_end" if t >= t_end else f"failed: {fail_reason or 'unknown'}"
+    return Enclosure(
+        t=np.array(ts),
+        piece_lo=np.array(plo).reshape(K, n),
+        piece_hi=np.array(phi).reshape(K, n),
+        node_lo=np.array(nlo).reshape(K + 1, n),
+        node_hi=np.array(nhi).reshape(K + 1, n),
+        end_lo=np.array(nlo[-1]),
+        end_hi=np.array(nhi[-1]),
+        radius=np.array(rad),
+        radius_nodes=np.array(radn),
+        x_approx=np.array(xap).reshape(K + 1, n),
+        mu=np.array(mus),
+        defect=np.array(dfs),
+        status=status,
+        t_reached=float(ts[-1]),
+        elapsed=time.perf_counter() - t_clock,
+        order=order,
+        system=S,
+        work=work,
+    )
+
+
+def _tube_bounds(blk: _Blocks, bw: BlockWeights, subs: Interval, rho, exn, Eb, cscale: float):
+    """On the tube of the pieces (subs (m, s, n) sub-interval hulls of P, rho (m, A) radii of the
+    active blocks; blocks that have left: their envelope box): (mu (m, s, A) upper bounds of the
+    log norms mu_{W_f}(J_ff), their float midpoint values, G (m, C) coupling constants of the
+    edges with a follower parent (max over the sub-intervals))."""
+    m, s, n = subs.shape
+    act = blk.act
+    A = len(act)
+    rad = np.zeros((m, n))
+    cols = (6 * act[:, None] + np.arange(6)[None, :]).reshape(-1)
+    rad[:, cols] = up(bw.cb[act].reshape(-1)[None, :] * np.repeat(rho, 6, axis=1))
+    box = subs.widen(rad[:, None, :]).reshape(m * s, n)
+    Ebn = Eb.reshape(-1)
+    box.lo[:, exn] = -Ebn[exn]
+    box.hi[:, exn] = Ebn[exn]
+    Dh = edge_jacobians(blk.S, box)[:, blk.ea]  # (B, Ea, 3, 3)
+    B = m * s
+    # diagonal blocks J_ff = [[w K, I], [-sum_e Dh_e, w K - kd_f m_f I]]
+    Dpad = Interval.concatenate([Dh, Interval.zeros((B, 1, 3, 3))], axis=1)
+    sumD = Dpad[:, blk.pad].sum(axis=2)  # (B, A, 3, 3), rigorous sum
+    J = Interval.zeros((B, A, 6, 6))
+    eye = np.eye(3)
+    J[:, :, :3, :3] = blk.Kom
+    J[:, :, :3, 3:] = eye
+    J[:, :, 3:, :3] = -sumD
+    J[:, :, 3:, 3:] = blk.Kom - blk.kdm[:, None, None] * eye
+    Aw = imatmul(imatmul(bw.W[act], J), bw.Winv[act])
+    mu, lmid = _sym_lognorm(((Aw + Aw.T) * 0.5).reshape(B * A, 6, 6))
+    mu = mu.reshape(m, s, A)
+    lmid = lmid.reshape(m, s, A)
+    # coupling: G >= || |W_f| [0; |Dh_e| v_y + kd v_u] ||_2, v = c_j (active parent: |e_j| <=
+    # c_j rsup_j) or E_j (a parent that has left: |e_j| = |z_j| <= E_j, then rbar_j = 1)
+    cp_ = blk.cpl
+    par = np.maximum(blk.cpl_parent, 0)
+    v = np.where(blk.cpl_active[:, None], bw.cb[par], Eb[par])  # (C, 6)
+    Dm = Dh[:, cp_].mag()  # (B, C, 3, 3)
+    w = imatmul(Dm, v[None, :, :3, None])[..., 0] + Interval.point(blk.kd_hi[cp_][:, None] * 1.0) * v[:, 3:]
+    Wf = bw.absW[act[blk.cpl_child]][:, :, 3:]  # (C, 6, 3): |W_f| on the u rows
+    Wv = imatmul(Wf[None], w.hi[..., None])[..., 0]  # (B, C, 6)
+    g = Interval(np.maximum(Wv.lo, 0.0), Wv.hi).sqr().sum(-1).sqrt().hi * cscale
+    G = np.max(g.reshape(m, s, len(cp_)), axis=1) if len(cp_) else np.zeros((m, 0))
+    return mu, lmid, G
+
+
+def _block_sup(blk: _Blocks, G, rr, D, Mx, hup: float, Eb):
+    """rsup (A,) and the input bounds in_f (A,), level by level along the topological order:
+    rsup_f = M_f (r_f + D_f + h in_f), in_f = sum_j G_fj rbar_j (rbar: the parent's rsup when it
+    is active, 1 when it has left: its G already carries the envelope E_j), rounded up."""
+    A = len(blk.act)
+    inp = np.zeros(A)
+    rsup = np.zeros(A)
+    ex = ~blk.cpl_active
+    if np.any(ex):  # parents that have left: their envelope
+        inp = _sum_up(G[ex], blk.cpl_child[ex], A, blk.deg_max_in)
+    for L, fs in enumerate(blk.levels):
+        if L > 0:
+            sel = blk.cpl_active & (blk.cpl_level == L)
+            par = blk.pos[blk.cpl_parent[sel]]
+            add = _sum_up(up(G[sel] * rsup[par]), blk.cpl_child[sel], A, blk.deg_max_in)
+            inp[fs] = up(inp[fs] + add[fs])
+        rsup[fs] = up(Mx[fs] * up(up(rr[fs] + D[fs]) + up(hup * inp[fs])))
+    return rsup, inp
