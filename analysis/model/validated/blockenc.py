@@ -17,9 +17,9 @@ obeys  z_f' = f_f(z_f, z_parents)  (system.py).  Instead of one weighted norm of
   A_ff in J_ff(tube) (6x6 interval), A_fj = [0 0; Dh_fj kd_f I] in the edge's interval
   Jacobian.  Hence (log norm of the diagonal block, |W A e| <= |W||A||e| componentwise)
       D+ ||e_f||_{W_f} <= mu_f ||e_f||_{W_f} + sum_j G_fj rbar_j + ||delta_f||_{W_f},
-  G_fj >= || |W_f| |A_fj| v_j ||_2 with |e_j| <= v_j rbar_j componentwise: v_j = c_j (row norms
-  of W_j^{-1}) and rbar_j = rsup_j for an active parent, v_j = 1 and rbar_j = E_j for a parent
-  that has left (P_j = 0, e_j = z_j).
+  G_fj >= ||W_f A_fj W_j^{-1}||_2 (every A_fj in the interval matrix) and rbar_j = rsup_j for an
+  active parent; G_fj >= || |W_f A_fj| E_j ||_2 and rbar_j = 1 for a parent that has left
+  (P_j = 0, e_j = z_j, |z_j| <= E_j componentwise).
 * Gronwall per block (as in :mod:`.enclosure`, step 4) with the input:
       ||e_f(tau)|| <= M_f (r_f + D_f + h in_f) =: rsup_f,   in_f = sum_j G_fj rbar_j,
       r_f^+ <= exp(int mu_f) r_f + M_f (D_f + h in_f) + jump_f,
@@ -57,54 +57,75 @@ _TINY = 2.0**-1074
 
 
 class BlockWeights:
-    """Per-follower weights W_f (6 x 6, float, invertible): ||z_f||_{W_f} = ||W_f z_f||_2, with an
-    interval enclosure of W_f^{-1} and c_f >= row norms of W_f^{-1} (enclosure._make_weight)."""
+    """Per-block weights W_I (d_I x d_I float, invertible; block I = a group of consecutive
+    followers in topological order, d_I = 6 |I|): ||z_I||_{W_I} = ||W_I z_I||_2, with an interval
+    enclosure of W_I^{-1} and c_I >= the row norms of W_I^{-1} (enclosure._make_weight)."""
 
-    def __init__(self, Ws):
-        wds = [_make_weight(np.asarray(W, dtype=float), 6) for W in Ws]
-        self.F = len(wds)
-        self.W = np.stack([w.W for w in wds])  # (F, 6, 6)
-        self.absW = np.abs(self.W)
-        self.Winv = Interval.stack([w.Winv for w in wds])  # (F, 6, 6)
-        self.cb = np.stack([w.c for w in wds])  # (F, 6)
-        self.c = self.cb.reshape(-1)  # (6F,)
+    def __init__(self, Ws, groups):
+        self.groups = [np.asarray(g, dtype=int) for g in groups]
+        self.m = len(self.groups)
+        self.cols = [(6 * g[:, None] + np.arange(6)[None, :]).reshape(-1) for g in self.groups]
+        wds = [_make_weight(np.asarray(W, dtype=float), len(c)) for W, c in zip(Ws, self.cols)]
+        self.W = [w.W for w in wds]
+        self.absW = [np.abs(w.W) for w in wds]
+        self.Winv = [w.Winv for w in wds]
+        self.c = np.concatenate([w.c for w in wds])  # (n,): the groups are consecutive
+        self.start = np.array([c[0] for c in self.cols])
 
     @property
     def identity(self) -> bool:
         return False
 
     def norm_upper(self, M) -> np.ndarray:
-        """(..., F) upper bounds of || |W_f| M_f ||_2 for a nonneg float M (..., 6F)."""
+        """(..., m) upper bounds of || |W_I| M_I ||_2 for a nonneg float M (..., n)."""
         M = np.asarray(M, dtype=float)
-        lead = M.shape[:-1]
-        Mb = Interval.point(M.reshape(*lead, self.F, 1, 6))
-        WM = imatmul(Mb, np.swapaxes(self.absW, -1, -2))[..., 0, :]
-        return Interval(np.maximum(WM.lo, 0.0), WM.hi).sqr().sum(-1).sqrt().hi
+        out = np.empty(M.shape[:-1] + (self.m,))
+        for I, cols in enumerate(self.cols):
+            WM = imatmul(Interval.point(M[..., cols][..., None, :]), self.absW[I].T)[..., 0, :]
+            out[..., I] = Interval(np.maximum(WM.lo, 0.0), WM.hi).sqr().sum(-1).sqrt().hi
+        return out
 
 
-def block_weights(system, margin: float = 0.05) -> list[np.ndarray]:
-    """W_f = P_f^{1/2}, (B_f - a I)^T P_f + P_f (B_f - a I) = -I, B_f follower f's own 6 x 6
-    block of the linearisation (docs/validated note, section 1; a = 0 when B_f is Hurwitz with
-    abscissa < -margin).  Float; any invertible W is valid (rigour does not depend on it)."""
+def consecutive_groups(F: int, size: int) -> list[np.ndarray]:
+    """Followers 0..F-1 in consecutive groups of ``size`` (topological order)."""
+    size = max(1, int(size))
+    return [np.arange(a, min(F, a + size)) for a in range(0, F, size)]
+
+
+def block_weights(system, groups, margin: float = 0.05) -> list[np.ndarray]:
+    """W_I = P_I^{1/2}, (B_I - a I)^T P_I + P_I (B_I - a I) = -I, B_I the block's own part of
+    the linearisation (docs/validated note, section 1: follower blocks and the edges inside the
+    group; a = 0 when B_I is Hurwitz with abscissa < -margin).  Float; any invertible W is
+    valid (rigour does not depend on it)."""
     from scipy.linalg import solve_continuous_lyapunov
 
     om = system.omega_vec
     Kom = np.array([[0, -om[2], om[1]], [om[2], 0, -om[0]], [-om[1], om[0], 0]])
     out = []
-    for f in range(system.F):
-        kp, kd = float(system.kp_exact[f]), float(system.kd_exact[f])
-        S = np.zeros((3, 3))
-        for dv in system.d_exact[f]:
-            g = np.array([float(x) for x in dv])
-            g = g / np.linalg.norm(g)
-            S += np.eye(3) - np.outer(g, g)
-        B = np.block([[Kom, np.eye(3)], [-kp * S, Kom - kd * len(system.parents[f]) * np.eye(3)]])
+    for g in groups:
+        loc = {int(f): 6 * k for k, f in enumerate(g)}
+        d = 6 * len(g)
+        B = np.zeros((d, d))
+        for f in g:
+            o = loc[int(f)]
+            kp, kd = float(system.kp_exact[f]), float(system.kd_exact[f])
+            B[o : o + 3, o : o + 3] = Kom
+            B[o : o + 3, o + 3 : o + 6] = np.eye(3)
+            B[o + 3 : o + 6, o + 3 : o + 6] = Kom - kd * len(system.parents[f]) * np.eye(3)
+            for j, dv in zip(system.parents[f], system.d_exact[f]):
+                v = np.array([float(x) for x in dv])
+                P = np.eye(3) - np.outer(v, v) / (v @ v)
+                B[o + 3 : o + 6, o : o + 3] -= kp * P
+                if j - 1 in loc:
+                    oj = loc[j - 1]
+                    B[o + 3 : o + 6, oj : oj + 3] += kp * P
+                    B[o + 3 : o + 6, oj + 3 : oj + 6] += kd * np.eye(3)
         absc = float(np.max(np.linalg.eigvals(B).real))
         a = 0.0 if absc < -margin else absc + margin
-        P = solve_continuous_lyapunov((B - a * np.eye(6)).T, -np.eye(6))
+        P = solve_continuous_lyapunov((B - a * np.eye(d)).T, -np.eye(d))
         lam, U = np.linalg.eigh(0.5 * (P + P.T))
         if lam.min() <= 0:
-            raise ValueError(f"Lyapunov solve failed for follower {f + 1}")
+            raise ValueError(f"Lyapunov solve failed for the block of followers {list(g + 1)}")
         out.append((U * np.sqrt(lam)) @ U.T)
     return out
 
@@ -140,44 +161,59 @@ def edge_jacobians(system, box: Interval) -> Interval:
 
 
 class _Blocks:
-    """Index data of the active followers for one chunk (0-based follower numbers f)."""
+    """Index data of the active blocks for one chunk (blocks: groups of followers, bw.groups)."""
 
-    def __init__(self, system, active: np.ndarray):
+    def __init__(self, system, bw: BlockWeights, active: np.ndarray):
         S = self.S = system
-        self.act = np.nonzero(active)[0]  # active followers (topological order)
-        self.pos = -np.ones(S.F, dtype=int)
+        self.bw = bw
+        gid = np.empty(S.F, dtype=int)
+        off = np.empty(S.F, dtype=int)  # follower's offset inside its block
+        for I, g in enumerate(bw.groups):
+            gid[g] = I
+            off[g] = 6 * np.arange(len(g))
+        self.act = np.nonzero(active)[0]  # active blocks (topological order)
+        self.pos = -np.ones(bw.m, dtype=int)
         self.pos[self.act] = np.arange(len(self.act))
-        ei, ej = S._ei - 1, S._ej - 1  # follower of the edge, parent (-1: the leader)
-        self.ea = np.nonzero(active[ei])[0]  # edges whose follower is active
-        self.ea_child = self.pos[ei[self.ea]]  # its position among the active followers
-        self.ea_parent = ej[self.ea]
         A = len(self.act)
-        deg = np.bincount(self.ea_child, minlength=A) if A else np.zeros(0, dtype=int)
-        self.maxdeg = int(deg.max()) if A else 0
-        pad = np.full((A, max(self.maxdeg, 1)), len(self.ea))  # padded edge slots (len: a zero)
-        fill = np.zeros(A, dtype=int)
-        for k, c in enumerate(self.ea_child):
-            pad[c, fill[c]] = k
-            fill[c] += 1
-        self.pad = pad
-        fol = self.ea_parent >= 0
-        self.cpl = np.nonzero(fol)[0]  # positions (in ea) of the edges with a follower parent
-        self.cpl_parent = self.ea_parent[self.cpl]
-        self.cpl_child = self.ea_child[self.cpl]
-        self.cpl_active = active[self.cpl_parent]
-        # levels along the topological order (active parents only)
+        edges = S.edge_list()
+        self.members = []  # per active block: (follower, offset, [(edge, parent offset or None)])
+        cpl = []  # coupling edges: (edge, child block pos, u-row offset, parent f, parent block)
+        for a, I in enumerate(self.act):
+            mem = []
+            for f in bw.groups[I]:
+                own = []
+                for e in (e for e in edges if e.i - 1 == f):
+                    j = e.j - 1
+                    if j >= 0 and gid[j] == I:
+                        own.append((e.index, int(off[j])))
+                    else:
+                        own.append((e.index, None))
+                        if j >= 0:
+                            cpl.append((e.index, a, int(off[f]), j, int(gid[j])))
+                mem.append((int(f), int(off[f]), own))
+            self.members.append(mem)
+        self.cpl = [c[0] for c in cpl]
+        self.cpl_child = np.array([c[1] for c in cpl], dtype=int)
+        self.cpl_row = [c[2] for c in cpl]
+        self.cpl_parent = np.array([c[3] for c in cpl], dtype=int)  # parent follower
+        self.cpl_pblock = np.array([c[4] for c in cpl], dtype=int)
+        self.cpl_poff = [int(off[c[3]]) for c in cpl]
+        self.cpl_active = active[self.cpl_pblock] if cpl else np.zeros(0, dtype=bool)
         lev = np.zeros(A, dtype=int)
-        for k in range(len(self.cpl)):  # edges are listed follower by follower, in order
+        for k in range(len(cpl)):  # blocks are consecutive in topological order
             if self.cpl_active[k]:
-                c, p = self.cpl_child[k], self.pos[self.cpl_parent[k]]
+                c, p = self.cpl_child[k], self.pos[self.cpl_pblock[k]]
                 lev[c] = max(lev[c], lev[p] + 1)
         self.levels = [np.nonzero(lev == L)[0] for L in range(int(lev.max()) + 1 if A else 0)]
-        self.cpl_level = lev[self.cpl_child] if len(self.cpl) else np.zeros(0, dtype=int)
-        kd = S._ci.kd
-        self.kd_hi = kd.hi[self.ea]  # kd_i of each active edge (upper)
-        self.kdm = S._ci.kdm[self.act]
+        self.cpl_level = lev[self.cpl_child] if cpl else np.zeros(0, dtype=int)
+        cnt = np.bincount(self.cpl_child, minlength=A) if cpl else np.zeros(1, dtype=int)
+        self.deg_max_in = max(1, int(cnt.max(initial=0)))
+        self.kd = S._ci.kd
+        self.kdm = S._ci.kdm
         self.Kom = _kom(S._ci.om)
-        self.deg_max_in = max(1, self.maxdeg)
+        cols = [bw.cols[I] for I in self.act]
+        self.cols = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
+        self.sizes = np.array([len(c) for c in cols], dtype=int)
 
 
 def block_enclose(
@@ -185,6 +221,7 @@ def block_enclose(
     Z0,
     t_end,
     *,
+    group: int = 6,
     weights=None,
     stop: Callable | None = None,
     inside: Callable | None = None,
@@ -220,11 +257,17 @@ def block_enclose(
     S = system
     n, F = S.n, S.F
     box0 = _as_box(Z0, n)
-    bw = BlockWeights(block_weights(S) if weights is None else weights)
+    groups = consecutive_groups(F, group)
+    bw = BlockWeights(block_weights(S, groups) if weights is None else weights, groups)
+    m_blk = bw.m
     eng = _Engine(S, bw, order, hull_sub, _defect_scale, False, None)
     t_end = float(t_end)
     x = box0.mid()
-    r = bw.norm_upper(box0.rad_upper(x)[None, :])[0] if np.any(box0.lo != box0.hi) else np.zeros(F)
+    r = (
+        bw.norm_upper(box0.rad_upper(x)[None, :])[0]
+        if np.any(box0.lo != box0.hi)
+        else np.zeros(m_blk)
+    )
     children: list[list[int]] = [[] for _ in range(F)]
     for e in S.edge_list():
         if e.j != 0:
@@ -234,7 +277,10 @@ def block_enclose(
         min_distance = 1e-6 * float(np.min(np.linalg.norm(S._cf.sd, axis=-1)))
     ts, plo, phi, nlo, nhi = [0.0], [], [], [box0.lo.copy()], [box0.hi.copy()]
     rad, radn, xap, mus, dfs = [], [float(np.max(r, initial=0.0))], [x.copy()], [], []
-    exited = np.zeros(F, dtype=bool)
+    gone = np.zeros(m_blk, dtype=bool)  # blocks that have left the enclosure
+    gid = np.empty(F, dtype=int)
+    for I, g in enumerate(groups):
+        gid[g] = I
     Eb = np.zeros((F, 6))  # envelope half-widths of the followers that have left
     status = None
     fail_reason = ""
@@ -257,26 +303,33 @@ def block_enclose(
             # ---- 0. who has left (untrusted policy; the bounds used are the route's proofs)
             if inside is not None:
                 ins = {int(i) - 1 for i in inside()}
-                for f in sorted(ins, reverse=hold == "descendants"):
-                    if exited[f]:
+                for I in range(m_blk - 1, -1, -1):  # children lie in later blocks
+                    g = bw.groups[I]
+                    if gone[I] or not all(int(f) in ins for f in g):
                         continue
-                    if hold == "children" and not all(c in ins for c in children[f]):
+                    kids = [c for f in g for c in children[f]]
+                    if hold == "children" and not all(c in ins for c in kids):
                         continue
-                    if hold == "descendants" and not all(exited[c] for c in children[f]):
+                    if hold == "descendants" and not all(gid[c] == I or gone[gid[c]] for c in kids):
                         continue
-                    exited[f] = True
-                for f in np.nonzero(exited)[0]:
-                    ey, eu = (float(v) for v in bound(int(f) + 1, t))  # type: ignore[misc]
-                    if not (np.isfinite(ey) and np.isfinite(eu) and ey >= 0 and eu >= 0):
-                        raise ValueError(f"bound of follower {f + 1} is not finite and >= 0")
-                    Eb[f] = [ey, ey, ey, eu, eu, eu]
-            if np.all(exited):
+                    gone[I] = True
+                for I in np.nonzero(gone)[0]:
+                    for f in bw.groups[I]:
+                        ey, eu = (float(v) for v in bound(int(f) + 1, t))  # type: ignore[misc]
+                        if not (np.isfinite(ey) and np.isfinite(eu) and ey >= 0 and eu >= 0):
+                            raise ValueError(f"bound of follower {f + 1} is not finite and >= 0")
+                        Eb[f] = [ey, ey, ey, eu, eu, eu]
+            if np.all(gone):
                 status = "stopped"
                 break
-            exn = np.repeat(exited, 6)
+            fgone = np.zeros(F, dtype=bool)
+            for I in np.nonzero(gone)[0]:
+                fgone[bw.groups[I]] = True
+            exn = np.repeat(fgone, 6)
             x = np.where(exn, 0.0, x)
-            Ebn = Eb.reshape(-1)
-            blk = _Blocks(S, ~exited)
+            Ebn = np.where(exn, Eb.reshape(-1), 0.0)
+            Ebx = Ebn.reshape(F, 6)
+            blk = _Blocks(S, bw, ~gone)
             act = blk.act
             # ---- 1. float Taylor pieces (approximation only)
             As, t0s, t1s, xn, hq = [], [], [], [], []
@@ -332,8 +385,8 @@ def block_enclose(
             D, jump = ev["D"][:, act], ev["jump"][:, act]  # (Kc, A)
             hup = ev["hI"].hi
             subs = ev["subs"]
-            wid = (subs.hi - subs.lo) / bw.c[None, None, :]
-            wid = np.max(wid.reshape(Kc, s, F, 6), axis=(1, 3))[:, act]
+            wid = np.max((subs.hi - subs.lo) / bw.c[None, None, :], axis=1)  # (Kc, n)
+            wid = np.maximum.reduceat(wid, bw.start, axis=1)[:, act]
             # ---- 2. bootstrap + block Gronwall recursion (rigorous, upward rounding)
             base = np.sum(D[fin] + jump[fin], axis=0) if np.any(fin) else np.zeros(len(act))
             rho = np.tile(np.maximum(np.maximum(4.0 * r[act], 4.0 * base), 1e-13), (Kc, 1))
@@ -352,7 +405,7 @@ def block_enclose(
                 if need[k]:
                     idx = np.nonzero(need & (np.arange(Kc) >= k))[0]
                     mu[idx], lmid[idx], G[idx] = _tube_bounds(
-                        blk, bw, subs[idx], rho[idx], exn, Eb, _coupling_scale
+                        blk, bw, subs[idx], rho[idx], exn, Ebx, _coupling_scale
                     )
                     need[idx] = False
                 if not (np.all(np.isfinite(mu[k])) and np.all(np.isfinite(G[k]))):
@@ -377,7 +430,7 @@ def block_enclose(
                     pint = up(pint + up(np.maximum(mj, 0.0) * ev["dt"][k, j]))
                 Eup = np.array([_exp_upper(float(v)) for v in eint])
                 Mx = np.maximum(1.0, np.array([_exp_upper(float(v)) for v in pint]))
-                rsup, inp = _block_sup(blk, G[k], rr, D[k], Mx, float(hup[k]), Eb)
+                rsup, inp = _block_sup(blk, G[k], rr, D[k], Mx, float(hup[k]))
                 bad = ~(rsup < rho[k])
                 if np.any(bad):
                     tries += 1
@@ -398,13 +451,12 @@ def block_enclose(
                 rr = rnext
                 k += 1
             # ---- 3. record accepted pieces (full-state boxes), stop predicate
-            cact = bw.cb[act].reshape(-1)
-            cols = (6 * act[:, None] + np.arange(6)[None, :]).reshape(-1)
-            e_act = blk.ea
+            cact, cols = bw.c[blk.cols], blk.cols
+            e_act = np.nonzero(~fgone[S._ei - 1])[0]  # edges whose follower is enclosed
             for k, rsup, rend, rnext in accepted:
                 hb, eb = ev["hull"][k].copy(), ev["endbox"][k].copy()
-                hb[cols] = hb[cols].widen(up(cact * np.repeat(rsup, 6)))
-                eb[cols] = eb[cols].widen(up(cact * np.repeat(rend, 6)))
+                hb[cols] = hb[cols].widen(up(cact * np.repeat(rsup, blk.sizes)))
+                eb[cols] = eb[cols].widen(up(cact * np.repeat(rend, blk.sizes)))
                 for bx in (hb, eb):
                     bx.lo[exn], bx.hi[exn] = -Ebn[exn], Ebn[exn]
                 ts.append(float(t1a[k]))
@@ -473,52 +525,75 @@ def block_enclose(
 
 def _tube_bounds(blk: _Blocks, bw: BlockWeights, subs: Interval, rho, exn, Eb, cscale: float):
     """On the tube of the pieces (subs (m, s, n) sub-interval hulls of P, rho (m, A) radii of the
-    active blocks; blocks that have left: their envelope box): (mu (m, s, A) upper bounds of the
-    log norms mu_{W_f}(J_ff), their float midpoint values, G (m, C) coupling constants of the
-    edges with a follower parent (max over the sub-intervals))."""
+    active blocks; followers of blocks that have left: their envelope box): (mu (m, s, A) upper
+    bounds of the log norms mu_{W_I}(J_II), their float midpoint values, G (m, C) coupling
+    constants of the edges entering an active block from another follower block (max over the
+    sub-intervals))."""
     m, s, n = subs.shape
-    act = blk.act
-    A = len(act)
+    A = len(blk.act)
     rad = np.zeros((m, n))
-    cols = (6 * act[:, None] + np.arange(6)[None, :]).reshape(-1)
-    rad[:, cols] = up(bw.cb[act].reshape(-1)[None, :] * np.repeat(rho, 6, axis=1))
+    rad[:, blk.cols] = up(bw.c[blk.cols][None, :] * np.repeat(rho, blk.sizes, axis=1))
     box = subs.widen(rad[:, None, :]).reshape(m * s, n)
     Ebn = Eb.reshape(-1)
     box.lo[:, exn] = -Ebn[exn]
     box.hi[:, exn] = Ebn[exn]
-    Dh = edge_jacobians(blk.S, box)[:, blk.ea]  # (B, Ea, 3, 3)
+    Dh = edge_jacobians(blk.S, box)  # (B, E, 3, 3)
     B = m * s
-    # diagonal blocks J_ff = [[w K, I], [-sum_e Dh_e, w K - kd_f m_f I]]
-    Dpad = Interval.concatenate([Dh, Interval.zeros((B, 1, 3, 3))], axis=1)
-    sumD = Dpad[:, blk.pad].sum(axis=2)  # (B, A, 3, 3), rigorous sum
-    J = Interval.zeros((B, A, 6, 6))
     eye = np.eye(3)
-    J[:, :, :3, :3] = blk.Kom
-    J[:, :, :3, 3:] = eye
-    J[:, :, 3:, :3] = -sumD
-    J[:, :, 3:, 3:] = blk.Kom - blk.kdm[:, None, None] * eye
-    Aw = imatmul(imatmul(bw.W[act], J), bw.Winv[act])
-    mu, lmid = _sym_lognorm(((Aw + Aw.T) * 0.5).reshape(B * A, 6, 6))
-    mu = mu.reshape(m, s, A)
-    lmid = lmid.reshape(m, s, A)
-    # coupling: G >= || |W_f| [0; |Dh_e| v_y + kd v_u] ||_2, v = c_j (active parent: |e_j| <=
-    # c_j rsup_j) or E_j (a parent that has left: |e_j| = |z_j| <= E_j, then rbar_j = 1)
-    cp_ = blk.cpl
-    par = np.maximum(blk.cpl_parent, 0)
-    v = np.where(blk.cpl_active[:, None], bw.cb[par], Eb[par])  # (C, 6)
-    Dm = Dh[:, cp_].mag()  # (B, C, 3, 3)
-    w = imatmul(Dm, v[None, :, :3, None])[..., 0] + Interval.point(blk.kd_hi[cp_][:, None] * 1.0) * v[:, 3:]
-    Wf = bw.absW[act[blk.cpl_child]][:, :, 3:]  # (C, 6, 3): |W_f| on the u rows
-    Wv = imatmul(Wf[None], w.hi[..., None])[..., 0]  # (B, C, 6)
-    g = Interval(np.maximum(Wv.lo, 0.0), Wv.hi).sqr().sum(-1).sqrt().hi * cscale
-    G = np.max(g.reshape(m, s, len(cp_)), axis=1) if len(cp_) else np.zeros((m, 0))
+    mu = np.empty((m, s, A))
+    lmid = np.empty((m, s, A))
+    for a, I in enumerate(blk.act):
+        # J_II: per follower [[w K, I], [-sum_e Dh_e, w K - kd m I]], per edge inside the block
+        # [Dh_e, kd I] towards the parent's (y, u)
+        d = len(bw.cols[I])
+        J = Interval.zeros((B, d, d))
+        for f, o, own in blk.members[a]:
+            J[:, o : o + 3, o : o + 3] = blk.Kom
+            J[:, o : o + 3, o + 3 : o + 6] = eye
+            J[:, o + 3 : o + 6, o + 3 : o + 6] = blk.Kom - blk.kdm[f] * eye
+            acc = Interval.zeros((B, 3, 3))
+            for e, oj in own:
+                acc = acc - Dh[:, e]
+                if oj is not None:
+                    J[:, o + 3 : o + 6, oj : oj + 3] = J[:, o + 3 : o + 6, oj : oj + 3] + Dh[:, e]
+                    J[:, o + 3 : o + 6, oj + 3 : oj + 6] = (
+                        J[:, o + 3 : o + 6, oj + 3 : oj + 6] + blk.kd[e] * eye
+                    )
+            J[:, o + 3 : o + 6, o : o + 3] = acc
+        Aw = imatmul(imatmul(bw.W[I], J), bw.Winv[I])
+        mu_a, lm_a = _sym_lognorm((Aw + Aw.T) * 0.5)
+        mu[:, :, a] = mu_a.reshape(m, s)
+        lmid[:, :, a] = lm_a.reshape(m, s)
+    # coupling of edge (f, j), f in block I, j in block J: M = W_I[:, u_f] [Dh kd_f I] (the
+    # columns of W_I A_fj).  Active J: G >= ||M W_J^{-1}[rows of j]||_2 (so ||W_I A e_j|| <= G
+    # ||e_J||_{W_J}), bounded by min(||.||_F, sqrt(||.||_1 ||.||_inf)) of its magnitude; J has
+    # left: G >= || |M| E_j ||_2 (|e_j| = |z_j| <= E_j componentwise, then rbar = 1)
+    C = len(blk.cpl)
+    g = np.empty((B, C))
+    for k, e in enumerate(blk.cpl):
+        I, o = blk.act[blk.cpl_child[k]], blk.cpl_row[k]
+        Arow = Interval.zeros((B, 3, 6))
+        Arow[:, :, :3] = Dh[:, e]
+        Arow[:, :, 3:] = blk.kd[e] * eye
+        Mw = imatmul(bw.W[I][:, o + 3 : o + 6], Arow)  # (B, d_I, 6)
+        if blk.cpl_active[k]:
+            Jb, oj = blk.cpl_pblock[k], blk.cpl_poff[k]
+            Mj = imatmul(Mw, bw.Winv[Jb][oj : oj + 6, :]).mag()
+            fro = Interval.point(Mj).sqr().sum(-1).sum(-1).sqrt().hi
+            n1 = Interval.point(Mj).sum(-2).hi.max(axis=-1)
+            ninf = Interval.point(Mj).sum(-1).hi.max(axis=-1)
+            g[:, k] = np.minimum(fro, (Interval.point(n1) * ninf).sqrt().hi)
+        else:
+            ME = imatmul(Mw.mag(), Eb[blk.cpl_parent[k]][:, None])[..., 0]  # (B, d_I)
+            g[:, k] = ME.sqr().sum(-1).sqrt().hi
+    G = np.max((g * cscale).reshape(m, s, C), axis=1) if C else np.zeros((m, 0))
     return mu, lmid, G
 
 
-def _block_sup(blk: _Blocks, G, rr, D, Mx, hup: float, Eb):
-    """rsup (A,) and the input bounds in_f (A,), level by level along the topological order:
-    rsup_f = M_f (r_f + D_f + h in_f), in_f = sum_j G_fj rbar_j (rbar: the parent's rsup when it
-    is active, 1 when it has left: its G already carries the envelope E_j), rounded up."""
+def _block_sup(blk: _Blocks, G, rr, D, Mx, hup: float):
+    """rsup (A,) and the input bounds in_I (A,), level by level along the topological order:
+    rsup_I = M_I (r_I + D_I + h in_I), in_I = sum_e G_e rbar_e (rbar: the parent block's rsup
+    when it is active, 1 when it has left: its G already carries the envelope E_j), rounded up."""
     A = len(blk.act)
     inp = np.zeros(A)
     rsup = np.zeros(A)
@@ -528,7 +603,7 @@ def _block_sup(blk: _Blocks, G, rr, D, Mx, hup: float, Eb):
     for L, fs in enumerate(blk.levels):
         if L > 0:
             sel = blk.cpl_active & (blk.cpl_level == L)
-            par = blk.pos[blk.cpl_parent[sel]]
+            par = blk.pos[blk.cpl_pblock[sel]]
             add = _sum_up(up(G[sel] * rsup[par]), blk.cpl_child[sel], A, blk.deg_max_in)
             inp[fs] = up(inp[fs] + add[fs])
         rsup[fs] = up(Mx[fs] * up(up(rr[fs] + D[fs]) + up(hup * inp[fs])))

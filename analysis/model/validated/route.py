@@ -41,6 +41,7 @@ SIGHT_MAX_TRIPLES = 20_000_000
 # one; BLOCK_HOLD: a follower stays in the block enclosure until its children have entered too
 BLOCK_FROM = 9
 BLOCK_HOLD = "descendants"
+BLOCK_GROUP = 6  # followers per block (consecutive in topological order)
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
 
@@ -575,7 +576,7 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict):
 
         enc = block_enclose(
             data.system, data.Z0, T_MAX, stop=stop, inside=lambda: tuple(entered),
-            bound=bound, hold=BLOCK_HOLD, time_budget=wall, max_work=left,
+            bound=bound, hold=BLOCK_HOLD, group=BLOCK_GROUP, time_budget=wall, max_work=left,
         )  # fmt: skip
     else:
         W = lyapunov_weight(data.system)
