@@ -62,7 +62,7 @@ def _inside(enc, t, Z, cols, tol=1e-9) -> np.ndarray:
 
 Z1 = np.array([0.05, -0.03, 0.02, 0.01, 0.04, -0.02])  # follower 1's initial error (centre)
 Z2 = np.array([-0.02, 0.03, 0.01, 0.0, -0.01, 0.02, 0.01, 0.0, -0.02, 0.01, 0.0, 0.01,
-               0.0, -0.01, 0.02, -0.01, 0.01, 0.0])  # followers 2-4 (a point)
+               0.0, -0.01, 0.02, -0.01, 0.01, 0.0])  # fmt: skip  # followers 2-4 (a point)
 
 
 def test_block_enclosure_of_a_box_contains_every_corner_solution() -> None:
@@ -81,6 +81,9 @@ def test_block_enclosure_of_a_box_contains_every_corner_solution() -> None:
         z1[[0, 4]] += rad * np.array(signs)
         Z = _ref(np.concatenate([z1, Z2]), t)
         assert np.all(_inside(enc, t, Z, slice(0, 24))), signs
+        # and at every node (the node radius carries the input integrated over each piece)
+        Zn = _ref(np.concatenate([z1, Z2]), enc.t)
+        assert np.all((Zn >= enc.node_lo - 1e-12) & (Zn <= enc.node_hi + 1e-12)), signs
     # not vacuous: the second block's boxes stay narrow
     assert float(np.max(enc.piece_hi[:, 12:] - enc.piece_lo[:, 12:])) < 0.05
 

@@ -24,6 +24,7 @@ KERNEL_TESTS = [
     "tests/test_validated_kernel.py",
     "tests/test_validated_kernel_region.py",
     "tests/test_validated_kernel_compose.py",
+    "tests/test_validated_block_kernel.py",
 ]
 
 
