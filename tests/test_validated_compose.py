@@ -155,23 +155,8 @@ def _check_shape(name: str) -> None:
             spec.motion.rate, spec.motion.axis,
         )  # fmt: skip
         slowest[a.id] = min([exact[a.id]] + [slowest[j] for j in a.neighbors if j in slowest])
-    # E_i computed here from the reference's initial errors: the largest ||x~_kl(0)|| over the
-    # edges (k, l) of the follower and of its ancestors
-    nbrs = {a.id: tuple(a.neighbors) for a in spec.agents}
-
-    def ancestors(i: int) -> set[int]:
-        out, stack = {i}, [i]
-        while stack:
-            for j in nbrs[stack.pop()]:
-                if nbrs[j] and j not in out:
-                    out.add(j)
-                    stack.append(j)
-        return out
-
-    level = {
-        i: max(float(ref[(k, j)][0]) for k in ancestors(i) for j in nbrs[k])
-        for i in nbrs if nbrs[i]
-    }
+    # E_i computed here from the reference's initial errors (ancestors included)
+    level = shapes.reference_levels(spec, ref)
     for fid, f in v.followers.items():
         # the rate does not compound along the DAG: >= 0.8 x the slowest exact rate upstream
         assert f.rate >= 0.8 * slowest[fid], (fid, f.rate, exact[fid], slowest[fid])

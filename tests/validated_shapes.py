@@ -117,9 +117,56 @@ def chain(depth: int, size: float = 0.05) -> str:
     return _spec(f"chain-{depth}", (0, 0, 1), 0.4, agents)
 
 
+def shallow(followers: int, size: float = 0.05) -> str:
+    """Leader 1 at the centre, follower 2 senses [1], followers 3.. sense [1, 2] (depth 2, wide):
+    the followers on a tilted ring of radius 2 around the leader, 2 above it; rotation about a
+    tilted axis."""
+    rng = np.random.default_rng(followers)
+    dp, dv = _errors(rng, followers + 1, size)
+    agents = [{"id": 1, "desired": (0.0, 0.0, 0.0)}]
+    for k in range(2, followers + 2):
+        if k == 2:
+            des, nb = (0.0, 0.0, 1.0), [1]
+        else:
+            ang = 2 * math.pi * (k - 3) / (followers - 1)
+            des = (
+                round(2 * math.cos(ang), 4),
+                round(2 * math.sin(ang), 4),
+                round(0.3 * math.sin(2 * ang), 4),
+            )
+            nb = [1, 2]
+        agents.append(
+            {"id": k, "neighbors": nb, "desired": des, "position": np.add(des, dp[k - 1]),
+             "velocity": dv[k - 1]}
+        )  # fmt: skip
+    return _spec(f"shallow-{followers}", (0.3, 0.2, 1.0), 0.4, agents)
+
+
+def reference_levels(spec, ref) -> dict[int, float]:
+    """E_i computed from an independent reference's initial edge errors ``ref[(k, l)][0]``: the
+    largest ||x~_kl(0)|| over the edges (k, l) of follower i and of its ancestors (the level the
+    certified times refer to, certificate/times.py)."""
+    nbrs = {a.id: tuple(a.neighbors) for a in spec.agents}
+
+    def ancestors(i: int) -> set[int]:
+        out, stack = {i}, [i]
+        while stack:
+            for j in nbrs[stack.pop()]:
+                if nbrs[j] and j not in out:
+                    out.add(j)
+                    stack.append(j)
+        return out
+
+    return {
+        i: max(float(ref[(k, j)][0]) for k in ancestors(i) for j in nbrs[k])
+        for i in nbrs if nbrs[i]
+    }  # fmt: skip
+
+
 SHAPES = {
     "hexagon-previous": hexagon_previous,
     "hexagon-lff": hexagon_lff,
     "random-dag-8": lambda: random_dag(8, 8),
     "random-dag-30": lambda: random_dag(30, 30, name="random-dag-30"),
+    "shallow-10": lambda: shallow(10),
 }
