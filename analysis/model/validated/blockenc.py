@@ -178,10 +178,10 @@ class _Blocks:
         edges = S.edge_list()
         self.members = []  # per active block: (follower, offset, [(edge, parent offset or None)])
         cpl = []  # coupling edges: (edge, child block pos, u-row offset, parent f, parent block)
-        for a, I in enumerate(self.act):
+        for a, I in enumerate(self.act.tolist()):
             mem = []
             for f in bw.groups[I]:
-                own = []
+                own: list[tuple[int, int | None]] = []
                 for e in (e for e in edges if e.i - 1 == f):
                     j = e.j - 1
                     if j >= 0 and gid[j] == I:
@@ -260,7 +260,7 @@ def block_enclose(
     groups = consecutive_groups(F, group)
     bw = BlockWeights(block_weights(S, groups) if weights is None else weights, groups)
     m_blk = bw.m
-    eng = _Engine(S, bw, order, hull_sub, _defect_scale, False, None)
+    eng = _Engine(S, bw, order, hull_sub, _defect_scale, False, None)  # type: ignore[arg-type]
     t_end = float(t_end)
     x = box0.mid()
     r = (
@@ -313,7 +313,7 @@ def block_enclose(
                     if hold == "descendants" and not all(gid[c] == I or gone[gid[c]] for c in kids):
                         continue
                     gone[I] = True
-                for I in np.nonzero(gone)[0]:
+                for I in np.nonzero(gone)[0].tolist():
                     for f in bw.groups[I]:
                         ey, eu = (float(v) for v in bound(int(f) + 1, t))  # type: ignore[misc]
                         if not (np.isfinite(ey) and np.isfinite(eu) and ey >= 0 and eu >= 0):
@@ -323,7 +323,7 @@ def block_enclose(
                 status = "stopped"
                 break
             fgone = np.zeros(F, dtype=bool)
-            for I in np.nonzero(gone)[0]:
+            for I in np.nonzero(gone)[0].tolist():
                 fgone[bw.groups[I]] = True
             exn = np.repeat(fgone, 6)
             x = np.where(exn, 0.0, x)

@@ -564,7 +564,7 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict):
         )
     if data.system.F >= BLOCK_FROM:
 
-        def bound(i: int, t: float) -> float:
+        def bound(i: int, t: float) -> tuple[float, float]:
             """(|y_i(t')|_inf, |u_i(t')|_inf) <= (gy_i, gz_i) beta_i(t') <= (gy_i, gz_i) min(peak_i,
             C_i e^{-r_i t}) for every t' >= t >= t_i (compose.Entered; |y| <= gy beta,
             |u| <= |z| <= gz beta, region.py (c), (d)), rounded up."""
