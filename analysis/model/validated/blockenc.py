@@ -51,7 +51,7 @@ import numpy as np
 from .enclosure import Enclosure, _as_box, _Engine, _exp_upper, _make_weight, _sym_lognorm
 from .interval import UNIT_ROUNDOFF, Interval, imatmul, up
 
-__all__ = ["block_enclose", "BlockWeights", "block_weights"]
+__all__ = ["block_enclose", "BlockWeights", "block_weights", "leaving"]
 
 _TINY = 2.0**-1074
 
@@ -90,6 +90,33 @@ def consecutive_groups(F: int, size: int) -> list[np.ndarray]:
     """Followers 0..F-1 in consecutive groups of ``size`` (topological order)."""
     size = max(1, int(size))
     return [np.arange(a, min(F, a + size)) for a in range(0, F, size)]
+
+
+def leaving(system, groups, ins: set[int], hold: str, gone=None) -> np.ndarray:
+    """The groups that leave the block enclosure once the followers ``ins`` (0-based) are
+    inside their regions (block_enclose, step 0; an untrusted policy): a group whose followers
+    are all inside leaves at once ("entry"), once its children are inside too ("children"), or
+    once every child outside the group has left ("descendants"; children lie in later groups,
+    so one pass from the last group is the fixpoint).  ``gone``: the groups already left."""
+    gone = np.zeros(len(groups), dtype=bool) if gone is None else gone.copy()
+    gid = np.empty(system.F, dtype=int)
+    for I, g in enumerate(groups):
+        gid[g] = I
+    children: list[list[int]] = [[] for _ in range(system.F)]
+    for e in system.edge_list():
+        if e.j != 0:
+            children[e.j - 1].append(e.i - 1)
+    for I in range(len(groups) - 1, -1, -1):
+        g = groups[I]
+        if gone[I] or not all(int(f) in ins for f in g):
+            continue
+        kids = [c for f in g for c in children[f]]
+        if hold == "children" and not all(c in ins for c in kids):
+            continue
+        if hold == "descendants" and not all(gid[c] == I or gone[gid[c]] for c in kids):
+            continue
+        gone[I] = True
+    return gone
 
 
 def block_weights(system, groups, margin: float = 0.05) -> list[np.ndarray]:
@@ -268,19 +295,12 @@ def block_enclose(
         if np.any(box0.lo != box0.hi)
         else np.zeros(m_blk)
     )
-    children: list[list[int]] = [[] for _ in range(F)]
-    for e in S.edge_list():
-        if e.j != 0:
-            children[e.j - 1].append(e.i - 1)
     chunk = max(2, min(chunk, 120000 // n))
     if min_distance is None:
         min_distance = 1e-6 * float(np.min(np.linalg.norm(S._cf.sd, axis=-1)))
     ts, plo, phi, nlo, nhi = [0.0], [], [], [box0.lo.copy()], [box0.hi.copy()]
     rad, radn, xap, mus, dfs = [], [float(np.max(r, initial=0.0))], [x.copy()], [], []
     gone = np.zeros(m_blk, dtype=bool)  # blocks that have left the enclosure
-    gid = np.empty(F, dtype=int)
-    for I, g in enumerate(groups):
-        gid[g] = I
     Eb = np.zeros((F, 6))  # envelope half-widths of the followers that have left
     status = None
     fail_reason = ""
@@ -302,17 +322,7 @@ def block_enclose(
                 break
             # ---- 0. who has left (untrusted policy; the bounds used are the route's proofs)
             if inside is not None:
-                ins = {int(i) - 1 for i in inside()}
-                for I in range(m_blk - 1, -1, -1):  # children lie in later blocks
-                    g = bw.groups[I]
-                    if gone[I] or not all(int(f) in ins for f in g):
-                        continue
-                    kids = [c for f in g for c in children[f]]
-                    if hold == "children" and not all(c in ins for c in kids):
-                        continue
-                    if hold == "descendants" and not all(gid[c] == I or gone[gid[c]] for c in kids):
-                        continue
-                    gone[I] = True
+                gone = leaving(S, bw.groups, {int(i) - 1 for i in inside()}, hold, gone)
                 for I in np.nonzero(gone)[0].tolist():
                     for f in bw.groups[I]:
                         ey, eu = (float(v) for v in bound(int(f) + 1, t))  # type: ignore[misc]

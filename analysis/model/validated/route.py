@@ -21,6 +21,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from ...errors import CannotProveError
 from . import compose as cp
 from . import pairs
 from . import region as rg
-from .blockenc import block_enclose
+from .blockenc import block_enclose, consecutive_groups, leaving
 from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem
@@ -287,6 +288,7 @@ def run(
         return _fail(f"agents {a} and {b} have the same desired point: they meet as t -> inf")
     best = None
     meter = [0]  # enclosure work units used so far
+    memo: dict = {}  # the last enclosure computed, replayed by the next fraction (_replay)
     for frac in fractions:
         if meter[0] >= budget:
             break
@@ -297,7 +299,7 @@ def run(
             best = best or _fail(f"no local certificate at {frac} x the exact rate ({exc})")
             continue
         try:
-            res = _attempt(data, loc, frac, (budget, meter, deadline))
+            res = _attempt(data, loc, frac, (budget, meter, deadline), memo)
         except CannotProveError as exc:
             best = _fail(f"{exc} (lambda = {frac:g} x exact local rate)", meter[0])
             if exc.budget_reached:
@@ -328,9 +330,12 @@ def _box(Z) -> tuple[np.ndarray, np.ndarray]:
     return z, z
 
 
-def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
+def _attempt(
+    data: _Data, loc: dict, frac: float, budget: tuple, memo: dict | None = None
+) -> RouteResult:
     """One attempt at one lambda fraction: per-follower entry along the topological order
-    (compose.try_enter) at piece ends of the whole-system enclosure, then the edge envelopes."""
+    (compose.try_enter) at piece ends of the enclosure, then the edge envelopes.  ``memo``: the
+    previous fraction's enclosure, replayed first (:func:`_replay`)."""
     form = data.form
     entered: dict[int, cp.Entered] = {}  # follower -> its entry record (compose.py)
     why: dict[int, str] = {}
@@ -377,7 +382,12 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         # the float proposals (hence the pieces) independent of the machine's thread count
         with threadpool_limits(limits=1, user_api="blas"):
             try:
-                enc = _enclose(data, stop, budget, entered, loc)
+                enc: Any = _replay(data, memo, stop, budget, entered) if memo else None
+                if enc is None:  # a fresh enclosure: the replay's entries are forgotten
+                    entered.clear()
+                    why.clear()
+                    ends[0] = 0
+                    enc = _enclose(data, stop, budget, entered, loc, memo)
             except CannotProveError as exc:
                 missing = [i for i in form.followers if i not in entered]
                 if not missing:  # pragma: no cover - every follower entered: "stopped"
@@ -546,14 +556,58 @@ def _slower(a: EdgeResult, b: EdgeResult) -> bool:
     return tb is not None and (ta is None or tb < ta)
 
 
+def _replay(data: _Data, memo: dict, stop, budget: tuple, entered: dict):
+    """The previous fraction's enclosure ``memo["enc"]`` replayed with this fraction's entry
+    tests (issue #24: the six fractions otherwise compute it six times).  It is a rigorous
+    enclosure of the same true solution from the same box ``data.Z0`` whatever entries steered
+    it (a block that left carries an envelope proven by the previous fraction's certificates, a
+    true bound), so entering at its piece ends is sound.  Returns it cut at the piece end where
+    every follower has entered; None when a fresh enclosure is needed; raises the recorded
+    failure when a fresh run would repeat it exactly: it ended in a failure (not a budget), its
+    work fits in the budget left, and no entry steered it or would steer the fresh run (the
+    whole-system enclosure is never steered; the block enclosure only by a group leaving,
+    blockenc.leaving)."""
+    prev = memo.get("enc")
+    if prev is None:
+        return None
+    for k in range(1, len(prev.t)):
+        if stop(float(prev.t[k]), Interval(prev.node_lo[k], prev.node_hi[k])):
+            return _cut(prev, k)
+    limit, meter, _deadline = budget
+    if not prev.status.startswith("failed") or "budget" in prev.status:
+        return None
+    if prev.work > limit - meter[0]:
+        return None
+    if data.system.F >= BLOCK_FROM:
+        groups = consecutive_groups(data.system.F, BLOCK_GROUP)
+        for ins in (memo["entered"], frozenset(entered)):
+            if leaving(data.system, groups, {i - 1 for i in ins}, BLOCK_HOLD):
+                return None
+    raise _enclosure_error(prev, limit)
+
+
+def _cut(enc, k: int):
+    """The enclosure ``enc`` on its first k pieces (t[0..k]), stopped there."""
+    from dataclasses import replace
+
+    return replace(
+        enc, t=enc.t[: k + 1], piece_lo=enc.piece_lo[:k], piece_hi=enc.piece_hi[:k],
+        node_lo=enc.node_lo[: k + 1], node_hi=enc.node_hi[: k + 1], end_lo=enc.node_lo[k].copy(),
+        end_hi=enc.node_hi[k].copy(), radius=enc.radius[:k], radius_nodes=enc.radius_nodes[: k + 1],
+        x_approx=enc.x_approx[: k + 1], mu=enc.mu[:k], defect=enc.defect[:k], status="stopped",
+        t_reached=float(enc.t[k]),
+    )  # fmt: skip
+
+
 # ------------------------------------------------------- work budget (issue #22, deterministic)
-def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict):
+def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict, memo: dict | None = None):
     """The enclosure from the exact initial box until every follower is inside its region, under
     the work budget (pieces evaluated, counted in ``meter``) and the wall-clock safety net;
     anything but "stopped" is a CannotProveError naming why.  From ``BLOCK_FROM`` followers on
     the block-triangular enclosure (blockenc.py): a follower in ``entered`` leaves it, its
     children then take its certified envelope |z_i(t)| <= gz_i min(peak_i, C_i e^{-r_i t})
-    (t >= t_i, compose.py) as their input; below, the whole-system enclosure (enclosure.py)."""
+    (t >= t_i, compose.py) as their input; below, the whole-system enclosure (enclosure.py).
+    ``memo`` keeps the enclosure and the entries for the next fraction's :func:`_replay`."""
     limit, meter, deadline = budget
     left = limit - meter[0]
     wall = deadline - time.perf_counter()
@@ -582,24 +636,31 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict):
         W = lyapunov_weight(data.system)
         enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
     meter[0] += enc.work
+    if memo is not None:  # for the next fraction (_replay)
+        memo.update(enc=enc, entered=frozenset(entered))
     if enc.status == "stopped":
         return enc
+    raise _enclosure_error(enc, limit)
+
+
+def _enclosure_error(enc, limit: int) -> CannotProveError:
+    """The named reason of an enclosure that did not stop (``limit``: the work budget)."""
     where = f"t = {float(enc.t[-1]) if len(enc.t) else 0.0:.4g} s"
     if enc.status.startswith("failed: work budget"):
-        raise CannotProveError(
+        return CannotProveError(
             "enclosure", f"work budget of {limit} pieces reached at {where} before the region",
             budget_reached=True,
         )  # fmt: skip
     if enc.status.startswith("failed: time budget"):
-        raise CannotProveError(
+        return CannotProveError(
             "enclosure", f"wall-clock safety net reached at {where} before the region",
             budget_reached=True,
         )  # fmt: skip
     if enc.status == "reached t_end":
-        raise CannotProveError(
+        return CannotProveError(
             "enclosure", f"did not reach the certified region by t = {T_MAX:g} s"
         )
-    raise CannotProveError("enclosure", f"{enc.status.removeprefix('failed: ')} at {where}")
+    return CannotProveError("enclosure", f"{enc.status.removeprefix('failed: ')} at {where}")
 
 
 def _down(x: Fraction) -> float:
