@@ -104,3 +104,25 @@ def test_groups_leave_bottom_up_under_the_descendants_policy() -> None:
     assert be.leaving(S, groups, {0, 1}, "entry").tolist() == [True, False]
     assert be.leaving(S, groups, {0, 1}, "children").tolist() == [False, False]
     assert be.leaving(S, groups, {0, 1, 2}, "children").tolist() == [True, False]
+
+
+def test_a_block_enclosure_failure_is_enclosed_once(monkeypatch) -> None:
+    """The same from route.BLOCK_FROM followers on (the block enclosure; shallow-10): no group
+    has left or would leave, so a fresh run would repeat the failure."""
+    from . import validated_shapes as shapes
+
+    calls: list[int] = []
+    real = route.block_enclose
+
+    def failing(*a, **k):
+        calls.append(1)
+        enc = real(*a, **{**k, "stop": None, "inside": None, "max_work": 2})
+        return replace(enc, status="failed: bootstrap failed (error radius grows too fast)")
+
+    monkeypatch.setattr(route, "block_enclose", failing)
+    spec = parse_spec(shapes.SHAPES["shallow-10"]())
+    assert sum(1 for a in spec.agents if a.neighbors) >= route.BLOCK_FROM
+    res = route.run(Model(spec), budget=500)
+    assert not res.ok and "bootstrap failed" in res.summary, res.summary
+    assert "lambda = 0.5 x" in res.summary
+    assert len(calls) == 1

@@ -581,7 +581,7 @@ def _replay(data: _Data, memo: dict, stop, budget: tuple, entered: dict):
     if data.system.F >= BLOCK_FROM:
         groups = consecutive_groups(data.system.F, BLOCK_GROUP)
         for ins in (memo["entered"], frozenset(entered)):
-            if leaving(data.system, groups, {i - 1 for i in ins}, BLOCK_HOLD):
+            if leaving(data.system, groups, {i - 1 for i in ins}, BLOCK_HOLD).any():
                 return None
     raise _enclosure_error(prev, limit)
 
