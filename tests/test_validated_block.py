@@ -8,7 +8,7 @@ samples.
   [1, 2]; depth 2, rotation about a tilted axis): CERTIFIED (default tier: the claims on [0, 130 s]; slow tier: up to 1.2 x the
   longest certified time to 0.1%, ~490 s simulated).
 * random-dag-30 (random_dag(30, 30): 1-3 earlier neighbours): NOT certified yet (measured:
-  SUPPORTED in 1325 s, the block enclosure's error radius grows through the nine levels of the
+  SUPPORTED in 116 s, the block enclosure's error radius grows through the nine levels of the
   DAG, G_fj / |mu_f| ~ 50-1300 per level, until the tube reaches q_ij = 0 at t ~ 25 s, before
   any block has left).  A strict xfail: it fails loudly once the route certifies it."""
 
