@@ -21,6 +21,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from ...errors import CannotProveError
 from . import compose as cp
 from . import pairs
 from . import region as rg
+from .blockenc import block_enclose, consecutive_groups, leaving
 from .enclosure import enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem, SinusoidalScale
@@ -36,6 +38,11 @@ LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact loc
 T_MAX = 3000.0  # s: longest enclosure attempted (the work budget usually ends it first)
 # line-of-sight bound (edge, third agent, enclosure piece) triples evaluated at most (work units)
 SIGHT_MAX_TRIPLES = 20_000_000
+# followers from which on the block-triangular enclosure (blockenc.py) replaces the whole-system
+# one; BLOCK_HOLD: a follower stays in the block enclosure until its children have entered too
+BLOCK_FROM = 9
+BLOCK_HOLD = "descendants"
+BLOCK_GROUP = 6  # followers per block (consecutive in topological order)
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
 
@@ -334,6 +341,7 @@ def run(
         return _fail(f"agents {a} and {b} have the same desired point: they meet as t -> inf")
     best = None
     meter = [0]  # enclosure work units used so far
+    memo: dict = {}  # the last enclosure computed, replayed by the next fraction (_replay)
     for frac in fractions:
         if meter[0] >= budget:
             break
@@ -344,7 +352,7 @@ def run(
             best = best or _fail(f"no local certificate at {frac} x the exact rate ({exc})")
             continue
         try:
-            res = _attempt(data, loc, frac, (budget, meter, deadline))
+            res = _attempt(data, loc, frac, (budget, meter, deadline), memo)
         except CannotProveError as exc:
             best = _fail(f"{exc} (lambda = {frac:g} x exact local rate)", meter[0])
             if exc.budget_reached:
@@ -375,9 +383,12 @@ def _box(Z) -> tuple[np.ndarray, np.ndarray]:
     return z, z
 
 
-def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
+def _attempt(
+    data: _Data, loc: dict, frac: float, budget: tuple, memo: dict | None = None
+) -> RouteResult:
     """One attempt at one lambda fraction: per-follower entry along the topological order
-    (compose.try_enter) at piece ends of the whole-system enclosure, then the edge envelopes."""
+    (compose.try_enter) at piece ends of the enclosure, then the edge envelopes.  ``memo``: the
+    previous fraction's enclosure, replayed first (:func:`_replay`)."""
     form = data.form
     entered: dict[int, cp.Entered] = {}  # follower -> its entry record (compose.py)
     why: dict[int, str] = {}
@@ -423,9 +434,13 @@ def _attempt(data: _Data, loc: dict, frac: float, budget: tuple) -> RouteResult:
         # with OpenBLAS threads on a loaded machine (measured at F = 30), and one thread makes
         # the float proposals (hence the pieces) independent of the machine's thread count
         with threadpool_limits(limits=1, user_api="blas"):
-            W = _weight(data.system)
             try:
-                enc = _enclose(data, W, stop, budget)
+                enc: Any = _replay(data, memo, stop, budget, entered) if memo else None
+                if enc is None:  # a fresh enclosure: the replay's entries are forgotten
+                    entered.clear()
+                    why.clear()
+                    ends[0] = 0
+                    enc = _enclose(data, stop, budget, entered, loc, memo)
             except CannotProveError as exc:
                 missing = [i for i in form.followers if i not in entered]
                 if not missing:  # pragma: no cover - every follower entered: "stopped"
@@ -637,11 +652,65 @@ def _slower(a: EdgeResult, b: EdgeResult) -> bool:
     return tb is not None and (ta is None or tb < ta)
 
 
+def _replay(data: _Data, memo: dict, stop, budget: tuple, entered: dict):
+    """The previous fraction's enclosure ``memo["enc"]`` replayed with this fraction's entry
+    tests (issue #24: the six fractions otherwise compute it six times).  It is a rigorous
+    enclosure of the same true solution from the same box ``data.Z0`` whatever entries steered
+    it (a block that left carries an envelope proven by the previous fraction's certificates, a
+    true bound), so entering at its piece ends is sound.  Returns it cut at the piece end where
+    every follower has entered; None when a fresh enclosure is needed; raises the recorded
+    failure when a fresh run would repeat it exactly: it ended in a failure (not a budget), its
+    work fits in the budget left, and no entry steered it or would steer the fresh run (the
+    whole-system enclosure is never steered; the block enclosure only by a group leaving,
+    blockenc.leaving)."""
+    prev = memo.get("enc")
+    if prev is None:
+        return None
+    for k in range(1, len(prev.t)):
+        if stop(float(prev.t[k]), Interval(prev.node_lo[k], prev.node_hi[k])):
+            return _cut(prev, k)
+    limit, meter, _deadline = budget
+    if not prev.status.startswith("failed") or "budget" in prev.status:
+        return None
+    if prev.work > limit - meter[0]:
+        return None
+    if _uses_blocks(data.system):
+        groups = consecutive_groups(data.system.F, BLOCK_GROUP)
+        for ins in (memo["entered"], frozenset(entered)):
+            if leaving(data.system, groups, {i - 1 for i in ins}, BLOCK_HOLD).any():
+                return None
+    raise _enclosure_error(prev, limit)
+
+
+def _uses_blocks(system: FormationSystem) -> bool:
+    """The block-triangular enclosure (blockenc.py) from BLOCK_FROM followers on; it knows the
+    error states only, so a sinusoidal scale's phase states (#25) keep the whole-system enclosure
+    (with _weight's phase block)."""
+    return system.F >= BLOCK_FROM and system.scale is None
+
+
+def _cut(enc, k: int):
+    """The enclosure ``enc`` on its first k pieces (t[0..k]), stopped there."""
+    from dataclasses import replace
+
+    return replace(
+        enc, t=enc.t[: k + 1], piece_lo=enc.piece_lo[:k], piece_hi=enc.piece_hi[:k],
+        node_lo=enc.node_lo[: k + 1], node_hi=enc.node_hi[: k + 1], end_lo=enc.node_lo[k].copy(),
+        end_hi=enc.node_hi[k].copy(), radius=enc.radius[:k], radius_nodes=enc.radius_nodes[: k + 1],
+        x_approx=enc.x_approx[: k + 1], mu=enc.mu[:k], defect=enc.defect[:k], status="stopped",
+        t_reached=float(enc.t[k]),
+    )  # fmt: skip
+
+
 # ------------------------------------------------------- work budget (issue #22, deterministic)
-def _enclose(data: _Data, W, stop, budget: tuple):
+def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict, memo: dict | None = None):
     """The enclosure from the exact initial box until every follower is inside its region, under
     the work budget (pieces evaluated, counted in ``meter``) and the wall-clock safety net;
-    anything but "stopped" is a CannotProveError naming why."""
+    anything but "stopped" is a CannotProveError naming why.  From ``BLOCK_FROM`` followers on
+    the block-triangular enclosure (blockenc.py): a follower in ``entered`` leaves it, its
+    children then take its certified envelope |z_i(t)| <= gz_i min(peak_i, C_i e^{-r_i t})
+    (t >= t_i, compose.py) as their input; below, the whole-system enclosure (enclosure.py).
+    ``memo`` keeps the enclosure and the entries for the next fraction's :func:`_replay`."""
     limit, meter, deadline = budget
     left = limit - meter[0]
     wall = deadline - time.perf_counter()
@@ -650,26 +719,51 @@ def _enclose(data: _Data, W, stop, budget: tuple):
         raise CannotProveError(
             "enclosure", f"{which} used up before the enclosure", budget_reached=True
         )
-    enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
+    if _uses_blocks(data.system):
+
+        def bound(i: int, t: float) -> tuple[float, float]:
+            """(|y_i(t')|_inf, |u_i(t')|_inf) <= (gy_i, gz_i) beta_i(t') <= (gy_i, gz_i) min(peak_i,
+            C_i e^{-r_i t}) for every t' >= t >= t_i (compose.Entered; |y| <= gy beta,
+            |u| <= |z| <= gz beta, region.py (c), (d)), rounded up."""
+            ei = entered[i]
+            if Fraction(t) < ei.t:
+                raise ValueError(f"follower {i}'s envelope asked for before its entry")
+            m = min(ei.peak, ei.C * cp._exp_up(-ei.r * Fraction(t)))
+            return _up(loc[i].gy * m), _up(loc[i].gz * m)
+
+        enc = block_enclose(
+            data.system, data.Z0, T_MAX, stop=stop, inside=lambda: tuple(entered),
+            bound=bound, hold=BLOCK_HOLD, group=BLOCK_GROUP, time_budget=wall, max_work=left,
+        )  # fmt: skip
+    else:
+        W = _weight(data.system)
+        enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
     meter[0] += enc.work
+    if memo is not None:  # for the next fraction (_replay)
+        memo.update(enc=enc, entered=frozenset(entered))
     if enc.status == "stopped":
         return enc
+    raise _enclosure_error(enc, limit)
+
+
+def _enclosure_error(enc, limit: int) -> CannotProveError:
+    """The named reason of an enclosure that did not stop (``limit``: the work budget)."""
     where = f"t = {float(enc.t[-1]) if len(enc.t) else 0.0:.4g} s"
     if enc.status.startswith("failed: work budget"):
-        raise CannotProveError(
+        return CannotProveError(
             "enclosure", f"work budget of {limit} pieces reached at {where} before the region",
             budget_reached=True,
         )  # fmt: skip
     if enc.status.startswith("failed: time budget"):
-        raise CannotProveError(
+        return CannotProveError(
             "enclosure", f"wall-clock safety net reached at {where} before the region",
             budget_reached=True,
         )  # fmt: skip
     if enc.status == "reached t_end":
-        raise CannotProveError(
+        return CannotProveError(
             "enclosure", f"did not reach the certified region by t = {T_MAX:g} s"
         )
-    raise CannotProveError("enclosure", f"{enc.status.removeprefix('failed: ')} at {where}")
+    return CannotProveError("enclosure", f"{enc.status.removeprefix('failed: ')} at {where}")
 
 
 def _down(x: Fraction) -> float:
