@@ -74,12 +74,9 @@ DISPLAY_TEXT_DECISIONS = [
     r"\.removeprefix\(\"?'?(claim|hypothesis)",
     r"\"[^\"]*\" in [a-z_.]+\.(coverage|detail|how|summary|text|reason|name)\b",
 ]
-# the validated route's internals are converted by their own branch (issue #23, item 2);
-# listed here so that the test fails as soon as they are gone (the list must then shrink)
-PENDING = {
-    ("model/validated/enclosure.py", r"\.startswith\(\"failed"),
-    ("model/validated/route.py", r"\.startswith\(\"failed"),
-}
+# display-text decisions still allowed (none: the validated enclosure's outcome is typed,
+# EncOutcome, since #23); an entry here must still be present (the test below fails otherwise)
+PENDING: set[tuple[str, str]] = set()
 
 
 def test_no_decision_reads_display_text() -> None:

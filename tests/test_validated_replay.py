@@ -11,6 +11,7 @@ import numpy as np
 from bearcert import parse_spec
 from bearcert.model.formation import Formation as Model
 from bearcert.model.validated import route
+from bearcert.model.validated.enclosure import EncOutcome
 
 from .helpers import two_agent_spec
 
@@ -29,7 +30,11 @@ def test_a_failure_that_a_fresh_run_repeats_is_enclosed_once(monkeypatch) -> Non
     def failing(*a, **k):
         calls.append(1)
         enc = real(*a, **{**k, "stop": None, "max_work": 2})  # two true pieces, before entry
-        return replace(enc, status="failed: bootstrap failed (error radius grows too fast)")
+        return replace(
+            enc,
+            status="failed: bootstrap failed (error radius grows too fast)",
+            outcome=EncOutcome.FAILED,
+        )
 
     monkeypatch.setattr(route, "enclose", failing)
     res = route.run(Model(_spec()), budget=500)
@@ -45,7 +50,7 @@ def test_a_budget_failure_is_not_replayed_as_a_failure(monkeypatch) -> None:
     def short(*a, **k):
         calls.append(1)
         enc = real(*a, **{**k, "stop": None, "max_work": 6})
-        return replace(enc, status="failed: work budget reached")
+        return replace(enc, status="failed: work budget reached", outcome=EncOutcome.WORK_BUDGET)
 
     monkeypatch.setattr(route, "enclose", short)
     res = route.run(Model(_spec()), budget=500)
@@ -117,7 +122,11 @@ def test_a_block_enclosure_failure_is_enclosed_once(monkeypatch) -> None:
     def failing(*a, **k):
         calls.append(1)
         enc = real(*a, **{**k, "stop": None, "inside": None, "max_work": 2})
-        return replace(enc, status="failed: bootstrap failed (error radius grows too fast)")
+        return replace(
+            enc,
+            status="failed: bootstrap failed (error radius grows too fast)",
+            outcome=EncOutcome.FAILED,
+        )
 
     monkeypatch.setattr(route, "block_enclose", failing)
     spec = parse_spec(shapes.SHAPES["shallow-10"]())

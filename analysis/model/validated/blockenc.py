@@ -48,7 +48,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .enclosure import Enclosure, _as_box, _Engine, _exp_upper, _make_weight, _sym_lognorm
+from .enclosure import (
+    Enclosure,
+    EncOutcome,
+    _as_box,
+    _Engine,
+    _exp_upper,
+    _make_weight,
+    _sym_lognorm,
+)
 from .interval import UNIT_ROUNDOFF, Interval, imatmul, up
 
 __all__ = ["block_enclose", "BlockWeights", "block_weights", "leaving"]
@@ -303,6 +311,7 @@ def block_enclose(
     gone = np.zeros(m_blk, dtype=bool)  # blocks that have left the enclosure
     Eb = np.zeros((F, 6))  # envelope half-widths of the followers that have left
     status = None
+    outcome: EncOutcome | None = None
     fail_reason = ""
     step_factor = 1.0
     chunk_cur = min(8, chunk)
@@ -313,12 +322,15 @@ def block_enclose(
         while t < t_end and status is None:
             if time.perf_counter() - t_clock > time_budget:
                 status = "failed: time budget exceeded"
+                outcome = EncOutcome.TIME_BUDGET
                 break
             if max_work is not None and work >= max_work:
                 status = "failed: work budget reached"
+                outcome = EncOutcome.WORK_BUDGET
                 break
             if len(ts) - 1 >= max_pieces:
                 status = "failed: max_pieces reached"
+                outcome = EncOutcome.MAX_PIECES
                 break
             # ---- 0. who has left (untrusted policy; the bounds used are the route's proofs)
             if inside is not None:
@@ -331,6 +343,7 @@ def block_enclose(
                         Eb[f] = [ey, ey, ey, eu, eu, eu]
             if np.all(gone):
                 status = "stopped"
+                outcome = EncOutcome.STOPPED
                 break
             fgone = np.zeros(F, dtype=bool)
             for I in np.nonzero(gone)[0].tolist():
@@ -385,6 +398,7 @@ def block_enclose(
                     "failed: approximate solution breaks down "
                     "(step size below h_min or non-finite Taylor series)"
                 )
+                outcome = EncOutcome.FAILED
                 break
             Aa = np.array(As)
             t0a, t1a, xna = np.array(t0s), np.array(t1s), np.array(xn)
@@ -490,9 +504,11 @@ def block_enclose(
                         f"failed: near collision: distance lower bound {float(np.min(dmin)):.3g} "
                         f"< min_distance for edge ({ed.i},{ed.j})"
                     )
+                    outcome = EncOutcome.FAILED
                     break
                 if stop is not None and bool(stop(t, eb)):
                     status = "stopped"
+                    outcome = EncOutcome.STOPPED
                     break
             if status is not None:
                 break
@@ -503,13 +519,16 @@ def block_enclose(
                     fail_reason = piece_fail
                     if step_factor < 1e-9:
                         status = f"failed: {piece_fail}"
+                        outcome = EncOutcome.FAILED
             else:
                 step_factor = min(1.0, step_factor * 1.25)
                 chunk_cur = min(chunk, 2 * chunk_cur)
     except (OverflowError, FloatingPointError) as exc:  # numbers beyond the float range
         status = f"failed: floating-point range exceeded ({exc})"
+        outcome = EncOutcome.FAILED
     K = len(ts) - 1
     if status is None:
+        outcome = EncOutcome.REACHED_END if t >= t_end else EncOutcome.FAILED
         status = "reached t_end" if t >= t_end else f"failed: {fail_reason or 'unknown'}"
     return Enclosure(
         t=np.array(ts),
@@ -525,6 +544,7 @@ def block_enclose(
         mu=np.array(mus),
         defect=np.array(dfs),
         status=status,
+        outcome=outcome if outcome is not None else EncOutcome.FAILED,
         t_reached=float(ts[-1]),
         elapsed=time.perf_counter() - t_clock,
         order=order,

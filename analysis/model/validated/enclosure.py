@@ -74,6 +74,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -164,6 +165,19 @@ def lyapunov_weight(system, Q=None, margin: float = 0.05):
 
 
 # --------------------------------------------------------------- the result
+class EncOutcome(Enum):
+    """How an enclosure run ended (issue #23: typed, so that no caller reads ``status``, which is
+    display text).  STOPPED and REACHED_END are successes (the enclosure holds up to ``t[-1]``);
+    the budgets are named so that the route can say which one ran out."""
+
+    STOPPED = "stopped"  # the caller's stop predicate accepted
+    REACHED_END = "reached t_end"
+    WORK_BUDGET = "work budget"  # max_work pieces evaluated
+    TIME_BUDGET = "time budget"  # the wall-clock safety net
+    MAX_PIECES = "max pieces"
+    FAILED = "failed"  # could not prove: the reason is in ``status``
+
+
 @dataclass(frozen=True)
 class Enclosure:
     """Validated enclosure (see module docstring for what is proven).
@@ -193,10 +207,11 @@ class Enclosure:
     order: int
     system: Any = field(repr=False, compare=False, default=None)  # the FormationSystem
     work: int = 0  # pieces evaluated, accepted or rejected (the unit of ``max_work``)
+    outcome: EncOutcome = EncOutcome.FAILED  # how the run ended (typed; ``status`` is its text)
 
     @property
     def ok(self) -> bool:
-        return not self.status.startswith("failed")
+        return self.outcome in (EncOutcome.STOPPED, EncOutcome.REACHED_END)
 
     @property
     def final_radius(self) -> float:
@@ -520,6 +535,7 @@ def enclose(
     nlo.append(box0.lo.copy())
     nhi.append(box0.hi.copy())
     status = None
+    outcome: EncOutcome | None = None
     step_factor = 1.0
     fail_reason = ""
     last_endbox = box0
@@ -532,12 +548,15 @@ def enclose(
         while t < t_end and status is None:
             if time.perf_counter() - t_start_clock > time_budget:
                 status = "failed: time budget exceeded"
+                outcome = EncOutcome.TIME_BUDGET
                 break
             if max_work is not None and work >= max_work:
                 status = "failed: work budget reached"
+                outcome = EncOutcome.WORK_BUDGET
                 break
             if len(ts) - 1 >= max_pieces:
                 status = "failed: max_pieces reached"
+                outcome = EncOutcome.MAX_PIECES
                 break
             # ---- 1. float Taylor pieces (approximation only)
             As, t0s, t1s, xn, hq = [], [], [], [], []
@@ -582,6 +601,7 @@ def enclose(
                     "failed: approximate solution breaks down "
                     "(step size below h_min or non-finite Taylor series)"
                 )
+                outcome = EncOutcome.FAILED
                 break
             A = np.array(As)
             t0a, t1a, xna = np.array(t0s), np.array(t1s), np.array(xn)
@@ -688,11 +708,13 @@ def enclose(
                         f"failed: near collision: distance lower bound {float(np.min(dmin)):.3g} "
                         f"< min_distance for edge ({ed.i},{ed.j})"
                     )
+                    outcome = EncOutcome.FAILED
                     break
                 if stop is not None:
                     want = bool(stop(t, eb))  # a broken predicate is a bug: it propagates
                     if want:
                         status = "stopped"
+                        outcome = EncOutcome.STOPPED
                         break
             if status is not None:
                 break
@@ -703,11 +725,13 @@ def enclose(
                     fail_reason = piece_fail
                     if step_factor < 1e-9:
                         status = f"failed: {piece_fail}"
+                        outcome = EncOutcome.FAILED
             else:
                 step_factor = min(1.0, step_factor * 1.25)
                 chunk_cur = min(chunk, 2 * chunk_cur)
     except (OverflowError, FloatingPointError) as exc:  # numbers beyond the float range
         status = f"failed: floating-point range exceeded ({exc})"
+        outcome = EncOutcome.FAILED
     K = min(
         len(ts) - 1,
         len(plo),
@@ -724,6 +748,7 @@ def enclose(
     rad, radn, xap, mus, dfs = rad[:K], radn[: K + 1], xap[: K + 1], mus[:K], dfs[:K]
     last_endbox = Interval(nlo[-1], nhi[-1])  # node 0 is the initial box
     if status is None:
+        outcome = EncOutcome.REACHED_END if t >= t_end else EncOutcome.FAILED
         status = "reached t_end" if t >= t_end else f"failed: {fail_reason or 'unknown'}"
     return Enclosure(
         t=np.array(ts),
@@ -739,6 +764,7 @@ def enclose(
         mu=np.array(mus),
         defect=np.array(dfs),
         status=status,
+        outcome=outcome if outcome is not None else EncOutcome.FAILED,
         t_reached=float(ts[-1]),
         elapsed=time.perf_counter() - t_start_clock,
         order=order,

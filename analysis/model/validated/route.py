@@ -30,7 +30,7 @@ from . import compose as cp
 from . import pairs
 from . import region as rg
 from .blockenc import block_enclose, consecutive_groups, leaving
-from .enclosure import enclose, lyapunov_weight
+from .enclosure import EncOutcome, enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
 from .system import FormationSystem, SinusoidalScale
 
@@ -670,7 +670,7 @@ def _replay(data: _Data, memo: dict, stop, budget: tuple, entered: dict):
         if stop(float(prev.t[k]), Interval(prev.node_lo[k], prev.node_hi[k])):
             return _cut(prev, k)
     limit, meter, _deadline = budget
-    if not prev.status.startswith("failed") or "budget" in prev.status:
+    if prev.ok or prev.outcome in (EncOutcome.WORK_BUDGET, EncOutcome.TIME_BUDGET):
         return None
     if prev.work > limit - meter[0]:
         return None
@@ -697,7 +697,7 @@ def _cut(enc, k: int):
         enc, t=enc.t[: k + 1], piece_lo=enc.piece_lo[:k], piece_hi=enc.piece_hi[:k],
         node_lo=enc.node_lo[: k + 1], node_hi=enc.node_hi[: k + 1], end_lo=enc.node_lo[k].copy(),
         end_hi=enc.node_hi[k].copy(), radius=enc.radius[:k], radius_nodes=enc.radius_nodes[: k + 1],
-        x_approx=enc.x_approx[: k + 1], mu=enc.mu[:k], defect=enc.defect[:k], status="stopped",
+        x_approx=enc.x_approx[: k + 1], mu=enc.mu[:k], defect=enc.defect[:k], status="stopped", outcome=EncOutcome.STOPPED,
         t_reached=float(enc.t[k]),
     )  # fmt: skip
 
@@ -741,7 +741,7 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict, memo: d
     meter[0] += enc.work
     if memo is not None:  # for the next fraction (_replay)
         memo.update(enc=enc, entered=frozenset(entered))
-    if enc.status == "stopped":
+    if enc.outcome is EncOutcome.STOPPED:
         return enc
     raise _enclosure_error(enc, limit)
 
@@ -749,17 +749,17 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict, memo: d
 def _enclosure_error(enc, limit: int) -> CannotProveError:
     """The named reason of an enclosure that did not stop (``limit``: the work budget)."""
     where = f"t = {float(enc.t[-1]) if len(enc.t) else 0.0:.4g} s"
-    if enc.status.startswith("failed: work budget"):
+    if enc.outcome is EncOutcome.WORK_BUDGET:
         return CannotProveError(
             "enclosure", f"work budget of {limit} pieces reached at {where} before the region",
             budget_reached=True,
         )  # fmt: skip
-    if enc.status.startswith("failed: time budget"):
+    if enc.outcome is EncOutcome.TIME_BUDGET:
         return CannotProveError(
             "enclosure", f"wall-clock safety net reached at {where} before the region",
             budget_reached=True,
         )  # fmt: skip
-    if enc.status == "reached t_end":
+    if enc.outcome is EncOutcome.REACHED_END:
         return CannotProveError(
             "enclosure", f"did not reach the certified region by t = {T_MAX:g} s"
         )
