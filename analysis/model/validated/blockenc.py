@@ -56,6 +56,7 @@ from .enclosure import (
     _exp_upper,
     _make_weight,
     _sym_lognorm,
+    float_pieces,
 )
 from .interval import UNIT_ROUNDOFF, Interval, imatmul, up
 
@@ -355,44 +356,18 @@ def block_enclose(
             blk = _Blocks(S, bw, ~gone)
             act = blk.act
             # ---- 1. float Taylor pieces (approximation only)
-            As, t0s, t1s, xn, hq = [], [], [], [], []
-            xs, tc = x, t
             cap = min(chunk_cur, max_pieces - (len(ts) - 1))
             if max_work is not None:
                 cap = min(cap, max_work - work)
-            for _ in range(cap):
-                A = S.taylor_fast(xs, order) if n <= 600 else S.taylor(xs, order)
-                A[:, exn] = 0.0
-                if not np.all(np.isfinite(A)):
-                    break
-                scale = max(1.0, float(np.abs(A[0]).max()))
-                nu1 = float(np.abs(A[order - 1]).max())
-                nu2 = float(np.abs(A[order]).max())
-                h = h_max
-                if nu1 > 0:
-                    h = min(h, (tol * scale / nu1) ** (1.0 / (order - 1)))
-                if nu2 > 0:
-                    h = min(h, (tol * scale / nu2) ** (1.0 / order))
-                h *= step_factor
-                if not h >= h_min:
-                    break
-                t1 = tc + h
-                if t1 >= t_end or t_end - t1 < 1e-3 * h:
-                    t1 = t_end
-                tau = t1 - tc
-                xnext = A[order].copy()
-                for m in range(order - 1, -1, -1):
-                    xnext = xnext * tau + A[m]
-                if not np.all(np.isfinite(xnext)):
-                    break
-                As.append(A)
-                t0s.append(tc)
-                t1s.append(t1)
-                xn.append(xnext)
-                hq.append(tol * scale * max(tau, 1e-300))
-                xs, tc = xnext, t1
-                if t1 >= t_end:
-                    break
+
+            def taylor(z):
+                A = S.taylor_fast(z, order) if n <= 600 else S.taylor(z, order)
+                A[:, exn] = 0.0  # the followers that have left are frozen
+                return A
+
+            As, t0s, t1s, xn, hq = float_pieces(
+                taylor, x, t, t_end, cap, order, tol, h_max, h_min, step_factor
+            )
             if not As:
                 status = (
                     "failed: approximate solution breaks down "

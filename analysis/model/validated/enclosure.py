@@ -452,6 +452,51 @@ def _as_box(Z0, n):
     return box
 
 
+def float_pieces(taylor, x, t, t_end, cap, order, tol, h_max, h_min, step_factor):
+    """Up to ``cap`` float Taylor pieces of the approximate solution from (t, x) (untrusted: the
+    rigorous step encloses the true solution around whatever these propose).  ``taylor(z)`` gives
+    the coefficient array A (order + 1, n) at z; the step is the usual last-two-coefficients rule
+    h = min(h_max, (tol s / |A_{p-1}|)^(1/(p-1)), (tol s / |A_p|)^(1/p)) x step_factor, s =
+    max(1, |A_0|), never below h_min; a piece ending within 1e-3 h of t_end ends at t_end.
+    Returns the lists (A, t0, t1, x(t1), tol s tau) of the pieces made (shared by enclose and
+    blockenc.block_enclose)."""
+    As, t0s, t1s, xn, hq = [], [], [], [], []
+    xs, tc = x, t
+    for _ in range(cap):
+        A = taylor(xs)
+        if not np.all(np.isfinite(A)):
+            break
+        scale = max(1.0, float(np.abs(A[0]).max()))
+        nu1 = float(np.abs(A[order - 1]).max())
+        nu2 = float(np.abs(A[order]).max())
+        h = h_max
+        if nu1 > 0:
+            h = min(h, (tol * scale / nu1) ** (1.0 / (order - 1)))
+        if nu2 > 0:
+            h = min(h, (tol * scale / nu2) ** (1.0 / order))
+        h *= step_factor
+        if not h >= h_min:
+            break
+        t1 = tc + h
+        if t1 >= t_end or t_end - t1 < 1e-3 * h:
+            t1 = t_end
+        tau = t1 - tc
+        xnext = A[order].copy()
+        for m in range(order - 1, -1, -1):
+            xnext = xnext * tau + A[m]
+        if not np.all(np.isfinite(xnext)):
+            break
+        As.append(A)
+        t0s.append(tc)
+        t1s.append(t1)
+        xn.append(xnext)
+        hq.append(tol * scale * max(tau, 1e-300))
+        xs, tc = xnext, t1
+        if t1 >= t_end:
+            break
+    return As, t0s, t1s, xn, hq
+
+
 def enclose(
     system,
     Z0,
@@ -559,43 +604,13 @@ def enclose(
                 outcome = EncOutcome.MAX_PIECES
                 break
             # ---- 1. float Taylor pieces (approximation only)
-            As, t0s, t1s, xn, hq = [], [], [], [], []
-            xs, tc = x, t
             cap = min(chunk_cur, max_pieces - (len(ts) - 1))
             if max_work is not None:
                 cap = min(cap, max_work - work)
-            for _ in range(cap):
-                A = S.taylor_fast(xs, order)
-                if not np.all(np.isfinite(A)):
-                    break
-                scale = max(1.0, float(np.abs(A[0]).max()))
-                nu1 = float(np.abs(A[order - 1]).max())
-                nu2 = float(np.abs(A[order]).max())
-                h = h_max
-                if nu1 > 0:
-                    h = min(h, (tol * scale / nu1) ** (1.0 / (order - 1)))
-                if nu2 > 0:
-                    h = min(h, (tol * scale / nu2) ** (1.0 / order))
-                h *= step_factor
-                if not h >= h_min:
-                    break
-                t1 = tc + h
-                if t1 >= t_end or t_end - t1 < 1e-3 * h:
-                    t1 = t_end
-                tau = t1 - tc
-                xnext = A[order].copy()
-                for m in range(order - 1, -1, -1):
-                    xnext = xnext * tau + A[m]
-                if not np.all(np.isfinite(xnext)):
-                    break
-                As.append(A)
-                t0s.append(tc)
-                t1s.append(t1)
-                xn.append(xnext)
-                hq.append(tol * scale * max(tau, 1e-300))
-                xs, tc = xnext, t1
-                if t1 >= t_end:
-                    break
+            As, t0s, t1s, xn, hq = float_pieces(
+                lambda z: S.taylor_fast(z, order), x, t, t_end, cap, order, tol, h_max, h_min,
+                step_factor,
+            )  # fmt: skip
             if not As:
                 status = (
                     "failed: approximate solution breaks down "
