@@ -25,6 +25,8 @@ import pytest
 from bearcert.status import Verdict
 from scipy.integrate import solve_ivp
 
+from .validated_shapes import reference_levels
+
 BREATHING = "breathing-pyramid"
 
 
@@ -187,26 +189,6 @@ def _exact_local_rate(kp, kd, ds, w, axis) -> float:
     return -float(np.max(np.linalg.eigvals(B).real))
 
 
-def _levels(spec, err) -> dict:
-    """E_i from the reference's initial errors: the largest ||x~_kl(0)|| over the edges of the
-    follower and of its ancestors (certificate/times.py's definition)."""
-    nbrs = {ag.id: tuple(ag.neighbors) for ag in spec.agents}
-
-    def ancestors(i: int) -> set:
-        out, stack = {i}, [i]
-        while stack:
-            for j in nbrs[stack.pop()]:
-                if nbrs[j] and j not in out:
-                    out.add(j)
-                    stack.append(j)
-        return out
-
-    return {
-        i: max(float(err[(k, j)][0]) for k in ancestors(i) for j in nbrs[k])
-        for i in nbrs if nbrs[i]
-    }  # fmt: skip
-
-
 def simulated_time(err: np.ndarray, t: np.ndarray, target: float) -> float | None:
     """The time after which the sampled error stays below target (None: not by the end)."""
     above = np.nonzero(err > target)[0]
@@ -222,7 +204,7 @@ def check_against_reference(spec, cert, tf: float, ratio: float | None = 5.0) ->
     independent run on [0, tf]; returns measurements {edge: (rate, exact, Tcert, Tsim)}."""
     v = cert.validated
     t, err, dist, floor = reference(spec, tf)
-    level = _levels(spec, err)
+    level = reference_levels(spec, err)
     p0 = {a.id: np.array(a.desired, float) for a in spec.agents}
     out = {}
     for fid, f in v.followers.items():
