@@ -67,6 +67,8 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "compositional.invariance",
     "compositional.cap_young",
     "compositional.coupling",
+    "compositional.q_coordinates",
+    "compositional.peak_gain_entry",
     "validated.scale_equivariance",
 ]
 
@@ -225,6 +227,8 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'compositional.invariance': ('proven-by-argument', 'argument', 'proven, 2 steps by argument: first-exit-time argument, one follower; induction along the topological order and global existence'),
     'compositional.cap_young': ('proven', 'sign inference, symbolic identity', 'proven'),
     'compositional.coupling': ('proven', 'sign inference, symbolic identity', 'proven'),
+    'compositional.q_coordinates': ('proven', 'symbolic identity', 'proven'),
+    'compositional.peak_gain_entry': ('proven-by-argument', 'argument', 'proven, 2 steps by argument: variation of constants and the weighted convolution bound; first exit time'),
     'breathing.error_equations': ('proven', 'symbolic identity', 'proven'),
     'breathing.scale_caps': ('proven', 'sign inference, symbolic identity', 'proven'),
     'thm3.conclusion': ('proven', 'registered claim, sign inference, symbolic identity', 'proven'),

@@ -36,7 +36,7 @@ from .falsify import Falsification, falsify
 
 AROUND = ("desired", "initial")
 BISECTION_STEPS = 5  # runs of the validated route after the first success (work budget)
-HALVINGS = 5  # at most this many halvings of the radius before the first success
+HALVINGS = 10  # at most this many halvings of the radius before the first success
 ROUTE_FRACTIONS = (0.5,)  # lambda / exact local rate: the largest caps (a set needs room, not rate)
 ROUTE_BUDGET = 600  # enclosure pieces per run of the route from a box (work units)
 

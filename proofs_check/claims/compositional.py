@@ -320,3 +320,99 @@ def _coupling():
         coupling_steps(),
         "an exact identity modulo |g| = 1 (Groebner) and the sign of a weighted sum of squares",
     )
+
+
+def q_coordinates_steps(m: int, *, kd_factor: int = 1) -> list[Step]:
+    """Steps of compositional.q_coordinates for m parents (``kd_factor != 1`` is a test mutation:
+    a wrong shift q = u + kd_factor kd sum_j (y_i - y_j))."""
+    kp, kd = sp.symbols("k_p k_d", positive=True)
+    W = sp.Matrix(3, 3, sp.symbols("w0:9"))  # any 3x3 matrix in place of w K (the identity is linear)
+    yi = sp.Matrix(sp.symbols("yi0:3"))
+    ui = sp.Matrix(sp.symbols("ui0:3"))
+    ys = [sp.Matrix(sp.symbols(f"y{j}_0:3")) for j in range(m)]
+    us = [sp.Matrix(sp.symbols(f"u{j}_0:3")) for j in range(m)]
+    Pd = [sp.Matrix(3, 3, sp.symbols(f"pd{j}_0:9")) for j in range(m)]  # pi(dh_ij), any matrices
+    Pg = [sp.Matrix(3, 3, sp.symbols(f"pg{j}_0:9")) for j in range(m)]  # pi(g_ij), any matrices
+    I3 = sp.eye(3)
+    # the rotating-frame error equations (region.py: z_i' = M_i(G) z_i + sum_j c_ij; rotating.error_equations)
+    dyi = W * yi + ui
+    dui = W * ui - kd * sum((ui - u for u in us), sp.zeros(3, 1)) - kp * sum(
+        (Pg[j] * (yi - ys[j]) for j in range(m)), sp.zeros(3, 1)
+    )
+    dys = [W * ys[j] + us[j] for j in range(m)]  # each parent's y-equation (leader: y = u = 0)
+    q = ui + kd_factor * kd * sum((yi - y for y in ys), sp.zeros(3, 1))
+    dq = dui + kd_factor * kd * sum((dyi - dy for dy in dys), sp.zeros(3, 1))
+    S = sum(Pd, sp.zeros(3, 3))
+    km = kd * m
+    # x' = A x + sum_j X_j y_j + E p with A = [[W - kd m I, I], [-kp S, W]], X_j = [kd I; kp pi(dh_j)]
+    p = -kp * sum((( Pg[j] - Pd[j]) * (yi - ys[j]) for j in range(m)), sp.zeros(3, 1))
+    rhs_y = (W - km * I3) * yi + q + kd * sum(ys, sp.zeros(3, 1))
+    rhs_q = -kp * S * yi + W * q + kp * sum((Pd[j] * ys[j] for j in range(m)), sp.zeros(3, 1)) + p
+    T = sp.Matrix(sp.BlockMatrix([[I3, sp.zeros(3, 3)], [km * I3, I3]]))
+    Ti = sp.Matrix(sp.BlockMatrix([[I3, sp.zeros(3, 3)], [-km * I3, I3]]))
+    B = sp.Matrix(sp.BlockMatrix([[W, I3], [-kp * S, W - km * I3]]))
+    A = sp.Matrix(sp.BlockMatrix([[W - km * I3, I3], [-kp * S, W]]))
+    u_back = q - km * yi + kd * sum(ys, sp.zeros(3, 1))
+    return [
+        identity(f"y_i' in x-coordinates ({m} parent(s))", list(sp.expand(dyi - rhs_y))),
+        identity(f"q_i' in x-coordinates ({m} parent(s))", list(sp.expand(dq - rhs_q))),
+        identity("A = T B T^{-1}, T^{-1} T = I", list(sp.expand(T * B * Ti - A)) + list(sp.expand(Ti * T - sp.eye(6)))),
+        identity("u_i = C_u x_i + kd sum_j y_j, C_u = [-kd m I, I]", list(sp.expand(u_back - ui))),
+    ]
+
+
+@claim(
+    "compositional.q_coordinates",
+    "validated route (issue #24): peakgain.py, the coordinates in which a parent enters by its position error only",
+    "For follower i with m parents (rotating-frame errors of region.py, every bearing defined), q_i := u_i + kd sum_j (y_i - y_j) "
+    "and x_i = (y_i, q_i) satisfy x_i' = A_i x_i + sum_j [kd I; kp pi(dh_ij)] y_j + [0; I] p_i with A_i = T B_i T^{-1}, "
+    "T = [[I, 0], [kd m I, I]], p_i = -kp sum_j (pi(g_ij) - pi(dh_ij)) (y_i - y_j), and u_i = [-kd m I, I] x_i + kd sum_j y_j",
+    "y' = W y + u; u' = W u - kd sum_j (u_i - u_j) - kp sum_j pi(g_ij)(y_i - y_j); parents y_j' = W y_j + u_j",
+    "symbolic identity",
+    "checked with W, pi(dh_ij), pi(g_ij) arbitrary symbolic 3x3 matrices (the identity is linear in them) for m = 1, 2, 3 "
+    "parents (the specs allow more: the sum over j is term by term the same)",
+)
+def _q_coordinates():
+    steps = [st for m in (1, 2, 3) for st in q_coordinates_steps(m)]
+    return finish(steps, "the x-coordinate equations reduce to 0 for m = 1, 2, 3 parents")
+
+
+@claim(
+    "compositional.peak_gain_entry",
+    "validated route (issue #24): compose.kernel_enter, the peak-gain entry test of one follower",
+    "With x_i as in compositional.q_coordinates, G[C, X](r) >= int_0^oo ||C e^{A_i tau} X|| e^{r tau} dtau and "
+    "H >= sup_tau ||C e^{A_i tau} X|| e^{r tau} (peakgain.py, rigorous), every parent j with "
+    "sup_{s >= 0} e^{r s}|y_j(t_i + s)| <= c_j, and the homogeneous bound alpha >= sup_s e^{r s}|C_y e^{A_i s} x_i(t_i)|: "
+    "if Y > alpha + sum_j G[C_y, X_j] c_j + kp G[C_y, E] sum_j S_j (Y + c_j)/(s|d_ij|) with sup_{t >= t_i}|y_i - y_j| <= S_j "
+    "< s|d_ij| (first proven with r = 0 and (Y + c_j)^2 in place of S_j (Y + c_j)), then |y_i(t_i + s)| < Y e^{-r s} for "
+    "all s >= 0 and every bearing of i stays defined",
+    "x_i(t_i + s) = e^{A s} x_i(t_i) + int_0^s e^{A (s - v)} (sum_j X_j y_j + E p_i)(t_i + v) dv; "
+    "|p_i| <= kp sum_j |y_i - y_j|^2/(s|d_ij|); first exit time",
+    "symbolic inequality",
+    "compositional.q_coordinates; ||pi(g) - pi(dh)||_2 = sin angle(g, dh) and angle(q, d) <= arcsin(|q - s d|/(s|d|)) for "
+    "|q - s d| < s|d| (rotating.cap_angle); the piecewise bounds of peakgain.py (float stepping with a rigorous P-norm "
+    "error bound, arb enclosures of e^{A Delta}, interpolation error Delta^2/8 sup ||f''||, the certificate's tail)",
+)
+def _peak_gain_entry():
+    return finish(
+        [
+            argument(
+                "variation of constants and the weighted convolution bound",
+                "the x_i equation is linear in x_i with the inputs y_j and p_i, so x_i(t_i + s) is given by the variation of "
+                "constants formula; multiplying by e^{r s} and using e^{r s} = e^{r (s - v)} e^{r v}, "
+                "e^{r s}|C_y x_i(t_i + s)| <= alpha + sum_j G_j sup_v e^{r v}|y_j| + G_E sup_v e^{r v}|p_i| (the L1 norm of "
+                "the kernel bounds the convolution of a bounded signal)",
+                fact="variation of constants for linear ODEs; Young's inequality ||h * f||_oo <= ||h||_1 ||f||_oo",
+            ),
+            argument(
+                "first exit time",
+                "alpha >= |y_i(t_i)| and Y > alpha, so e^{r s}|y_i(t_i + s)| < Y near s = 0. If it reached Y, let s* be the "
+                "first such time: on [0, s*] |y_i - y_j| <= S_j < s|d_ij| keeps the bearings defined and |p_i| <= kp sum_j "
+                "S_j |y_i - y_j|/(s|d_ij|), so the bound above gives e^{r s*}|y_i(t_i + s*)| < Y, a contradiction. The same "
+                "argument with r = 0 proves the peak bound and S_j first; the solution exists for all s (it stays in a "
+                "compact subset of the domain, compositional.invariance)",
+                fact="continuity of the solution (first-exit-time argument, Khalil Sec. 3.3)",
+            ),
+        ],
+        "prose (variation of constants, L1 kernel bound, first exit time), labelled as such",
+    )

@@ -27,11 +27,12 @@ import numpy as np
 
 from ...errors import CannotProveError
 from . import compose as cp
-from . import pairs
+from . import pairs, peakgain
 from . import region as rg
 from .blockenc import block_enclose, consecutive_groups, leaving
 from .enclosure import EncOutcome, enclose, lyapunov_weight
 from .interval import Interval, fraction_enclosure
+from .lyapunov import exact_rate_float, lmax_upper
 from .system import FormationSystem, SinusoidalScale
 
 LAMBDA_FRACTIONS = (0.9, 0.85, 0.8, 0.7, 0.6, 0.5)  # fractions of the exact local rate tried, best first
@@ -43,6 +44,8 @@ SIGHT_MAX_TRIPLES = 20_000_000
 BLOCK_FROM = 9
 BLOCK_HOLD = "descendants"
 BLOCK_GROUP = 6  # followers per block (consecutive in topological order)
+KERNEL_ENTRY = True  # the peak-gain entry test (peakgain.py) where the comparison test fails
+KERNEL_STEPS_PER_UNIT = 256  # kernel steps (float 6 x 6) per work unit (one enclosure piece)
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
 
@@ -342,7 +345,14 @@ def run(
     best = None
     meter = [0]  # enclosure work units used so far
     memo: dict = {}  # the last enclosure computed, replayed by the next fraction (_replay)
-    for frac in fractions:
+    # the peak-gain entry test (peakgain.py): from the start for the block enclosure's sizes (there the
+    # comparison test alone does not get far), else only after the comparison test alone failed
+    # at every fraction (so what it certifies, e.g. the paper example's rates, is kept)
+    if not KERNEL_ENTRY or data.system.scale is not None:
+        passes: tuple[bool, ...] = (False,)
+    else:
+        passes = (True,) if _uses_blocks(data.system) else (False, True)
+    for use_kernel, frac in ((u, f) for u in passes for f in fractions):
         if meter[0] >= budget:
             break
         try:
@@ -352,7 +362,7 @@ def run(
             best = best or _fail(f"no local certificate at {frac} x the exact rate ({exc})")
             continue
         try:
-            res = _attempt(data, loc, frac, (budget, meter, deadline), memo)
+            res = _attempt(data, loc, frac, (budget, meter, deadline), memo, use_kernel)
         except CannotProveError as exc:
             best = _fail(f"{exc} (lambda = {frac:g} x exact local rate)", meter[0])
             if exc.budget_reached:
@@ -384,30 +394,69 @@ def _box(Z) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _attempt(
-    data: _Data, loc: dict, frac: float, budget: tuple, memo: dict | None = None
+    data: _Data,
+    loc: dict,
+    frac: float,
+    budget: tuple,
+    memo: dict | None = None,
+    use_kernel: bool = False,
 ) -> RouteResult:
     """One attempt at one lambda fraction: per-follower entry along the topological order
     (compose.try_enter) at piece ends of the enclosure, then the edge envelopes.  ``memo``: the
     previous fraction's enclosure, replayed first (:func:`_replay`)."""
     form = data.form
-    entered: dict[int, cp.Entered] = {}  # follower -> its entry record (compose.py)
+    entered: dict[int, cp.Entered | cp.KEntered] = {}  # follower -> its entry record (compose.py)
     why: dict[int, str] = {}
     ends = [0]
     absP = {i: np.abs(np.array([[float(x) for x in r] for r in loc[i].cert.P])) for i in loc}
     screen = {i: 0.999 * float(min(loc[i].margin.values())) / float(loc[i].gy) for i in loc}
+
+    kgains: dict = {}  # follower -> peakgain.KernelGains (computed when first needed)
+
+    blocks = _uses_blocks(data.system)
+
+    def kernel_test(i: int, k: int, t: float, Zlo: np.ndarray, Zhi: np.ndarray) -> cp.KEntered | str:
+        """the peak-gain entry test (peakgain.py) at piece end k with the enclosure's box [Zlo, Zhi]
+        of the whole error state at t."""
+        if i not in kgains:
+            c = loc[i].cert
+            slow = exact_rate_float(c.B_float())
+            kgains[i] = peakgain.gains(i, c, loc[i].gy, loc[i].gz, slow)
+            kgains[i].mu = rg.sqrt_up(lmax_upper([list(r) for r in c.P]))
+            # its float 6 x 6 steps count as work, KERNEL_STEPS_PER_UNIT per enclosure piece
+            budget[1][0] += -(-kgains[i].work // KERNEL_STEPS_PER_UNIT)
+        sl = slice(6 * (i - 1), 6 * i)
+        par = [j for j in form.parents[i] if j != rg.LEADER]
+        # the parents' y_j(t) from the same box where it is theirs: the initial box, or the
+        # whole-system enclosure (the block enclosure drops a follower that has left)
+        if par and (k == 0 or not blocks):
+            ylo = sum(np.asarray(Zlo[6 * (j - 1) : 6 * (j - 1) + 3]) for j in par)
+            yhi = sum(np.asarray(Zhi[6 * (j - 1) : 6 * (j - 1) + 3]) for j in par)
+            x0 = (*peakgain.homogeneous_x(loc[i].cert, Zlo[sl], Zhi[sl], ylo, yhi), True)
+        elif par:
+            x0 = (*peakgain.homogeneous_x(loc[i].cert, Zlo[sl], Zhi[sl]), False)
+        else:
+            z3 = np.zeros(3)
+            x0 = (*peakgain.homogeneous_x(loc[i].cert, Zlo[sl], Zhi[sl], z3, z3), True)
+        return cp.kernel_enter(i, k, Fraction(t), x0, form, loc, entered, kgains[i], kgains[i].mu)
 
     def test(k: int, t: float, lo: np.ndarray, hi: np.ndarray) -> bool:
         m = np.maximum(np.abs(lo), np.abs(hi))
         for i in form.followers:  # topological order: parents are decided first
             if i in entered or any(j != rg.LEADER and j not in entered for j in form.parents[i]):
                 continue
-            zi = m[6 * (i - 1) : 6 * i]
-            if float(np.sqrt(zi @ absP[i] @ zi)) > screen[i]:  # float screen, never decisive
-                why[i] = "beta too large for its caps"
-                continue
-            sl = slice(6 * (i - 1), 6 * i)
-            b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
-            res = cp.try_enter(i, k, Fraction(t), b, form, loc, entered)
+            # with use_kernel the kernel test first (its records bound the children's inputs far
+            # more tightly), then the comparison test; else the comparison test alone
+            res: cp.Entered | cp.KEntered | str = kernel_test(i, k, t, lo, hi) if use_kernel else ""
+            if isinstance(res, str):
+                zi = m[6 * (i - 1) : 6 * i]
+                if float(np.sqrt(zi @ absP[i] @ zi)) > screen[i]:  # float screen, never decisive
+                    cres: cp.Entered | str = "beta too large for its caps"
+                else:
+                    sl = slice(6 * (i - 1), 6 * i)
+                    b = _beta_box(loc[i].cert.P, lo[sl], hi[sl])
+                    cres = cp.try_enter(i, k, Fraction(t), b, form, loc, entered)
+                res = cres if not isinstance(cres, str) else "; ".join(x for x in (cres, res) if x)
             if isinstance(res, str):
                 why[i] = res
             else:
@@ -490,8 +539,7 @@ def _attempt(
     # enclosure's boxes, after it each follower's envelope (its first proof, valid for t >= t_i)
     after = [Fraction(0)] * len(data.ids)
     for i, ei in entered.items():
-        tail = ei.C * cp._exp_up(-ei.r * Fraction(t_end))
-        after[i] = loc[i].gy * min(ei.peak, tail)
+        after[i] = cp.yu_after(ei, loc, Fraction(t_end))[0]
     edge_low = {(min(e), max(e)): d for e, d in e_low.items()}
     piece_lo, piece_hi, factor = _error_pieces(data, piece_lo, piece_hi)
     pb = pairs.min_pair_distance(data.desired, piece_lo, piece_hi, after, edge_low, factor)
@@ -728,8 +776,8 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict, memo: d
             ei = entered[i]
             if Fraction(t) < ei.t:
                 raise ValueError(f"follower {i}'s envelope asked for before its entry")
-            m = min(ei.peak, ei.C * cp._exp_up(-ei.r * Fraction(t)))
-            return _up(loc[i].gy * m), _up(loc[i].gz * m)
+            ay, au = cp.yu_after(ei, loc, Fraction(t))
+            return _up(ay), _up(au)
 
         enc = block_enclose(
             data.system, data.Z0, T_MAX, stop=stop, inside=lambda: tuple(entered),
