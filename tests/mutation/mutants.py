@@ -757,6 +757,47 @@ MUTANTS: list[Mutant] = [
         ("test_field_and_jacobian_enclose_the_exact_values",),
         "omega_vec rounded to nearest instead of enclosed",
     ),
+    # ------------------------------------------------ the peak-gain entry test (peakgain.py)
+    Mutant(
+        "peakgain-interpolation-dropped",
+        V + "peakgain.py",
+        "out.V[(cn, xn)] = (np.maximum(val[:K], val[1:]) + dts**2 / 8 * F2) * _INFL",
+        "out.V[(cn, xn)] = np.maximum(val[:K], val[1:]) * _INFL",
+        ("test_gains_bound_an_independent_quadrature_and_are_tight",),
+        "piece bound from its two ends only (no interpolation error Delta^2/8 sup ||f''||)",
+    ),
+    Mutant(
+        "peakgain-tail-dropped",
+        V + "peakgain.py",
+        "out.W[(cn, xn)] = gC[cn] * slp * nMX * _INFL",
+        "out.W[(cn, xn)] = 0.0",
+        ("test_tail_bounds_the_closed_form_tail",),
+        "no tail beyond the last piece",
+    ),
+    Mutant(
+        "peakgain-spectral-norm-halved",
+        V + "peakgain.py",
+        "tight = np.sqrt(mu) * _INFL",
+        "tight = np.sqrt(mu) * 0.5",
+        ("test_gains_bound_an_independent_quadrature_and_are_tight",),
+        "spectral norm bound halved",
+    ),
+    Mutant(
+        "peakgain-decay-gain-within-piece-dropped",
+        V + "peakgain.py",
+        "best = max(best, (g + Fk[k] * self.dts[k]) * _INFL)",
+        "best = max(best, g * 0.5)",
+        ("test_decay_gain_bounds_the_decaying_input_response",),
+        "decay gain without the growth inside a piece (and halved)",
+    ),
+    Mutant(
+        "kernel-entry-quadratic-dropped",
+        V + "compose.py",
+        "a = {j: kp * gain / li.dist[j] for j in par}",
+        "a = {j: 0 * gain for j in par}",
+        ("test_entry_record_at_t0_is_true_or_refused",),
+        "the bearing perturbation kp |y_i - y_j|^2/(s|d_ij|) left out of the entry test",
+    ),
 ]
 
 # Weakenings the kernel tests do NOT catch, kept here so that the gap is on record (issue #22

@@ -25,6 +25,7 @@ KERNEL_TESTS = [
     "tests/test_validated_kernel_region.py",
     "tests/test_validated_kernel_compose.py",
     "tests/test_validated_block_kernel.py",
+    "tests/test_validated_kernel_peakgain.py",
 ]
 
 

@@ -5,6 +5,11 @@ claims compositional.q_coordinates and compositional.peak_gain_entry).
   expm on a grid 8x finer than the module's pieces, trapezoid plus the exact tail of the slowest
   mode is NOT used: the reference stops at the module's own T0 and so is a lower bound of the
   integral), and they are tight (within 10%): a gain that lost a term or a factor fails one side.
+* The tail beyond the module's T0 bounds the closed-form tail of the same integral.
+* One entry record (compose.kernel_enter at t = 0) against the independent simulator, for a
+  follower of the leader started at growing errors: where it enters, |z(t)| stays under its
+  envelope; at 30% of the edge, driven at the leader, it must refuse (there the perturbation term
+  decides: without it the linear bound is violated, which the mutation test checks).
 * A formation the route certifies only through the peak-gain test (the paper example started
   within 5e-4 of the desired state: the comparison test alone cannot enter it, measured) is
   checked against the independent inertial-frame simulator of tests/test_validated_route.py:
@@ -171,3 +176,74 @@ def test_box_certified_by_the_peak_gain_test_holds_against_an_independent_simula
 @pytest.mark.slow
 def test_box_certified_by_the_peak_gain_test_every_corner_long_horizon(paper_box):
     _check_corners(paper_box, 16, 400.0)
+
+
+def test_tail_bounds_the_closed_form_tail(paper_gains):
+    for i in (1, 3):
+        cert, kg = paper_gains[i]
+        B = cert.B_float()
+        km = float(cert.kd) * cert.m
+        T = np.block([[np.eye(3), np.zeros((3, 3))], [km * np.eye(3), np.eye(3)]])
+        A = T @ B @ np.linalg.inv(T)
+        C, E = np.hstack([np.eye(3), np.zeros((3, 3))]), np.vstack([np.zeros((3, 3)), np.eye(3)])
+        r = cert.lambda_ / 2
+        ts = np.linspace(kg.T0, 12 * kg.T0, 200001)
+        f = np.linalg.norm(_expm_grid(A, ts, C, E), ord=2, axis=(1, 2)) * np.exp(float(r) * ts)
+        tail_ref = float(np.trapezoid(f, ts))
+        tail = kg.W[("y", "E")] * np.exp(float(r) * kg.T0) / float(cert.lambda_ - r)
+        assert tail >= tail_ref > 0, (i, tail, tail_ref)
+
+
+TWO = """
+name = "two"
+[motion]
+rotation = { axis = [0, 0, 1], rate = 0.4 }
+[[agent]]
+id = 1
+desired = [0, 0, 0]
+[[agent]]
+id = 2
+neighbors = [1]
+kp = 3.0
+kd = 10.0
+desired = [0, 1, 0]
+position = [POS]
+velocity = [VEL]
+"""
+
+
+@pytest.mark.parametrize("size, enters", [(0.002, True), (0.02, True), (0.3, False)])
+def test_entry_record_at_t0_is_true_or_refused(size, enters):
+    """Follower 2 of the leader (edge 1), started ``size`` off towards the leader (position and
+    velocity): the record's |z_2(t)| <= Z e^{-r t} must hold against the independent simulator
+    (edge (2, 1): ||x~_21|| = |z_2|), and at 0.3 the test must refuse."""
+    from fractions import Fraction
+
+    import bearcert
+
+    pos = f"0, {1 - size}, 0"
+    vel = f"0, {-3 * size}, 0"
+    spec = bearcert.load_spec(TWO.replace("POS", pos).replace("VEL", vel))
+    model = Formation(spec)
+    data = route._build(model)
+    certs = rg.certify_formation(data.form, {1: 0.5})
+    loc = cp.prepare(data.form, certs)
+    c = loc[1].cert
+    kg = peakgain.gains(1, c, loc[1].gy, loc[1].gz, exact_rate_float(c.B_float()))
+    kg.mu = rg.sqrt_up(__import__("bearcert").model.validated.lyapunov.lmax_upper([list(x) for x in c.P]))
+    lo, hi = route._box(data.Z0)
+    x0 = (*peakgain.homogeneous_x(c, lo[:6], hi[:6], np.zeros(3), np.zeros(3)), True)
+    rec = cp.kernel_enter(1, 0, Fraction(0), x0, data.form, loc, {}, kg, kg.mu)
+    assert isinstance(rec, cp.KEntered) == enters, rec
+    t, err, _dist = reference(spec, 60.0, n=6001)
+    if enters:
+        z = err[(2, 1)]
+        assert np.all(z <= float(rec.Z) * np.exp(-float(rec.r) * t) * (1 + 1e-9) + 1e-12)
+        # not vacuous: the bound is within 20x of the simulated error at t = 0
+        assert float(rec.Z) <= 20 * float(z[0])
+    else:
+        # the true error reaches the edge's scale: a linear bound from the initial state alone
+        # (sup_t |C_y e^{A t} x(0)|, the homogeneous part) is exceeded by the simulation
+        hom = float(kg.sup_vec("y", x0[0], x0[1], Fraction(0)))
+        assert float(err[(2, 1)].max()) > hom
+
