@@ -106,6 +106,11 @@ RULES: dict[str, str] = {
     "(Khalil, Nonlinear Systems, 3rd ed., Sec. 4.6; Rugh, Linear System Theory, Thm 3.3)",
     "induction": "if P(1) holds and P(N-1) implies P(N) for every integer N >= 2, then P(N) holds for every integer "
     "N >= 1 (induction on the natural numbers, Rudin, Principles of Mathematical Analysis, 1.7)",
+    "finite-sum": "for a finite index set N with |N| = m (any m >= 0; the empty sum is 0): if a_l = b_l + c_l for "
+    "every l in N (an identity proven for a generic index l, i.e. for symbols standing for any member of N), then "
+    "sum_N a_l = sum_N b_l + sum_N c_l; sum_N (C_l x) = (sum_N C_l) x; sum_N c = m c for c independent of l; and a "
+    "sum of terms each >= 0 (of PSD quadratic forms) is >= 0 (commutativity, associativity and distributivity of "
+    "finite sums, by induction on m; Rudin, Principles of Mathematical Analysis, 1.12 and 1.7)",
     "spectral-blocks": "a real symmetric S is U diag(s_k) U^T with U orthogonal; a 2x2 block matrix whose "
     "blocks are polynomials in S is congruent by blkdiag(U, U) to the direct sum of its 2x2 symbols at s_k, so "
     "it is PSD iff the symbol is PSD at every eigenvalue s_k (spectral theorem, Horn & Johnson Thm 4.1.5)",
@@ -135,7 +140,9 @@ def rule(
         + "; ".join(p.name for p in premises)
     )
     if open_:
-        return Step(name, UNDECIDED, EV_RULE, detail + "; not proven: " + "; ".join(open_), None, role)
+        return Step(
+            name, UNDECIDED, EV_RULE, detail + "; not proven: " + "; ".join(open_), None, role
+        )
     return Step(name, PROVEN, EV_RULE, detail, None, role)
 
 
@@ -165,9 +172,18 @@ def cites(name: str, cid: str, *, role: str = "claim", uses: str = "") -> Step:
     if st == ARGUED:
         own = [s for s in out.steps if s.evidence == EV_ARGUMENT]
         facts = "; ".join(
-            s.detail.rsplit("[textbook fact: ", 1)[-1].rstrip("]") for s in own if "[textbook fact: " in s.detail
+            s.detail.rsplit("[textbook fact: ", 1)[-1].rstrip("]")
+            for s in own
+            if "[textbook fact: " in s.detail
         )
-        return Step(name, PROVEN, EV_ARGUMENT, f"{what} [textbook fact: {facts or 'see ' + cid}]", None, role)
+        return Step(
+            name,
+            PROVEN,
+            EV_ARGUMENT,
+            f"{what} [textbook fact: {facts or 'see ' + cid}]",
+            None,
+            role,
+        )
     if st == REFUTED:
         cex = out.counterexample or {"claim": cid}
         return Step(name, REFUTED, EV_CLAIM, what, cex, role)

@@ -16,6 +16,16 @@ kp, kd, m = sp.symbols("kp kd m", positive=True)
 I3, Z3 = sp.eye(3), sp.zeros(3)
 
 
+def vec3(name: str) -> sp.Matrix:
+    """A column of three real symbols name1, name2, name3."""
+    return sp.Matrix(sp.symbols(f"{name}1:4", real=True))
+
+
+def sym3(name: str) -> sp.Matrix:
+    """A symmetric 3x3 matrix of real symbols (e.g. a gain K, or a finite sum of projectors)."""
+    return sp.Matrix(3, 3, lambda r, c: sp.Symbol(f"{name}{min(r, c)}{max(r, c)}", real=True))
+
+
 def finish(
     steps: Sequence[Step],
     detail: str,
@@ -30,6 +40,21 @@ def finish(
     status, cex = combine(own)
     corr_status = combine(corr)[0] if correction is not None else None
     return Outcome(status, detail, cex, correction, corr_status, data or {}, tuple(steps))
+
+
+def generic_psd_sum(term_name: str, term, gram, sum_name: str, applied: str) -> tuple[Step, Step]:
+    """A finite sum of PSD terms, one per generic unit vector y (symbols standing for any member of
+    the index set): the identity x^T term(y) x = gram(y, x) (a sum of squares) and the kernel rule
+    finite-sum for the sum, for any number of terms."""
+    from ..core import unit_vector
+    from ..steps import identity, rule
+
+    y = unit_vector("y")
+    x = sp.Matrix(sp.symbols("x1:4", real=True))
+    st = identity(
+        term_name, (x.T * term(y) * x)[0] - gram(y, x), Domain(unit_vectors=[y], real=list(x))
+    )
+    return st, rule(sum_name, "finite-sum", [st], applied)
 
 
 def lambda_M(c1, c2, c3):

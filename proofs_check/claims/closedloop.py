@@ -4,59 +4,90 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import EV_IDENTITY, Domain, blocks, proj, unit_vector
+from ..core import EV_IDENTITY, Domain, Step, blocks, proj, unit_vector
 from ..registry import claim
-from ..steps import from_result, matrix_eq
-from ._symbols import I3, Z3, finish, kd, kp, lyapunov_identity, lyapunov_matrices, m
+from ..steps import from_result, matrix_eq, rule
+from ._symbols import I3, Z3, finish, kd, kp, lyapunov_identity, lyapunov_matrices, m, sym3, vec3
+
+
+def cascade_b_steps(*, m_coeff: sp.Expr | None = None) -> list[Step]:
+    """Steps of closedloop.cascade_B for any N_i (|N_i| = m_i symbolic) and any N_j.
+
+    A generic neighbour l of i stands for every member of N_i (the per-term identity is proven for
+    symbols), the finite sum is the kernel rule ``finite-sum``, and the assembly is an identity in
+    the aggregated symbols S = sum_l pi_il (symmetric), m = m_i, U = u_j - u_j*, W = sum_l (kp pi_il
+    p~_jl + kd v~_jl).  ``m_coeff`` replaces the coefficient kd m of v~_ij in the assembly (a test
+    mutation)."""
+    g = unit_vector("g")  # g_il, l a generic member of N_i (l = j allowed: p~_jj = v~_jj = 0)
+    pij, vij, pjl, vjl = (vec3(n) for n in ("a", "b", "c", "e"))
+    dl = sp.Symbol("dl", positive=True)
+    Pil = dl * sp.Matrix(g)  # the actual p_il, so pi_il p_il = 0
+    pil, vil = pij + pjl, vij + vjl  # p~_il = p~_ij + p~_jl (p_il = p_ij + p_jl, same for p*)
+    # one term of [eq:ui]: -kp pi_il p*_il + kd v~_il
+    term_law = -kp * proj(g) * (Pil - pil) + kd * vil
+    term = matrix_eq(
+        "one term of [eq:ui], generic l in N_i: -kp pi_il p*_il + kd v~_il = (kp pi_il p~_ij + kd v~_ij) + "
+        "(kp pi_il p~_jl + kd v~_jl), p*_il = p_il - p~_il, pi_il p_il = 0, p~_il = p~_ij + p~_jl "
+        "(p~_jj = v~_jj = 0 for l = j); with j := q, l := q it is agent j's own term kp_j pi_jq p~_jq + kd_j v~_jq",
+        term_law,
+        (kp * proj(g) * pij + kd * vij) + (kp * proj(g) * pjl + kd * vjl),
+        Domain(unit_vectors=[g], positive=[dl, kp, kd], real=[*pij, *vij, *pjl, *vjl]),
+    )
+    summed = rule(
+        "sum over N_i (any m_i = |N_i|) and over N_j: u_i - u_i* = kp S_i p~_ij + kd m_i v~_ij + W, "
+        "u_j - u_j* = sum_{q in N_j} (kp_j pi_jq p~_jq + kd_j v~_jq) (0 for the leader, N_1 empty)",
+        "finite-sum",
+        [term],
+        "a_l = the l-th term of [eq:ui], S_i = sum_l pi_il, sum_l kd v~_ij = m_i kd v~_ij, "
+        "W = sum_l (kp pi_il p~_jl + kd v~_jl)",
+    )
+    S, U, W = sym3("S"), vec3("U"), vec3("W")
+    x = sp.Matrix([*pij, *vij])
+    mc = kd * m if m_coeff is None else m_coeff
+    ui_minus = kp * S * pij + mc * vij + W  # u_i - u_i* after the sum
+    # [eq:states_f]: (p~_ij', v~_ij') = (v~_ij, U - (u_i - u_i*))
+    lhs = sp.Matrix([*vij, *(U - ui_minus)])
+    A = blocks(Z3, -I3, kp * S, kd * m * I3)  # A_i of [eq:Ai_Pi]
+    Bx = sp.Matrix([*sp.zeros(3, 1), *(U - W)])
+    assembled = matrix_eq(
+        "x~_ij' = -A_i x~_ij + B x_up for symbolic m_i and S_i = sum_l pi_il (any symmetric S): "
+        "B x_up = [0; (u_j - u_j*) - W]",
+        lhs,
+        -A * x + Bx,
+        Domain(positive=[kp, kd, m], real=[*pij, *vij, *S, *U, *W]),
+    )
+    # the first follower: N_2 = {1}, j = 1 (leader: U = 0), the only l is j itself (W = 0), m_2 = 1
+    gj = unit_vector("h")
+    dj = sp.Symbol("dj", positive=True)
+    Pj1 = dj * sp.Matrix(gj)
+    first = blocks(Z3, -I3, kp * proj(gj), kd * I3)
+    lhs1 = sp.Matrix([*vij, *(-(-kp * proj(gj) * (Pj1 - pij) + kd * vij))])
+    first_step = matrix_eq(
+        "first follower: B = 0 ([eq:dotx_1]), from the control law with N_2 = {1}, u_1 = u_1*",
+        lhs1,
+        -first * x,
+        Domain(unit_vectors=[gj], positive=[dj, kp, kd], real=[*pij, *vij]),
+    )
+    return [term, summed, assembled, first_step]
 
 
 @claim(
     "closedloop.cascade_B",
-    "eqs. [eq:states_f], [eq:ui], [eq:dotx_1], [eq:3states_12], [eq:states_i_re]",
-    "Under the control law, x~_ij' = -A_i(g_i) x~_ij + B x_up, with B derived explicitly; for the first follower B = 0 ([eq:dotx_1]). "
-    "Special case checked: N_i = {j, l} (m_i = 2) and N_j = {q} (m_j = 1)",
+    "eqs. [eq:states_f], [eq:ui], [eq:Ai_Pi], [eq:dotx_1], [eq:3states_12], [eq:states_i_re]",
+    "Under the control law, x~_ij' = -A_i(g_i) x~_ij + B x_up for every neighbour set N_i (any m_i = |N_i|, "
+    "symbolic) and any N_j, with B derived explicitly; for the first follower B = 0 ([eq:dotx_1])",
     "B x_up = [0; (u_j - u_j*) - kp sum_{l in N_i, l != j} pi_il p~_jl - kd sum_{l != j} v~_jl], "
     "u_j - u_j* = sum_{q in N_j} (kp pi_jq p~_jq + kd v~_jq) (0 for the leader)",
     "symbolic identity",
-    "N_i = {j, l} (m_i = 2), N_j = {q}; actual bearings g in S^2 with pi_g p = 0; p~_il = p~_ij + p~_jl",
+    "a generic neighbour l of i (the per-term identity is proven for symbols standing for any member of N_i), the "
+    "finite sum by the kernel rule finite-sum, the assembly for symbolic m_i and a symmetric S_i = sum_l pi_il; "
+    "actual bearings g in S^2 with pi_g p = 0; p~_il = p~_ij + p~_jl",
 )
 def _closedloop():
-    gj, gl, gq = unit_vector("g"), unit_vector("h"), unit_vector("k")
-    syms = lambda n: sp.Matrix(sp.symbols(f"{n}1:4", real=True))  # noqa: E731
-    pij, vij, pjl, vjl, pjq, vjq = (syms(n) for n in ("a", "b", "c", "e", "f", "w"))
-    dj, dl, dq = sp.symbols("dj dl dq", positive=True)
-    kpj, kdj = sp.symbols("kpj kdj", positive=True)
-    Pij, Pil, Pjq = dj * sp.Matrix(gj), dl * sp.Matrix(gl), dq * sp.Matrix(gq)
-    pil, vil = pij + pjl, vij + vjl
-    ui_minus = kp * (proj(gj) * pij + proj(gl) * pil) + kd * (vij + vil)
-    star = lambda P, e: P - e  # noqa: E731
-    ui_law = -kp * (proj(gj) * star(Pij, pij) + proj(gl) * star(Pil, pil)) + kd * (vij + vil)
-    uj_minus = -kpj * proj(gq) * star(Pjq, pjq) + kdj * vjq
-    vdot = uj_minus - ui_law
-    S = proj(gj) + proj(gl)
-    A = blocks(Z3, -I3, kp * S, 2 * kd * I3)
-    x = sp.Matrix([*pij, *vij])
-    Bx = sp.Matrix(
-        [*sp.zeros(3, 1), *(kpj * proj(gq) * pjq + kdj * vjq - kp * proj(gl) * pjl - kd * vjl)]
-    )
-    lhs = sp.Matrix([*vij, *vdot])
-    d = Domain(
-        unit_vectors=[gj, gl, gq],
-        positive=[dj, dl, dq, kpj, kdj, kp, kd],
-        real=[*pij, *vij, *pjl, *vjl, *pjq, *vjq],
-    )
-    first = blocks(Z3, -I3, kp * proj(gj), kd * I3)
-    Pj1 = dj * sp.Matrix(gj)
-    lhs1 = sp.Matrix([*vij, *(-(-kp * proj(gj) * star(Pj1, pij) + kd * vij))])
-    steps = [
-        matrix_eq("u_i - u_i* = kp sum pi p~ + kd sum v~ (pi p = 0)", ui_law, ui_minus, d),
-        matrix_eq("x~_ij' = -A_i x~_ij + B x_up", lhs, -A * x + Bx, d),
-        matrix_eq("first follower: B = 0 ([eq:dotx_1])", lhs1, -first * x, d),
-    ]
     return finish(
-        steps,
-        "x~_ij' = -A_i x~_ij + B x_up holds with the B above (entries are gains times projections: bounded); "
-        "for i = 2 (leader neighbor, u_1 = u_1*) B = 0, which is [eq:dotx_1]",
+        cascade_b_steps(),
+        "x~_ij' = -A_i x~_ij + B x_up holds with the B above for every N_i and m_i (entries are gains times "
+        "projections: bounded); for i = 2 (leader neighbour, u_1 = u_1*) B = 0, which is [eq:dotx_1]",
     )
 
 

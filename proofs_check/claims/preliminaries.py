@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import Domain, proj, skew, unit_vector
+from ..core import Domain, Step, proj, skew, unit_vector
 from ..registry import claim
 from ..steps import identity, matrix_eq, rule
-from ._symbols import I3, finish
+from ._symbols import I3, finish, generic_psd_sum
 
 
 @claim(
@@ -66,9 +66,13 @@ def _lemma1():
     )
     # the smallest root: 1 - |c| <= 1 + |c| <= 2 since |c| <= 1 (Cauchy-Schwarz: Lagrange identity)
     ab = sp.Matrix(a).cross(sp.Matrix(b))
-    cs = identity("Lagrange: 1 - (a^T b)^2 = |a x b|^2 >= 0, so |c| <= 1", 1 - c**2 - (ab.T * ab)[0], d)
+    cs = identity(
+        "Lagrange: 1 - (a^T b)^2 = |a x b|^2 >= 0, so |c| <= 1", 1 - c**2 - (ab.T * ab)[0], d
+    )
     pointwise = rule(
-        "pointwise: pi_a + pi_b >= (1 - |c|) I >= eps I", "rayleigh", [cp, cs],
+        "pointwise: pi_a + pi_b >= (1 - |c|) I >= eps I",
+        "rayleigh",
+        [cp, cs],
         "the roots 2, 1 + c, 1 - c have minimum 1 - |c| (|c| <= 1), and 1 - |c| >= eps by hypothesis",
     )
     steps = [
@@ -88,36 +92,43 @@ def _lemma1():
     )
 
 
-@claim(
-    "lemma1.pe_direction",
-    "Lemma 1 [lem:Q_norm], condition 1",
-    "If one direction y_k is PE (pi_{y_k} PE with level mu over windows T), then Q = sum_i pi_{y_i} is PE with the same mu and T. "
-    "Special case checked: l = 3 directions",
-    "Q - pi_{y_k} = sum_{i != k} pi_{y_i} >= 0  =>  (1/T) int Q >= (1/T) int pi_{y_k} >= mu I",
-    "symbolic identity",
-    "y_i in S^2; l = 3 directions (the argument is the same for any l)",
-)
-def _lemma1_pe():
-    ys = [unit_vector(f"y{k}_") for k in range(3)]
-    x = sp.Matrix(sp.symbols("x1:4", real=True))
-    d = Domain(unit_vectors=ys, real=list(x))
-    Q = sum((proj(y) for y in ys), sp.zeros(3))
-    rest = sum(((skew(y) * x).T * (skew(y) * x) for y in ys[1:]), sp.zeros(1))[0]
-    sos = identity(
-        "x^T (Q - pi_{y_1}) x = sum_{i != 1} ||y_i x x||^2 (a sum of squares: PSD)",
-        (x.T * (Q - proj(ys[0])) * x)[0] - rest,
-        d,
+def pe_direction_steps() -> list[Step]:
+    """lemma1.pe_direction for any number l of directions: a generic term is a Gram form, a finite
+    sum of PSD terms is PSD, the window average is monotone."""
+    gram, rest = generic_psd_sum(
+        "generic direction y_i: x^T pi_{y_i} x = ||y_i x x||^2 >= 0 (a Gram form: pi_{y_i} >= 0)",
+        proj,
+        lambda y, x: ((skew(y) * x).T * (skew(y) * x))[0],
+        "Q - pi_{y_k} = sum_{i != k} pi_{y_i} >= 0 for every l (a sum of l - 1 PSD terms)",
+        "the index set {1, ..., l} minus {k}, each term x^T pi_{y_i} x >= 0 (the generic step above)",
     )
-    steps = [
-        sos,
+    return [
+        gram,
+        rest,
         rule(
             "monotonicity of the window average",
             "integral-monotone",
-            [sos],
-            "A = Q, B = pi_{y_k} (k = 1 by relabelling): (1/T) int Q >= (1/T) int pi_{y_k} >= mu I",
+            [rest],
+            "A = Q, B = pi_{y_k}: (1/T) int Q >= (1/T) int pi_{y_k} >= mu I",
         ),
     ]
-    return finish(steps, "Q dominates each of its terms; a PE term makes Q PE with the same mu, T")
+
+
+@claim(
+    "lemma1.pe_direction",
+    "Lemma 1 [lem:Q_norm], condition 1",
+    "If one direction y_k is PE (pi_{y_k} PE with level mu over windows T), then Q = sum_{i=1}^l pi_{y_i} is PE with "
+    "the same mu and T, for every number l of directions",
+    "Q - pi_{y_k} = sum_{i != k} pi_{y_i} >= 0  =>  (1/T) int Q >= (1/T) int pi_{y_k} >= mu I",
+    "symbolic identity",
+    "y_i in S^2; a generic direction y_i (the Gram identity is proven for symbols standing for any of them), any l "
+    "by the kernel rule finite-sum",
+)
+def _lemma1_pe():
+    return finish(
+        pe_direction_steps(),
+        "Q dominates each of its terms; a PE term makes Q PE with the same mu, T",
+    )
 
 
 @claim(

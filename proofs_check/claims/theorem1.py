@@ -7,38 +7,107 @@ import sympy as sp
 from ..core import EV_SIGN, PROVEN, UNDECIDED, Domain, Step, proj, unit_vector
 from ..registry import claim
 from ..steps import cites, given, identity, matrix_eq, monotone, rule
-from ._symbols import finish
+from ._symbols import finish, sym3, vec3
 
 
-def _sym3(name: str) -> sp.Matrix:
-    return sp.Matrix(3, 3, lambda r, c: sp.Symbol(f"{name}{min(r, c)}{max(r, c)}", real=True))
+def neighbour_term_step() -> Step:
+    """One neighbour's term of [eq:observer] for a generic j in N_i (symbols standing for any member)."""
+    g = unit_vector("g")
+    K = sym3("K")
+    pi_, ei, ej = (vec3(n) for n in ("p", "f", "e"))
+    dj = sp.Symbol("d", positive=True)
+    # one neighbour's term of [eq:observer]: p^_j = p_j + p~_j (p~_1 = 0 for the leader), p_j = p_i + d g
+    term = K * proj(g) * ((pi_ + ei) - (pi_ + dj * sp.Matrix(g) + ej))
+    return matrix_eq(
+        "one neighbour's term of [eq:observer], generic j in N_i: K pi_ij (p^_i - p^_j) = K pi_ij p~_i - "
+        "K pi_ij p~_j (pi_ij p_ij = 0), p~_1 = 0 for the leader (p^_1 = p_1)",
+        term,
+        K * proj(g) * ei - K * proj(g) * ej,
+        Domain(unit_vectors=[g], positive=[dj], real=[*K, *pi_, *ei, *ej]),
+    )
+
+
+def estimator_error_steps() -> list[Step]:
+    """thm1.estimator_error for any N_i: the generic term, the finite sum, the assembly in the
+    aggregated symbols S = sum_j pi_ij (symmetric) and W = sum_{j != 1} pi_ij p~_j."""
+    term = neighbour_term_step()
+    summed = rule(
+        "sum over N_i (any m_i = |N_i|): sum_j K pi_ij (p^_i - p^_j) = K S_i p~_i - K W_i",
+        "finite-sum",
+        [term],
+        "a_j = the j-th term of [eq:observer], S_i = sum_{j in N_i} pi_ij, W_i = sum_{j in N_i, j != 1} pi_ij p~_j "
+        "(the leader's term has p~_1 = 0)",
+    )
+    K, S = sym3("K"), sym3("S")
+    ei, W, v = vec3("f"), vec3("W"), vec3("v")
+    observer = v - (K * S * ei - K * W)  # p^_i' by [eq:observer] after the sum
+    assembled = matrix_eq(
+        "p~_i' = p^_i' - v_i = -K S_i p~_i + K W_i ([eq:dot_pi]) for any symmetric S_i and K",
+        observer - v,
+        -K * S * ei + K * W,
+        Domain(real=[*K, *S, *ei, *W, *v]),
+    )
+    return [term, summed, assembled]
 
 
 @claim(
     "thm1.estimator_error",
     "Theorem 1 [thm:shape], eqs. [eq:observer], [eq:dot_p2], [eq:dot_p3], [eq:dot_pi]",
-    "The estimator error p~_i = p^_i - p_i obeys p~_i' = -K sum_j pi_ij p~_i + K sum_{j != 1} pi_ij p~_j. "
-    "Special case checked: N_i = {1, j} (one leader term, one upstream term)",
+    "The estimator error p~_i = p^_i - p_i obeys p~_i' = -K sum_{j in N_i} pi_ij p~_i + K sum_{j in N_i, j != 1} "
+    "pi_ij p~_j for every neighbour set N_i (any m_i = |N_i|)",
     "p^_i' = v_i - K sum_j pi_ij (p^_i - p^_j), p^_1 = p_1, pi_ij p_ij = 0",
     "symbolic identity",
-    "N_i = {1, j} (covers [eq:dot_p2] with the leader term and [eq:dot_p3]/[eq:dot_pi] with an upstream term); g_ij in S^2; K a symmetric 3x3 matrix",
+    "a generic neighbour j of i (the per-term identity is proven for symbols standing for any member of N_i, the "
+    "leader with p~_1 = 0), the finite sum by the kernel rule finite-sum; g_ij in S^2; K a symmetric 3x3 matrix",
 )
 def _thm1():
-    g1, g2 = unit_vector("g"), unit_vector("h")
-    K = _sym3("K")
-    pi_ = sp.Matrix(sp.symbols("p1:4", real=True))
-    e2 = sp.Matrix(sp.symbols("e1:4", real=True))  # p~_j of the upstream follower
-    ei = sp.Matrix(sp.symbols("f1:4", real=True))  # p~_i
-    d1, d2 = sp.symbols("d1 d2", positive=True)
-    p1, pj = pi_ + d1 * sp.Matrix(g1), pi_ + d2 * sp.Matrix(g2)
-    hat_i, hat_1, hat_j = pi_ + ei, p1, pj + e2
-    v = sp.Matrix(sp.symbols("v1:4", real=True))
-    rhs_observer = v - K * (proj(g1) * (hat_i - hat_1) + proj(g2) * (hat_i - hat_j))
-    err_dot = rhs_observer - v  # p_i' = v_i
-    claimed = -K * (proj(g1) + proj(g2)) * ei + K * proj(g2) * e2
-    d = Domain(unit_vectors=[g1, g2], positive=[d1, d2], real=[*K, *pi_, *e2, *ei, *v])
-    steps = [matrix_eq("p~_i' from eq. [eq:observer] with pi_ij p_ij = 0", err_dot, claimed, d)]
-    return finish(steps, "the leader's estimate is exact, so it contributes no p~ term")
+    return finish(
+        estimator_error_steps(), "the leader's estimate is exact, so it contributes no p~ term"
+    )
+
+
+def lagrange_steps(*, step_coeff: sp.Expr | None = None) -> list[Step]:
+    """Lagrange's identity m sum_{j<=m} |v_j|^2 - |sum_j v_j|^2 = sum_{j<l<=m} |v_j - v_l|^2 >= 0 for every
+    m >= 1, by induction on m: F(m) = m W_m - |V_m|^2 - T_m (W = sum |v_j|^2, V = sum v_j, T = sum_{j<l}
+    |v_j - v_l|^2) has F(1) = 0 and F(m+1) - F(m) = 0 in the aggregated symbols, with the new agent's
+    sum_{j<=m} |v_j - u|^2 = W - 2 u^T V + m |u|^2 from a generic term.  ``step_coeff`` replaces the
+    coefficient m of |u|^2 there (a test mutation)."""
+    v, u, V = vec3("v"), vec3("u"), vec3("V")
+    mm = sp.Symbol("m", positive=True)
+    Wm, Tm = sp.symbols("W T", real=True)
+    nrm = lambda a: (a.T * a)[0]  # noqa: E731
+    term = identity(
+        "generic j: |v_j - u|^2 = |v_j|^2 - 2 u^T v_j + |u|^2",
+        nrm(v - u) - (nrm(v) - 2 * (u.T * v)[0] + nrm(u)),
+        Domain(real=[*v, *u]),
+    )
+    summed = rule(
+        "sum_{j<=m} |v_j - u|^2 = W_m - 2 u^T V_m + m |u|^2",
+        "finite-sum",
+        [term],
+        "the index set {1, ..., m}, sum_j |u|^2 = m |u|^2",
+    )
+    F = lambda m_, W_, V_, T_: m_ * W_ - nrm(V_) - T_  # noqa: E731
+    base = identity("F(1) = 1 |v_1|^2 - |v_1|^2 - 0 = 0", F(1, nrm(v), v, 0), Domain(real=list(v)))
+    k = mm if step_coeff is None else step_coeff
+    step = identity(
+        "F(m+1) - F(m) = 0: W_{m+1} = W_m + |u|^2, V_{m+1} = V_m + u, T_{m+1} = T_m + sum_{j<=m} |v_j - u|^2 "
+        "(symbolic m)",
+        F(mm + 1, Wm + nrm(u), V + u, Tm + (Wm - 2 * (u.T * V)[0] + k * nrm(u))) - F(mm, Wm, V, Tm),
+        Domain(positive=[mm], real=[Wm, Tm, *V, *u]),
+    )
+    return [
+        term,
+        summed,
+        base,
+        step,
+        rule(
+            "Lagrange: m sum_j |v_j|^2 - |sum_j v_j|^2 = sum_(j<l) |v_j - v_l|^2 >= 0 for every m >= 1",
+            ("induction", "finite-sum"),
+            [summed, base, step],
+            "P(m): F(m) = 0; T_m is a finite sum of squares, so >= 0",
+        ),
+    ]
 
 
 def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
@@ -54,19 +123,12 @@ def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
     c = m * k**2 / 2 if c_value is None else c_value
     hK = given("K > 0", "K symmetric with k_min I <= K <= k_max I, k_min > 0")
     norm = rule(
-        "|f|^2 = |K S p~|^2 <= k_max^2 |S p~|^2", "operator-norm", [hK], "v = S p~, ||K|| = lambda_max(K) <= k_max"
+        "|f|^2 = |K S p~|^2 <= k_max^2 |S p~|^2",
+        "operator-norm",
+        [hK],
+        "v = S p~, ||K|| = lambda_max(K) <= k_max",
     )
-    lagrange = []
-    for mm in (1, 2, 3):
-        vs = [sp.Matrix(sp.symbols(f"v{j}_1:4", real=True)) for j in range(mm)]
-        tot = sum(vs, sp.zeros(3, 1))
-        sq = sum(((vs[a] - vs[b]).T * (vs[a] - vs[b]))[0] for a in range(mm) for b in range(a + 1, mm))
-        lagrange.append(
-            identity(
-                f"Lagrange: m sum_j |v_j|^2 - |sum_j v_j|^2 = sum_(j<l) |v_j - v_l|^2 >= 0 (m = {mm})",
-                sp.expand(mm * sum((v.T * v)[0] for v in vs) - (tot.T * tot)[0] - sq),
-            )
-        )
+    lagrange = lagrange_steps()
     y = unit_vector("y")
     p = sp.Matrix(sp.symbols("q1:4", real=True))
     idem = identity(
@@ -77,7 +139,9 @@ def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
     w = {"a": 2 / (m * k**2), "b": 2 / m, "c": sp.Integer(2)}
     combo = identity(
         "-|f|^2/c - L' = (2/(m k^2)) [k^2 Y - F] + (2/m) [m Z - Y] + 2 [X - Z] with c = m k_max^2/2, L' = -2 X",
-        sp.together(-F / c + 2 * X - (w["a"] * (k**2 * Y - F) + w["b"] * (m * Z - Y) + w["c"] * (X - Z))),
+        sp.together(
+            -F / c + 2 * X - (w["a"] * (k**2 * Y - F) + w["b"] * (m * Z - Y) + w["c"] * (X - Z))
+        ),
         Domain(positive=[k, m], real=[F, Y, Z, X]),
     )
     signs = Step(
@@ -93,7 +157,7 @@ def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
     "thm1.convergence",
     "Theorem 1 [thm:shape], conclusion (UGE of the estimator)",
     "For symmetric K with 0 < k_min I <= K <= k_max I and S(t) = sum_{j in N_i} pi_{g_ij(t)} PE ((1/T) int_t^{t+T} S >= mu I), "
-    "m = |N_i| in {1, 2, 3}, the system p~' = -K S(t) p~ is UGE: it is an instance of Theorem 3 (thm3.conclusion) with "
+    "any m = |N_i| >= 1, the system p~' = -K S(t) p~ is UGE: it is an instance of Theorem 3 (thm3.conclusion) with "
     "L = p~^T K^-1 p~ (lambda_1 = 1/k_max, lambda_2 = 1/k_min), L' = -2 p~^T S p~ (gamma = 2, Sigma = S), lambda_Sigma = m "
     "and c = m k_max^2/2, constants independent of p~(0) and of the initial time. This is the first follower's estimator "
     "error (N_2 = {1}, m = 1, [eq:dot_p2]) and the unforced part of every follower's ([eq:dot_pi]); followers i >= 3 are "
@@ -101,7 +165,7 @@ def bound_steps(*, c_value: sp.Expr | None = None) -> list[Step]:
     "(K S)^T K^-1 + K^-1 (K S) = 2 S;  -|f|^2/c - L' = (2/(m k^2)) [k^2 |S p~|^2 - |f|^2] + (2/m) [m sum |pi_j p~|^2 - "
     "|S p~|^2] >= 0",
     "symbolic identity",
-    "K symmetric positive definite (K^-1 = adj(K)/det K); m = 1, 2, 3 neighbours checked; f = -K S p~ is linear in p~, "
+    "K symmetric positive definite (K^-1 = adj(K)/det K); any m >= 1 (Lagrange's identity by induction on m, kernel rules induction and finite-sum); f = -K S p~ is linear in p~, "
     "piecewise continuous in t, f(0, t) = 0",
 )
 def _thm1_conv():
@@ -109,22 +173,23 @@ def _thm1_conv():
     from .composed import sigma_of as _composed_dep  # noqa: F401
     from .thm3 import T as _thm3_dep  # noqa: F401
 
-    K = _sym3("K")
+    K = sym3("K")
     W = K.adjugate()  # det(K) K^-1
-    ys = [unit_vector("y"), unit_vector("z")]
-    S = proj(ys[0]) + proj(ys[1])
+    S = sym3("S")  # S = sum_{j in N_i} pi_ij for any N_i: only its symmetry is used here
     p = sp.Matrix(sp.symbols("q1:4", real=True))
-    d = Domain(unit_vectors=ys, real=[*K, *p])
+    d = Domain(real=[*K, *S, *p])
     # V = p^T (W/detK) p with W K = detK I; V' along p' = -K S p
     pdot = -K * S * p
     Vdot = 2 * (p.T * W * pdot)[0]
     adj = matrix_eq("adj(K) K = det(K) I", W * K, K.det() * sp.eye(3), d)
     hK, *bounds = bound_steps()
-    hPE = given("bearing PE", "(1/T) int_t^{t+T} S(tau) dtau >= mu I for every t (def:pe_formation)")
+    hPE = given(
+        "bearing PE", "(1/T) int_t^{t+T} S(tau) dtau >= mu I for every t (def:pe_formation)"
+    )
     steps = [
         adj,
         matrix_eq(
-            "det(K) (A^T P + P A) = 2 det(K) S with A = K S, P = K^-1",
+            "det(K) (A^T P + P A) = 2 det(K) S with A = K S, P = K^-1 (any symmetric S)",
             (K * S).T * W + W * (K * S),
             2 * K.det() * S,
             d,
@@ -156,19 +221,9 @@ def _thm1_conv():
 
 def cascade_steps(*, tie_rate: sp.Expr | None = None) -> list[Step]:
     """The glue of thm1.cascade (``tie_rate`` replaces the rate 0.99 min(b, c): a test mutation)."""
-    g, h = unit_vector("g"), unit_vector("h")
-    K = _sym3("K")
-    pi_, ei, ej, v = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("p", "f", "e", "v"))
-    dj = sp.Symbol("d", positive=True)
-    # one neighbour's term of [eq:observer]: p^_j = p_j + p~_j (p~_1 = 0 for the leader), p_j = p_i + d g
-    term = K * proj(g) * ((pi_ + ei) - (pi_ + dj * sp.Matrix(g) + ej))
-    per_neighbour = matrix_eq(
-        "one neighbour's term of [eq:observer]: K pi_ij (p^_i - p^_j) = K pi_ij p~_i - K pi_ij p~_j (pi_ij p_ij = 0), "
-        "p~_1 = 0 for the leader: the error equation [eq:dot_pi] for any N_i is the sum of these terms",
-        term,
-        K * proj(g) * ei - K * proj(g) * ej,
-        Domain(unit_vectors=[g], positive=[dj], real=[*K, *pi_, *ei, *ej]),
-    )
+    h = unit_vector("h")
+    v = vec3("v")
+    per_neighbour = neighbour_term_step()
     contraction = identity(
         "|v|^2 - |pi_g v|^2 = (g^T v)^2 >= 0: |K pi_ij p~_j| <= k_max |p~_j|",
         (v.T * v)[0] - ((proj(h) * v).T * (proj(h) * v))[0] - ((sp.Matrix(h).T * v)[0]) ** 2,
@@ -178,7 +233,9 @@ def cascade_steps(*, tie_rate: sp.Expr | None = None) -> list[Step]:
     slower = monotone(
         "e^{-r_j tau} <= e^{-r tau} for r_j = r + e >= r: the input is <= k_max (sum_j C_j |p~(t0)|) e^{-r tau}, "
         "r = min_j r_j",
-        sp.exp(-(r + e) * tau), e, increasing=False,
+        sp.exp(-(r + e) * tau),
+        e,
+        increasing=False,
     )
     a = sp.Symbol("a", positive=True)  # a = min(b_i, r)
     rate = sp.Rational(99, 100) * a if tie_rate is None else tie_rate
@@ -194,7 +251,7 @@ def cascade_steps(*, tie_rate: sp.Expr | None = None) -> list[Step]:
 @claim(
     "thm1.cascade",
     "Theorem 1 [thm:shape], conclusion for every follower (eqs. [eq:dot_p3], [eq:dot_pi])",
-    "For a leader-follower formation (N_2 = {1}, N_i in {1, ..., i-1}, m_i = |N_i| <= 3) that is bearing PE with common "
+    "For a leader-follower formation (N_2 = {1}, N_i in {1, ..., i-1}, any m_i = |N_i|) that is bearing PE with common "
     "(mu, T) and symmetric K with k_min I <= K <= k_max I, k_min > 0: every follower's estimator error is UGE, "
     "|p~_i(t)| <= C_i e^{-r_i (t - t0)} max_{k <= i} |p~_k(t0)| for all t >= t0 >= 0, with r_2 = b_2, "
     "r_i = 0.99 min(b_i, min_{j in N_i, j != 1} r_j) (r_i = b_i when N_i = {1}), b_i = sigma_i/(2T) the rate of "
@@ -209,7 +266,10 @@ def _thm1_cascade():
     # the cited claims' modules (imported so that the proofs cache keys this claim on their sources)
     from .cascade import cascade_tight_steps as _cascade_dep  # noqa: F401
 
-    hG = given("leader-follower order", "N_2 = {1} and N_i in {1, ..., i-1} for i >= 3 (Definition [def:relaxedLFF])")
+    hG = given(
+        "leader-follower order",
+        "N_2 = {1} and N_i in {1, ..., i-1} for i >= 3 (Definition [def:relaxedLFF])",
+    )
     unforced = cites(
         "every follower's unforced system: ||Phi_i(t, s)|| <= kappa_i e^{-b_i (t - s)}, t >= s >= 0",
         "thm1.convergence",
@@ -217,7 +277,11 @@ def _thm1_cascade():
         "do not depend on s or p~(s), so the induced norm of the transition matrix obeys the bound",
     )
     glue = cascade_steps()
-    tight = cites("the cascade at min(b_i, r) for b_i != r", "prop.cascade_tight", uses="its transition bound is the step above")
+    tight = cites(
+        "the cascade at min(b_i, r) for b_i != r",
+        "prop.cascade_tight",
+        uses="its transition bound is the step above",
+    )
     tie = cites("the tie b_i = r: rate 0.99 b_i", "cascade.tie_factor")
     ind = rule(
         "all followers: p~_i is UGE with rate r_i",

@@ -9,7 +9,7 @@ import sympy as sp
 from ..core import EV_NUMERIC, EV_SIGN, NUMERIC, PROVEN, UNDECIDED, Domain, Step
 from ..registry import claim
 from ..steps import given, identity, monotone, rule
-from ._symbols import finish
+from ._symbols import finish, generic_psd_sum
 
 rho, mu, T, gam, c_, lamS, lam2, lam1, sig = sp.symbols(
     "rho mu T gamma c lambda_Sigma lambda_2 lambda_1 sigma", positive=True
@@ -46,7 +46,9 @@ def window_steps(*, tight: bool = False, weights: dict[int, sp.Expr] | None = No
     ``weights`` overrides some w_i: a test mutation)."""
     D, X, I_S, J, E, F, G, H = sp.symbols("D X I_S J E F G H", real=True)
     # hypotheses of Theorem 3 (its statement)
-    hL = given("L' bounds", "L'(t) <= -gamma x^T Sigma x and L'(t) <= -|f(x, t)|^2/c along x' = f(x, t)")
+    hL = given(
+        "L' bounds", "L'(t) <= -gamma x^T Sigma x and L'(t) <= -|f(x, t)|^2/c along x' = f(x, t)"
+    )
     hS = given("Sigma bounds", "0 <= Sigma(t) <= lambda_Sigma I for every t")
     hPE = given("PE", "(1/T) int_t^{t+T} Sigma(tau) dtau >= mu I for every t")
     a = sp.Matrix(sp.symbols("a1:4", real=True))
@@ -54,49 +56,108 @@ def window_steps(*, tight: bool = False, weights: dict[int, sp.Expr] | None = No
     w = a / sp.sqrt(1 + rho) + sp.sqrt(1 + rho) * bb
     young = identity(
         "pointwise Young: |a + b|^2 - rho/(1+rho) |a|^2 + rho |b|^2 = |a/sqrt(1+rho) + sqrt(1+rho) b|^2",
-        sp.expand(((a + bb).T * (a + bb))[0] - rho / (1 + rho) * (a.T * a)[0] + rho * (bb.T * bb)[0] - (w.T * w)[0]),
+        sp.expand(
+            ((a + bb).T * (a + bb))[0]
+            - rho / (1 + rho) * (a.T * a)[0]
+            + rho * (bb.T * bb)[0]
+            - (w.T * w)[0]
+        ),
     )
     u = sp.Symbol("u", positive=True)  # tau - t = T u/(1 + u) covers (0, T)
     weight = Step(
         "0 <= tau - t <= T on the window",
-        PROVEN if sp.factor(sp.together(T - T * u / (1 + u))).is_positive and (T * u / (1 + u)).is_positive
+        PROVEN
+        if sp.factor(sp.together(T - T * u / (1 + u))).is_positive and (T * u / (1 + u)).is_positive
         else UNDECIDED,
         EV_SIGN,
         "tau - t = T u/(1 + u), u > 0: T - (tau - t) = T/(1 + u) > 0 (sign inference)",
     )
-    half = identity("int_t^{t+T} (tau - t) dtau = T^2/2", sp.integrate(sp.Symbol("v"), (sp.Symbol("v"), 0, T)) - T**2 / 2)
+    half = identity(
+        "int_t^{t+T} (tau - t) dtau = T^2/2",
+        sp.integrate(sp.Symbol("v"), (sp.Symbol("v"), 0, T)) - T**2 / 2,
+    )
     tw = "(tau - t) " if tight else ""
     brackets = {
-        1: (D - gam * I_S, rule(
-            "B1 = D - gamma I_S >= 0, I_S = int x^T Sigma x", ("fundamental-theorem", "integral-monotone"), [hL],
-            "L(t+T) - L(t) = int_t^{t+T} L' <= -gamma int_t^{t+T} x(tau)^T Sigma(tau) x(tau) dtau")),
-        2: (I_S - rho / (1 + rho) * J + rho * E, rule(
-            "B2 = I_S - rho/(1+rho) J + rho E >= 0", ("fundamental-theorem", "integral-monotone"), [young],
-            "x(tau) = x(t) + int_t^tau f (FTC); Young with a = Sigma^1/2(tau) x(t), b = Sigma^1/2(tau) int_t^tau f, "
-            "integrated over the window: J = int x(t)^T Sigma x(t), E = int |Sigma^1/2 int_t^tau f|^2")),
-        3: (lamS * F - E, rule(
-            "B3 = lambda_Sigma F - E >= 0, F = int |int_t^tau f|^2 dtau", ("rayleigh", "integral-monotone"), [hS],
-            "v^T Sigma v <= lambda_max(Sigma) |v|^2 <= lambda_Sigma |v|^2 for v = int_t^tau f")),
-        4: ((G - F) if tight else (T * G - F), rule(
-            f"B4 = {'G' if tight else 'T G'} - F >= 0, G = int {tw}int_t^tau |f|^2 ds dtau",
-            ("cauchy-schwarz-integral", "integral-monotone"), [weight],
-            "|int_t^tau f|^2 <= (tau - t) int_t^tau |f|^2" + ("" if tight else " <= T int_t^tau |f|^2"))),
-        5: (c_ * H - G, rule(
-            f"B5 = c H - G >= 0, H = int {tw}(L(t) - L(tau)) dtau", ("fundamental-theorem", "integral-monotone"),
-            [hL, weight], "int_t^tau |f|^2 <= -c int_t^tau L' = c (L(t) - L(tau)), times the weight " + (tw or "1") + ">= 0")),
-        6: ((T**2 / 2 * D - H) if tight else (T * D - H), rule(
-            f"B6 = {'T^2/2' if tight else 'T'} D - H >= 0", ("monotone-from-derivative", "integral-monotone"),
-            [hL, hS, weight, *([half] if tight else [])],
-            "L' <= -gamma x^T Sigma x <= 0, so L(t) - L(tau) <= L(t) - L(t+T) = D on the window; "
-            + ("int_t^{t+T} (tau - t) dtau = T^2/2" if tight else "int_t^{t+T} dtau = T"))),
-        7: (J - mu * T * X, rule(
-            "B7 = J - mu T X >= 0", "integral-linear", [hPE],
-            "J = x(t)^T (int_t^{t+T} Sigma) x(t) >= mu T |x(t)|^2")),
+        1: (
+            D - gam * I_S,
+            rule(
+                "B1 = D - gamma I_S >= 0, I_S = int x^T Sigma x",
+                ("fundamental-theorem", "integral-monotone"),
+                [hL],
+                "L(t+T) - L(t) = int_t^{t+T} L' <= -gamma int_t^{t+T} x(tau)^T Sigma(tau) x(tau) dtau",
+            ),
+        ),
+        2: (
+            I_S - rho / (1 + rho) * J + rho * E,
+            rule(
+                "B2 = I_S - rho/(1+rho) J + rho E >= 0",
+                ("fundamental-theorem", "integral-monotone"),
+                [young],
+                "x(tau) = x(t) + int_t^tau f (FTC); Young with a = Sigma^1/2(tau) x(t), b = Sigma^1/2(tau) int_t^tau f, "
+                "integrated over the window: J = int x(t)^T Sigma x(t), E = int |Sigma^1/2 int_t^tau f|^2",
+            ),
+        ),
+        3: (
+            lamS * F - E,
+            rule(
+                "B3 = lambda_Sigma F - E >= 0, F = int |int_t^tau f|^2 dtau",
+                ("rayleigh", "integral-monotone"),
+                [hS],
+                "v^T Sigma v <= lambda_max(Sigma) |v|^2 <= lambda_Sigma |v|^2 for v = int_t^tau f",
+            ),
+        ),
+        4: (
+            (G - F) if tight else (T * G - F),
+            rule(
+                f"B4 = {'G' if tight else 'T G'} - F >= 0, G = int {tw}int_t^tau |f|^2 ds dtau",
+                ("cauchy-schwarz-integral", "integral-monotone"),
+                [weight],
+                "|int_t^tau f|^2 <= (tau - t) int_t^tau |f|^2"
+                + ("" if tight else " <= T int_t^tau |f|^2"),
+            ),
+        ),
+        5: (
+            c_ * H - G,
+            rule(
+                f"B5 = c H - G >= 0, H = int {tw}(L(t) - L(tau)) dtau",
+                ("fundamental-theorem", "integral-monotone"),
+                [hL, weight],
+                "int_t^tau |f|^2 <= -c int_t^tau L' = c (L(t) - L(tau)), times the weight "
+                + (tw or "1")
+                + ">= 0",
+            ),
+        ),
+        6: (
+            (T**2 / 2 * D - H) if tight else (T * D - H),
+            rule(
+                f"B6 = {'T^2/2' if tight else 'T'} D - H >= 0",
+                ("monotone-from-derivative", "integral-monotone"),
+                [hL, hS, weight, *([half] if tight else [])],
+                "L' <= -gamma x^T Sigma x <= 0, so L(t) - L(tau) <= L(t) - L(t+T) = D on the window; "
+                + ("int_t^{t+T} (tau - t) dtau = T^2/2" if tight else "int_t^{t+T} dtau = T"),
+            ),
+        ),
+        7: (
+            J - mu * T * X,
+            rule(
+                "B7 = J - mu T X >= 0",
+                "integral-linear",
+                [hPE],
+                "J = x(t)^T (int_t^{t+T} Sigma) x(t) >= mu T |x(t)|^2",
+            ),
+        ),
     }
     bcoef = rho * c_ * T**2 * gam * lamS / (2 if tight else 1)
     k = mu * T * gam * rho / (1 + rho)
-    wts = {1: 1, 2: gam, 3: gam * rho, 4: gam * rho * lamS, 5: gam * rho * lamS * (1 if tight else T),
-           6: gam * rho * lamS * c_ * (1 if tight else T), 7: gam * rho / (1 + rho)}
+    wts = {
+        1: 1,
+        2: gam,
+        3: gam * rho,
+        4: gam * rho * lamS,
+        5: gam * rho * lamS * (1 if tight else T),
+        6: gam * rho * lamS * c_ * (1 if tight else T),
+        7: gam * rho / (1 + rho),
+    }
     wts.update(weights or {})
     combo = identity(
         f"(1 + b) D - k X = sum_i w_i B_i (b = rho c T^2 gamma lambda_Sigma{'/2' if tight else ''}, "
@@ -108,7 +169,9 @@ def window_steps(*, tight: bool = False, weights: dict[int, sp.Expr] | None = No
         "every weight w_i > 0",
         PROVEN if all(sp.sympify(wv).is_positive for wv in wts.values()) else UNDECIDED,
         EV_SIGN,
-        "w = " + ", ".join(str(wts[i]) for i in sorted(wts)) + " (sign inference on positive constants)",
+        "w = "
+        + ", ".join(str(wts[i]) for i in sorted(wts))
+        + " (sign inference on positive constants)",
     )
     return [hL, hS, hPE, young, weight, *([half] if tight else []),
             *(brackets[i][1] for i in sorted(brackets)), combo, signs]  # fmt: skip
@@ -142,7 +205,11 @@ def _sigma():
         identity(
             "(1 - sigma) L(t) - L(t+T) = [(1 + b) D - k X]/(1 + b) + (k/(1 + b)) [X - L(t)/lambda_2], "
             "L(t+T) = L(t) - D, X = ||x(t)||^2",
-            sp.together((1 - general) * L - (L - D) - (((1 + b) * D - k * X) / (1 + b) + k / (1 + b) * (X - L / lam2))),
+            sp.together(
+                (1 - general) * L
+                - (L - D)
+                - (((1 + b) * D - k * X) / (1 + b) + k / (1 + b) * (X - L / lam2))
+            ),
             Domain(positive=[T, c_, gam, lamS, mu, rho, lam2, L], real=[D, X]),
             note="first bracket >= 0: the certificate above; second >= 0: the upper bound on L; weights 1/(1 + b), "
             "k/(1 + b) > 0 (positive constants)",
@@ -206,7 +273,9 @@ def _rate():
     bb = sp.Symbol("b", positive=True)
     hW = given("one window", "L(s + T) <= (1 - sigma) L(s) for every s >= 0 (thm3.sigma)")
     hM = given("L non-increasing", "L' <= -gamma x^T Sigma x <= 0 (Sigma >= 0)")
-    q, L0, Lk, L1 = sp.symbols("q L_0 L_k L_k1", positive=True)  # q = 1 - sigma; L(0), L((N-2)T), L((N-1)T)
+    q, L0, Lk, L1 = sp.symbols(
+        "q L_0 L_k L_k1", positive=True
+    )  # q = 1 - sigma; L(0), L((N-2)T), L((N-1)T)
     ind = identity(
         "induction step: q^(N-1) L(0) - L((N-1)T) = q [q^(N-2) L(0) - L((N-2)T)] + [q L((N-2)T) - L((N-1)T)]",
         q ** (N - 1) * L0 - L1 - (q * (q ** (N - 2) * L0 - Lk) + (q * Lk - L1)),
@@ -323,6 +392,34 @@ def _numeric():
     )
 
 
+def lambda_sigma_steps() -> list[Step]:
+    """thm3.lambda_sigma for any m: a generic term, the finite sum, and the attaining coplanar case."""
+    from ..core import proj
+    from ..steps import matrix_eq
+
+    term, bound = generic_psd_sum(
+        "generic bearing y_j: x^T (I - pi_j) x = (y_j^T x)^2 >= 0",
+        lambda y: sp.eye(3) - proj(y),
+        lambda y, x: (sp.Matrix(y).T * x)[0] ** 2,
+        "x^T (m I - S) x = sum_j (y_j^T x)^2 >= 0 for every m: S <= m I",
+        "m I - S = sum_{j in N_i} (I - pi_j), each term PSD (the generic step above)",
+    )
+    t = sp.Symbol("t", real=True)
+    n = sp.Matrix([0, 0, 1])
+    coplanar = matrix_eq(
+        "generic bearing in the plane n^T y = 0 (y = (cos t, sin t, 0)): pi_j n = n",
+        proj(sp.Matrix([sp.cos(t), sp.sin(t), 0])) * n,
+        n,
+    )
+    attained = rule(
+        "attained: coplanar bearings, S n = m n for every m",
+        "finite-sum",
+        [coplanar],
+        "S n = sum_j pi_j n = m n (m equal terms)",
+    )
+    return [term, bound, coplanar, attained]
+
+
 @claim(
     "thm3.lambda_sigma",
     "Theorem 3 [thm:ES], the bound ||Sigma(t)|| <= lambda_Sigma with Sigma_i of eq. [eq:Qi_Sigmai]",
@@ -330,31 +427,11 @@ def _numeric():
     "for coplanar bearings",
     "x^T (m I - sum_j pi_j) x = sum_j (y_j^T x)^2 >= 0 and m - 1 >= 0; coplanar bearings: S n = m n",
     "symbolic identity",
-    "y_j in S^2; m = 1, 2, 3 explicit; m >= 1",
+    "y_j in S^2; a generic bearing y_j (symbols standing for any of them), any m = m_i >= 1 by the kernel rule "
+    "finite-sum",
 )
 def _lambda_sigma():
-    from ..core import proj, unit_vector
-    from ..steps import matrix_eq
-
-    x = sp.Matrix(sp.symbols("x1:4", real=True))
-    steps = []
-    for mm in (1, 2, 3):
-        ys = [unit_vector(f"y{k}_") for k in range(mm)]
-        S = sum((proj(y) for y in ys), sp.zeros(3))
-        sos = sum(((sp.Matrix(y).T * x)[0] ** 2 for y in ys), sp.Integer(0))
-        steps.append(
-            identity(
-                f"x^T (m I - S) x = sum_j (y_j^T x)^2 >= 0 (m = {mm}): S <= m I",
-                (x.T * (mm * sp.eye(3) - S) * x)[0] - sos,
-                Domain(unit_vectors=ys, real=list(x)),
-            )
-        )
-    th = sp.symbols("t1:4", real=True)
-    Sm = sum(
-        (proj(sp.Matrix([sp.cos(t), sp.sin(t), 0])) for t in th), sp.zeros(3)
-    )
-    n = sp.Matrix([0, 0, 1])
-    steps.append(matrix_eq("attained: coplanar bearings, S n = m n (m = 3)", Sm * n, 3 * n))
+    steps = lambda_sigma_steps()
     return finish(
         steps,
         "S <= m I, and the identity block is 1 <= m, so ||Sigma_i|| <= m: lambda_Sigma = m_i is a valid (and "
