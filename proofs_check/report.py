@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .registry import Result
+from .typos import typos_markdown, typos_text
 
 SCHEMA_VERSION = 2  # 2: an object with the claims and, per claim, its steps and summary (issue #13)
 ORDER = {
@@ -61,7 +62,16 @@ def proofs_text(results: list[Result]) -> str:
             lines.append(f"\nERRATUM {d['id']}: {d['detail']}")
             if d.get("correction"):
                 lines.append(f"  corrected ({d.get('correction_status')}): {d['correction']}")
+    if not only_some(results):
+        lines += ["", *typos_text()]
     return "\n".join(lines)
+
+
+def only_some(results: list[Result]) -> bool:
+    """True when ``results`` is a selection (``--only``): the typos are listed with the full run."""
+    from .registry import REGISTRY
+
+    return {r.check.id for r in results} != set(REGISTRY)
 
 
 def _md(text: str) -> str:
@@ -103,6 +113,7 @@ def proofs_markdown(results: list[Result], version: str) -> str:
                 f"- **{d['id']}** ({d['paper_ref']}): {d['statement']}. Replaced by: "
                 f"{d.get('correction') or 'no correction derived'} (correction {d.get('correction_status')})"
             )
+    out += typos_markdown()
     for r in rows:
         d = r.as_dict()
         out += [

@@ -21,6 +21,7 @@ CLAIM_MODULES = (
     "lemma2",
     "lemmaA1",
     "lemmaA2",
+    "appendix",  # Lemmas A1, A2 as printed, once their proofs are corrected (issue #28)
     "thm3",
     "pe",
     "cascade",  # Theorem 2 / Lemma 3 / Proposition: the cascade step

@@ -194,6 +194,8 @@ KNOWN: dict[str, tuple[str, str, str]] = {
     'lemmaA2.factorisations': ('proven', 'symbolic identity', 'corrected form (erratum): proven'),
     'lemmaA2.hypothesis': ('proven', 'Bernstein coefficients, kernel rule, principal minors, symbolic identity', 'corrected form (erratum): proven'),
     'lemmaA2.tight_c': ('proven', 'derivative sign, kernel rule, principal minors, symbolic identity', 'proven'),
+    'lemmaA1.as_printed': ('proven', 'hypothesis, registered claim, sign inference, symbolic identity', 'corrected form (erratum): proven'),
+    'lemmaA2.statement': ('proven', 'exact LDL^T, exact arithmetic, kernel rule, registered claim, sign inference, symbolic identity', 'proven'),
     'thm3.young': ('proven', 'symbolic identity', 'proven'),
     'thm3.sigma': ('proven', 'hypothesis, kernel rule, sign inference, symbolic identity', 'proven'),
     'thm3.rate': ('proven', 'derivative sign, hypothesis, kernel rule, symbolic identity', 'proven'),

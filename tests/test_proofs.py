@@ -73,6 +73,9 @@ REQUIRED = [
     "remark.static_not_pe",
     "thm3.lambda_sigma",
     "lemmaA1.statement",
+    # issue #28: Lemmas A1 and A2 as printed, once their proofs are corrected
+    "lemmaA1.as_printed",
+    "lemmaA2.statement",
 ]
 
 
@@ -205,6 +208,7 @@ def test_every_refutation_has_a_numeric_test(results) -> None:
     assert refuted == {
         "lemma2.gamma2",
         "lemmaA1.gamma",
+        "lemmaA1.as_printed",  # its numeric test: tests/test_proofs_appendix.py
         "lemmaA2.factorisations",
         "lemmaA2.hypothesis",
     }

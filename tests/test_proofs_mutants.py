@@ -17,7 +17,13 @@ from bearcert.proofs_check.runner import load_claims
 REGISTRY = load_claims()
 NEVER_PROVEN = {"cascade.hypothesis_H", "thm3.numeric_sanity", "section5.rate_order"}
 NO_IDENTITY = {"section5.gains", "section5.relaxed_rigid"}  # exact arithmetic: mutants below
-ERRATA = {"lemma2.gamma2", "lemmaA1.gamma", "lemmaA2.factorisations", "lemmaA2.hypothesis"}
+ERRATA = {
+    "lemma2.gamma2",
+    "lemmaA1.gamma",
+    "lemmaA1.as_printed",
+    "lemmaA2.factorisations",
+    "lemmaA2.hypothesis",
+}
 # claims that are prose from end to end (no formula to perturb): they must say so
 PROSE_ONLY = {"compositional.invariance"}
 # claims whose own steps are citations of other claims and sign inference (mutants below)
@@ -165,7 +171,9 @@ def test_cites_inherits_the_cited_status(monkeypatch) -> None:
 
     assert cites("H", "cascade.hypothesis_H").status == UNDECIDED
     argued = cites("first exit", "validated.first_exit")
-    assert argued.evidence == EV_ARGUMENT and "intermediate value theorem" in argued.detail  # prose inherited
+    assert (
+        argued.evidence == EV_ARGUMENT and "intermediate value theorem" in argued.detail
+    )  # prose inherited
     assert cites("Theorem 1", "thm1.convergence").evidence == EV_CLAIM  # machine-checked since #28
     assert cites("one window", "thm3.sigma").evidence == EV_CLAIM  # machine-checked: no prose
     # a cited claim that comes out refuted (no correction) refutes the citing claim, with its point
@@ -202,7 +210,10 @@ def test_a_rule_on_an_undecided_premise_is_undecided() -> None:
 
     open_ = Step("p", UNDECIDED, EV_SIGN, "sign not inferred")
     assert rule("r", "cauchy-schwarz-integral", [open_], "x").status == UNDECIDED
-    assert rule("r", ("fundamental-theorem", "integral-monotone"), [given("h", "H")], "x").status == PROVEN
+    assert (
+        rule("r", ("fundamental-theorem", "integral-monotone"), [given("h", "H")], "x").status
+        == PROVEN
+    )
     with pytest.raises(ValueError):
         rule("r", ("fundamental-theorem", "no-such-rule"), [given("h", "H")], "x")
 
@@ -231,11 +242,15 @@ def test_theorem1_and_cascade_glue_mutants() -> None:
 
     assert all(st.status == PROVEN for st in bound_steps())
     k = sp.Symbol("k_max", positive=True)
-    bad = [st for st in bound_steps(c_value=k**2 / 2) if st.status != PROVEN]  # m dropped from c = m k^2/2
+    bad = [
+        st for st in bound_steps(c_value=k**2 / 2) if st.status != PROVEN
+    ]  # m dropped from c = m k^2/2
     assert [st.status for st in bad] == [REFUTED] and bad[0].counterexample
     assert all(st.status == PROVEN for st in cascade_tight_steps())
     k_, X0 = sp.symbols("k X0", positive=True)
-    bad = [st for st in cascade_tight_steps(constant=k_ * X0) if st.status != PROVEN]  # the input term dropped
+    bad = [
+        st for st in cascade_tight_steps(constant=k_ * X0) if st.status != PROVEN
+    ]  # the input term dropped
     assert [st.status for st in bad] == [REFUTED] and bad[0].counterexample
 
 
