@@ -58,3 +58,40 @@ def test_independent_lagrange_instance() -> None:
         sum((a - b) ** 2 for a, b in zip(vs[j], vs[l])) for j in range(5) for l in range(j + 1, 5)
     )
     assert lhs == rhs
+
+
+def test_multi_neighbor_for_symbolic_m_and_its_mutant() -> None:
+    from bearcert.proofs_check.claims.lemmaA1 import multi_neighbor_steps
+
+    good = multi_neighbor_steps()
+    assert all(s.status == PROVEN for s in good)
+    m = sp.Symbol("m", positive=True)
+    bad = multi_neighbor_steps(
+        d_coeff=m
+    )  # D = blkdiag(0, m I): the (2,2) block of Sigma_i forgotten
+    assert _status(bad, "D = sum_j") == REFUTED
+    assert _status(bad, "x^T Q_i x >= l x^T Sigma_i x") == UNDECIDED
+
+
+def test_lemmaA2_factorisations_for_symbolic_m() -> None:
+    from bearcert.proofs_check.claims.lemmaA2 import generic_congruence_steps, kdk_steps
+
+    assert all(s.status == PROVEN for s in generic_congruence_steps() + kdk_steps())
+    l = sp.Symbol("l", real=True)
+    assert all(s.status == PROVEN for s in generic_congruence_steps(l, role="correction"))
+
+
+def test_independent_lemmaA2_identities_at_m_4() -> None:
+    """A^T A = K D K and A^T A != H D H at m = 4 random bearings, numpy only (independent of the claims)."""
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    ys = [v / np.linalg.norm(v) for v in rng.normal(size=(4, 3))]
+    S = sum(np.eye(3) - np.outer(y, y) for y in ys)
+    c4, c5 = 1.3, 0.7
+    Z, I = np.zeros((3, 3)), np.eye(3)
+    A = np.block([[Z, -I], [c4 * S, c5 * I]])
+    D = np.block([[c4**2 * I, c4 * c5 * I], [c4 * c5 * I, (c5**2 + 1) * I]])
+    K, H = np.block([[S, Z], [Z, I]]), np.block([[S, Z], [Z, 4 * I]])
+    assert np.allclose(A.T @ A, K @ D @ K)
+    assert np.abs(A.T @ A - H @ D @ H).max() > 1

@@ -20,8 +20,8 @@ from ..core import (
     unit_vector,
 )
 from ..registry import claim
-from ..steps import identity, matrix_eq, psd_rational
-from ._symbols import I3, Z3, finish, lambda_M
+from ..steps import identity, matrix_eq, psd_rational, rule
+from ._symbols import I3, Z3, finish, lambda_M, sym3
 
 
 def _gamma_prime(al, c1, c2, c3, y, ys):
@@ -143,7 +143,9 @@ def _a1_lambda():
         ),
         # the tight value bounds.Gamma.tight uses: at l = l_min the Schur complement above is
         # (c1 - l_min) y y^T (det = 0), with pivot c3 - l_min > 0: M - l_min I >= 0 and singular
-        identity("l_min is a root: (l_min - c1)(l_min - c3) = c2^2", (tight - c1) * (tight - c3) - c2**2),
+        identity(
+            "l_min is a root: (l_min - c1)(l_min - c3) = c2^2", (tight - c1) * (tight - c3) - c2**2
+        ),
         Step(
             "l_min <= min(c1, c3): c1 - l_min, c3 - l_min = (r +- (c1 - c3))/2 with "
             "r^2 - (c1 - c3)^2 = 4 c2^2 >= 0, r = sqrt((c1 - c3)^2 + 4 c2^2)",
@@ -258,95 +260,104 @@ def _a1_gamma():
     )
 
 
+def multi_neighbor_steps(*, d_coeff: sp.Expr | None = None) -> list[Step]:
+    """lemmaA1.multi_neighbor for any m = m_i >= 1: Lemma A1 per generic neighbour, the finite sums in the
+    aggregated symbols S = sum_j pi_j, S* = sum_j pi_j* (symmetric), and D = blkdiag(0, (m - 1) I) >= 0;
+    an explicit instance (m = 3, D built from the bearings, exact LDL^T) as a cross-check.  ``d_coeff``
+    replaces the m - 1 of D (a test mutation)."""
+    c1, c2, c3 = sp.symbols("c1 c2 c3", positive=True)
+    lam, mn, mm = sp.symbols("lam mn m", positive=True)
+    e = sp.Symbol("e", nonnegative=True)
+    per = manifold_identity_step(
+        "per neighbor (generic j): x^T Gamma_j x = x^T Gamma_j' x (the same x~ for every j)"
+    )
+    # the same x~ for every neighbor: with p_j = p_j* (unforced), p~_ij = p_ij - p_ij* = p_i* - p_i
+    pi_, pis_, pjs = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("p", "q", "r"))
+    same = identity(
+        "the same x~ for every neighbor: p~_ij = (p_j - p_i) - (p_j* - p_i*) = p_i* - p_i when p_j = p_j*",
+        list((pjs - pi_) - (pjs - pis_) - (pis_ - pi_)),
+        Domain(real=[*pi_, *pis_, *pjs]),
+    )
+    sums = rule(
+        "sums over N_i (any m): sum_j Gamma_j = [[c3 S, c2 S], [c2 S, m c1 I]] = Q_i and "
+        "sum_j blkdiag(pi_j*, I) = blkdiag(S*, m I)",
+        "finite-sum",
+        [per],
+        "S = sum_j pi_j, S* = sum_j pi_j*, sum_j c1 I = m c1 I, sum_j I = m I",
+    )
+    S, Ss = sym3("S"), sym3("T")  # S = sum pi_j, S* = sum pi_j* (any symmetric matrices)
+    Sig = blocks(Ss, Z3, Z3, I3)  # Sigma_i of [eq:Qi_Sigmai]
+    dc = mm - 1 if d_coeff is None else d_coeff
+    D = blocks(Z3, Z3, Z3, dc * I3)
+    d_step = matrix_eq(
+        "D = sum_j blkdiag(pi_j*, I) - Sigma_i = blkdiag(0, (m - 1) I) (symbolic m)",
+        blocks(Ss, Z3, Z3, mm * I3) - Sig,
+        D,
+        Domain(positive=[mm], real=list(Ss)),
+    )
+    d_psd = Step(
+        "D >= 0: m - 1 >= 0 for m = 1 + e, e >= 0",
+        PROVEN if sp.expand(dc.subs(mm, 1 + e)).is_nonnegative else UNDECIDED,
+        EV_SIGN,
+        f"m - 1 at m = 1 + e: {sp.expand(dc.subs(mm, 1 + e))}",
+    )
+    x = sp.Matrix(sp.symbols("x1:7", real=True))
+    q = lambda A: (x.T * A * x)[0]  # noqa: E731
+    Qi = blocks(c3 * S, c2 * S, c2 * S, mm * c1 * I3)
+    sum_gamma = blocks(c3 * S, c2 * S, c2 * S, mm * c1 * I3)  # sum_j Gamma_j, the rule above
+    sum_h = blocks(Ss, Z3, Z3, mm * I3)  # sum_j blkdiag(pi_j*, I)
+    assembled = identity(
+        "sum over neighbors (any m): x^T Q_i x - l x^T Sigma_i x = sum_j [x^T Gamma_j x - l x^T blkdiag(pi_j*, I) x] "
+        "+ l x^T D x, l = lambda min(1, min_j alpha_j^2)",
+        q(Qi) - lam * mn * q(Sig) - (q(sum_gamma) - lam * mn * q(sum_h)) - lam * mn * q(D),
+        Domain(positive=[c1, c2, c3, lam, mn, mm], real=[*x, *S, *Ss]),
+        note="each bracket >= 0 by Lemma A1 per neighbor (lemmaA1.lambda_M, corrected lemmaA1.gamma) on its manifold",
+    )
+    total = rule(
+        "x^T Q_i x >= l x^T Sigma_i x: a sum of m brackets >= 0 and l x^T D x >= 0",
+        "finite-sum",
+        [sums, d_step, d_psd, assembled],
+        "the brackets of the identity above, one per neighbor",
+    )
+    # cross-check: an explicit instance, D built from m = 3 bearings (the pi_j* blocks cancel)
+    ys = [unit_vector(f"z{k}_") for k in range(3)]
+    S3 = sum((proj(y) for y in ys), sp.zeros(3))
+    lhs = sum((blocks(proj(y), Z3, Z3, I3) for y in ys), sp.zeros(6))
+    diff = (lhs - blocks(S3, Z3, Z3, I3)).applyfunc(sp.expand)
+    inst = (
+        psd_rational(
+            "instance m = 3: sum_j blkdiag(pi_j*, I) - Sigma_i >= 0 from the bearings",
+            diff,
+            what="D",
+        )
+        if not diff.free_symbols
+        else Step(
+            "instance m = 3: D is constant",
+            UNDECIDED,
+            EV_LDL,
+            f"depends on {sorted(map(str, diff.free_symbols))}",
+        )
+    )
+    return [per, same, sums, d_step, d_psd, assembled, total, inst]
+
+
 @claim(
     "lemmaA1.multi_neighbor",
     "Lemma A1 [lem:Matirx PE] for m_i >= 2, as analysis/model/bounds.py uses it",
     "For the unforced system (upstream agents on their desired trajectories) x~_ij = x~_i for every neighbor j, and "
-    "x^T Q_i x >= lambda min(1, min_j alpha_j^2) x^T Sigma_i x, Sigma_i = blkdiag(sum_j pi_j*, I)",
-    "Q_i = sum_j Gamma_j (Gamma_j = [[c3 pi_j, c2 pi_j],[c2 pi_j, c1 I]]); per j Lemma A1; sum_j blkdiag(pi_j*, I) = blkdiag(sum pi*, m I) >= Sigma_i",
+    "x^T Q_i x >= lambda min(1, min_j alpha_j^2) x^T Sigma_i x, Sigma_i = blkdiag(sum_j pi_j*, I), for any m_i >= 1",
+    "Q_i = sum_j Gamma_j (Gamma_j = [[c3 pi_j, c2 pi_j],[c2 pi_j, c1 I]]); per j Lemma A1; sum_j blkdiag(pi_j*, I) = "
+    "blkdiag(sum pi*, m I) >= Sigma_i",
     "symbolic identity",
-    "m = 2, 3 explicit; c1 here is the per-neighbor constant of eq. [eq:Qi_Sigmai] (the (2,2) block of Q_i is m c1 I)",
+    "a generic neighbour j (Lemma A1's identity for symbols standing for any member of N_i), the sums by the kernel "
+    "rule finite-sum for symbolic m; an explicit m = 3 instance; c1 here is the per-neighbor constant of eq. "
+    "[eq:Qi_Sigmai] (the (2,2) block of Q_i is m c1 I)",
 )
 def _a1_multi():
-    c1, c2, c3 = sp.symbols("c1 c2 c3", positive=True)
-    steps = []
-    for mm in (2, 3):
-        ys = [unit_vector(f"y{k}_") for k in range(mm)]
-        S = sum((proj(y) for y in ys), sp.zeros(3))
-        Q = blocks(c3 * S, c2 * S, c2 * S, mm * c1 * I3)
-        G = sum(
-            (blocks(c3 * proj(y), c2 * proj(y), c2 * proj(y), c1 * I3) for y in ys), sp.zeros(6)
-        )
-        steps.append(
-            matrix_eq(
-                f"Q_i = sum_j Gamma_j (m = {mm})",
-                Q,
-                G,
-                Domain(unit_vectors=ys, positive=[c1, c2, c3]),
-            )
-        )
-    steps.append(
-        manifold_identity_step(
-            "per neighbor: x^T Gamma_j x = x^T Gamma_j' x (the same x~ for every j)"
-        )
+    return finish(
+        multi_neighbor_steps(),
+        "valid for the unforced system only (x~_ij the same for every neighbor)",
     )
-    for mm in (2, 3):
-        # sum_j blkdiag(pi_j*, I) - Sigma_i, built from the bearings (the pi_j* blocks cancel)
-        ys = [unit_vector(f"z{k}_") for k in range(mm)]
-        S = sum((proj(y) for y in ys), sp.zeros(3))
-        lhs = sum((blocks(proj(y), Z3, Z3, I3) for y in ys), sp.zeros(6))
-        diff = (lhs - blocks(S, Z3, Z3, I3)).applyfunc(sp.expand)
-        if diff.free_symbols:
-            steps.append(
-                Step(
-                    f"sum_j blkdiag(pi_j*, I) - Sigma_i is constant (m = {mm})",
-                    UNDECIDED,
-                    EV_LDL,
-                    f"depends on {sorted(map(str, diff.free_symbols))}",
-                )
-            )
-            continue
-        steps.append(
-            psd_rational(f"sum_j blkdiag(pi_j*, I) - Sigma_i >= 0 (m = {mm})", diff, what="D")
-        )
-    # the same x~ for every neighbor: with p_j = p_j* (unforced), p~_ij = p_ij - p_ij* = p_i* - p_i
-    pi_, pis_, pjs = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("p", "q", "r"))
-    pj = pjs  # the upstream agent on its desired trajectory
-    steps.append(
-        identity(
-            "the same x~ for every neighbor: p~_ij = (p_j - p_i) - (p_j* - p_i*) = p_i* - p_i "
-            "when p_j = p_j*",
-            list((pj - pi_) - (pjs - pis_) - (pis_ - pi_)),
-            Domain(real=[*pi_, *pis_, *pjs]),
-        )
-    )
-    # summing Lemma A1 over the neighbors: an exact identity of quadratic forms (m = 2), for any
-    # symmetric blocks P_j in the place of the projectors (so for pi_j and pi_j* alike)
-    lam, mn = sp.symbols("lam mn", positive=True)
-    Pj = [
-        sp.Matrix(3, 3, lambda r, c, k=k: sp.Symbol(f"P{k}_{min(r, c)}{max(r, c)}", real=True))
-        for k in range(2)
-    ]
-    S = Pj[0] + Pj[1]
-    x = sp.Matrix(sp.symbols("x1:7", real=True))
-    Gam = [blocks(c3 * P, c2 * P, c2 * P, c1 * I3) for P in Pj]
-    Qi = blocks(c3 * S, c2 * S, c2 * S, 2 * c1 * I3)
-    Sig = blocks(S, Z3, Z3, I3)
-    Dm = sum((blocks(P, Z3, Z3, I3) for P in Pj), sp.zeros(6)) - Sig
-    q = lambda A: (x.T * A * x)[0]  # noqa: E731
-    steps.append(
-        identity(
-            "sum over neighbors (m = 2): x^T Q_i x - l x^T Sigma_i x = sum_j [x^T Gamma_j x - "
-            "l x^T blkdiag(pi_j*, I) x] + l x^T D x, l = lambda min(1, min_j alpha_j^2)",
-            q(Qi) - lam * mn * q(Sig)
-            - sum(q(G) - lam * mn * q(blocks(P, Z3, Z3, I3)) for G, P in zip(Gam, Pj))
-            - lam * mn * q(Dm),
-            Domain(positive=[c1, c2, c3, lam, mn], real=[*x, *Pj[0], *Pj[1]]),
-            note="each bracket >= 0 by Lemma A1 per neighbor (lemmaA1.lambda_M, corrected "
-            "lemmaA1.gamma) on its manifold, D >= 0 by the LDL^T steps above",
-        )
-    )
-    return finish(steps, "valid for the unforced system only (x~_ij the same for every neighbor)")
 
 
 @claim(

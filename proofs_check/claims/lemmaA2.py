@@ -20,8 +20,8 @@ from ..core import (
     unit_vector,
 )
 from ..registry import claim
-from ..steps import identity, ldl_psd, matrix_eq, monotone, nonneg_bernstein
-from ._symbols import I3, Z3, a2_matrices, finish, spectral_rule
+from ..steps import identity, ldl_psd, matrix_eq, monotone, nonneg_bernstein, rule
+from ._symbols import I3, Z3, a2_matrices, finish, spectral_rule, sym3
 
 C1_5 = sp.symbols("c1:6", positive=True)
 
@@ -54,28 +54,78 @@ def _round_cex_residual() -> sp.Rational:
 
 
 def subcheck(what: str, mm: int, *, role: str = "claim") -> Step:
-    """One factorisation sub-check for m = mm: ``Q`` (Q = sum H_i C H_i), ``AtA`` (A^T A = H D H)
-    or ``AtA=KDK`` (A^T A = K D K, K = blkdiag(S, I))."""
+    """The factorisation A^T A = H D H for m = mm explicit bearings (``what`` = ``AtA``)."""
+    if what != "AtA":
+        raise ValueError(f"unknown sub-check {what!r}")
     c1, c2, c3, c4, c5 = C1_5
     ys = [unit_vector(f"y{k}_") for k in range(mm)]
     d = Domain(unit_vectors=ys, positive=list(C1_5))
-    pis = [proj(y) for y in ys]
-    S = sum(pis, sp.zeros(3))
-    A, Q, H, D = a2_matrices(S, mm, c1, c2, c3, c4, c5)
-    if what == "Q":
-        C = blocks(c3 * I3, c2 * I3, c2 * I3, c1 * I3)
-        Hi = [blocks(p, Z3, Z3, I3) for p in pis]
-        return matrix_eq(
-            f"Q = sum H_i C H_i (m = {mm})",
-            sum((h * C * h for h in Hi), sp.zeros(6)),
-            Q,
-            d,
+    S = sum((proj(y) for y in ys), sp.zeros(3))
+    A, _Q, H, D = a2_matrices(S, mm, c1, c2, c3, c4, c5)
+    return matrix_eq(f"A^T A = H D H (m = {mm})", A.T * A, H * D * H, d, role=role)
+
+
+def generic_congruence_steps(l_value: sp.Expr | None = None, *, role: str = "claim") -> list[Step]:
+    """Q - l H = sum_i H_i (C - l I) H_i for any m: the generic term H_i (C - l I) H_i =
+    [[(c3 - l) pi_i, c2 pi_i], [c2 pi_i, (c1 - l) I]] (pi_i^2 = pi_i) and the finite sum (l = 0: Q = sum H_i C H_i)."""
+    c1, c2, c3, _c4, _c5 = C1_5
+    y = unit_vector("y")
+    p = proj(y)
+    l = sp.Integer(0) if l_value is None else l_value
+    C = blocks((c3 - l) * I3, c2 * I3, c2 * I3, (c1 - l) * I3)
+    Hi = blocks(p, Z3, Z3, I3)
+    what = "C" if l == 0 else "(C - l I)"
+    term = matrix_eq(
+        f"generic term: H_i {what} H_i = [[{'c3' if l == 0 else '(c3 - l)'} pi_i, c2 pi_i], [c2 pi_i, "
+        f"{'c1' if l == 0 else '(c1 - l)'} I]] (pi_i^2 = pi_i)",
+        Hi * C * Hi,
+        blocks((c3 - l) * p, c2 * p, c2 * p, (c1 - l) * I3),
+        Domain(unit_vectors=[y], positive=list(C1_5), real=list(l.free_symbols)),
+        role=role,
+    )
+    summed = rule(
+        f"Q - l H = sum_i H_i {what} H_i for every m"
+        if l != 0
+        else "Q = sum_i H_i C H_i for every m",
+        "finite-sum",
+        [term],
+        "S = sum_i pi_i, H = sum_i H_i = blkdiag(S, m I), the (2,2) blocks sum to m (c1 - l) I",
+        role=role,
+    )
+    return [term, summed]
+
+
+def kdk_steps(*, role: str = "correction") -> list[Step]:
+    """A^T A = K D K (K = blkdiag(S, I)) for any symmetric S, and H^2 - K^2 = blkdiag(0, (m^2 - 1) I) >= 0."""
+    c1, c2, c3, c4, c5 = C1_5
+    S = sym3("S")
+    mm = sp.Symbol("m", positive=True)
+    e = sp.Symbol("e", nonnegative=True)
+    A, _Q, H, D = a2_matrices(S, mm, c1, c2, c3, c4, c5)
+    K = blocks(S, Z3, Z3, I3)
+    return [
+        matrix_eq(
+            "A^T A = K D K, K = blkdiag(S, I), for any symmetric S (any m)",
+            A.T * A,
+            K * D * K,
+            Domain(positive=list(C1_5), real=list(S)),
             role=role,
-        )
-    if what == "AtA":
-        return matrix_eq(f"A^T A = H D H (m = {mm})", A.T * A, H * D * H, d, role=role)
-    Kb = blocks(S, Z3, Z3, I3)
-    return matrix_eq(f"A^T A = K D K (m = {mm})", A.T * A, Kb * D * Kb, d, role=role)
+        ),
+        matrix_eq(
+            "H^2 - K^2 = blkdiag(0, (m^2 - 1) I) (symbolic m)",
+            H * H - K * K,
+            blocks(Z3, Z3, Z3, (mm**2 - 1) * I3),
+            Domain(positive=[mm], real=list(S)),
+            role=role,
+        ),
+        Step(
+            "K^2 <= H^2: m^2 - 1 >= 0 for m = 1 + e, e >= 0",
+            PROVEN if sp.expand((1 + e) ** 2 - 1).is_nonnegative else UNDECIDED,
+            EV_MINORS,
+            f"m^2 - 1 = {sp.expand((1 + e) ** 2 - 1)}",
+            role=role,
+        ),
+    ]
 
 
 @claim(
@@ -84,12 +134,13 @@ def subcheck(what: str, mm: int, *, role: str = "claim") -> Step:
     "Q = sum_i H_i C H_i and A^T A = H D H (D = [[c4^2, c5 c4],[c5 c4, c5^2 + 1]])",
     "H_i = blkdiag(pi_i, I), H = sum H_i = blkdiag(S, m I)",
     "symbolic identity",
-    "y_i in S^2; m = 1 and m = 2",
+    "y_i in S^2; Q = sum H_i C H_i for any m (generic term, kernel rule finite-sum); A^T A = H D H at m = 1 and m = 2 "
+    "explicit, and A^T A - H D H for symbolic m",
 )
 def _a2_fact():
-    steps = []
+    c1, c2, c3, c4, c5 = C1_5
+    steps = generic_congruence_steps()
     for mm in (1, 2):
-        steps.append(subcheck("Q", mm))
         st = subcheck("AtA", mm)
         if st.status == REFUTED and mm == 2:
             res = _round_cex_residual()
@@ -104,14 +155,27 @@ def _a2_fact():
                     st.role,
                 )
         steps.append(st)
-        steps.append(subcheck("AtA=KDK", mm, role="correction"))
+    S, mm = sym3("S"), sp.Symbol("m", positive=True)
+    A, _Q, H, D = a2_matrices(S, mm, c1, c2, c3, c4, c5)
+    off = (1 - mm) * c4 * c5 * S
+    steps.append(
+        matrix_eq(
+            "A^T A - H D H = [[0, (1 - m) c4 c5 S], [(1 - m) c4 c5 S, (1 - m^2)(1 + c5^2) I]] (symbolic m): "
+            "zero only for m = 1",
+            A.T * A - H * D * H,
+            blocks(Z3, off, off, (1 - mm**2) * (1 + c5**2) * I3),
+            Domain(positive=[*C1_5, mm], real=list(S)),
+        )
+    )
+    steps += kdk_steps()
     bad = [s.name for s in steps if s.role == "claim" and s.status != PROVEN]
     if any(s.status == REFUTED for s in steps if s.role == "claim"):
         detail = (
-            "Q = sum H_i C H_i holds (m = 1, 2); A^T A = H D H fails ("
+            "Q = sum H_i C H_i holds (any m); A^T A = H D H fails ("
             + ", ".join(bad)
-            + "): the off-diagonal block of A^T A is c4 c5 S, that of H D H is m c4 c5 S. The inequality "
-            "A^T A <= l_A H^2 the proof uses still holds, because A^T A = K D K with K = blkdiag(S, I) and K^2 <= H^2"
+            + "): the off-diagonal block of A^T A is c4 c5 S, that of H D H is m c4 c5 S (and the (2,2) blocks differ by "
+            "(m^2 - 1)(1 + c5^2) I). The inequality A^T A <= l_A H^2 the proof uses still holds, because A^T A = K D K "
+            "with K = blkdiag(S, I) and K^2 <= H^2"
         )
     elif bad:
         detail = "not decided: " + ", ".join(bad)
@@ -170,13 +234,6 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
     s, mm = sp.symbols("s m", positive=True)
     u, e = sp.symbols("u e", nonnegative=True)
     lq, la = sp.symbols("lQ lA", positive=True)
-    ys = [unit_vector(f"y{k}_") for k in range(2)]
-    pis = [proj(y) for y in ys]
-    S2 = pis[0] + pis[1]
-    _A, Q2, H2, _D = a2_matrices(S2, 2, c1, c2, c3, c4, c5)
-    C = blocks(c3 * I3, c2 * I3, c2 * I3, c1 * I3)
-    Hi = [blocks(p, Z3, Z3, I3) for p in pis]
-    congr = sum((h * (C - l * sp.eye(6)) * h for h in Hi), sp.zeros(6))
     Qs = sp.Matrix([[c3 * s, c2 * s], [c2 * s, mm * c1]])
     Hs = sp.diag(s, mm)
     det_s = (Qs - l * Hs).det()
@@ -197,13 +254,7 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
             role="correction",
             note="product 0 and sum >= 0: both diagonal minors >= 0, so C - l_Q I >= 0 (principal minors)",
         ),
-        matrix_eq(
-            "Q - l H = sum_i H_i (C - l I) H_i for every l (m = 2): with l = l_Q, Q >= l_Q H",
-            Q2 - l * H2,
-            congr,
-            Domain(unit_vectors=ys, positive=list(C1_5), real=[l]),
-            role="correction",
-        ),
+        *generic_congruence_steps(l, role="correction"),
         identity(
             "per eigenvalue s: det(Q_s - l diag(s, m)) = s (m (c3 - l)(c1 - l) - c2^2 s)",
             sp.expand(det_s - s * (mm * (c3 - l) * (c1 - l) - c2**2 * s)),
@@ -247,7 +298,7 @@ def hypothesis_steps(*, lq_sign: int = 1) -> list[Step]:
             role="correction",
         ),
     ]
-    corr.append(spectral_rule(corr[3:], role="correction"))
+    corr.append(spectral_rule(corr[4:], role="correction"))
     del D2
     return [stated, *corr]
 
