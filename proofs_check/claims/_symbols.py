@@ -57,6 +57,30 @@ def generic_psd_sum(term_name: str, term, gram, sum_name: str, applied: str) -> 
     return st, rule(sum_name, "finite-sum", [st], applied)
 
 
+def coplanar_steps() -> list[Step]:
+    """s = m is an eigenvalue of S = sum_j pi_j for every m: bearings in the plane n^T y = 0 have
+    pi_j n = n (a generic such bearing), so S n = m n (finite sum of m equal terms)."""
+    from ..core import proj
+    from ..steps import matrix_eq, rule
+
+    t = sp.Symbol("t", real=True)
+    n = sp.Matrix([0, 0, 1])
+    coplanar = matrix_eq(
+        "generic bearing in the plane n^T y = 0 (y = (cos t, sin t, 0)): pi_j n = n",
+        proj(sp.Matrix([sp.cos(t), sp.sin(t), 0])) * n,
+        n,
+    )
+    return [
+        coplanar,
+        rule(
+            "attained: coplanar bearings, S n = m n for every m",
+            "finite-sum",
+            [coplanar],
+            "S n = sum_j pi_j n = m n (m equal terms)",
+        ),
+    ]
+
+
 def lambda_M(c1, c2, c3):
     """lambda_M = (c1 c3 - c2^2)/(c1 + c3) (Lemma A1)."""
     return (c1 * c3 - c2**2) / (c1 + c3)

@@ -6,10 +6,10 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..core import EV_EXACT, PROVEN, REFUTED, Step, proj
+from ..core import EV_EXACT, PROVEN, REFUTED, Step
 from ..registry import claim
-from ..steps import identity, matrix_eq, monotone
-from ._symbols import finish, kd, kp, m, spectral_rule
+from ..steps import identity, monotone
+from ._symbols import coplanar_steps, finish, kd, kp, m, spectral_rule
 
 
 @claim(
@@ -28,9 +28,6 @@ def _gains():
     claimed = (lam - (1 - 1 / a) / 2) * (lam - (1 + 1 / a) / 2)
     Qs = sp.Matrix([[kp * s / a, kp * s / 2], [kp * s / 2, a - 1 / a]])
     bracket = 1 - 1 / a**2 - kp * s / 4
-    n = sp.Matrix([0, 0, 1])
-    ys = [sp.Matrix([sp.cos(t), sp.sin(t), 0]) for t in sp.symbols("t1:4", real=True)]
-    Sm = sum((proj(y) for y in ys), sp.zeros(3))
     # necessity witness, exact: m = 1, kd = 10, kp = bound + 1/100 at s = m
     kdv, mv = Fraction(10), 1
     bound = Fraction(4, mv) - Fraction(4) / (kdv**2 * mv**3)
@@ -47,7 +44,7 @@ def _gains():
             "bracket(s = m) * 4/m = 4/m - 4/(kd^2 m^3) - kp",
             sp.expand(bracket.subs(s, m) * 4 / m - (4 / m - 4 / (kd**2 * m**3) - kp)),
         ),
-        matrix_eq("s = m is attained: coplanar bearings, S n = m n (m = 3)", Sm * n, 3 * n),
+        *coplanar_steps(),
         Step(
             "necessity witness (exact)",
             PROVEN if det_w < 0 else REFUTED,

@@ -9,7 +9,7 @@ import sympy as sp
 from ..core import EV_NUMERIC, EV_SIGN, NUMERIC, PROVEN, UNDECIDED, Domain, Step
 from ..registry import claim
 from ..steps import given, identity, monotone, rule
-from ._symbols import finish, generic_psd_sum
+from ._symbols import coplanar_steps, finish, generic_psd_sum
 
 rho, mu, T, gam, c_, lamS, lam2, lam1, sig = sp.symbols(
     "rho mu T gamma c lambda_Sigma lambda_2 lambda_1 sigma", positive=True
@@ -395,7 +395,6 @@ def _numeric():
 def lambda_sigma_steps() -> list[Step]:
     """thm3.lambda_sigma for any m: a generic term, the finite sum, and the attaining coplanar case."""
     from ..core import proj
-    from ..steps import matrix_eq
 
     term, bound = generic_psd_sum(
         "generic bearing y_j: x^T (I - pi_j) x = (y_j^T x)^2 >= 0",
@@ -404,20 +403,7 @@ def lambda_sigma_steps() -> list[Step]:
         "x^T (m I - S) x = sum_j (y_j^T x)^2 >= 0 for every m: S <= m I",
         "m I - S = sum_{j in N_i} (I - pi_j), each term PSD (the generic step above)",
     )
-    t = sp.Symbol("t", real=True)
-    n = sp.Matrix([0, 0, 1])
-    coplanar = matrix_eq(
-        "generic bearing in the plane n^T y = 0 (y = (cos t, sin t, 0)): pi_j n = n",
-        proj(sp.Matrix([sp.cos(t), sp.sin(t), 0])) * n,
-        n,
-    )
-    attained = rule(
-        "attained: coplanar bearings, S n = m n for every m",
-        "finite-sum",
-        [coplanar],
-        "S n = sum_j pi_j n = m n (m equal terms)",
-    )
-    return [term, bound, coplanar, attained]
+    return [term, bound, *coplanar_steps()]
 
 
 @claim(
