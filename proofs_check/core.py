@@ -51,8 +51,12 @@ EV_NUMERIC = "numeric"  # floating point: evidence, never proof
 EV_RULE = "kernel rule"  # a named textbook fact (closed catalogue, steps.RULES) on proven premises
 EV_ARGUMENT = "argument"  # a written step, not machine-checked
 EV_OPEN = "open"  # a step nobody has established (e.g. hypothesis H): always undecided
-EV_HYPOTHESIS = "hypothesis"  # an assumption of the claim's own statement (steps.given): given, not proven
-EV_CLAIM = "registered claim"  # another registered claim, with that claim's effective status (steps.cites)
+EV_HYPOTHESIS = (
+    "hypothesis"  # an assumption of the claim's own statement (steps.given): given, not proven
+)
+EV_CLAIM = (
+    "registered claim"  # another registered claim, with that claim's effective status (steps.cites)
+)
 EVIDENCE = (
     EV_OPEN,
     EV_IDENTITY,
@@ -423,4 +427,6 @@ def proj(y: Sequence[sp.Expr]) -> sp.Matrix:
 
 
 def blocks(a: sp.Matrix, b: sp.Matrix, c: sp.Matrix, d: sp.Matrix) -> sp.Matrix:
-    return sp.Matrix(sp.BlockMatrix([[a, b], [c, d]]))
+    """The explicit 2x2 block matrix [[a, b], [c, d]] (stacked directly: sp.BlockMatrix's explicit
+    form costs ~10 ms per call)."""
+    return sp.Matrix.vstack(sp.Matrix.hstack(a, b), sp.Matrix.hstack(c, d))

@@ -112,13 +112,13 @@ def _error_equations():
         ),
         matrix_eq(
             "dh/ds = 0 at y_j - y_i = 0: the phase column of the Jacobian vanishes at Z = 0",
-            dhds.subs(zero),
+            dhds.xreplace(zero),
             sp.zeros(3, 1),
             dh,
         ),
         matrix_eq(
             "Jacobian in (y_i, y_j) at Z = 0 is kp [-pi(d), pi(d)] for every s > 0 (scale-free)",
-            h.jacobian(list(dy)).subs(zero),
+            h.jacobian(list(dy)).xreplace(zero),
             kp * rproj(d),
             dh,
         ),

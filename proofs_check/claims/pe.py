@@ -28,14 +28,12 @@ def _pe_rot():
 
     diff = sp.expand(sp.expand_trig(R(th + ph) - R(ph) * R(th)))
     ct, st_, cp, sp_ = sp.symbols("ct st cp sp", real=True)
-    poly = diff.subs({sp.cos(th): ct, sp.sin(th): st_, sp.cos(ph): cp, sp.sin(ph): sp_})
+    poly = diff.xreplace({sp.cos(th): ct, sp.sin(th): st_, sp.cos(ph): cp, sp.sin(ph): sp_})
     d = Domain(unit_vectors=[a, (ct, st_), (cp, sp_)])
     add = identity("R(th + ph) = R(ph) R(th) (modulo |a| = 1, cos^2 + sin^2 = 1)", list(poly), d)
     orth = identity(
         "R(th)^T R(th) = I (orthogonal)",
-        list(
-            sp.expand(R(th).T * R(th) - I3).subs({sp.cos(th): ct, sp.sin(th): st_})
-        ),
+        list(sp.expand(R(th).T * R(th) - I3).xreplace({sp.cos(th): ct, sp.sin(th): st_})),
         Domain(unit_vectors=[a, (ct, st_)]),
     )
     steps = [
@@ -85,7 +83,11 @@ def _pe_avg():
         (sp.cos(w * tau), sp.sin(w * tau) / w, sp.sin(w * T) / (w * T)),
         (sp.sin(w * tau), -sp.cos(w * tau) / w, (1 - sp.cos(w * T)) / (w * T)),
         (sp.cos(2 * w * tau), sp.sin(2 * w * tau) / (2 * w), sp.sin(2 * w * T) / (2 * w * T)),
-        (sp.sin(2 * w * tau), -sp.cos(2 * w * tau) / (2 * w), (1 - sp.cos(2 * w * T)) / (2 * w * T)),
+        (
+            sp.sin(2 * w * tau),
+            -sp.cos(2 * w * tau) / (2 * w),
+            (1 - sp.cos(2 * w * T)) / (2 * w * T),
+        ),
     ]
     avg = [sp.diff(F, tau) - f for f, F, _ in harm] + [
         (F.subs(tau, T) - F.subs(tau, 0)) / T - a for _, F, a in harm
@@ -98,7 +100,12 @@ def _pe_avg():
             d,
         ),
         identity("S1, S2 are symmetric", list(S1 - S1.T) + list(S2 - S2.T), d),
-        (anti := identity("antiderivatives of the harmonics: F' = f and (F(T) - F(0))/T = the stated average", avg)),
+        (
+            anti := identity(
+                "antiderivatives of the harmonics: F' = f and (F(T) - F(0))/T = the stated average",
+                avg,
+            )
+        ),
         rule(
             "window averages of the harmonics",
             "fundamental-theorem",

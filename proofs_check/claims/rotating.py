@@ -56,8 +56,9 @@ def _rot_eq():
         for k in range(3):
             sub[ei[k].diff(t, 2)] = E2[k]
             sub[ei[k].diff(t)] = E1[k]
-        M = M.subs(sub).subs({ei[k]: E0[k] for k in range(3)})
-        return M.subs({sp.cos(w * t): co, sp.sin(w * t): si})
+        # exact structural replacement (xreplace): the keys occur verbatim after diff
+        M = M.xreplace(sub).xreplace({ei[k]: E0[k] for k in range(3)})
+        return M.xreplace({sp.cos(w * t): co, sp.sin(w * t): si})
 
     Ra = flat(Ra_t)
     da = Domain(unit_vectors=[a, (co, si)], positive=[w])
@@ -139,7 +140,7 @@ def _rot_lin():
     yj = sp.Matrix(sp.symbols("yj1:4", real=True))
     q = s * d + yj - yi
     f = rproj(q) * (yj - yi)
-    J = f.jacobian([*yi, *yj]).subs({**{v: 0 for v in yi}, **{v: 0 for v in yj}})
+    J = f.jacobian([*yi, *yj]).xreplace({**{v: 0 for v in yi}, **{v: 0 for v in yj}})
     Pd = rproj(d)
     dom = Domain(positive=[s], real=[*d, *yi, *yj])
     steps = [
