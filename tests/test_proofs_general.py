@@ -95,3 +95,15 @@ def test_independent_lemmaA2_identities_at_m_4() -> None:
     K, H = np.block([[S, Z], [Z, I]]), np.block([[S, Z], [Z, 4 * I]])
     assert np.allclose(A.T @ A, K @ D @ K)
     assert np.abs(A.T @ A - H @ D @ H).max() > 1
+
+
+def test_numpy_expm_of_numeric_sanity_against_scipy() -> None:
+    import numpy as np
+    from bearcert.proofs_check.claims.thm3 import _expm
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(0)
+    for scale in (0.1, 1.0, 8.0):
+        A = rng.normal(size=(6, 6)) * scale
+        ref = expm(A)
+        assert np.abs(_expm(A) - ref).max() <= 1e-11 * np.abs(ref).max()

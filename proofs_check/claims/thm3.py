@@ -344,6 +344,22 @@ def _tight():
     )
 
 
+def _expm(A):
+    """e^A in floating point by scaling and squaring with a degree-24 Taylor polynomial (||A/2^k|| <= 1/2:
+    truncation below 1e-30 relative), numpy only (no scipy import in a proofs run)."""
+    import numpy as np
+
+    k = max(0, int(np.ceil(np.log2(max(np.linalg.norm(A, 1), 1e-300) / 0.5))))
+    B = A / 2.0**k
+    E, term = np.eye(A.shape[0]), np.eye(A.shape[0])
+    for j in range(1, 25):
+        term = term @ B / j
+        E = E + term
+    for _ in range(k):
+        E = E @ E
+    return E
+
+
 def rotating_frame_supremum(
     kp: float = 3.0, kd: float = 10.0, w: float = 0.4
 ) -> tuple[float, float]:
@@ -353,15 +369,16 @@ def rotating_frame_supremum(
     and P commutes with blkdiag(R, R), so L(t+T)/L(t) = |P^1/2 e^{MT} P^-1/2 u|^2 for a unit u:
     the supremum is ||P^1/2 e^{MT} P^-1/2||_2^2 (floating point)."""
     import numpy as np
-    from scipy.linalg import expm, sqrtm
 
     K = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     pi0 = np.diag([0.0, 1.0, 1.0])
     I3, Tw = np.eye(3), math.pi / w
     M = np.block([[w * K, I3], [-kp * pi0, w * K - kd * I3]])
     P = 0.5 * np.block([[I3, I3 / kd], [I3 / kd, I3]])
-    Ph = np.real(sqrtm(P))
-    G = Ph @ expm(M * Tw) @ np.linalg.inv(Ph)
+    lam, V = np.linalg.eigh(P)  # P symmetric > 0: P^1/2 = V diag(sqrt(lam)) V^T
+    Ph = V @ np.diag(np.sqrt(lam)) @ V.T
+    Phi = V @ np.diag(1 / np.sqrt(lam)) @ V.T
+    G = Ph @ _expm(M * Tw) @ Phi
     return float(np.linalg.norm(G, 2) ** 2), Tw
 
 
