@@ -56,11 +56,13 @@ def _cites_others(module: str) -> bool:
 
 # the slowest claims of a cold run (scheduling only: they are started first)
 _SLOWEST = (
+    "breathing.error_equations",
+    "thm3.numeric_sanity",
+    "pe.rotation_average",
+    "lemmaA2.hypothesis",
     "rotating.error_equations",
     "rotating.linear_form",
-    "pe.rotation_average",
     "section5.relaxed_rigid",
-    "remark.similarity_bearings",
 )
 
 
