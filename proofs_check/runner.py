@@ -41,9 +41,11 @@ def load_claims() -> dict:
     return REGISTRY
 
 
-# claim modules whose claims cite other claims (steps.cites): run in the parent process, after
-# the others, so that they read the cited outcomes from the in-process memo (a worker would
-# recompute every cited claim); found from the module's source, so a new citing module is not missed
+# claims that cite other claims (steps.cites): run in the parent process, after the others, so
+# that they read the cited outcomes from the in-process memo (a worker would recompute every cited
+# claim).  Found from the source: the claim's module must mention cites(, and the claim's function
+# (or a function it calls, followed through the claim modules) must; a claim that is missed only
+# runs in a worker and computes its cited claims there (slower, same outcome)
 def _cites_others(module: str) -> bool:
     import sys
 
@@ -52,6 +54,30 @@ def _cites_others(module: str) -> bool:
         return False
     with open(path, encoding="utf-8") as fh:
         return "cites(" in fh.read()
+
+
+def _claim_cites(fn, seen: set | None = None) -> bool:
+    import inspect
+    import types
+
+    seen = set() if seen is None else seen
+    if fn in seen:
+        return False
+    seen.add(fn)
+    try:
+        if "cites(" in inspect.getsource(fn):
+            return True
+    except (OSError, TypeError):
+        return True  # no source: assume it cites (the parent is always correct)
+    for name in fn.__code__.co_names:
+        g = fn.__globals__.get(name)
+        if (
+            isinstance(g, types.FunctionType)
+            and g.__module__.startswith(__package__ + ".claims")
+            and _claim_cites(g, seen)
+        ):
+            return True
+    return False
 
 
 # the slowest claims of a cold run (scheduling only: they are started first)
@@ -130,7 +156,9 @@ def run_checks(
         else:
             todo.append(cid)
     citing_mods = {m: _cites_others(m) for m in {REGISTRY[c].run.__module__ for c in todo}}
-    citing = [c for c in todo if citing_mods[REGISTRY[c].run.__module__]]
+    citing = [
+        c for c in todo if citing_mods[REGISTRY[c].run.__module__] and _claim_cites(REGISTRY[c].run)
+    ]
     plain = [c for c in todo if c not in citing]
     n = _jobs(len(plain)) if jobs is None else max(1, jobs)
 

@@ -345,8 +345,11 @@ def bernstein_coefficients(p: sp.Expr, u: sp.Symbol) -> list[sp.Expr]:
     P = sp.Poly(sp.expand(p), u)
     n = P.degree()
     a = [P.coeff_monomial(u**i) for i in range(n + 1)]
+    # exact rational arithmetic, then factored (sign inference reads products of positive symbols)
     return [
-        sp.simplify(sum(sp.binomial(k, i) / sp.binomial(n, i) * a[i] for i in range(k + 1)))
+        sp.factor(
+            sp.expand(sum(sp.binomial(k, i) / sp.binomial(n, i) * a[i] for i in range(k + 1)))
+        )
         for k in range(n + 1)
     ]
 

@@ -105,7 +105,9 @@ def _sec5_rigid():
     step = Step(
         "a non-trivial infinitesimal bearing motion: R_B v = 0, v not in span(translations, scaling)",
         PROVEN if ok else UNDECIDED,
-        EV_EXACT if minor.is_Rational else EV_INTERVAL,  # sqrt(3) in p*: the minor's sign from an arb ball
+        EV_EXACT
+        if minor.is_Rational
+        else EV_INTERVAL,  # sqrt(3) in p*: the minor's sign from an arb ball
         f"v moves agent 4 along p3* - p4*: R_B v = 0 ({kernel[2]}); the 5x5 minor of [1 (x) e1..e3, p*, v] "
         f"on rows {rows5} is {minor} != 0 ({'exact' if minor.is_Rational else 'sign from an arb ball'}), so ker R_B "
         f"has dimension > 4 and rank R_B < {need}",
@@ -187,7 +189,7 @@ def _half_turn_mean(e: sp.Expr, s: sp.Symbol) -> sp.Expr:
     monomial integrated by sympy (the same value as integrating e, far fewer integrations)."""
     c, si = sp.Dummy("c"), sp.Dummy("s")
     try:
-        P = sp.Poly(e.subs({sp.cos(s): c, sp.sin(s): si}), c, si)
+        P = sp.Poly(e.xreplace({sp.cos(s): c, sp.sin(s): si}), c, si)
     except sp.PolynomialError:
         P = None
     if P is None or P.free_symbols - {c, si} or P.as_expr().has(s):
@@ -246,7 +248,9 @@ def relaxed_rigid_outcome(level: sp.Rational = HALF):
             Step(
                 f"{name}: A > 0 (leading principal minors > 0, Arb balls), so mu_{i}{j} > 0",
                 PROVEN if ok else UNDECIDED,
-                EV_EXACT if all(mm.is_Rational for mm in minors) else EV_INTERVAL,  # pi in A: arb balls
+                EV_EXACT
+                if all(mm.is_Rational for mm in minors)
+                else EV_INTERVAL,  # pi in A: arb balls
                 "minors " + ", ".join(exact_sign(mm)[1] for mm in minors),
             )
         )
