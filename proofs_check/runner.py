@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import multiprocessing
 import os
+import re
 import time
 import traceback
 from collections.abc import Callable
@@ -78,6 +79,29 @@ def _claim_cites(fn, seen: set | None = None) -> bool:
         ):
             return True
     return False
+
+
+_CITES = re.compile(r'cites\(\s*(?:"[^"]*"|\w+)\s*,\s*"([\w.]+)"')
+
+
+def _cited_ids(fn, seen: set | None = None) -> set[str]:
+    """The claim ids that ``fn`` (or a function it calls, through the claim modules) cites."""
+    import inspect
+    import types
+
+    seen = set() if seen is None else seen
+    if fn in seen:
+        return set()
+    seen.add(fn)
+    try:
+        out = set(_CITES.findall(inspect.getsource(fn)))
+    except (OSError, TypeError):
+        return set()
+    for name in fn.__code__.co_names:
+        g = fn.__globals__.get(name)
+        if isinstance(g, types.FunctionType) and g.__module__.startswith(__package__ + ".claims"):
+            out |= _cited_ids(g, seen)
+    return out
 
 
 # the slowest claims of a cold run (scheduling only: they are started first)
@@ -184,8 +208,23 @@ def run_checks(
             if progress:
                 progress(cid)
             record(_run_one(cid))
-    for cid in citing:
-        if progress:
-            progress(cid)
-        record(_run_one(cid))
+    # the citing claims by levels: a level cites only claims already recorded, and a pool forked now
+    # inherits every outcome recorded so far (the parent's memo), so its workers recompute nothing
+    deps = {c: _cited_ids(REGISTRY[c].run) & set(citing) for c in citing}
+    remaining = list(citing)
+    while remaining:
+        ready = [c for c in remaining if not deps[c] & set(remaining)] or remaining[:1]
+        if n > 1 and len(ready) > 1:
+            ctx = multiprocessing.get_context("fork")
+            with ctx.Pool(min(n, len(ready))) as pool:
+                for item in pool.imap_unordered(_run_one, ready):
+                    if progress:
+                        progress(item[0])
+                    record(item)
+        else:
+            for cid in ready:
+                if progress:
+                    progress(cid)
+                record(_run_one(cid))
+        remaining = [c for c in remaining if c not in ready]
     return [done[cid] for cid in ids]
