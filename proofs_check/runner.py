@@ -194,37 +194,29 @@ def run_checks(
             if store is not None:
                 store.put(REGISTRY[cid], outcome, seconds)
 
-    if n > 1 and len(plain) > 1:
-        # independent claims in worker processes (fork: the registry is inherited), results in order
-        ctx = multiprocessing.get_context("fork")
-        with ctx.Pool(n) as pool:
-            first = [c for c in _SLOWEST if c in plain]  # the long ones first: no idle tail
-            for item in pool.imap_unordered(_run_one, first + [c for c in plain if c not in first]):
-                if progress:
-                    progress(item[0])
-                record(item)
-    else:
-        for cid in plain:
+    def batch(cids: list[str]) -> None:
+        """Run ``cids`` (independent of each other): in a pool forked now when n > 1 (the workers
+        inherit the registry and every outcome recorded so far), else here; results recorded."""
+        if n > 1 and len(cids) > 1:
+            ctx = multiprocessing.get_context("fork")
+            with ctx.Pool(min(n, len(cids))) as pool:
+                for item in pool.imap_unordered(_run_one, cids):
+                    if progress:
+                        progress(item[0])
+                    record(item)
+            return
+        for cid in cids:
             if progress:
                 progress(cid)
             record(_run_one(cid))
-    # the citing claims by levels: a level cites only claims already recorded, and a pool forked now
-    # inherits every outcome recorded so far (the parent's memo), so its workers recompute nothing
+
+    first = [c for c in _SLOWEST if c in plain]  # the long ones first: no idle tail
+    batch(first + [c for c in plain if c not in first])
+    # the citing claims by levels: a level cites only claims already recorded
     deps = {c: _cited_ids(REGISTRY[c].run) & set(citing) for c in citing}
     remaining = list(citing)
     while remaining:
         ready = [c for c in remaining if not deps[c] & set(remaining)] or remaining[:1]
-        if n > 1 and len(ready) > 1:
-            ctx = multiprocessing.get_context("fork")
-            with ctx.Pool(min(n, len(ready))) as pool:
-                for item in pool.imap_unordered(_run_one, ready):
-                    if progress:
-                        progress(item[0])
-                    record(item)
-        else:
-            for cid in ready:
-                if progress:
-                    progress(cid)
-                record(_run_one(cid))
+        batch(ready)
         remaining = [c for c in remaining if c not in ready]
     return [done[cid] for cid in ids]

@@ -107,3 +107,29 @@ def test_numpy_expm_of_numeric_sanity_against_scipy() -> None:
         A = rng.normal(size=(6, 6)) * scale
         ref = expm(A)
         assert np.abs(_expm(A) - ref).max() <= 1e-11 * np.abs(ref).max()
+
+
+def test_runner_levels_of_citing_claims_agree_with_one_process() -> None:
+    """The citing claims run by levels in forked pools: same outcomes as in one process."""
+    from bearcert.proofs_check import registry
+    from bearcert.proofs_check.runner import _cited_ids, load_claims, run_checks
+
+    reg = load_claims()
+    assert {"thm3.conclusion", "thm3.lambda_sigma"} <= _cited_ids(reg["thm1.convergence"].run)
+    ids = ["thm3.young", "thm3.sigma", "thm3.rate", "thm3.lambda_sigma", "thm3.conclusion"]
+    ids += [
+        "thm1.convergence",
+        "lemmaA1.statement",
+        "lemmaA1.as_printed",
+        "remark.similarity_bearings",
+    ]
+    saved = dict(registry._OUTCOMES)
+    try:
+        registry._OUTCOMES.clear()
+        par = {r.check.id: r.outcome.status for r in run_checks(ids, jobs=2)}
+        registry._OUTCOMES.clear()
+        one = {r.check.id: r.outcome.status for r in run_checks(ids, jobs=1)}
+    finally:
+        registry._OUTCOMES.clear()
+        registry._OUTCOMES.update(saved)
+    assert par == one and one["thm1.convergence"] == PROVEN and one["lemmaA1.as_printed"] == REFUTED
