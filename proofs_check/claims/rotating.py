@@ -26,10 +26,6 @@ def rproj(q: sp.Matrix) -> sp.Matrix:
     return I3 - q * q.T / (q.T * q)[0]
 
 
-def _rot_z(th):
-    return sp.Matrix([[sp.cos(th), -sp.sin(th), 0], [sp.sin(th), sp.cos(th), 0], [0, 0, 1]])
-
-
 @claim(
     "rotating.error_equations",
     "issue #12: the rotating-frame error equations (eqs. [eq:states_f], [eq:ui] with p*_i = c + s R^T p*_i(0))",
