@@ -182,8 +182,16 @@ def _numerator(e: sp.Expr, R: Any) -> Any:
         return cache[kk]
 
     cache: dict = {}
+    memo: dict = {}  # repeated subexpressions (matrix products repeat their entries) converted once
 
     def rec(x: sp.Expr) -> tuple[Any, dict]:
+        if x in memo:
+            return memo[x]
+        out = conv(x)
+        memo[x] = out
+        return out
+
+    def conv(x: sp.Expr) -> tuple[Any, dict]:
         if x.is_Rational:
             return R(QQ(int(x.p), int(x.q))), {}
         if x.is_Symbol:
