@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import multiprocessing
 import os
+import re
 import time
 import traceback
 from collections.abc import Callable
@@ -21,6 +22,7 @@ CLAIM_MODULES = (
     "lemma2",
     "lemmaA1",
     "lemmaA2",
+    "appendix",  # Lemmas A1, A2 as printed, once their proofs are corrected (issue #28)
     "thm3",
     "pe",
     "cascade",  # Theorem 2 / Lemma 3 / Proposition: the cascade step
@@ -40,9 +42,11 @@ def load_claims() -> dict:
     return REGISTRY
 
 
-# claim modules whose claims cite other claims (steps.cites): run in the parent process, after
-# the others, so that they read the cited outcomes from the in-process memo (a worker would
-# recompute every cited claim); found from the module's source, so a new citing module is not missed
+# claims that cite other claims (steps.cites): run in the parent process, after the others, so
+# that they read the cited outcomes from the in-process memo (a worker would recompute every cited
+# claim).  Found from the source: the claim's module must mention cites(, and the claim's function
+# (or a function it calls, followed through the claim modules) must; a claim that is missed only
+# runs in a worker and computes its cited claims there (slower, same outcome)
 def _cites_others(module: str) -> bool:
     import sys
 
@@ -53,13 +57,62 @@ def _cites_others(module: str) -> bool:
         return "cites(" in fh.read()
 
 
+def _claim_cites(fn, seen: set | None = None) -> bool:
+    import inspect
+    import types
+
+    seen = set() if seen is None else seen
+    if fn in seen:
+        return False
+    seen.add(fn)
+    try:
+        if "cites(" in inspect.getsource(fn):
+            return True
+    except (OSError, TypeError):
+        return True  # no source: assume it cites (the parent is always correct)
+    for name in fn.__code__.co_names:
+        g = fn.__globals__.get(name)
+        if (
+            isinstance(g, types.FunctionType)
+            and g.__module__.startswith(__package__ + ".claims")
+            and _claim_cites(g, seen)
+        ):
+            return True
+    return False
+
+
+_CITES = re.compile(r'cites\(\s*(?:"[^"]*"|\w+)\s*,\s*"([\w.]+)"')
+
+
+def _cited_ids(fn, seen: set | None = None) -> set[str]:
+    """The claim ids that ``fn`` (or a function it calls, through the claim modules) cites."""
+    import inspect
+    import types
+
+    seen = set() if seen is None else seen
+    if fn in seen:
+        return set()
+    seen.add(fn)
+    try:
+        out = set(_CITES.findall(inspect.getsource(fn)))
+    except (OSError, TypeError):
+        return set()
+    for name in fn.__code__.co_names:
+        g = fn.__globals__.get(name)
+        if isinstance(g, types.FunctionType) and g.__module__.startswith(__package__ + ".claims"):
+            out |= _cited_ids(g, seen)
+    return out
+
+
 # the slowest claims of a cold run (scheduling only: they are started first)
 _SLOWEST = (
+    "breathing.error_equations",
+    "thm3.numeric_sanity",
+    "pe.rotation_average",
+    "lemmaA2.hypothesis",
     "rotating.error_equations",
     "rotating.linear_form",
-    "pe.rotation_average",
     "section5.relaxed_rigid",
-    "remark.similarity_bearings",
 )
 
 
@@ -127,7 +180,9 @@ def run_checks(
         else:
             todo.append(cid)
     citing_mods = {m: _cites_others(m) for m in {REGISTRY[c].run.__module__ for c in todo}}
-    citing = [c for c in todo if citing_mods[REGISTRY[c].run.__module__]]
+    citing = [
+        c for c in todo if citing_mods[REGISTRY[c].run.__module__] and _claim_cites(REGISTRY[c].run)
+    ]
     plain = [c for c in todo if c not in citing]
     n = _jobs(len(plain)) if jobs is None else max(1, jobs)
 
@@ -139,22 +194,29 @@ def run_checks(
             if store is not None:
                 store.put(REGISTRY[cid], outcome, seconds)
 
-    if n > 1 and len(plain) > 1:
-        # independent claims in worker processes (fork: the registry is inherited), results in order
-        ctx = multiprocessing.get_context("fork")
-        with ctx.Pool(n) as pool:
-            first = [c for c in _SLOWEST if c in plain]  # the long ones first: no idle tail
-            for item in pool.imap_unordered(_run_one, first + [c for c in plain if c not in first]):
-                if progress:
-                    progress(item[0])
-                record(item)
-    else:
-        for cid in plain:
+    def batch(cids: list[str]) -> None:
+        """Run ``cids`` (independent of each other): in a pool forked now when n > 1 (the workers
+        inherit the registry and every outcome recorded so far), else here; results recorded."""
+        if n > 1 and len(cids) > 1:
+            ctx = multiprocessing.get_context("fork")
+            with ctx.Pool(min(n, len(cids))) as pool:
+                for item in pool.imap_unordered(_run_one, cids):
+                    if progress:
+                        progress(item[0])
+                    record(item)
+            return
+        for cid in cids:
             if progress:
                 progress(cid)
             record(_run_one(cid))
-    for cid in citing:
-        if progress:
-            progress(cid)
-        record(_run_one(cid))
+
+    first = [c for c in _SLOWEST if c in plain]  # the long ones first: no idle tail
+    batch(first + [c for c in plain if c not in first])
+    # the citing claims by levels: a level cites only claims already recorded
+    deps = {c: _cited_ids(REGISTRY[c].run) & set(citing) for c in citing}
+    remaining = list(citing)
+    while remaining:
+        ready = [c for c in remaining if not deps[c] & set(remaining)] or remaining[:1]
+        batch(ready)
+        remaining = [c for c in remaining if c not in ready]
     return [done[cid] for cid in ids]
