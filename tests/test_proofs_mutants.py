@@ -25,7 +25,7 @@ ERRATA = {
     "lemmaA2.hypothesis",
 }
 # claims that are prose from end to end (no formula to perturb): they must say so
-PROSE_ONLY = {"compositional.invariance"}
+PROSE_ONLY = {"compositional.invariance", "compositional.peak_gain_entry"}
 # claims whose own steps are citations of other claims and sign inference (mutants below)
 CITING_ONLY = {"corollary.relaxed_rigid"}
 ORDINARY = sorted(set(REGISTRY) - NEVER_PROVEN - NO_IDENTITY - ERRATA - PROSE_ONLY - CITING_ONLY)
