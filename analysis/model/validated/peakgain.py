@@ -95,43 +95,44 @@ def _fro(M) -> np.ndarray:
     return np.sqrt(np.sum(np.square(M), axis=(-2, -1))) * _INFL + 1e-300
 
 
-def _float_expm(M) -> np.ndarray:
-    """e^M in floats (scipy): chooses the pieces only, never trusted."""
-    import scipy.linalg as sla
-
-    return sla.expm(M)
-
-
 def _spec(M) -> np.ndarray:
     """Upper bounds of the spectral norms of the float matrices M[..., a, b] (3 rows): sqrt(mu)
-    where mu I - M M^T is proven positive definite by Sylvester's criterion in outward-rounded
-    interval arithmetic (mu: the float lambda_max raised by 1e-7); where that check fails, the
-    smaller of the Frobenius norm and sqrt(max row sum |M M^T|) (Gershgorin, rounding included)."""
-    from .interval import Interval
-
+    where mu I - M M^T is proven positive definite by Sylvester's criterion on the float matrix
+    H = mu I - fl(M M^T) - eps I, eps >= ||the rounding of H||_F (so H + rounding > 0 follows from
+    H > eps I ... by Weyl), each leading minor compared with a bound of its own rounding error
+    (16 u times the sum of the absolute products; mu: the float lambda_max raised by 1e-7); where
+    that check fails, the smaller of the Frobenius norm and sqrt(max row sum |M M^T|) (Gershgorin,
+    rounding included)."""
     A = np.abs(M)
     n = M.shape[-1]
-    Gf = np.einsum("...ac,...bc->...ab", M, M)
-    rnd = 4 * n * _U * np.einsum("...ac,...bc->...ab", A, A)
+    Gf = np.matmul(M, np.swapaxes(M, -1, -2))
+    rnd = 4 * n * _U * np.matmul(A, np.swapaxes(A, -1, -2))
     gersh = np.sqrt(np.max(np.sum(np.abs(Gf) + rnd, axis=-1), axis=-1) * _INFL) * _INFL
     fallback = np.minimum(_fro(M), gersh)
     if M.shape[-2] != 3:
         return fallback + 1e-300
     mu = np.max(np.linalg.eigvalsh(Gf), axis=-1) * (1 + 1e-7) + 1e-280
-    Mi = Interval.point(M)
-    G = (Mi[..., :, None, :] * Mi[..., None, :, :]).sum(axis=-1)  # (..., 3, 3)
-    H = Interval.point(np.zeros(Gf.shape)) - G
-    for a in range(3):
-        H[..., a, a] = H[..., a, a] + Interval.point(mu)
+    H = -Gf + mu[..., None, None] * np.eye(3)
+    # entrywise |H - (mu I - M M^T)| <= rnd + u |H| (the subtraction), as a Frobenius bound
+    eps = (_fro(rnd + 2 * _U * np.abs(H)) * 2 + 1e-300)[..., None, None]
+    H = H - eps * np.eye(3)
     h = [[H[..., a, b] for b in range(3)] for a in range(3)]
+    ah = np.abs(H)
+    g = [[ah[..., a, b] for b in range(3)] for a in range(3)]
     m1 = h[0][0]
     m2 = h[0][0] * h[1][1] - h[0][1] * h[1][0]
+    e2 = 16 * _U * (g[0][0] * g[1][1] + g[0][1] * g[1][0])
     m3 = (
         h[0][0] * (h[1][1] * h[2][2] - h[1][2] * h[2][1])
         - h[0][1] * (h[1][0] * h[2][2] - h[1][2] * h[2][0])
         + h[0][2] * (h[1][0] * h[2][1] - h[1][1] * h[2][0])
     )
-    ok = (m1.lo > 0) & (m2.lo > 0) & (m3.lo > 0)
+    e3 = 16 * _U * (
+        g[0][0] * (g[1][1] * g[2][2] + g[1][2] * g[2][1])
+        + g[0][1] * (g[1][0] * g[2][2] + g[1][2] * g[2][0])
+        + g[0][2] * (g[1][0] * g[2][1] + g[1][1] * g[2][0])
+    )
+    ok = (m1 > 0) & (m2 > e2) & (m3 > e3)
     tight = np.sqrt(mu) * _INFL
     return np.where(ok, np.minimum(tight, fallback), fallback) + 1e-300
 
@@ -153,12 +154,17 @@ class KernelGains:
     mu: Fraction | None = None  # mu^2 >= lambda_max(P_i) (set by the route)
     L0: dict = field(default_factory=dict)  # output -> (K+1, 3, 6) floats C M_k, and its error
     e0: dict = field(default_factory=dict)
-    var2: dict = field(
-        default_factory=dict
-    )  # output -> (K,) bound of ||C e^{A tau_k} A^2|| sup ||e^{A s}||
-    WT: dict = field(
-        default_factory=dict
-    )  # output -> g_C sqrt(lmax P_q) (||M_K|| + err) (tail per |x|)
+    # output -> (K,) bound of ||C e^{A tau_k} A^2|| sup ||e^{A s}||
+    var2: dict = field(default_factory=dict)
+    # output -> g_C sqrt(lmax P_q) (||M_K|| + err) (the tail per |x|)
+    WT: dict = field(default_factory=dict)
+    memo: dict = field(default_factory=dict)  # (method, key, r) -> its value (the same r recurs)
+
+    def _memo(self, kind: str, key, r: Fraction, fn) -> Fraction:
+        m = (kind, key, r)
+        if m not in self.memo:
+            self.memo[m] = fn(key, r)
+        return self.memo[m]
 
     def sup_vec(self, cn: str, x: np.ndarray, xr: float, r: Fraction) -> Fraction:
         """Rational upper bound of sup_{tau >= 0} |C e^{A tau} x'| e^{r tau} over every x' with
@@ -167,9 +173,9 @@ class KernelGains:
         if not 0 <= r < self.lam:
             raise ValueError("need 0 <= r < lambda")
         L, err = self.L0[cn], self.e0[cn]
-        Lx = np.einsum("kab,b->ka", L, x)
+        Lx = np.matmul(L, x)
         nx = float(np.linalg.norm(x)) * _INFL + xr
-        rnd = 4 * 6 * _U * np.linalg.norm(np.einsum("kab,b->ka", np.abs(L), np.abs(x)), axis=-1)
+        rnd = 4 * 6 * _U * np.linalg.norm(np.matmul(np.abs(L), np.abs(x)), axis=-1)
         val = (np.linalg.norm(Lx, axis=-1) * _INFL + rnd + err * nx + _fro(L) * xr) * _INFL
         V = (np.maximum(val[:-1], val[1:]) + self.dts**2 / 8 * self.var2[cn] * nx) * _INFL
         w, wT = self._weights(_up(r))
@@ -181,6 +187,9 @@ class KernelGains:
 
     def integral(self, key, r: Fraction) -> Fraction:
         """Rational upper bound of int_0^inf ||C e^{A tau} X|| e^{r tau} dtau (0 <= r < lam)."""
+        return self._memo("integral", key, F(r), self._integral)
+
+    def _integral(self, key, r: Fraction) -> Fraction:
         r = F(r)
         if not 0 <= r < self.lam:
             raise ValueError("need 0 <= r < lambda")
@@ -195,6 +204,9 @@ class KernelGains:
         like e^{-r s} in the e^{r s}-weighted norm.  g(s) = int_0^s f(u) e^{-r(s-u)} du obeys
         g' = f - r g, so g(s_{k+1}) <= g(s_k) e^{-r Delta} + F_k (1 - e^{-r Delta})/r with F_k >= sup f
         on piece k, sup_piece g <= g(s_k) + F_k Delta, and beyond T0, g <= g(T0) + W e^{r T0}/(lam - r)."""
+        return self._memo("decay", key, F(r), self._decay_gain)
+
+    def _decay_gain(self, key, r: Fraction) -> Fraction:
         r = F(r)
         if not 0 < r < self.lam:
             raise ValueError("need 0 < r < lambda")
@@ -213,6 +225,9 @@ class KernelGains:
 
     def sup(self, key, r: Fraction) -> Fraction:
         """Rational upper bound of sup_{tau >= 0} ||C e^{A tau} X|| e^{r tau} (0 <= r < lam)."""
+        return self._memo("sup", key, F(r), self._sup)
+
+    def _sup(self, key, r: Fraction) -> Fraction:
         r = F(r)
         if not 0 <= r < self.lam:
             raise ValueError("need 0 <= r < lambda")
@@ -283,29 +298,8 @@ def gains(follower: int, cert, gy: Fraction, gz: Fraction, slow: float) -> Kerne
     fast = slow + abs(float(cert.omega))
     dmax = 2.0 ** math.floor(math.log2(max(SLOW_STEP / fast, DT0)))
     tailc = max(gC.values()) * slp * math.sqrt(6.0) / (0.5 * lam_lo)  # float estimate only
-    sizes: list[float] = []
-    taus: list[float] = []
-    t, d, count = 0.0, DT0, 0
-    M = np.eye(6)
-    acc = 0.0
-    step_f: dict = {}
-    while len(taus) < MAX_PIECES:
-        if len(taus) % 64 == 0 and t * slow >= 4.0:
-            w = math.exp(0.5 * lam_lo * t)
-            if tailc * float(np.linalg.norm(M)) * w < TAIL_SHARE * acc:
-                break
-        if d not in step_f:
-            step_f[d] = _float_expm(Am * d)
-        sizes.append(d)
-        taus.append(t)
-        acc += d * float(np.linalg.norm(M)) * math.exp(0.5 * lam_lo * t)
-        M = M @ step_f[d]
-        t += d
-        count += 1
-        if count >= PIECES_PER_SIZE and d < dmax:
-            d, count = d * 2, 0
-    K = len(taus)
-    # e^{A Delta} (float + rigorous error) and, per input X, the ball of e^{A [0, Delta]} X
+    # e^{A Delta} (float + rigorous error, arb) and, per input X, the ball of e^{A [0, Delta]} X,
+    # once per piece length
     from flint import arb, arb_mat
 
     expo: dict = {}
@@ -319,7 +313,9 @@ def gains(follower: int, cert, gy: Fraction, gz: Fraction, slow: float) -> Kerne
         )
         xarb["T"] = arb_mat([[to_arb(x) for x in row] for row in Tq])
         xarb["I"] = arb_mat([[1 if a == b else 0 for b in range(6)] for a in range(6)])
-        for d in sorted(set(sizes)):
+
+    def piece_length(d: float) -> None:
+        with _prec(128):
             E1 = (Aarb * arb(d)).exp()
             Et, Er = _arb_float(E1)
             Es = (Aarb * arb(d / 2, d / 2)).exp()  # contains e^{A s} for every s in [0, d]
@@ -328,40 +324,68 @@ def gains(follower: int, cert, gy: Fraction, gz: Fraction, slow: float) -> Kerne
             expo[d] = (Et, eta, nu)
             for xn, xa in xarb.items():
                 dball[(d, xn)] = _arb_float(Es * xa)
-    # stepping with the P-norm error bound
-    Ms = np.zeros((K + 1, 6, 6))
-    eps = np.zeros(K + 1)  # ||M_k - e^{A tau_k}||_{P_q}
+
+    # the float steps M_{k+1} = M_k Et(Delta_k) (M_k ~ e^{A tau_k}), until the certificate's tail
+    # (a float estimate, heuristic) is below TAIL_SHARE of the integral so far
+    sizes: list[float] = []
+    taus: list[float] = []
+    mats: list[np.ndarray] = []
+    t, d, count = 0.0, DT0, 0
     M = np.eye(6)
+    acc = 0.0
+    while len(taus) < MAX_PIECES:
+        nM = math.sqrt(float(np.vdot(M, M)))
+        if len(taus) % 64 == 0 and t * slow >= 4.0:
+            if tailc * nM * math.exp(0.5 * lam_lo * t) < TAIL_SHARE * acc:
+                break
+        if d not in expo:
+            piece_length(d)
+        sizes.append(d)
+        taus.append(t)
+        mats.append(M)
+        acc += d * nM * math.exp(0.5 * lam_lo * t)
+        M = M @ expo[d][0]
+        t += d
+        count += 1
+        if count >= PIECES_PER_SIZE and d < dmax:
+            d, count = d * 2, 0
+    mats.append(M)
+    K = len(taus)
+    Ms = np.stack(mats)  # (K + 1, 6, 6)
+    # the rigorous error recursion (module docstring): eps_{k+1} = eps_k nu_k
+    # + kappa (||M_k|| eta_k + rounding of the product), in the P_q norm
+    dts = np.array(sizes)
+    Etk = np.stack([expo[x][0] for x in sizes])  # (K, 6, 6)
+    rho = 4 * 6 * _U * _fro(np.matmul(np.abs(Ms[:K]), np.abs(Etk)))
+    nMk = _fro(Ms[:K])
+    etak = np.array([expo[x][1] for x in sizes])
+    nuk = np.array([expo[x][2] for x in sizes])
+    inc = kappa * (nMk * etak + rho)
+    eps = np.zeros(K + 1)  # ||M_k - e^{A tau_k}||_{P_q}
     e = 0.0
     for k in range(K):
-        Ms[k], eps[k] = M, e
-        Et, eta, nu = expo[sizes[k]]
-        Mn = M @ Et
-        rho = 4 * 6 * _U * float(_fro(np.abs(M) @ np.abs(Et)))  # rounding of the product
-        e = (e * nu + kappa * (float(_fro(M)) * eta + rho)) * _INFL
-        M = Mn
-    Ms[K], eps[K] = M, e
+        e = (e * float(nuk[k]) + float(inc[k])) * _INFL
+        eps[k + 1] = e
     err2 = kappa * eps  # ||M_k - e^{A tau_k}||_2 at the K + 1 nodes
     nMs = _fro(Ms)
-    dts = np.array(sizes)
     out = KernelGains(follower, lam, np.array(taus), dts, float(t), work=K)
 
     def left(Ct, rC, Rt, rR):
         """(L, err): per node k the float L_k = Ct M_k Rt and a bound of ||C e^{A tau_k} R - L_k||_2
         for every exact C, R within the radii rC, rR (M_k's error and float rounding included)."""
-        L = np.einsum("ab,kbc,cd->kad", Ct, Ms, Rt)
-        rnd = 8 * 6 * _U * _fro(np.einsum("ab,kbc,cd->kad", np.abs(Ct), np.abs(Ms), np.abs(Rt)))
+        L = np.matmul(np.matmul(Ct, Ms), Rt)
+        rnd = 8 * 6 * _U * _fro(np.matmul(np.matmul(np.abs(Ct), np.abs(Ms)), np.abs(Rt)))
         nC = float(_fro(np.abs(Ct) + rC))
         nR = float(_fro(np.abs(Rt) + rR))
-        nCM = _fro(np.einsum("ab,kbc->kac", np.abs(Ct), np.abs(Ms)))
+        nCM = _fro(np.matmul(np.abs(Ct), np.abs(Ms)))
         err = rnd + nCM * float(_fro(rR)) + float(_fro(rC)) * nMs * nR + nC * err2 * nR
         return L, err * _INFL
 
     def apply(L, err, Yt, rY, sel):
         """Per node in sel, a bound of ||(exact C e^{A tau} R) Y||_2 for every exact Y within rY."""
         L_, e_ = L[sel], err[sel]
-        LY = np.einsum("kab,bc->kac", L_, Yt)
-        rnd = 4 * 6 * _U * _fro(np.einsum("kab,bc->kac", np.abs(L_), np.abs(Yt)))
+        LY = np.matmul(L_, Yt)
+        rnd = 4 * 6 * _U * _fro(np.matmul(np.abs(L_), np.abs(Yt)))
         nY = float(_fro(np.abs(Yt) + rY))
         return (_spec(LY) + rnd + _fro(L_) * float(_fro(rY)) + e_ * nY) * _INFL
 
