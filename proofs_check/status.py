@@ -67,9 +67,14 @@ DEPENDS_ON_FOR_VALIDATED: list[str] = [
     "compositional.invariance",
     "compositional.cap_young",
     "compositional.coupling",
+    "validated.scale_equivariance",
+]
+
+# claims the validated route depends on in addition where a follower entered by the peak-gain
+# test (analysis/model/validated/peakgain.py)
+DEPENDS_ON_FOR_PEAK_GAIN: list[str] = [
     "compositional.q_coordinates",
     "compositional.peak_gain_entry",
-    "validated.scale_equivariance",
 ]
 
 # claims the validated route depends on in addition when the scale varies (issue #25 item 1)

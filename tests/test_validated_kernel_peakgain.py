@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 from fractions import Fraction
 
+import bearcert
 import numpy as np
 import pytest
 from bearcert import examples
@@ -137,7 +138,26 @@ def paper_box():
     res = route.run(model, data=data, fractions=(0.5,))
     assert res.ok, res.summary
     assert res.t_entry == 0.0  # every follower entered at t = 0 (no enclosure)
+    assert set(res.peak_gain) == {a.id for a in spec.agents if a.neighbors}
     return spec, model, rad, res
+
+
+def test_the_certificate_rests_on_the_peak_gain_claims_only_where_it_used_them(paper_box):
+    """Its step 5b and claims appear where a follower entered by the peak-gain test, and not on
+    the paper example from its own initial state (the comparison test alone)."""
+    from bearcert.certificate import validated as cv
+    from bearcert.certificate.dependencies import _undecided_claims
+
+    _spec, _model, _rad, res = paper_box
+    cert = cv._certificate(res, 0.0)
+    assert any(s.startswith("5b peak-gain") for s, _e in cert.steps())
+    assert cert.to_json()["peak_gain_followers"] == list(res.peak_gain)
+    ids = {r.id for r in _undecided_claims(cert)}
+    assert "compositional.peak_gain_entry" in ids  # prose: it is rested on
+    plain = bearcert.certify(examples.load("paper-pyramid"), tf=30.0).validated
+    assert plain.ok and plain.peak_gain == ()
+    assert not any(s.startswith("5b") for s, _e in plain.steps())
+    assert "compositional.peak_gain_entry" not in {r.id for r in _undecided_claims(plain)}
 
 
 def _check_corners(paper_box, count: int, tf: float) -> None:

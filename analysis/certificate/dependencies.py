@@ -39,6 +39,7 @@ def _undecided_claims(validated: ValidatedCertificate | None) -> list[RestsOn]:
     step), which the validated route replaces where it succeeds."""
     from ..proofs_check.status import (
         DEPENDS_ON_FOR_CERTIFY,
+        DEPENDS_ON_FOR_PEAK_GAIN,
         DEPENDS_ON_FOR_VALIDATED,
         DEPENDS_ON_FOR_VARYING_SCALE,
         REPLACED_BY_VALIDATED,
@@ -50,6 +51,8 @@ def _undecided_claims(validated: ValidatedCertificate | None) -> list[RestsOn]:
         ids = [c for c in ids if c not in REPLACED_BY_VALIDATED] + list(DEPENDS_ON_FOR_VALIDATED)
         if validated.varying_scale:
             ids += DEPENDS_ON_FOR_VARYING_SCALE
+        if validated.peak_gain:
+            ids += DEPENDS_ON_FOR_PEAK_GAIN
     return [
         RestsOn(RestsOnKind.CLAIM, r["id"], RestsOnStatus(r["status"]), r["evidence"], r["detail"])
         for r in claim_rests_on(ids)

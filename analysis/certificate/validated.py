@@ -66,6 +66,13 @@ SCALE_STEP = (
     "exact (symbolic, proofs_check)",
 )
 
+# the step the route adds where a follower entered by the peak-gain test (docs/validated note 5b)
+PEAK_GAIN_STEP = (
+    "5b peak-gain entry: L1 kernel gains of the nominal follower in (y, q) coordinates, quadratic "
+    "small-gain test (claims compositional.q_coordinates, compositional.peak_gain_entry)",
+    "validated numerics + argument in prose",
+)
+
 ASSUMPTION3 = (
     "Assumption 3 for all t >= 0, collisions (every pair of agents apart; every bearing defined) "
     "on the real closed loop"
@@ -110,6 +117,9 @@ class ValidatedCertificate:
     # mean + |amplitude|), None for a constant scale; the route then also rests on the breathing.*
     # claims (proofs_check.status.DEPENDS_ON_FOR_VARYING_SCALE)
     scale_range: tuple[float, float] | None = None
+    # spec ids of the followers that entered by the peak-gain test (route.RouteResult.peak_gain):
+    # the certificate then also rests on proofs_check.status.DEPENDS_ON_FOR_PEAK_GAIN
+    peak_gain: tuple[int, ...] = ()
 
     @property
     def varying_scale(self) -> bool:
@@ -161,6 +171,7 @@ class ValidatedCertificate:
             },
             "pairs_checked": self.pairs_checked,
             "work": self.work,
+            "peak_gain_followers": list(self.peak_gain),
             "scale": None
             if self.scale_range is None
             else {
@@ -173,10 +184,14 @@ class ValidatedCertificate:
         }
 
     def steps(self) -> tuple[tuple[str, str], ...]:
-        """The route's steps and their evidence (:data:`STEPS`, with step 1b for a varying scale)."""
-        if self.scale_range is None:
-            return STEPS
-        return (STEPS[0], SCALE_STEP, *STEPS[1:])
+        """The route's steps and their evidence (:data:`STEPS`, with step 1b for a varying scale
+        and step 5b where a follower entered by the peak-gain test)."""
+        out = list(STEPS) if self.scale_range is None else [STEPS[0], SCALE_STEP, *STEPS[1:]]
+        if self.peak_gain:
+            k = next(n for n, s in enumerate(out) if s[0].startswith("5 "))
+            ids = ", ".join(str(i) for i in self.peak_gain)
+            out.insert(k + 1, (f"{PEAK_GAIN_STEP[0]} (followers {ids})", PEAK_GAIN_STEP[1]))
+        return tuple(out)
 
     def envelope(self, edge: tuple[int, int], t: np.ndarray) -> np.ndarray:
         """The certified bound of ||x~_ij(t)|| at times t: the enclosure's piecewise bound on
@@ -328,6 +343,7 @@ def _certificate(result, t0: float, scale_range=None) -> ValidatedCertificate:
         result.sight_agent,
         result.sight_checked,
         scale_range,
+        tuple(result.peak_gain),
     )
 
 

@@ -92,6 +92,9 @@ class RouteResult:
     sight_edge: tuple[int, int] | None = None  # spec ids of the edge attaining it
     sight_agent: int | None = None  # spec id of the third agent attaining it
     sight_checked: bool = True  # False: beyond SIGHT_MAX_TRIPLES, the line of sight not checked
+    # spec ids of the followers that entered by the peak-gain test (peakgain.py): the result then
+    # also rests on its claims (proofs_check.status.DEPENDS_ON_FOR_PEAK_GAIN)
+    peak_gain: tuple[int, ...] = ()
 
 
 def _fail(why: str, work: int = 0) -> RouteResult:
@@ -571,6 +574,7 @@ def _attempt(
         None if sight.edge is None else (data.ids[sight.edge[0]], data.ids[sight.edge[1]]),
         None if sight.agent is None else data.ids[sight.agent],
         sight_checked,
+        tuple(data.ids[i] for i, e in entered.items() if isinstance(e, cp.KEntered)),
     )
 
 
