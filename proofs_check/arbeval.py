@@ -11,7 +11,6 @@ Nothing here rounds a float: a ``sympy.Float`` in an expression is taken at its 
 from __future__ import annotations
 
 from collections.abc import Callable
-from fractions import Fraction
 
 import sympy as sp
 from flint import arb, ctx, fmpq, fmpz
@@ -21,15 +20,6 @@ PRECISIONS = (64, 128, 256, 512, 1024)
 
 class NotEvaluable(Exception):
     """The expression has a node the ball evaluator does not know (reported as 'not decided')."""
-
-
-def fraction_of_arb(x: arb) -> Fraction:
-    """The exact value of an exact (zero-radius) finite arb number, e.g. ``ball.lower()``."""
-    if not x.is_finite():
-        raise ValueError(f"infinite or NaN endpoint {x}: not an enclosure")
-    man, exp = x.man_exp()
-    e = int(exp)
-    return Fraction(int(man)) * (Fraction(2) ** e)
 
 
 def _rational(q: sp.Rational) -> arb:

@@ -26,11 +26,9 @@ from .ideal import _LAST_CERT, _identities, atomize, last_certificate, reduce_nu
 
 __all__ = ["atomize", "last_certificate"]  # re-exported for steps and tests (and the names below)
 
-PROVEN, REFUTED, UNDECIDED, NUMERIC = "proven", "refuted", "undecided", "numeric"
-# every machine-checkable step is proven, but at least one step is a written argument (named in
-# the claim's summary, e.g. "proven, 1 step by argument: spectral reduction"): never a bare proven
-ARGUED = "proven-by-argument"
-STATUSES = (PROVEN, ARGUED, REFUTED, UNDECIDED, NUMERIC)
+# the status words (ARGUED: proven, but at least one step is a written argument), defined in the
+# sympy-free labels.py so that certify reads status.KNOWN without importing sympy (issue #27)
+from .labels import ARGUED, NUMERIC, PROVEN, REFUTED, STATUSES, UNDECIDED  # noqa: E402
 
 # how a step was established (closed set)
 EV_IDENTITY = "symbolic identity"  # numerator reduced to 0 (Groebner basis modulo the constraints)

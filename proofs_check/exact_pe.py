@@ -27,10 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
-import sympy as sp
-from flint import fmpq, fmpq_mat
-
-from .steps import ldl_psd
+from flint import arb, fmpq, fmpq_mat
 
 PREC = 200  # bits of the Arb balls enclosing the harmonic averages
 
@@ -53,6 +50,15 @@ class MuCertificate:
     def __iter__(self):  # (mu_q, evidence) unpacking
         yield self.mu_q
         yield self.evidence
+
+
+def fraction_of_arb(x: arb) -> Fraction:
+    """The exact value of an exact (zero-radius) finite arb number, e.g. ``ball.lower()``."""
+    if not x.is_finite():
+        raise ValueError(f"infinite or NaN endpoint {x}: not an enclosure")
+    man, exp = x.man_exp()
+    e = int(exp)
+    return Fraction(int(man)) * (Fraction(2) ** e)
 
 
 def _q(x: Fraction) -> fmpq:
@@ -103,9 +109,7 @@ def _harmonic_boxes(key: tuple, n2: Fraction) -> tuple:
     (1 - cos 2th)/(2 th |a|) for th = w T (either sign): Arb ball arithmetic (python-flint, proven
     error bounds) at PREC bits, the ball endpoints taken exactly.  A ball that is infinite or NaN
     (th = 0 is the constant-bearing case) is an error, never a zero."""
-    from flint import arb, ctx
-
-    from .arbeval import fraction_of_arb
+    from flint import ctx
 
     kind, x = key
     if x == 0:
@@ -180,6 +184,12 @@ def _frobenius_upper(M) -> fmpq:
 
 
 def _psd_sympy(V, mu: fmpq) -> bool:
+    # sympy only here, the fallback when V - mu I is not strictly positive definite: certify's
+    # exact mu (certificate/hypotheses.py) does not pay sympy's import otherwise (issue #27)
+    import sympy as sp
+
+    from .steps import ldl_psd
+
     M = sp.Matrix(3, 3, lambda i, j: sp.Rational(int(V[i][j].p), int(V[i][j].q)))
     return ldl_psd(M - sp.Rational(int(mu.p), int(mu.q)) * sp.eye(3))[0]
 

@@ -18,8 +18,12 @@ an empty list only when every claim is fully machine-checked.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from .core import PROVEN, REFUTED, Outcome
+from .labels import PROVEN, REFUTED  # not .core: certify reads KNOWN without sympy (issue #27)
+
+if TYPE_CHECKING:
+    from .core import Outcome
 
 # claims the Theorem 3 / cascade verdict of ``certify`` depends on (the corrected form where refuted)
 DEPENDS_ON_FOR_CERTIFY: list[str] = [

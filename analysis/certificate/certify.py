@@ -22,6 +22,7 @@ logic in :mod:`.verdict`, the hypothesis builders in :mod:`.hypotheses`, the sim
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from ..errors import CannotProveError, NumericResolutionError
 from ..model.formation import Formation, as_formation
@@ -51,8 +52,10 @@ from .results import (
 )
 from .simcert import AUTO_TF_MAX, SimulationReport
 from .simgroup import not_converged, simulation_group
-from .validated import ValidatedCertificate
 from .verdict import decide, weak_hypotheses, with_open_claims
+
+if TYPE_CHECKING:
+    from .validated import ValidatedCertificate
 
 CERTIFIED, SUPPORTED, NOT_CERTIFIED, INCONCLUSIVE = (
     Verdict.CERTIFIED,

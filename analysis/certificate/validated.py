@@ -36,12 +36,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..model.formation import Formation
-from ..model.validated.route import EdgeResult as EdgeEnvelope
 from ..status import Evidence, Status
+
+if TYPE_CHECKING:  # the route (flint, the enclosure) is imported when it runs (issue #27)
+    from ..model.validated.route import EdgeResult as EdgeEnvelope
 
 FRACTIONS = ("0.01", "0.001")
 

@@ -13,6 +13,12 @@ R(t)^T = I - sin(wt) [a]x + (1 - cos(wt)) [a]x^2, p*, v*, u* are combinations of
 arrays p*(0), [a]x p*(0), [a]x^2 p*(0) with scalar coefficients, written with one (3 x 3) @ (3 x 3n)
 product into a preallocated buffer.  The arithmetic is eq. [eq:ui] term by term as in
 :meth:`bearcert.model.simulate.ClosedLoop.rhs_generic`, so the two agree to rounding (tested).
+
+y' itself comes out of three products: every part of eq. [eq:ui] and [eq:observer] that is linear
+in the stacked state (v, u* + sign G (k_d v~ - k_p p*_ij), v - K G diff) is a row block of the same
+operator, the per-edge dot products p_rel . (p_rel, k_p p*_ij, diff) are the diagonals of one small
+product, and the sums over each agent's edges of the projections are one more (the estimator's
+observer term at n = 4 took half of a 17 us call as separate numpy calls).
 """
 
 from __future__ import annotations
@@ -105,19 +111,39 @@ class SmallLoop:
             blocks[4][2] = Si - Sj
         op: np.ndarray = np.block(blocks)
         self.op = op
-        # the right-hand side's rows: p_rel, k_p p*_ij, (the estimator difference), and the part of
-        # u that is linear in the state, u* + sign G (k_d v~ - k_p p*_ij) (the rest of eq. [eq:ui]
-        # is sign G p_rel (p_rel . k_p p*_ij) / ||p_rel||^2)
+        # the right-hand side's rows (issue #27: every linear part of eq. [eq:ui] and
+        # [eq:observer] folded into one operator): p_rel, k_p p*_ij, (the estimator difference
+        # S_i p^ - S_j p^), then y' itself up to its nonlinear part, stacked agent-major as y is:
+        #   v,
+        #   u* + sign G (k_d v~ - k_p p*_ij)           (u: + sign G p_rel (p_rel . k_p p*_ij) / ||p_rel||^2)
+        #   (v - K G diff                                (p^': + K G p_rel (p_rel . diff) / ||p_rel||^2))
         rows = lambda b: op[b * ne : (b + 1) * ne]  # noqa: E731
         kp, kd = cl.kp[:, None], cl.kd[:, None]
         sign = float(cl.sign)
+        width = nb * n
+        v_sel = np.zeros((n, width))
+        v_sel[:, n : 2 * n] = np.eye(n)
         u_lin = sign * G @ (kd * rows(2) - kp * rows(1))
         u_lin[:, (k + 2) * n :] += np.eye(n)  # + u*
-        parts = [rows(0), kp * rows(1)] + ([rows(4)] if self.estimator else []) + [u_lin]
-        self.op_rhs = np.vstack(parts)
-        self.Gs = sign * G
-        self.k_obs = float(cl.k_obs)
-        self.leader = int(cl.leader)
+        k_obs = float(cl.k_obs)
+        leader = int(cl.leader)
+        G_obs = k_obs * G
+        G_obs[leader] = 0.0  # p^_1 = p_1 exactly: p^_1' = v_1 (the leader senses no one anyway)
+        heads = [rows(0), kp * rows(1)] + ([rows(4)] if self.estimator else [])
+        ys = [v_sel, u_lin] + ([v_sel - G_obs @ rows(4)] if self.estimator else [])
+        self.op_rhs = np.vstack(heads + ys)
+        self.m = len(heads)  # rows p_rel, k_p p*_ij, (diff): m E rows, then k n rows of y'
+        # the diagonals p_rel_k . (row b of edge k), b = 0..m-1, of the (m E, E) product below
+        self._diag = np.array([[(b * ne + e) * ne + e for e in range(ne)] for b in range(self.m)])
+        # the nonlinear part of (u, (p^')) from the per-edge rows p_rel r_b, one block per head
+        nl = np.zeros(((k - 1) * n, (self.m - 1) * ne))
+        nl[:n, :ne] = sign * G
+        if self.estimator:
+            nl[n:, ne:] = G_obs
+        self.G_nl = nl
+        self.G = G
+        self.k_obs = k_obs
+        self.leader = leader
         self.k = k
         self._z = np.zeros((nb * n, 3))  # [p; v; (p^); p*; v*; u*]
         self._des = self._z[k * n :].reshape(3, 3 * n)  # a view: p*, v*, u* (agent-major rows)
@@ -153,26 +179,15 @@ class SmallLoop:
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """eq. [eq:ui] (and [eq:observer]); the leader's row of G is zero, so u_1 = u_1*.
 
-        -k_p pi_g p* + k_d v~ = k_d v~ - k_p p* + p_rel (p_rel . k_p p*) / ||p_rel||^2."""
-        n, n3, ne = self.n, 3 * self.n, self.ne
-        R = self.op_rhs @ self._load(t, y)
+        -k_p pi_g p* + k_d v~ = k_d v~ - k_p p* + p_rel (p_rel . k_p p*) / ||p_rel||^2, and
+        -K pi_g diff = -K diff + K p_rel (p_rel . diff) / ||p_rel||^2: one product for every
+        linear part, one for the dot products, one for the sums over the edges of each agent."""
+        ne, m = self.ne, self.m
+        # np.dot, not @: at these sizes matmul's dispatch costs twice as much (issue #27)
+        R = np.dot(self.op_rhs, self._load(t, y))
         prel = R[:ne]
-        # rows p_rel_k . p_rel_l and p_rel_k . k_p p*_l: the diagonals are ||p_rel||^2, p_rel.k_p p*
-        # (one small product costs less than two einsum calls at this size)
-        M = prel @ R[: 2 * ne].T
-        d2 = M.diagonal()
-        r = M.diagonal(ne) / d2
-        out = np.empty(y.shape[0])
-        out[:n3] = y[n3 : 2 * n3]
-        u = out[n3 : 2 * n3].reshape(n, 3)
-        np.dot(self.Gs, prel * r[:, None], out=u)
-        u += R[-n:]
-        if self.estimator:
-            diff = R[2 * ne : 3 * ne]
-            ph = np.einsum("ij,ij->i", prel, diff) / d2
-            corr = self.G @ (diff - prel * ph[:, None])
-            v = y[n3 : 2 * n3].reshape(n, 3)
-            dph = out[2 * n3 :].reshape(n, 3)
-            np.subtract(v, self.k_obs * corr, out=dph)
-            dph[self.leader] = v[self.leader]
-        return out
+        dots = np.dot(R[: m * ne], prel.T).ravel()[self._diag]  # ||p_rel||^2, p_rel . row b
+        w = prel * (dots[1:] / dots[0])[:, :, None]  # (m - 1, E, 3)
+        out = R[m * ne :]  # (k n, 3): v, u, (p^') up to the nonlinear part, as y is laid out
+        out[self.n :] += np.dot(self.G_nl, w.reshape(-1, 3))
+        return out.reshape(-1)

@@ -10,10 +10,12 @@ follower senses exactly two earlier agents.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
-import networkx as nx
+from typing import TYPE_CHECKING
 
 from ..spec import Spec
+
+if TYPE_CHECKING:  # networkx is imported where a graph is built: only for a bad graph here, so
+    import networkx as nx  # that certify of a valid spec does not pay its import (issue #27)
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,8 @@ class Structure:
 
 
 def sensing_graph(spec: Spec) -> nx.DiGraph:
+    import networkx as nx
+
     g = nx.DiGraph()
     g.add_nodes_from(a.id for a in spec.agents)
     g.add_edges_from((a.id, j) for a in spec.agents for j in a.neighbors)
@@ -81,6 +85,8 @@ def check_structure(spec: Spec) -> Structure:
         problems.append(f"agent {n} lists itself as a neighbor (self-loop)")
     order_or_none = None if loops else _lexicographic_order(spec)
     acyclic = order_or_none is not None
+    if loops or not acyclic:
+        import networkx as nx
     if loops:  # decide acyclicity without the self-loops, as before
         g = sensing_graph(spec)
         g.remove_edges_from((n, n) for n in loops)
