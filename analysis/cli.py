@@ -291,7 +291,7 @@ def cmd_certify(args: argparse.Namespace) -> int:
             print(f"bearcert: wrote {path}", file=sys.stderr)
     if args.html:
         _write_html(args, cert, command)
-    _emit(args, certificate_json(cert, command), certificate_text(cert))
+    _emit(args, lambda: certificate_json(cert, command), lambda: certificate_text(cert))
     return cert.exit_code
 
 

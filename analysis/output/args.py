@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 
 def load_spec_arg(args: argparse.Namespace):
@@ -19,8 +20,15 @@ def load_spec_arg(args: argparse.Namespace):
     return examples.load(args.example or examples.DEFAULT)
 
 
-def emit(args: argparse.Namespace, payload: dict, text: str) -> None:
-    """Print the JSON document with ``--json``, the text otherwise."""
+def emit(
+    args: argparse.Namespace, payload: dict | Callable[[], dict], text: str | Callable[[], str]
+) -> None:
+    """Print the JSON document with ``--json``, the text otherwise.  Either may be given as a
+    function that builds it, so that only the printed one is built (issue #27: certify's JSON
+    document took ~0.1 s of a text run, its certified times computed a second time)."""
     from .io import to_json
 
-    print(to_json(payload) if args.json else text)
+    if args.json:
+        print(to_json(payload() if callable(payload) else payload))
+    else:
+        print(text() if callable(text) else text)
