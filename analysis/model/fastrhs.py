@@ -176,6 +176,17 @@ class SmallLoop:
         """(4 or 5, E, 3): p_rel, p*_ij, v~, v*_ij (and the estimator difference) at (t, y)."""
         return (self.op @ self._load(t, y)).reshape(-1, self.ne, 3)
 
+    def edge_terms_many(self, ts: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """(K, 4 or 5, E, 3): :meth:`edge_terms` at every (ts[k], ys[k]) (ys: (K, state)), from one
+        stacked product (the samples a solver step covers, recorded together; issue #27)."""
+        kn = self.k * self.n
+        z = np.empty((len(ts),) + self._z.shape)
+        z[:, :kn] = ys[:, : 3 * kn].reshape(len(ts), kn, 3)
+        for k, t in enumerate(ts):
+            self._fill(float(t))
+            z[k, kn:] = self._z[kn:]
+        return np.matmul(self.op, z).reshape(len(ts), -1, self.ne, 3)
+
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """eq. [eq:ui] (and [eq:observer]); the leader's row of G is zero, so u_1 = u_1*.
 

@@ -326,11 +326,14 @@ def _simulate(
         prel, _, vtil, vstar = sys_.edge_terms(t, y)
         return prel, vtil + vstar
 
-    def edge_err(t: float, y: np.ndarray) -> np.ndarray:
-        """||x~_ij|| per edge: x~_ij = (p_rel - p*_ij, v~_ij)."""
-        prel, pstar, vtil, _ = sys_.edge_terms(t, y)
-        dp = prel - pstar
-        return np.sqrt(np.einsum("ij,ij->i", dp, dp) + np.einsum("ij,ij->i", vtil, vtil))
+    def edge_err(ts: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """||x~_ij|| per sample and edge (K, E): x~_ij = (p_rel - p*_ij, v~_ij) at (ts[k], ys[k])."""
+        if sys_._small is not None:
+            et = sys_._small.edge_terms_many(ts, ys)  # (K, 4 or 5, E, 3)
+        else:
+            et = np.stack([np.stack(sys_.edge_terms(float(t), y)) for t, y in zip(ts, ys)])
+        dp, vtil = et[:, 0] - et[:, 1], et[:, 2]
+        return np.sqrt(np.einsum("kij,kij->ki", dp, dp) + np.einsum("kij,kij->ki", vtil, vtil))
 
     keep = 3 * n3 if estimator else 2 * n3
     n_edges = len(traj_.edges)
@@ -346,28 +349,31 @@ def _simulate(
     }
     count = [0]
 
-    def record(t: float, y: np.ndarray) -> None:
-        k = count[0]
-        if k == buf["t"].shape[0]:  # only when the steps are the samples
+    def record(ts: np.ndarray, ys: np.ndarray) -> None:
+        """Store the samples (ts[k], ys[k]), ys: (K, state) (every grid point of one solver step
+        at once: one dense-output call, one stacked product for the edge errors; issue #27)."""
+        k, m = count[0], len(ts)
+        while k + m > buf["t"].shape[0]:  # only when the steps are the samples
             for key, arr in buf.items():
                 if arr is not None:
                     buf[key] = np.concatenate([arr, np.empty_like(arr)])
-        buf["t"][k] = t
-        buf["err"][k] = edge_err(t, y)
-        buf["scale"][k] = np.maximum(
-            np.abs(y[:n3]).reshape(sys_.n, 3).max(axis=1),
-            np.abs(y[n3 : 2 * n3]).reshape(sys_.n, 3).max(axis=1),
+        sl = slice(k, k + m)
+        buf["t"][sl] = ts
+        buf["err"][sl] = edge_err(ts, ys)
+        buf["scale"][sl] = np.maximum(
+            np.abs(ys[:, :n3]).reshape(m, sys_.n, 3).max(axis=2),
+            np.abs(ys[:, n3 : 2 * n3]).reshape(m, sys_.n, 3).max(axis=2),
         )
         if store_states:
-            buf["y"][k] = y[:keep]
+            buf["y"][sl] = ys[:, :keep]
         if estimator:  # ||p^_i - p_i|| per agent: what certify reports, without the states
-            d = (y[2 * n3 : 3 * n3] - y[:n3]).reshape(sys_.n, 3)
-            buf["est"][k] = np.sqrt(np.einsum("ij,ij->i", d, d))
-        count[0] = k + 1
+            d = (ys[:, 2 * n3 : 3 * n3] - ys[:, :n3]).reshape(m, sys_.n, 3)
+            buf["est"][sl] = np.sqrt(np.einsum("kij,kij->ki", d, d))
+        count[0] = k + m
 
     grid = np.linspace(0.0, tf, samples) if samples is not None else None
     gk = 0
-    record(0.0, y0)
+    record(np.zeros(1), y0[None, :])
     if grid is not None:
         gk = 1
     solver = DOP853(sys_.rhs, 0.0, y0, tf, rtol=rtol, atol=atol)
@@ -431,13 +437,13 @@ def _simulate(
                 raise exc
             t1 = meeting.t  # keep the samples before the meeting, then stop
         if grid is not None:
-            dense = None
-            while gk < grid.size and grid[gk] <= t1:
-                dense = dense or solver.dense_output()
-                record(float(grid[gk]), dense(grid[gk]))
-                gk += 1
+            g1 = int(np.searchsorted(grid, t1, side="right"))  # the grid points up to t1
+            if g1 > gk:
+                record(grid[gk:g1], solver.dense_output()(grid[gk:g1]).T)
+                gk = g1
         else:
-            record(t1, y1 if meeting is None else solver.dense_output()(t1))
+            y_rec = y1 if meeting is None else solver.dense_output()(t1)
+            record(np.array([t1]), y_rec[None, :])
         if meeting is not None:
             break
         if float(np.max(np.abs(y1))) > limit:
