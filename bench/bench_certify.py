@@ -9,7 +9,11 @@ process at a load average of 6 is mostly waiting for a core; the CPU ratio is th
 what the code costs, the wall ratio is what a user on an idle machine sees (close to the CPU ratio
 there: certify is single-threaded except for BLAS).
 
-    python bench/bench_certify.py [--reps N] [--tune] [--no-bytecode]
+    python bench/bench_certify.py [--reps N] [--tune] [--no-bytecode] [--baseline PYTHON]
+
+The commands run round-robin (floor, default, three routes; then again), so that a change of load
+during the run hits all of them; ``--baseline`` adds another interpreter's runs to the rounds
+(before/after a change in one run, e.g. a venv with main installed).
 
 Bytecode: an installed bearcert has its modules compiled once (``__pycache__``); a shell with
 PYTHONDONTWRITEBYTECODE=1 (as these sessions have) recompiles the worktree's ~70 modules in every
@@ -41,21 +45,30 @@ def child_env(bytecode: bool) -> dict[str, str]:
     return env
 
 
-def measure(cmd: list[str], reps: int, env: dict[str, str], warm: bool) -> tuple[float, float]:
-    """(best wall time, best CPU time) of ``reps`` runs of ``cmd``, in seconds (after one
-    untimed run when ``warm``: the bytecode cache filled)."""
-    best_wall = best_cpu = float("inf")
-    if warm:
-        subprocess.run(cmd, check=False, capture_output=True, env=env)
-    for _ in range(reps):
-        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=False, capture_output=True, env=env)
-        wall = time.perf_counter() - t0
-        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-        best_wall, best_cpu = min(best_wall, wall), min(best_cpu, cpu)
-    return best_wall, best_cpu
+def timed(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """(wall time, CPU time) of one run of ``cmd``, in seconds."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=False, capture_output=True, env=env)
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+
+
+def commands(py: str) -> dict[str, list[str]]:
+    """The import floor and the two certify commands, for the interpreter ``py``."""
+    cli = [py, "-m", "bearcert.cli", "certify", "--quiet"]
+    return {
+        "floor": [py, "-c", "import numpy, scipy, scipy.integrate, scipy.linalg, sympy, cvxpy"],
+        "default": cli,
+        "three": cli + ["--routes", "as_printed,tightened,cascade"],
+    }
+
+
+LABELS = {
+    "default": ("bearcert certify (paper-pyramid, default routes)", 3.0),
+    "three": ("bearcert certify --routes as_printed,tightened,cascade", 1.5),
+}
 
 
 def main() -> None:
@@ -65,42 +78,50 @@ def main() -> None:
     ap.add_argument(
         "--no-bytecode", action="store_true", help="keep the environment's bytecode setting"
     )
+    ap.add_argument(
+        "--baseline",
+        metavar="PYTHON",
+        help="also measure with this interpreter (e.g. a venv with main installed), the runs "
+        "interleaved with this one's so that both see the same load",
+    )
     args = ap.parse_args()
-    reps = args.reps
-    py = sys.executable
     bytecode = not args.no_bytecode
     env = child_env(bytecode)
+    pythons = {"this": sys.executable}
+    if args.baseline:
+        pythons["baseline"] = args.baseline
+    cmds = {who: commands(py) for who, py in pythons.items()}
     load0 = os.getloadavg()[0]
-    floor = [py, "-c", "import numpy, scipy, scipy.integrate, scipy.linalg, sympy, cvxpy"]
-    base = measure(floor, reps, env, bytecode)
-    runs = {
-        "bearcert certify (paper-pyramid, default routes)": (
-            [py, "-m", "bearcert.cli", "certify", "--quiet"],
-            3.0,
-        ),
-        "bearcert certify --routes as_printed,tightened,cascade": (
-            [py, "-m", "bearcert.cli", "certify", "--quiet", "--routes",
-             "as_printed,tightened,cascade"],
-            1.5,
-        ),
-    }  # fmt: skip
-    res = {name: measure(cmd, reps, env, bytecode) for name, (cmd, _) in runs.items()}
+    if bytecode:  # fill the bytecode cache (untimed)
+        for who in cmds:
+            for cmd in cmds[who].values():
+                subprocess.run(cmd, check=False, capture_output=True, env=env)
+    best: dict[tuple[str, str], tuple[float, float]] = {}
+    for _ in range(args.reps):  # round-robin: every command once per round
+        for who in cmds:
+            for key, cmd in cmds[who].items():
+                w, c = timed(cmd, env)
+                bw, bc = best.get((who, key), (float("inf"), float("inf")))
+                best[who, key] = (min(bw, w), min(bc, c))
     tune = (
-        measure([py, "-m", "bearcert.cli", "tune", "--example", "paper-pyramid"], 1, env, False)
+        timed([sys.executable, "-m", "bearcert.cli", "tune", "--example", "paper-pyramid"], env)
         if args.tune
         else None
     )
     load1 = os.getloadavg()[0]
     cache = "cached under a prefix after a warm-up run" if bytecode else "as the environment has it"
-    print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; best of {reps}")
+    print(f"load average (1 min) {load0:.2f} before, {load1:.2f} after; best of {args.reps}")
     print(f"bytecode: {cache}")
-    print(f"import numpy+scipy+sympy+cvxpy: {base[0]:.2f} s wall, {base[1]:.2f} s CPU")
-    for name, (_, budget) in runs.items():
-        w, c = res[name]
-        print(
-            f"{name}: {w:.2f} s wall, {c:.2f} s CPU; ratio certify/imports = {w / base[0]:.2f} "
-            f"wall, {c / base[1]:.2f} CPU (budget {budget:g})"
-        )
+    for who, py in pythons.items():
+        fw, fc = best[who, "floor"]
+        print(f"[{who}: {py}]")
+        print(f"import numpy+scipy+sympy+cvxpy: {fw:.2f} s wall, {fc:.2f} s CPU")
+        for key, (name, budget) in LABELS.items():
+            w, c = best[who, key]
+            print(
+                f"{name}: {w:.2f} s wall, {c:.2f} s CPU; ratio certify/imports = {w / fw:.2f} "
+                f"wall, {c / fc:.2f} CPU (budget {budget:g})"
+            )
     if tune is not None:
         print(f"bearcert tune --example paper-pyramid: {tune[0]:.1f} s wall, {tune[1]:.1f} s CPU "
               "(budget 15 s)")  # fmt: skip
