@@ -122,6 +122,13 @@ def main() -> None:
                 f"{name}: {w:.2f} s wall, {c:.2f} s CPU; ratio certify/imports = {w / fw:.2f} "
                 f"wall, {c / fc:.2f} CPU (budget {budget:g})"
             )
+    if len(pythons) > 1:  # one floor for both: the floors differ by noise alone (same imports)
+        fw = min(best[who, "floor"][0] for who in pythons)
+        print(f"against the smaller floor ({fw:.2f} s wall):")
+        for key, (name, _) in LABELS.items():
+            print(
+                f"  {name}: " + ", ".join(f"{who} {best[who, key][0] / fw:.2f}" for who in pythons)
+            )
     if tune is not None:
         print(f"bearcert tune --example paper-pyramid: {tune[0]:.1f} s wall, {tune[1]:.1f} s CPU "
               "(budget 15 s)")  # fmt: skip
