@@ -25,8 +25,8 @@ from .test_validated_route import reference
 
 
 def _check_block_shape(
-    name: str, followers: int, degrees: set[int], tf: float | None = None
-) -> None:
+    name: str, followers: int, degrees: set[int], tf: float | None = None, vacuity: float = 1e4
+):
     """Certify, then check every certified claim on [0, tf] against the reference (default tf:
     1.2 x the longest certified time to 0.1%, so that every time is checked; a shorter tf checks
     the envelopes, the distances and the times that fall inside it)."""
@@ -52,10 +52,11 @@ def _check_block_shape(
             for frac, Tc in e.time_to.items():
                 assert Tc is not None
                 assert np.all(err[t >= Tc] <= float(frac) * level[fid] * (1 + 1e-9)), (e.edge, frac)
-            # not vacuous: the envelope is within 1e4 of the simulated error at t = 0
-            assert e.constant <= 1e4 * max(float(err[0]), 1e-3), (e.edge, e.constant)
+            # not vacuous: the envelope is within ``vacuity`` of the simulated error at t = 0
+            assert e.constant <= vacuity * max(float(err[0]), 1e-3), (e.edge, e.constant)
     pair_min = min(float(d.min()) for key, d in dist.items() if len(key) == 2)
     assert pair_min >= v.min_distance > 0
+    return v
 
 
 def test_shallow_formation_of_10_followers_is_certified_by_the_block_enclosure() -> None:
@@ -67,6 +68,21 @@ def test_shallow_formation_of_10_followers_is_certified_by_the_block_enclosure()
 @pytest.mark.slow
 def test_shallow_formation_of_10_followers_every_certified_time_holds() -> None:
     _check_block_shape("shallow-10", 10, {1, 2})
+
+
+def test_chain_of_10_followers_is_certified_through_peak_gain_reentries() -> None:
+    """chain-10 (tests/validated_shapes.chain(10): each follower senses the previous one, depth
+    10, initial errors ~0.05): every follower enters by the peak-gain test, each one re-entered
+    with a sharper record while its child waits (route._attempt's reenter; measured: followers
+    1..9 re-entered 4-6 times, t_entry 109 s).  Default tier: the claims on [0, 150 s]."""
+    # C e^{-r t} of a follower entering at t ~ 108 s at r ~ 0.08: C ~ e^{9} x its bound there
+    v = _check_block_shape("chain-10", 10, {1}, tf=150.0, vacuity=1e5)
+    assert len(v.peak_gain) == 10
+
+
+@pytest.mark.slow
+def test_chain_of_10_followers_every_certified_time_holds() -> None:
+    _check_block_shape("chain-10", 10, {1}, vacuity=1e5)
 
 
 @pytest.mark.slow

@@ -169,4 +169,5 @@ SHAPES = {
     "random-dag-8": lambda: random_dag(8, 8),
     "random-dag-30": lambda: random_dag(30, 30, name="random-dag-30"),
     "shallow-10": lambda: shallow(10),
+    "chain-10": lambda: chain(10),
 }

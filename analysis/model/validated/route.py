@@ -46,6 +46,7 @@ BLOCK_HOLD = "descendants"
 BLOCK_GROUP = 6  # followers per block (consecutive in topological order)
 KERNEL_ENTRY = True  # the peak-gain entry test (peakgain.py) where the comparison test fails
 KERNEL_STEPS_PER_UNIT = 256  # kernel steps (float 6 x 6) per work unit (one enclosure piece)
+REENTRY_EVERY = 8  # piece ends between two peak-gain re-entries of one follower (route._attempt)
 FRACTIONS = ("0.01", "0.001")  # certified times to 1% / 0.1% of E_i (certificate/times.py)
 
 
@@ -443,9 +444,35 @@ def _attempt(
             x0 = (*peakgain.homogeneous_x(loc[i].cert, Zlo[sl], Zhi[sl], z3, z3), True)
         return cp.kernel_enter(i, k, Fraction(t), x0, form, loc, entered, kgains[i], kgains[i].mu)
 
+    children: dict[int, list[int]] = {i: [] for i in form.followers}
+    for i in form.followers:
+        for j in form.parents[i]:
+            if j != rg.LEADER:
+                children[j].append(i)
+
+    def reenter(i: int, k: int, t: float, lo: np.ndarray, hi: np.ndarray) -> None:
+        """A sharper peak-gain record of follower i at this piece end, where none of its children
+        has entered yet (so no record depends on the old one) and one is still waiting: the box
+        (the enclosure's, or the envelope of a follower that has left it; a true bound either
+        way) is compared with the old record's bound first (a float screen)."""
+        old = entered[i]
+        if not isinstance(old, cp.KEntered) or any(c in entered for c in children[i]):
+            return
+        if not children[i] or k - old.k < REENTRY_EVERY:
+            return
+        zi = np.maximum(np.abs(lo), np.abs(hi))[6 * (i - 1) : 6 * i]
+        if float(np.linalg.norm(zi)) > 0.5 * float(cp.z_env(old, loc, Fraction(t))):
+            return
+        new = kernel_test(i, k, t, lo, hi)
+        if isinstance(new, cp.KEntered) and new.r >= old.r:
+            if cp.y_env(new, loc, Fraction(t)) < cp.y_env(old, loc, Fraction(t)):
+                entered[i] = new
+
     def test(k: int, t: float, lo: np.ndarray, hi: np.ndarray) -> bool:
         m = np.maximum(np.abs(lo), np.abs(hi))
         for i in form.followers:  # topological order: parents are decided first
+            if i in entered and use_kernel and k > 0:
+                reenter(i, k, t, lo, hi)
             if i in entered or any(j != rg.LEADER and j not in entered for j in form.parents[i]):
                 continue
             # with use_kernel the kernel test first (its records bound the children's inputs far
