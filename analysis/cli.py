@@ -266,6 +266,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append(f"--tf {args.tf:g}")
     if getattr(args, "routes", None) and _routes(args) != ROUTES:
         parts.append(f"--routes {','.join(_routes(args))}")
+    if getattr(args, "region", False):
+        parts.append("--region")
     return " ".join(x for x in parts if x)
 
 
@@ -286,12 +288,30 @@ def cmd_certify(args: argparse.Namespace) -> int:
         routes=_routes(args),
         command=command,
     )
+    region_line, region_doc = None, None
+    if getattr(args, "region", False):
+        from .certificate.region import region
+        from .output.region_cli import region_json, region_summary
+
+        reg = region(spec, "desired")
+        region_line, region_doc = region_summary(reg), region_json(reg)
     if args.report:
-        for path in write_certificate_report(cert, args.report, command):
+        for path in write_certificate_report(cert, args.report, command, region_line):
             print(f"bearcert: wrote {path}", file=sys.stderr)
     if args.html:
         _write_html(args, cert, command)
-    _emit(args, lambda: certificate_json(cert, command), lambda: certificate_text(cert))
+
+    def doc() -> dict:
+        out = certificate_json(cert, command)
+        if region_doc is not None:
+            out["region"] = region_doc
+        return out
+
+    def text() -> str:
+        body = certificate_text(cert)
+        return body if region_line is None else f"{body.rstrip()}\n{region_line}\n"
+
+    _emit(args, doc, text)
     return cert.exit_code
 
 
@@ -369,6 +389,12 @@ def _certify_args(p: argparse.ArgumentParser) -> None:
         "as the PNG",
     )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--region",
+        action="store_true",
+        help="also bound the region of initial conditions around the desired state (a certified "
+        "and a falsified radius, as 'bearcert region') and add a one-line summary",
+    )
     p.add_argument(
         "--routes",
         metavar="LIST",

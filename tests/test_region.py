@@ -138,3 +138,19 @@ def test_cli_json(tmp_path, capsys):
     assert rc == 0 and out["kind"] == "region" and out["r_cert"] > 0
     assert (tmp_path / "region.png").exists()
     assert out["work"]["simulated_initial_states"] <= 61
+
+
+def test_certify_region_adds_the_one_line_summary(tmp_path, capsys):
+    """``certify --region`` (issue #26 item 3): the JSON carries the region document and the
+    report a section with the one-line summary of both radii (one run, JSON and report)."""
+    p = tmp_path / "two.toml"
+    p.write_text(TWO)
+    rep = tmp_path / "r" / "two.md"
+    rc = main(["certify", str(p), "--region", "--json", "--quiet", "--report", str(rep)])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["region"]["kind"] == "region"
+    reg = out["region"]
+    assert reg["r_cert"] > 0 and reg["r_fals"] is not None and reg["r_fals"] > reg["r_cert"]
+    md = rep.read_text()
+    assert "## Region of initial conditions" in md and "--region" in md
+    assert f"r\\_cert = {reg['r_cert']:.4g}" in md and f"r\\_fals = {reg['r_fals']:.4g}" in md

@@ -89,7 +89,10 @@ def region_text(res) -> str:
             f"{f.simulated} simulated initial states)"
         )
     if res.ratio is not None:
-        lines.append(f"  the true radius lies in [{res.r_cert:.4g}, {res.r_fals:.4g}] (ratio {res.ratio:.2f})")
+        lines.append(
+            f"  the true radius lies in [{res.r_cert:.4g}, {res.r_fals:.4g}] "
+            f"(ratio r_cert/r_fals = {res.ratio:.2g})"
+        )
     if res.limiting:
         lines.append(f"  limiting step: {res.limiting}")
     cex = f.counterexample
@@ -142,6 +145,24 @@ def region_figure(res, out_dir: str | Path) -> Path:
     path = Path(out_dir) / "region.png"
     write_atomic(path, buf.getvalue())
     return path
+
+
+def region_summary(res) -> str:
+    """One line for ``certify --region``: both radii, their ratio and what limits the first."""
+    where = "around the desired state" if res.around == "desired" else "around the spec's initial state"
+    cert = (
+        f"r_cert = {res.r_cert:.4g} (proof: validated route from the box)"
+        if res.r_cert is not None
+        else "no radius certified"
+    )
+    f = res.falsification
+    fals = (
+        f"r_fals = {res.r_fals:.4g} (a counterexample, re-simulated)"
+        if res.r_fals is not None
+        else f"no counterexample up to {f.r_max:.4g}"
+    )
+    ratio = f", ratio {res.ratio:.2g}" if res.ratio is not None else ""
+    return f"region of initial conditions {where}: {cert}; {fals}{ratio} (details: bearcert region)"
 
 
 def region_markdown(res, figure: str | None, command: str) -> str:

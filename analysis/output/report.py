@@ -453,9 +453,12 @@ def certificate_markdown(
     return "\n".join(out)
 
 
-def write_certificate_report(cert: Certificate, path: str | Path, command: str) -> list[Path]:
+def write_certificate_report(
+    cert: Certificate, path: str | Path, command: str, region_line: str | None = None
+) -> list[Path]:
     """Write the report and its figures beside it (and ``<stem>-followers.csv`` when the tables
-    show only the slowest followers); returns every path written."""
+    show only the slowest followers); returns every path written.  ``region_line``: the one-line
+    region summary of ``certify --region`` (a section after the verdict)."""
     from .figures import write_figures
     from .followerfig import validated_figures
     from .graphfig import graph_figure
@@ -470,5 +473,15 @@ def write_certificate_report(cert: Certificate, path: str | Path, command: str) 
         written.append(write_followers_csv(cert, path.parent / f"{path.stem}-followers.csv"))
         csv_name = written[-1].name
     figures = [p.name for p in written if p.suffix == ".png"]
-    write_atomic(path, certificate_markdown(cert, command, figures, csv_name))
+    text = certificate_markdown(cert, command, figures, csv_name)
+    if region_line:
+        text = _insert_region(text, region_line)
+    write_atomic(path, text)
     return written + [path]
+
+
+def _insert_region(text: str, line: str) -> str:
+    """The report with a "Region of initial conditions" section before its second section."""
+    sec = f"## Region of initial conditions\n\n{md(line)}\n\n"
+    k = text.find("\n## ", text.find("\n## ") + 1)
+    return text + "\n" + sec if k < 0 else text[: k + 1] + sec + text[k + 1 :]
