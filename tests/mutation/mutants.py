@@ -357,7 +357,7 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "edge-bound-parent-dropped",
         V + "compose.py",
-        "f = f + ExpPoly.exp(loc[j].gz * e.c[j], entered[j].r)",
+        "f = f + ExpPoly.exp(part, ej.r)",
         "f = f",
         (
             "test_edge_envelope_at_t0_bounds_the_worst_initial_states",
@@ -497,7 +497,7 @@ MUTANTS: list[Mutant] = [
     Mutant(
         "entry-parent-term-dropped",
         V + "compose.py",
-        "s_ij += loc[j].gy * min(ej.peak, c[j])",
+        "s_ij += yj",
         "pass",
         ("test_entry_counts_the_parent_term_of_the_cap_bound", "test_cap_bound_includes_both_ends"),
         "S_ij = gy_i peak_i without the parent's gy_j min(peak_j, c_j)",
@@ -621,9 +621,9 @@ MUTANTS: list[Mutant] = [
     ),
     Mutant(
         "pairs-tail-gain-dropped",
-        V + "route.py",
-        "after[i] = loc[i].gy * min(ei.peak, tail)",
-        "after[i] = min(ei.peak, tail)",
+        V + "compose.py",
+        "return round_up_short(loc[e.follower].gy * m, _DEN), round_up_short(",
+        "return round_up_short(m, _DEN), round_up_short(",
         ("test_entry_records_are_measured_where_they_are_claimed",),
         "every-pair tail sup |y_i| after the enclosure taken as the beta bound (gain gy_i dropped)",
     ),
