@@ -149,8 +149,33 @@ def test_certify_region_adds_the_one_line_summary(tmp_path, capsys):
     rc = main(["certify", str(p), "--region", "--json", "--quiet", "--report", str(rep)])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["region"]["kind"] == "region"
+    import jsonschema
+    from bearcert.output.outschema import output_schema
+
+    jsonschema.Draft202012Validator(output_schema("certificate")).validate(out)
     reg = out["region"]
     assert reg["r_cert"] > 0 and reg["r_fals"] is not None and reg["r_fals"] > reg["r_cert"]
     md = rep.read_text()
     assert "## Region of initial conditions" in md and "--region" in md
     assert f"r\\_cert = {reg['r_cert']:.4g}" in md and f"r\\_fals = {reg['r_fals']:.4g}" in md
+
+
+def test_sweep_of_initial_conditions_reports_the_certified_radius():
+    """``sweep --ics`` on the spec's own gains (issue #26 item 3): the certified radius of the
+    sampled ball is in the summary and the JSON (a proof, the validated route from the box),
+    next to the sampled estimate (labelled as such); with a gain grid it is not computed."""
+    from bearcert.certificate.sweep import sweep
+    from bearcert.output.design import sweep_json, sweep_text
+
+    spec = bearcert.load_spec(TWO)
+    res = sweep(spec, ics=2, radius=0.2, seed=1, tf=10.0, serial=True)
+    assert res.roa_certified is not None and 0 < res.roa_certified <= 0.2
+    text = sweep_text(res)
+    assert (
+        f"certified region of attraction radius (proof: the validated route from the box of initial states): {res.roa_certified:.4g}"
+        in text
+    )
+    assert "estimated region of attraction radius (sampled, not a bound)" in text
+    assert sweep_json(res)["roa_radius_certified"] == res.roa_certified
+    grid = sweep(spec, kp=(3.0,), kd=(10.0,), ics=1, radius=0.2, seed=1, tf=10.0, serial=True)
+    assert grid.roa_certified is None and "gain grid" in grid.roa_certified_detail

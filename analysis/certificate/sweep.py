@@ -97,6 +97,11 @@ class SweepResult:
     seed: int
     tf: float
     routes: tuple[str, ...]
+    # the certified radius of the same ball (issue #26: the validated route from the box,
+    # certificate/region.certified_radius, a proof), computed with sampled initial conditions on
+    # the spec's own gains (no gain grid); None otherwise or when no radius is certified
+    roa_certified: float | None = None
+    roa_certified_detail: str = ""
 
     def share_of(self, *verdicts) -> float:
         """Fraction of the points whose verdict is one of ``verdicts`` (Verdicts or names)."""
@@ -393,8 +398,29 @@ def sweep(
     points.sort(key=lambda p: p.index)
     if [p.index for p in points] != list(range(len(tasks))):
         raise BearcertError("sweep: points were lost")  # never expected: Dask retries and gathers
+    r_cert, detail = _certified_radius(spec, ics, kp, kd, radius, routes)
     return SweepResult(spec, tuple(points), tuple(kp or ()), tuple(kd or ()), agent, ics,
-                       float(radius), seed, float(tf), routes)  # fmt: skip
+                       float(radius), seed, float(tf), routes, r_cert, detail)  # fmt: skip
+
+
+def _certified_radius(spec, ics, kp, kd, radius, routes) -> tuple[float | None, str]:
+    """The certified radius of the sampled ball (around the desired state, at most ``radius``)
+    for a sweep of initial conditions on the spec's own gains; (None, why) otherwise."""
+    if not ics:
+        return None, ""
+    if kp or kd:
+        return None, "not computed: a gain grid (the certified radius is per gain choice)"
+    if "validated" not in routes:
+        return None, "not computed: the validated route was not run"
+    from ..model.formation import Formation
+    from .region import _route_applies, certified_radius
+
+    model = Formation(spec)
+    why = _route_applies(model)
+    if why is not None:
+        return None, f"not computed: {why}"
+    r, detail, _runs = certified_radius(model, "desired", float(radius))
+    return r, detail
 
 
 def _key(run: str, task: SweepTask) -> str:

@@ -371,6 +371,13 @@ def sweep_text(res: SweepResult) -> str:
         lines.append("(the validated route was not run: no point can be CERTIFIED; see --routes)")
     if any(verdict_name(p.verdict) == "NOT_CERTIFIED" for p in res.points):
         lines.append("why a point is NOT_CERTIFIED: the 'detail' column of sweep.csv")
+    if res.roa_certified is not None:
+        lines.append(
+            f"certified region of attraction radius (proof: the validated route from the box of "
+            f"initial states): {res.roa_certified:.4g}"
+        )
+    elif res.ics:
+        lines.append(f"certified region of attraction radius: none ({res.roa_certified_detail})")
     if res.roa_radius is not None:
         lines.append(
             f"estimated region of attraction radius (sampled, not a bound): {res.roa_radius:.4g}"
@@ -397,6 +404,8 @@ def sweep_json(res: SweepResult) -> dict:
         "share_certified": res.share_certified,
         "share_certified_or_supported": res.share_supported,
         "roa_radius_estimate": res.roa_radius,
+        "roa_radius_certified": res.roa_certified,
+        "roa_radius_certified_detail": res.roa_certified_detail,
     })
 
 

@@ -89,7 +89,9 @@ REF_TIMES = {"anyOf": [{"$ref": "#/$defs/time_to_converge"}, {"type": "null"}]}
 VERSION_OF = {"proofs": 2}
 
 
-def _document(kind: str, body: dict[str, Any], *, title: str, defs: bool = False) -> dict:
+def _document(
+    kind: str, body: dict[str, Any], *, title: str, defs: bool = False, optional: tuple[str, ...] = ()
+) -> dict:
     head = {
         "schema_version": {"const": VERSION_OF.get(kind, SCHEMA_VERSION)},
         "bearcert_version": STR,
@@ -99,7 +101,7 @@ def _document(kind: str, body: dict[str, Any], *, title: str, defs: bool = False
         "$schema": DIALECT,
         "$id": f"https://bearcert.invalid/schemas/{kind}.schema.json",
         "title": title,
-        **obj({**head, **body}),
+        **obj({**head, **body}, optional=optional),
     }
     if defs:
         schema["$defs"] = {"time_to_converge": TIME_TO_CONVERGE}
@@ -188,7 +190,8 @@ def _certificate() -> dict:
         "followers": arr(agent), "validated": ANY_OBJ_OR_NULL, "assumptions": arr(assumption),
         "replaced_formulas": arr(obj({"check": STR, "paper": STR, "used": STR, "why": STR})),
         "notes": STRS, "next_steps": STRS, "reproduction": STR,
-    }, title="bearcert certify --json", defs=True)  # fmt: skip
+        "region": ANY_OBJ_OR_NULL,  # certify --region only: the region document (kind "region")
+    }, title="bearcert certify --json", defs=True, optional=("region",))  # fmt: skip
 
 
 def _examples() -> dict:
@@ -233,7 +236,8 @@ def _sweep() -> dict:
         "agent": nullable(INT), "ics": INT, "radius": NUM, "seed": INT, "tf": NUM,
         "routes": STRS, "counts": {"type": "object", "additionalProperties": INT},
         "share_certified": NUM, "share_certified_or_supported": NUM,
-        "roa_radius_estimate": NUM_OR_NULL,
+        "roa_radius_estimate": NUM_OR_NULL, "roa_radius_certified": NUM_OR_NULL,
+        "roa_radius_certified_detail": STR,
     }, title="bearcert sweep --json")  # fmt: skip
 
 
