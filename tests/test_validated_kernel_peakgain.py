@@ -139,6 +139,7 @@ def paper_box():
     assert res.ok, res.summary
     assert res.t_entry == 0.0  # every follower entered at t = 0 (no enclosure)
     assert set(res.peak_gain) == {a.id for a in spec.agents if a.neighbors}
+    assert all("peak-gain bound" in e.method for f in res.followers.values() for e in f.envelopes)
     return spec, model, rad, res
 
 

@@ -714,8 +714,13 @@ def _assemble(
                 spec_edge,
                 _down(ev.r),
                 _up(ev.C),
-                f"validated enclosure to t = {float(ei.t):.4g} s, then the compositional "
-                f"comparison (lambda = {frac:g} x exact local rate)",
+                f"validated enclosure to t = {float(ei.t):.4g} s, then "
+                + (
+                    f"the peak-gain bound (weight r = {float(ei.r):.4g} 1/s, local certificate at "
+                    f"lambda = {frac:g} x exact local rate)"
+                    if isinstance(ei, cp.KEntered)
+                    else f"the compositional comparison (lambda = {frac:g} x exact local rate)"
+                ),
                 _down(data.x0[e]),
                 times,
                 _down(data.level[i]),
