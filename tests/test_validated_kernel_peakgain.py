@@ -268,3 +268,17 @@ def test_entry_record_at_t0_is_true_or_refused(size, enters):
         hom = float(kg.sup_vec("y", x0[0], x0[1], Fraction(0)))
         assert float(err[(2, 1)].max()) > hom
 
+
+
+def test_norm_bounds_do_not_underflow_and_box_sums_round_outward():
+    """The reviewer's two rounding gaps: norms of tiny matrices (squares below the smallest
+    double) and the sum of the parents' box ends with round-to-nearest (1 + 3 * 2^-54 rounds up)."""
+    for scale in (1e-170, 1.0, 1e150):
+        M = np.arange(1.0, 10.0).reshape(3, 3) * scale
+        exact = float(np.linalg.norm(np.arange(1.0, 10.0).reshape(3, 3), 2)) * scale
+        assert peakgain._fro(M[None])[0] >= exact and peakgain._spec(M[None])[0] >= exact
+        assert peakgain._spec(M[None])[0] <= 1.01 * exact
+    lo = route._outward_sum([np.array([1.0]), np.array([2.0**-54]), np.array([2.0**-53])], -np.inf)
+    hi = route._outward_sum([np.array([1.0]), np.array([2.0**-54]), np.array([2.0**-53])], np.inf)
+    exact = Fraction(1) + Fraction(3, 2**54)
+    assert Fraction(float(lo[0])) <= exact <= Fraction(float(hi[0]))

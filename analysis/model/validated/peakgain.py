@@ -90,9 +90,20 @@ def _arb_float(M):
     return mid, rad
 
 
+def _scale(M) -> tuple[np.ndarray, np.ndarray]:
+    """(M / m, m) with m = max |M| over the last two axes (1 where M = 0): the norms are computed
+    on entries of magnitude <= 1, so that squares neither underflow nor overflow (a square below
+    the smallest double is < 1e-300 of the largest one, far inside the relative margin _INFL)."""
+    M = np.asarray(M, dtype=float)
+    m = np.max(np.abs(M), axis=(-2, -1))
+    safe = np.where(m > 0, m, 1.0)
+    return M / safe[..., None, None], safe
+
+
 def _fro(M) -> np.ndarray:
     """Frobenius norms over the last two axes, rounded up (>= the spectral norm)."""
-    return np.sqrt(np.sum(np.square(M), axis=(-2, -1))) * _INFL + 1e-300
+    Ms, m = _scale(M)
+    return np.sqrt(np.sum(np.square(Ms), axis=(-2, -1))) * m * _INFL + 1e-300
 
 
 def _spec(M) -> np.ndarray:
@@ -102,7 +113,12 @@ def _spec(M) -> np.ndarray:
     H > eps I ... by Weyl), each leading minor compared with a bound of its own rounding error
     (16 u times the sum of the absolute products; mu: the float lambda_max raised by 1e-7); where
     that check fails, the smaller of the Frobenius norm and sqrt(max row sum |M M^T|) (Gershgorin,
-    rounding included)."""
+    rounding included).  Computed on M / max|M| (:func:`_scale`) and scaled back."""
+    M, scale = _scale(M)
+    return _spec_unit(M) * scale * _INFL
+
+
+def _spec_unit(M) -> np.ndarray:
     A = np.abs(M)
     n = M.shape[-1]
     Gf = np.matmul(M, np.swapaxes(M, -1, -2))

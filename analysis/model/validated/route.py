@@ -378,6 +378,15 @@ def run(
     return best or _fail("no local certificate could be verified")
 
 
+def _outward_sum(vectors, toward: float) -> np.ndarray:
+    """The sum of float vectors rounded toward -inf or +inf after every addition (so that sums
+    of the lower / upper ends of boxes enclose the sum of the boxes)."""
+    acc = np.asarray(vectors[0], dtype=float).copy()
+    for v in vectors[1:]:
+        acc = np.nextafter(acc + np.asarray(v, dtype=float), toward)
+    return acc
+
+
 def _ancestors(form: rg.Formation, i: int) -> tuple[int, ...]:
     """Follower i and every follower it depends on, in topological order."""
     need, stack = {i}, [i]
@@ -410,6 +419,7 @@ def _attempt(
     previous fraction's enclosure, replayed first (:func:`_replay`)."""
     form = data.form
     entered: dict[int, cp.Entered | cp.KEntered] = {}  # follower -> its entry record (compose.py)
+    kernel_used: set[int] = set()  # followers whose peak-gain records a replayed enclosure used
     why: dict[int, str] = {}
     ends = [0]
     absP = {i: np.abs(np.array([[float(x) for x in r] for r in loc[i].cert.P])) for i in loc}
@@ -434,8 +444,8 @@ def _attempt(
         # the parents' y_j(t) from the same box where it is theirs: the initial box, or the
         # whole-system enclosure (the block enclosure drops a follower that has left)
         if par and (k == 0 or not blocks):
-            ylo = sum(np.asarray(Zlo[6 * (j - 1) : 6 * (j - 1) + 3]) for j in par)
-            yhi = sum(np.asarray(Zhi[6 * (j - 1) : 6 * (j - 1) + 3]) for j in par)
+            ylo = _outward_sum([Zlo[6 * (j - 1) : 6 * (j - 1) + 3] for j in par], -math.inf)
+            yhi = _outward_sum([Zhi[6 * (j - 1) : 6 * (j - 1) + 3] for j in par], math.inf)
             x0 = (*peakgain.homogeneous_x(loc[i].cert, Zlo[sl], Zhi[sl], ylo, yhi), True)
         elif par:
             x0 = (*peakgain.homogeneous_x(loc[i].cert, Zlo[sl], Zhi[sl]), False)
@@ -515,6 +525,8 @@ def _attempt(
         with threadpool_limits(limits=1, user_api="blas"):
             try:
                 enc: Any = _replay(data, memo, stop, budget, entered) if memo else None
+                if enc is not None:  # its boxes may carry the previous fraction's peak-gain records
+                    kernel_used |= set((memo or {}).get("kernel", ()))
                 if enc is None:  # a fresh enclosure: the replay's entries are forgotten
                     entered.clear()
                     why.clear()
@@ -601,7 +613,8 @@ def _attempt(
         None if sight.edge is None else (data.ids[sight.edge[0]], data.ids[sight.edge[1]]),
         None if sight.agent is None else data.ids[sight.agent],
         sight_checked,
-        tuple(data.ids[i] for i, e in entered.items() if isinstance(e, cp.KEntered)),
+        tuple(sorted(data.ids[i] for i in kernel_used | {
+            i for i, e in entered.items() if isinstance(e, cp.KEntered)})),
     )
 
 
@@ -823,8 +836,10 @@ def _enclose(data: _Data, stop, budget: tuple, entered: dict, loc: dict, memo: d
         W = _weight(data.system)
         enc = enclose(data.system, data.Z0, T_MAX, W=W, stop=stop, time_budget=wall, max_work=left)
     meter[0] += enc.work
-    if memo is not None:  # for the next fraction (_replay)
-        memo.update(enc=enc, entered=frozenset(entered))
+    if memo is not None:  # for the next fraction (_replay); "kernel": the followers whose
+        # peak-gain records steered it (their envelopes are in the boxes of a block that left)
+        kernel = frozenset(i for i, e in entered.items() if isinstance(e, cp.KEntered))
+        memo.update(enc=enc, entered=frozenset(entered), kernel=kernel)
     if enc.outcome is EncOutcome.STOPPED:
         return enc
     raise _enclosure_error(enc, limit)
