@@ -118,15 +118,25 @@ def _paper_source():
 
 
 def test_typos_stand_at_their_lines_of_the_paper_source() -> None:
-    from bearcert.proofs_check.typos import TYPOS
+    """Each typo's printed text stands at its line, checked against the paper source where it is
+    beside this checkout and always against tests/data/paper_typo_lines.json (those lines copied
+    from the source; where both are present they must agree)."""
+    import json
+    from pathlib import Path
 
+    from bearcert.proofs_check.typos import PAPER_SOURCE, TYPOS
+
+    data = json.loads((Path(__file__).parent / "data" / "paper_typo_lines.json").read_text("utf-8"))
+    assert data["source"] == PAPER_SOURCE
+    excerpt = {int(k): v for k, v in data["lines"].items()}
     src = _paper_source()
-    if src is None:
-        pytest.skip("the paper source is not beside this checkout")
-    lines = src.read_text(encoding="utf-8").splitlines()
+    if src is not None:
+        lines = src.read_text(encoding="utf-8").splitlines()
+        assert all(lines[n - 1] == text for n, text in excerpt.items())
     for t in TYPOS:
-        assert t.printed in lines[t.line - 1], (t.id, t.line)
-        assert t.reads not in lines[t.line - 1], t.id  # not already the intended reading
+        assert t.line in excerpt, t.id
+        assert t.printed in excerpt[t.line], (t.id, t.line)
+        assert t.reads not in excerpt[t.line], t.id  # not already the intended reading
 
 
 def test_typos_change_no_verdict() -> None:

@@ -31,6 +31,7 @@ from bearcert.model.validated import peakgain, route
 from bearcert.model.validated import region as rg
 from bearcert.model.validated.lyapunov import exact_rate_float
 
+from .test_region import TWO as TWO_AGENTS
 from .test_validated_route import reference
 
 
@@ -215,22 +216,8 @@ def test_tail_bounds_the_closed_form_tail(paper_gains):
         assert tail >= tail_ref > 0, (i, tail, tail_ref)
 
 
-TWO = """
-name = "two"
-[motion]
-rotation = { axis = [0, 0, 1], rate = 0.4 }
-[[agent]]
-id = 1
-desired = [0, 0, 0]
-[[agent]]
-id = 2
-neighbors = [1]
-kp = 3.0
-kd = 10.0
-desired = [0, 1, 0]
-position = [POS]
-velocity = [VEL]
-"""
+# the two-agent spec of tests/test_region.py, follower 2's initial state appended
+TWO = TWO_AGENTS + "position = [POS]\nvelocity = [VEL]\n"
 
 
 @pytest.mark.parametrize("size, enters", [(0.002, True), (0.02, True), (0.3, False)])
